@@ -1,0 +1,1142 @@
+//! Serial-arm kinematics in standard Denavit–Hartenberg form, and inverse kinematics for
+//! 5-DOF arms aimed at a tool position plus pointing direction.
+//!
+//! Link `i` is `Rz(θᵢ)·Tz(dᵢ)·Tx(aᵢ)·Rx(αᵢ)` with `θᵢ = qᵢ + offsetᵢ` (domain.md §4). The
+//! arm's base transform places frame 0 in the rover frame; each tool (instrument or
+//! fiducial) is a fixed transform from the last link's frame (the turret).
+//!
+//! Inverse kinematics (domain.md §4): the target is `(x, y, z, azimuth, elevation)`, the
+//! tool point and the direction of the tool's z-axis. The solver takes closed-form
+//! candidates for the MER IDD family (yaw, three parallel pitches, yaw — derived in
+//! [`idd_candidates`]), polishes each with damped Newton steps on the exact model, and
+//! falls back to a deterministic multi-start search for arms outside that family. A
+//! solution is reported only when its residuals meet the tolerances; every failure is a
+//! typed error carrying the best residual reached.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::{
+    IsometryMatrix3, Matrix3, Matrix5, Matrix6xX, Rotation3, Translation3, Vector3, Vector5,
+};
+use thiserror::Error;
+
+use super::is_finite3;
+
+/// The most joints an arm model may have.
+pub const MAX_JOINTS: usize = 8;
+
+/// One revolute joint in standard DH.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DhJoint {
+    /// Joint name (for reports).
+    pub name: String,
+    /// Link length a, metres.
+    pub a_m: f64,
+    /// Link offset d, metres.
+    pub d_m: f64,
+    /// Link twist α, radians.
+    pub alpha_rad: f64,
+    /// Added to the joint angle: θ = q + offset, radians.
+    pub theta_offset_rad: f64,
+    /// Optional `[min, max]` on the joint angle q, radians.
+    pub limits_rad: Option<[f64; 2]>,
+}
+
+/// What a tool frame is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ToolKind {
+    /// A science instrument (or the turret origin).
+    Instrument,
+    /// A fiducial seen by the cameras.
+    Fiducial,
+}
+
+/// A named frame fixed to the last link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ToolFrame {
+    /// The tool's name, unique within the arm.
+    pub name: String,
+    /// Instrument or fiducial.
+    pub kind: ToolKind,
+    /// The tool's pose in the last link's (turret) frame.
+    pub turret_from_tool: IsometryMatrix3<f64>,
+}
+
+/// Why a kinematic model or computation was refused.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum KinematicsError {
+    /// The model is unusable.
+    #[error("invalid arm model: {0}")]
+    InvalidModel(String),
+    /// No tool of that name.
+    #[error("unknown tool {0:?}")]
+    UnknownTool(String),
+    /// The joint vector has the wrong length.
+    #[error("expected {expected} joint angles, got {got}")]
+    WrongJointCount {
+        /// Joints in the model.
+        expected: usize,
+        /// Joints given.
+        got: usize,
+    },
+    /// A joint angle or target value was NaN or infinite.
+    #[error("non-finite value in {0}")]
+    NonFinite(&'static str),
+    /// A joint angle is outside its limits.
+    #[error("joint {joint} ({name}) is {value_rad} rad, outside its limits [{min_rad}, {max_rad}]")]
+    OutsideLimits {
+        /// 0-based joint index.
+        joint: usize,
+        /// Joint name.
+        name: String,
+        /// The angle.
+        value_rad: f64,
+        /// Lower limit.
+        min_rad: f64,
+        /// Upper limit.
+        max_rad: f64,
+    },
+}
+
+/// A validated serial arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmModel {
+    joints: Vec<DhJoint>,
+    rover_from_base: IsometryMatrix3<f64>,
+    tools: Vec<ToolFrame>,
+    // cos α and sin α per joint, cached for FK speed.
+    alpha_cs: Vec<(f64, f64)>,
+}
+
+/// A tool pose in the rover frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToolPose {
+    /// Tool point, metres.
+    pub position_m: Vector3<f64>,
+    /// Tool rotation (columns are the tool axes in the rover frame).
+    pub rotation: Matrix3<f64>,
+    /// `atan2(R[1][2], R[0][2])`, radians.
+    pub azimuth_rad: f64,
+    /// `atan2(R[2][2], hypot(R[0][2], R[1][2]))`, radians (positive is down in MER's frame).
+    pub elevation_rad: f64,
+}
+
+/// The tool z-axis direction for an azimuth and elevation (the inverse of
+/// [`ToolPose::azimuth_rad`] and [`ToolPose::elevation_rad`]).
+pub fn pointing_direction(azimuth_rad: f64, elevation_rad: f64) -> Vector3<f64> {
+    let (se, ce) = elevation_rad.sin_cos();
+    let (sa, ca) = azimuth_rad.sin_cos();
+    Vector3::new(ce * ca, ce * sa, se)
+}
+
+fn azimuth_elevation(r: &Matrix3<f64>) -> (f64, f64) {
+    let (x, y, z) = (r[(0, 2)], r[(1, 2)], r[(2, 2)]);
+    (y.atan2(x), z.atan2(x.hypot(y)))
+}
+
+/// Frames along the chain for one joint vector: frame k's origin and z-axis in the rover
+/// frame (k = 0 is the base), and the tool pose.
+struct Chain {
+    origins: [Vector3<f64>; MAX_JOINTS + 1],
+    z_axes: [Vector3<f64>; MAX_JOINTS + 1],
+    x_axes: [Vector3<f64>; MAX_JOINTS + 1],
+    tool: IsometryMatrix3<f64>,
+}
+
+impl ArmModel {
+    /// Build and validate an arm.
+    ///
+    /// # Errors
+    /// [`KinematicsError::InvalidModel`] for no joints or more than [`MAX_JOINTS`],
+    /// non-finite parameters, limits with `min ≥ max`, no tools, or duplicate tool names.
+    pub fn new(
+        joints: Vec<DhJoint>,
+        rover_from_base: IsometryMatrix3<f64>,
+        tools: Vec<ToolFrame>,
+    ) -> Result<Self, KinematicsError> {
+        let bad = |m: String| Err(KinematicsError::InvalidModel(m));
+        if joints.is_empty() || joints.len() > MAX_JOINTS {
+            return bad(format!(
+                "an arm needs 1 to {MAX_JOINTS} joints, got {}",
+                joints.len()
+            ));
+        }
+        for (i, j) in joints.iter().enumerate() {
+            if ![j.a_m, j.d_m, j.alpha_rad, j.theta_offset_rad]
+                .iter()
+                .all(|x| x.is_finite())
+            {
+                return bad(format!("joint {i} has a non-finite DH parameter"));
+            }
+            if let Some([lo, hi]) = j.limits_rad {
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return bad(format!(
+                        "joint {i} limits must be finite with min < max, got [{lo}, {hi}]"
+                    ));
+                }
+            }
+        }
+        if !pose_is_finite(&rover_from_base) {
+            return bad("rover_from_base is not finite".into());
+        }
+        if tools.is_empty() {
+            return bad("an arm needs at least one tool frame".into());
+        }
+        for (i, t) in tools.iter().enumerate() {
+            if tools[..i].iter().any(|u| u.name == t.name) {
+                return bad(format!("duplicate tool name {:?}", t.name));
+            }
+            if !pose_is_finite(&t.turret_from_tool) {
+                return bad(format!("tool {:?} has a non-finite transform", t.name));
+            }
+        }
+        let alpha_cs = joints
+            .iter()
+            .map(|j| (j.alpha_rad.cos(), j.alpha_rad.sin()))
+            .collect();
+        Ok(ArmModel {
+            joints,
+            rover_from_base,
+            tools,
+            alpha_cs,
+        })
+    }
+
+    /// The joints.
+    pub fn joints(&self) -> &[DhJoint] {
+        &self.joints
+    }
+
+    /// The base transform.
+    pub fn rover_from_base(&self) -> &IsometryMatrix3<f64> {
+        &self.rover_from_base
+    }
+
+    /// The tool frames.
+    pub fn tools(&self) -> &[ToolFrame] {
+        &self.tools
+    }
+
+    /// Find a tool frame by name.
+    ///
+    /// # Errors
+    /// [`KinematicsError::UnknownTool`].
+    pub fn tool(&self, name: &str) -> Result<&ToolFrame, KinematicsError> {
+        self.tools
+            .iter()
+            .find(|t| t.name == name)
+            .ok_or_else(|| KinematicsError::UnknownTool(name.to_string()))
+    }
+
+    fn check_joints(&self, q: &[f64]) -> Result<(), KinematicsError> {
+        if q.len() != self.joints.len() {
+            return Err(KinematicsError::WrongJointCount {
+                expected: self.joints.len(),
+                got: q.len(),
+            });
+        }
+        if !q.iter().all(|x| x.is_finite()) {
+            return Err(KinematicsError::NonFinite("joint angles"));
+        }
+        Ok(())
+    }
+
+    /// Check `q` against the joint limits.
+    ///
+    /// # Errors
+    /// [`KinematicsError::OutsideLimits`] for the first joint outside its limits, and the
+    /// errors of a malformed joint vector.
+    pub fn check_limits(&self, q: &[f64]) -> Result<(), KinematicsError> {
+        self.check_joints(q)?;
+        for (i, (j, &x)) in self.joints.iter().zip(q).enumerate() {
+            if let Some([lo, hi]) = j.limits_rad {
+                if x < lo || x > hi {
+                    return Err(KinematicsError::OutsideLimits {
+                        joint: i,
+                        name: j.name.clone(),
+                        value_rad: x,
+                        min_rad: lo,
+                        max_rad: hi,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn link(&self, i: usize, q: f64) -> IsometryMatrix3<f64> {
+        let j = &self.joints[i];
+        let (ca, sa) = self.alpha_cs[i];
+        let (st, ct) = (q + j.theta_offset_rad).sin_cos();
+        #[rustfmt::skip]
+        let r = Matrix3::new(
+            ct, -st * ca, st * sa,
+            st, ct * ca, -ct * sa,
+            0.0, sa, ca,
+        );
+        IsometryMatrix3::from_parts(
+            Translation3::new(j.a_m * ct, j.a_m * st, j.d_m),
+            Rotation3::from_matrix_unchecked(r),
+        )
+    }
+
+    /// The last link's (turret) frame in the rover frame.
+    fn turret(&self, q: &[f64]) -> IsometryMatrix3<f64> {
+        let mut t = self.rover_from_base;
+        for (i, &qi) in q.iter().enumerate() {
+            t *= self.link(i, qi);
+        }
+        t
+    }
+
+    fn chain(&self, tool: &ToolFrame, q: &[f64]) -> Chain {
+        let mut origins = [Vector3::zeros(); MAX_JOINTS + 1];
+        let mut z_axes = [Vector3::zeros(); MAX_JOINTS + 1];
+        let mut x_axes = [Vector3::zeros(); MAX_JOINTS + 1];
+        let mut t = self.rover_from_base;
+        let record = |t: &IsometryMatrix3<f64>,
+                      k: usize,
+                      o: &mut [Vector3<f64>; MAX_JOINTS + 1],
+                      z: &mut [Vector3<f64>; MAX_JOINTS + 1],
+                      x: &mut [Vector3<f64>; MAX_JOINTS + 1]| {
+            let m = t.rotation.matrix();
+            o[k] = t.translation.vector;
+            z[k] = m.column(2).into_owned();
+            x[k] = m.column(0).into_owned();
+        };
+        record(&t, 0, &mut origins, &mut z_axes, &mut x_axes);
+        for (i, &qi) in q.iter().enumerate() {
+            t *= self.link(i, qi);
+            record(&t, i + 1, &mut origins, &mut z_axes, &mut x_axes);
+        }
+        Chain {
+            origins,
+            z_axes,
+            x_axes,
+            tool: t * tool.turret_from_tool,
+        }
+    }
+
+    /// Forward kinematics of a named tool.
+    ///
+    /// # Errors
+    /// [`KinematicsError::UnknownTool`], and [`KinematicsError::WrongJointCount`] or
+    /// [`KinematicsError::NonFinite`] for a malformed joint vector. Limits are not checked
+    /// here (recorded joint angles are facts, whatever the model's limits say).
+    pub fn forward(&self, tool: &str, q: &[f64]) -> Result<ToolPose, KinematicsError> {
+        let tool = self.tool(tool)?;
+        self.check_joints(q)?;
+        Ok(self.forward_frame(tool, q))
+    }
+
+    /// Forward kinematics for a tool frame already looked up, with `q` already checked.
+    fn forward_frame(&self, tool: &ToolFrame, q: &[f64]) -> ToolPose {
+        let t = self.turret(q) * tool.turret_from_tool;
+        let rotation = *t.rotation.matrix();
+        let (azimuth_rad, elevation_rad) = azimuth_elevation(&rotation);
+        ToolPose {
+            position_m: t.translation.vector,
+            rotation,
+            azimuth_rad,
+            elevation_rad,
+        }
+    }
+
+    /// The 6×n geometric Jacobian of a tool: rows 0–2 are d(position)/dq (m/rad), rows
+    /// 3–5 the angular velocity per unit joint rate, both in the rover frame.
+    ///
+    /// # Errors
+    /// As [`ArmModel::forward`].
+    pub fn jacobian(&self, tool: &str, q: &[f64]) -> Result<Matrix6xX<f64>, KinematicsError> {
+        let tool = self.tool(tool)?;
+        self.check_joints(q)?;
+        let chain = self.chain(tool, q);
+        let p = chain.tool.translation.vector;
+        let mut j = Matrix6xX::zeros(q.len());
+        for i in 0..q.len() {
+            let z = chain.z_axes[i];
+            let lin = z.cross(&(p - chain.origins[i]));
+            j.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+            j.fixed_view_mut::<3, 1>(3, i).copy_from(&z);
+        }
+        Ok(j)
+    }
+}
+
+fn pose_is_finite(t: &IsometryMatrix3<f64>) -> bool {
+    is_finite3(&t.translation.vector) && t.rotation.matrix().iter().all(|x| x.is_finite())
+}
+
+// ---------------------------------------------------------------------------------------
+// Inverse kinematics
+// ---------------------------------------------------------------------------------------
+
+/// A 5-number IK target: tool point and pointing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkTarget {
+    /// Tool point in the rover frame, metres.
+    pub position_m: Vector3<f64>,
+    /// Azimuth of the tool z-axis, radians.
+    pub azimuth_rad: f64,
+    /// Elevation of the tool z-axis, radians.
+    pub elevation_rad: f64,
+}
+
+/// IK tolerances and effort.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkSettings {
+    /// A solution's position residual must be at most this, metres.
+    pub position_tolerance_m: f64,
+    /// A solution's pointing residual must be at most this, radians.
+    pub pointing_tolerance_rad: f64,
+    /// Newton/LM iterations per start.
+    pub max_iterations: usize,
+}
+
+impl Default for IkSettings {
+    fn default() -> Self {
+        IkSettings {
+            position_tolerance_m: 1e-9,
+            pointing_tolerance_rad: 1e-9,
+            max_iterations: 60,
+        }
+    }
+}
+
+/// The configuration branch of a yaw–pitch–pitch–pitch–yaw arm: three signs that only
+/// change through a singularity. Each is `+1`, `-1`, or `0` when the joint vector sits on
+/// the singularity itself (then it is compatible with either side).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Branch {
+    /// `+1` when the wrist centre is in front of the azimuth axis (along the first link's
+    /// x-axis), `-1` behind it.
+    pub shoulder: i8,
+    /// Sign of `sin θ₃` (elbow bend).
+    pub elbow: i8,
+    /// Sign of `z₄·(z₁ × u)`, with `z₄` the turret axis, `z₁` the pitch axis and `u` the
+    /// tool direction (wrist flip).
+    pub wrist: i8,
+}
+
+impl Branch {
+    /// True when the two branches agree wherever both are defined.
+    pub fn compatible(&self, other: &Branch) -> bool {
+        let ok = |a: i8, b: i8| a == 0 || b == 0 || a == b;
+        ok(self.shoulder, other.shoulder)
+            && ok(self.elbow, other.elbow)
+            && ok(self.wrist, other.wrist)
+    }
+
+    /// A short label such as `front/elbow+/wrist-`.
+    pub fn label(&self) -> String {
+        let s = match self.shoulder {
+            1 => "front",
+            -1 => "back",
+            _ => "shoulder-singular",
+        };
+        let sign = |x: i8| match x {
+            1 => "+",
+            -1 => "-",
+            _ => "0",
+        };
+        format!("{s}/elbow{}/wrist{}", sign(self.elbow), sign(self.wrist))
+    }
+}
+
+/// A solved IK target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkSolution {
+    /// Joint angles q, radians.
+    pub joints_rad: Vec<f64>,
+    /// Distance from the tool point to the target, metres.
+    pub position_residual_m: f64,
+    /// Angle between the tool z-axis and the target direction, radians.
+    pub pointing_residual_rad: f64,
+    /// The configuration branch.
+    pub branch: Branch,
+    /// Solution minus seed (after choosing each angle's turn nearest the seed), when a
+    /// seed was given.
+    pub joint_change_rad: Option<Vec<f64>>,
+}
+
+/// Why IK found no acceptable solution.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum IkError {
+    /// The model or the inputs are unusable.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// IK needs exactly five joints.
+    #[error("IK needs a 5-joint arm, this one has {0}")]
+    NotFiveJoints(usize),
+    /// No joint vector brings the tool to the target.
+    #[error(
+        "target unreachable: best position residual {position_residual_m} m, pointing residual {pointing_residual_rad} rad"
+    )]
+    Unreachable {
+        /// Best position residual reached, metres.
+        position_residual_m: f64,
+        /// Pointing residual at that point, radians.
+        pointing_residual_rad: f64,
+        /// The joints of the best attempt.
+        best_joints_rad: Vec<f64>,
+    },
+    /// Solutions exist, but every one violates a joint limit.
+    #[error("all {count} solutions violate joint limits (first: {first})")]
+    OutsideLimits {
+        /// How many solutions were found before limits.
+        count: usize,
+        /// The limit violated by the solution nearest the preference.
+        first: Box<KinematicsError>,
+    },
+    /// Solutions exist within limits, but none in the seed's configuration branch.
+    #[error(
+        "no solution in the seed's branch {seed_branch}; solutions exist only in {available:?}"
+    )]
+    BranchUnavailable {
+        /// The seed's branch label.
+        seed_branch: String,
+        /// Labels of the branches that do have solutions.
+        available: Vec<String>,
+    },
+}
+
+impl IkError {
+    /// The best position and pointing residual reached, where the failure has them.
+    pub fn residuals(&self) -> Option<(f64, f64)> {
+        match self {
+            IkError::Unreachable {
+                position_residual_m,
+                pointing_residual_rad,
+                ..
+            } => Some((*position_residual_m, *pointing_residual_rad)),
+            _ => None,
+        }
+    }
+}
+
+/// Two unit vectors perpendicular to `u` and to each other.
+fn tangent_basis(u: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if u.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = u.cross(&helper).normalize();
+    let e2 = u.cross(&e1);
+    (e1, e2)
+}
+
+/// Weight that turns a pointing error (rad) into metres when the two are compared by the
+/// least-squares search of an unreachable target: about the length of an instrument.
+const POINTING_WEIGHT_M_PER_RAD: f64 = 0.1;
+
+struct Evaluated {
+    residual: Vector5<f64>,
+    jacobian: Matrix5<f64>,
+    position_residual_m: f64,
+    pointing_residual_rad: f64,
+}
+
+/// One start's outcome.
+struct Attempt {
+    q: [f64; 5],
+    position_residual_m: f64,
+    pointing_residual_rad: f64,
+    converged: bool,
+}
+
+struct Problem<'a> {
+    arm: &'a ArmModel,
+    tool: &'a ToolFrame,
+    target: Vector3<f64>,
+    u: Vector3<f64>,
+    e1: Vector3<f64>,
+    e2: Vector3<f64>,
+    settings: IkSettings,
+}
+
+impl Problem<'_> {
+    fn evaluate(&self, q: &[f64; 5]) -> Evaluated {
+        let chain = self.arm.chain(self.tool, q);
+        let p = chain.tool.translation.vector;
+        let z = chain.tool.rotation.matrix().column(2).into_owned();
+        let dp = p - self.target;
+        let w = POINTING_WEIGHT_M_PER_RAD;
+        let residual = Vector5::new(dp.x, dp.y, dp.z, w * self.e1.dot(&z), w * self.e2.dot(&z));
+        let mut jacobian = Matrix5::zeros();
+        for i in 0..5 {
+            let axis = chain.z_axes[i];
+            let lin = axis.cross(&(p - chain.origins[i]));
+            let dz = axis.cross(&z);
+            jacobian[(0, i)] = lin.x;
+            jacobian[(1, i)] = lin.y;
+            jacobian[(2, i)] = lin.z;
+            jacobian[(3, i)] = w * self.e1.dot(&dz);
+            jacobian[(4, i)] = w * self.e2.dot(&dz);
+        }
+        Evaluated {
+            residual,
+            jacobian,
+            position_residual_m: dp.norm(),
+            pointing_residual_rad: z.cross(&self.u).norm().atan2(z.dot(&self.u)),
+        }
+    }
+
+    fn solved(&self, e: &Evaluated) -> bool {
+        e.position_residual_m <= self.settings.position_tolerance_m
+            && e.pointing_residual_rad <= self.settings.pointing_tolerance_rad
+    }
+
+    /// Levenberg–Marquardt from `q0`: Newton steps while they reduce the residual, more
+    /// damping when they do not.
+    fn polish(&self, q0: [f64; 5]) -> Attempt {
+        let mut q = q0;
+        let mut e = self.evaluate(&q);
+        let mut cost = e.residual.norm_squared();
+        let mut lambda = 1e-9;
+        for _ in 0..self.settings.max_iterations {
+            if self.solved(&e) {
+                return Attempt {
+                    q,
+                    position_residual_m: e.position_residual_m,
+                    pointing_residual_rad: e.pointing_residual_rad,
+                    converged: true,
+                };
+            }
+            let jt = e.jacobian.transpose();
+            let jtj = jt * e.jacobian;
+            let g = jt * e.residual;
+            let mut improved = false;
+            for _ in 0..12 {
+                let mut a = jtj;
+                for k in 0..5 {
+                    a[(k, k)] += lambda * (1.0 + jtj[(k, k)]);
+                }
+                let Some(step) = a.cholesky().map(|c| c.solve(&(-g))) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let mut trial = q;
+                for k in 0..5 {
+                    trial[k] += step[k];
+                }
+                let et = self.evaluate(&trial);
+                let ct = et.residual.norm_squared();
+                // Accept a step that lowers the cost, or that lands on the target when
+                // the direction term is at the mirror solution (z = −u also zeroes it).
+                if ct < cost || (ct <= cost && self.solved(&et)) {
+                    q = trial;
+                    e = et;
+                    cost = ct;
+                    lambda = (lambda * 0.1).max(1e-15);
+                    improved = true;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        let converged = self.solved(&e);
+        Attempt {
+            q,
+            position_residual_m: e.position_residual_m,
+            pointing_residual_rad: e.pointing_residual_rad,
+            converged,
+        }
+    }
+}
+
+/// Wrap an angle to `(−π, π]`.
+pub fn wrap_angle(x: f64) -> f64 {
+    let y = x.rem_euclid(TAU);
+    if y > PI { y - TAU } else { y }
+}
+
+/// Is the arm of the IDD family, for which [`idd_candidates`] is complete: five joints,
+/// `α₁ = ±π/2`, `α₂ = α₃ = 0`, `α₄ = ±π/2`, `a₄ = a₅ = 0`, and a tool whose point lies on
+/// its own z-axis through the turret origin.
+fn is_idd_family(arm: &ArmModel, tool: &ToolFrame) -> bool {
+    const EPS: f64 = 1e-12;
+    let j = &arm.joints;
+    if j.len() != 5 {
+        return false;
+    }
+    let (c1, c2, c3, c4) = (
+        arm.alpha_cs[0].0,
+        j[1].alpha_rad,
+        j[2].alpha_rad,
+        arm.alpha_cs[3].0,
+    );
+    let t = tool.turret_from_tool.translation.vector;
+    let z = tool
+        .turret_from_tool
+        .rotation
+        .matrix()
+        .column(2)
+        .into_owned();
+    c1.abs() < EPS
+        && wrap_angle(c2).abs() < EPS
+        && wrap_angle(c3).abs() < EPS
+        && c4.abs() < EPS
+        && j[3].a_m.abs() < EPS
+        && j[4].a_m.abs() < EPS
+        && t.cross(&z).norm() < EPS
+}
+
+/// Closed-form joint candidates for an IDD-family arm (up to 2 shoulder × 2 wrist ×
+/// 2 elbow = 8). Derivation, in the base frame:
+///
+/// 1. The tool point lies on the tool axis, `p = O₅ + L·u`, so the turret origin is
+///    `O₅ = p − L·u`.
+/// 2. Joints 2–4 rotate about the pitch axis `n = z₁`, which is horizontal in the base
+///    frame; `z₄ ⟂ n` and the turret origin's offset along `n` is `d₂ + d₃ + d₄`. Writing
+///    `n = sα·(sin θ₁, −cos θ₁, 0)` (with `sα = −sin α₁`) gives
+///    `ρ·sin(φ − θ₁) = (d₂+d₃+d₄)/sα` with `(ρ, φ)` the polar form of `O₅`'s x, y: two θ₁.
+/// 3. The turret axis `z₄` is perpendicular to `n` and makes a fixed angle with `u`
+///    (`z₄·u = κ`, the tool axis's component along the turret axis): two solutions.
+/// 4. `O₄ = O₅ − d₅·z₄`, `O₃ = O₄ − d₄·n`; the planar two-link (a₂, a₃) from `O₁` to `O₃`
+///    gives two elbows.
+/// 5. θ₄ and θ₅ follow from `z₄` and `u` in frames 3 and 4.
+///
+/// Clamped values are used where a square root or arccosine would be out of range, so an
+/// unreachable target still yields the nearest-approach configurations as starting points.
+fn idd_candidates(
+    arm: &ArmModel,
+    tool: &ToolFrame,
+    target_base: &Vector3<f64>,
+    u_base: &Vector3<f64>,
+) -> Vec<[f64; 5]> {
+    let j = &arm.joints;
+    let (a1, d1) = (j[0].a_m, j[0].d_m);
+    let (a2, a3) = (j[1].a_m, j[2].a_m);
+    let d_off = j[1].d_m + j[2].d_m + j[3].d_m;
+    let (d4, d5) = (j[3].d_m, j[4].d_m);
+    let s_alpha1 = -arm.alpha_cs[0].1;
+    let (c_alpha1, sn_alpha1) = arm.alpha_cs[0];
+    let sin_alpha4 = arm.alpha_cs[3].1;
+    let (c_alpha5, s_alpha5) = arm.alpha_cs[4];
+
+    let tt = tool.turret_from_tool;
+    let z_tt = tt.rotation.matrix().column(2).into_owned();
+    let length = tt.translation.vector.dot(&z_tt);
+    // The tool axis in frame 4 before the turret rotation: w = Rx(α₅)·z_tt.
+    let w = Vector3::new(
+        z_tt.x,
+        c_alpha5 * z_tt.y - s_alpha5 * z_tt.z,
+        s_alpha5 * z_tt.y + c_alpha5 * z_tt.z,
+    );
+    let kappa = w.z;
+    let o5 = target_base - u_base * length;
+
+    let rho = o5.x.hypot(o5.y);
+    let phi = o5.y.atan2(o5.x);
+    let k = if rho > 0.0 {
+        (d_off / (s_alpha1 * rho)).clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    let asin_k = k.asin();
+    let mut out = Vec::with_capacity(8);
+    for theta1 in [phi - asin_k, phi - PI + asin_k] {
+        let (s1, c1) = theta1.sin_cos();
+        let x1 = Vector3::new(c1, s1, 0.0);
+        let y1 = Vector3::new(-s1 * c_alpha1, c1 * c_alpha1, sn_alpha1);
+        let n = x1.cross(&y1);
+        let origin1 = Vector3::new(a1 * c1, a1 * s1, d1);
+        // z₄ ⟂ n with z₄·u = κ.
+        let u_perp = u_base - n * n.dot(u_base);
+        let m = u_perp.norm();
+        let (b1, b2) = if m > 1e-12 {
+            let b1 = u_perp / m;
+            (b1, n.cross(&b1))
+        } else {
+            // u ∥ n: the turret axis is free; any choice is a valid start.
+            (x1, n.cross(&x1))
+        };
+        let cos_phi = if m > 1e-12 {
+            (kappa / m).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        let phi4 = cos_phi.acos();
+        for sign_w in [1.0, -1.0] {
+            let z4 = b1 * cos_phi + b2 * (sign_w * phi4.sin());
+            let o4 = o5 - z4 * d5;
+            let o3 = o4 - n * d4;
+            let wv = o3 - origin1;
+            let (wx, wy) = (wv.dot(&x1), wv.dot(&y1));
+            let c3 = ((wx * wx + wy * wy - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)).clamp(-1.0, 1.0);
+            for sign_e in [1.0, -1.0] {
+                let theta3 = sign_e * c3.acos();
+                let theta2 = wy.atan2(wx) - (a3 * theta3.sin()).atan2(a2 + a3 * theta3.cos());
+                let (s23, c23) = (theta2 + theta3).sin_cos();
+                let x3 = x1 * c23 + y1 * s23;
+                let y3 = n.cross(&x3);
+                // z₄ in frame 3 is Rz(θ₄)·(0, −sin α₄, cos α₄).
+                let theta4 = (z4.dot(&x3) / sin_alpha4).atan2(-z4.dot(&y3) / sin_alpha4);
+                let (s4, c4) = theta4.sin_cos();
+                let x4 = x3 * c4 + y3 * s4;
+                let y4 = z4.cross(&x4);
+                let theta5 = u_base.dot(&y4).atan2(u_base.dot(&x4)) - w.y.atan2(w.x);
+                let thetas = [theta1, theta2, theta3, theta4, theta5];
+                let mut q = [0.0; 5];
+                for i in 0..5 {
+                    q[i] = wrap_angle(thetas[i] - j[i].theta_offset_rad);
+                }
+                out.push(q);
+            }
+        }
+    }
+    out
+}
+
+/// Deterministic spread of starting points for arms outside the IDD family.
+fn multistart_seeds(arm: &ArmModel, count: usize) -> Vec<[f64; 5]> {
+    // The R₅ low-discrepancy sequence: φ is the positive root of x⁶ = x + 1 and the
+    // i-th coordinate steps by φ⁻ⁱ (Roberts, "The unreasonable effectiveness of
+    // quasirandom sequences", 2018).
+    let mut phi = 1.5f64;
+    for _ in 0..40 {
+        phi = (1.0 + phi).powf(1.0 / 6.0);
+    }
+    let alpha: Vec<f64> = (1..=5).map(|i| (1.0 / phi.powi(i)).fract()).collect();
+    (0..count)
+        .map(|n| {
+            let mut q = [0.0; 5];
+            for i in 0..5 {
+                let frac = (0.5 + alpha[i] * n as f64).fract();
+                q[i] = match arm.joints[i].limits_rad {
+                    Some([lo, hi]) => lo + frac * (hi - lo),
+                    None => -PI + frac * TAU,
+                };
+            }
+            q
+        })
+        .collect()
+}
+
+/// Choose, for each joint, the turn `q + 2πk` that lies within the joint's limits and is
+/// nearest `reference`. `None` when some joint has no turn within its limits.
+fn fit_turns(arm: &ArmModel, q: &[f64; 5], reference: &[f64; 5]) -> Option<[f64; 5]> {
+    let mut out = [0.0; 5];
+    for i in 0..5 {
+        let near = reference[i] + wrap_angle(q[i] - reference[i]);
+        out[i] = match arm.joints[i].limits_rad {
+            None => near,
+            Some([lo, hi]) => {
+                // Candidates near the reference, then any turn inside the limits.
+                let mut best: Option<f64> = None;
+                let k_lo = ((lo - q[i]) / TAU).ceil() as i64;
+                let k_hi = ((hi - q[i]) / TAU).floor() as i64;
+                for k in k_lo..=k_hi.min(k_lo + 8) {
+                    let c = q[i] + TAU * k as f64;
+                    if c >= lo && c <= hi {
+                        let better = best
+                            .is_none_or(|b| (c - reference[i]).abs() < (b - reference[i]).abs());
+                        if better {
+                            best = Some(c);
+                        }
+                    }
+                }
+                // Tolerate a solution a hair outside a limit (IK round-off).
+                if best.is_none() {
+                    for c in [lo, hi] {
+                        if (wrap_angle(c - q[i])).abs() < 1e-12 {
+                            best = Some(c);
+                        }
+                    }
+                }
+                best?
+            }
+        };
+    }
+    Some(out)
+}
+
+fn distance(a: &[f64; 5], b: &[f64; 5]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+impl ArmModel {
+    /// The configuration branch of a joint vector for a tool (see [`Branch`]).
+    ///
+    /// # Errors
+    /// As [`ArmModel::forward`]; the arm must have 5 joints.
+    pub fn branch(&self, tool: &str, q: &[f64]) -> Result<Branch, IkError> {
+        let tool = self.tool(tool)?;
+        self.check_joints(q)?;
+        if q.len() != 5 {
+            return Err(IkError::NotFiveJoints(q.len()));
+        }
+        Ok(self.branch_of(tool, q))
+    }
+
+    fn branch_of(&self, tool: &ToolFrame, q: &[f64]) -> Branch {
+        const EPS: f64 = 1e-9;
+        let chain = self.chain(tool, q);
+        let sign = |x: f64| -> i8 {
+            if x > EPS {
+                1
+            } else if x < -EPS {
+                -1
+            } else {
+                0
+            }
+        };
+        let wrist_centre = chain.origins[5];
+        let shoulder = sign((wrist_centre - chain.origins[1]).dot(&chain.x_axes[1]));
+        let elbow = sign((q[2] + self.joints[2].theta_offset_rad).sin());
+        let u = chain.tool.rotation.matrix().column(2).into_owned();
+        let wrist = sign(chain.z_axes[4].dot(&chain.z_axes[1].cross(&u)));
+        Branch {
+            shoulder,
+            elbow,
+            wrist,
+        }
+    }
+
+    fn problem<'a>(
+        &'a self,
+        tool: &'a str,
+        target: &IkTarget,
+        settings: &IkSettings,
+    ) -> Result<Problem<'a>, IkError> {
+        if self.joints.len() != 5 {
+            return Err(IkError::NotFiveJoints(self.joints.len()));
+        }
+        let tool = self.tool(tool)?;
+        if !is_finite3(&target.position_m)
+            || !target.azimuth_rad.is_finite()
+            || !target.elevation_rad.is_finite()
+        {
+            return Err(KinematicsError::NonFinite("IK target").into());
+        }
+        let ok = |x: f64| x.is_finite() && x > 0.0;
+        if !ok(settings.position_tolerance_m)
+            || !ok(settings.pointing_tolerance_rad)
+            || settings.max_iterations == 0
+        {
+            return Err(KinematicsError::InvalidModel(
+                "IK tolerances must be positive and finite, with at least one iteration".into(),
+            )
+            .into());
+        }
+        let u = pointing_direction(target.azimuth_rad, target.elevation_rad);
+        let (e1, e2) = tangent_basis(&u);
+        Ok(Problem {
+            arm: self,
+            tool,
+            target: target.position_m,
+            u,
+            e1,
+            e2,
+            settings: *settings,
+        })
+    }
+
+    /// Every distinct solution (within limits), in no particular branch order, plus the
+    /// best attempt and the number rejected by limits.
+    fn solve_all(
+        &self,
+        problem: &Problem<'_>,
+        reference: &[f64; 5],
+    ) -> (Vec<[f64; 5]>, Attempt, Vec<KinematicsError>) {
+        let tool = problem.tool;
+        let idd = is_idd_family(self, tool);
+        let base_inv = self.rover_from_base.inverse();
+        let target_base = base_inv * nalgebra::Point3::from(problem.target);
+        let u_base = base_inv.rotation * problem.u;
+        let mut starts = idd_candidates(self, tool, &target_base.coords, &u_base);
+        let mut found: Vec<[f64; 5]> = Vec::new();
+        let mut best: Option<Attempt> = None;
+        let consider = |attempt: Attempt, found: &mut Vec<[f64; 5]>, best: &mut Option<Attempt>| {
+            if attempt.converged {
+                let q = attempt.q.map(wrap_angle);
+                let dup = found.iter().any(|f| {
+                    f.iter()
+                        .zip(&q)
+                        .all(|(a, b)| wrap_angle(a - b).abs() < 1e-7)
+                });
+                if !dup {
+                    found.push(q);
+                }
+            }
+            let score = |a: &Attempt| {
+                a.position_residual_m + POINTING_WEIGHT_M_PER_RAD * a.pointing_residual_rad
+            };
+            if best.as_ref().is_none_or(|b| score(&attempt) < score(b)) {
+                *best = Some(attempt);
+            }
+        };
+        for s in starts.drain(..) {
+            let a = problem.polish(s);
+            consider(a, &mut found, &mut best);
+        }
+        if !idd || found.is_empty() && best.as_ref().is_some_and(|b| b.position_residual_m < 1e-3) {
+            for s in multistart_seeds(self, 48) {
+                let a = problem.polish(s);
+                consider(a, &mut found, &mut best);
+            }
+        }
+        let mut rejected = Vec::new();
+        let mut within = Vec::new();
+        for q in found {
+            match fit_turns(self, &q, reference) {
+                Some(fitted) => within.push(fitted),
+                None => {
+                    let wrapped = q;
+                    if let Err(e) = self.check_limits(&wrapped) {
+                        rejected.push(e);
+                    }
+                }
+            }
+        }
+        let best = best.unwrap_or(Attempt {
+            q: *reference,
+            position_residual_m: f64::INFINITY,
+            pointing_residual_rad: f64::INFINITY,
+            converged: false,
+        });
+        (within, best, rejected)
+    }
+
+    fn to_solution(
+        &self,
+        problem: &Problem<'_>,
+        q: [f64; 5],
+        seed: Option<&[f64; 5]>,
+    ) -> IkSolution {
+        let e = problem.evaluate(&q);
+        IkSolution {
+            joints_rad: q.to_vec(),
+            position_residual_m: e.position_residual_m,
+            pointing_residual_rad: e.pointing_residual_rad,
+            branch: self.branch_of(problem.tool, &q),
+            joint_change_rad: seed.map(|s| q.iter().zip(s).map(|(a, b)| a - b).collect()),
+        }
+    }
+
+    fn no_solution(best: Attempt, rejected: Vec<KinematicsError>) -> IkError {
+        let count = rejected.len();
+        if let Some(first) = rejected.into_iter().next() {
+            return IkError::OutsideLimits {
+                count,
+                first: Box::new(first),
+            };
+        }
+        IkError::Unreachable {
+            position_residual_m: best.position_residual_m,
+            pointing_residual_rad: best.pointing_residual_rad,
+            best_joints_rad: best.q.map(wrap_angle).to_vec(),
+        }
+    }
+
+    /// Every distinct IK solution within the joint limits, sorted by distance from the
+    /// zero joint vector.
+    ///
+    /// # Errors
+    /// [`IkError::Unreachable`] (with the best residual) when there is none,
+    /// [`IkError::OutsideLimits`] when every solution violates a limit, and input errors.
+    pub fn inverse_all(
+        &self,
+        tool: &str,
+        target: &IkTarget,
+        settings: &IkSettings,
+    ) -> Result<Vec<IkSolution>, IkError> {
+        let problem = self.problem(tool, target, settings)?;
+        let zero = [0.0; 5];
+        let (mut within, best, rejected) = self.solve_all(&problem, &zero);
+        if within.is_empty() {
+            return Err(Self::no_solution(best, rejected));
+        }
+        within.sort_by(|a, b| distance(a, &zero).total_cmp(&distance(b, &zero)));
+        Ok(within
+            .into_iter()
+            .map(|q| self.to_solution(&problem, q, None))
+            .collect())
+    }
+
+    /// Solve IK for one target.
+    ///
+    /// Without a seed, returns the solution nearest the zero joint vector. With a seed
+    /// (for example the joints of the uncorrected target), returns the solution nearest
+    /// the seed among those in the seed's configuration branch, with each angle on the turn
+    /// nearest the seed, and reports the joint change; it never returns a solution from
+    /// another branch.
+    ///
+    /// # Errors
+    /// [`IkError::BranchUnavailable`] when solutions exist but none in the seed's branch,
+    /// and the errors of [`ArmModel::inverse_all`]; a seed of the wrong length or with
+    /// non-finite values is a [`KinematicsError`].
+    pub fn inverse(
+        &self,
+        tool: &str,
+        target: &IkTarget,
+        seed: Option<&[f64]>,
+        settings: &IkSettings,
+    ) -> Result<IkSolution, IkError> {
+        let problem = self.problem(tool, target, settings)?;
+        let seed: Option<[f64; 5]> = match seed {
+            None => None,
+            Some(s) => {
+                self.check_joints(s)?;
+                Some([s[0], s[1], s[2], s[3], s[4]])
+            }
+        };
+        let reference = seed.unwrap_or([0.0; 5]);
+        let (within, best, rejected) = self.solve_all(&problem, &reference);
+        if within.is_empty() {
+            return Err(Self::no_solution(best, rejected));
+        }
+        let candidates: Vec<[f64; 5]> = match &seed {
+            None => within,
+            Some(s) => {
+                let seed_branch = self.branch_of(problem.tool, s);
+                let same: Vec<[f64; 5]> = within
+                    .iter()
+                    .copied()
+                    .filter(|q| self.branch_of(problem.tool, q).compatible(&seed_branch))
+                    .collect();
+                if same.is_empty() {
+                    let mut available: Vec<String> = within
+                        .iter()
+                        .map(|q| self.branch_of(problem.tool, q).label())
+                        .collect();
+                    available.sort();
+                    available.dedup();
+                    return Err(IkError::BranchUnavailable {
+                        seed_branch: seed_branch.label(),
+                        available,
+                    });
+                }
+                same
+            }
+        };
+        let chosen = candidates
+            .into_iter()
+            .min_by(|a, b| distance(a, &reference).total_cmp(&distance(b, &reference)))
+            .unwrap_or(reference);
+        Ok(self.to_solution(&problem, chosen, seed.as_ref()))
+    }
+}
+
+/// Rotation about the y-axis by `angle_rad`.
+pub fn rotation_y(angle_rad: f64) -> Rotation3<f64> {
+    Rotation3::from_axis_angle(&Vector3::y_axis(), angle_rad)
+}
+
+/// The MER turret-tool transform: a tool at distance `length_m` from the turret origin,
+/// at `(L·sin θ, 0, L·cos θ)` and rotated about the turret's y-axis by θ (domain.md §4).
+pub fn turret_tool(length_m: f64, angle_rad: f64) -> IsometryMatrix3<f64> {
+    let (s, c) = angle_rad.sin_cos();
+    IsometryMatrix3::from_parts(
+        Translation3::new(length_m * s, 0.0, length_m * c),
+        rotation_y(angle_rad),
+    )
+}
