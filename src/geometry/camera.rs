@@ -19,6 +19,8 @@
 //! so the change is below what the file states (it moves a projection by well under
 //! 1e-4 px for the MER models).
 
+use std::f64::consts::PI;
+
 use nalgebra::{Matrix2x3, Matrix3, Unit, Vector2, Vector3};
 use thiserror::Error;
 
@@ -138,7 +140,8 @@ impl Ray {
 pub struct Projection {
     /// `(sample, line)` in pixels.
     pub pixel: Vector2<f64>,
-    /// Distance of the point along A from C, metres.
+    /// Signed distance of the point along A from C, metres (negative only for a CAHVORE
+    /// point more than 90° off axis).
     pub range_m: f64,
     /// d(pixel)/d(point), pixels per metre.
     pub jacobian_px_per_m: Matrix2x3<f64>,
@@ -381,9 +384,7 @@ impl CameraModel {
         }
         let p = point_m - self.c;
         let range = p.dot(&self.a);
-        if range <= 0.0 {
-            return Err(CameraError::BehindCamera { range_m: range });
-        }
+        self.check_in_front(&p, range)?;
         let pp = match self.kind {
             CameraKind::Cahv => p,
             CameraKind::Cahvor => self.cahvor_distort(&p)?,
@@ -397,7 +398,8 @@ impl CameraModel {
     ///
     /// # Errors
     /// [`CameraError::NonFinite`] for a non-finite point; [`CameraError::BehindCamera`] for
-    /// a point at or behind the plane of C (or, for the distorted models, of O);
+    /// a point at or behind the plane of C (for CAHVOR also of O; for CAHVORE, which can see
+    /// beyond 90°, only a point at C or straight behind it);
     /// [`CameraError::ThetaOutOfBounds`] and [`CameraError::NoConvergence`] from the
     /// CAHVORE angle solve.
     pub fn project(&self, point_m: &Vector3<f64>) -> Result<Projection, CameraError> {
@@ -406,9 +408,7 @@ impl CameraModel {
         }
         let p = point_m - self.c;
         let range = p.dot(&self.a);
-        if range <= 0.0 {
-            return Err(CameraError::BehindCamera { range_m: range });
-        }
+        self.check_in_front(&p, range)?;
         let (pp, dpp_dp) = match self.kind {
             CameraKind::Cahv => (p, Matrix3::identity()),
             CameraKind::Cahvor => self.cahvor_distort_with_jacobian(&p)?,
@@ -446,6 +446,21 @@ impl CameraModel {
             }),
             CameraKind::Cahvor => self.cahvor_undistort(&rp),
             CameraKind::Cahvore { linearity, .. } => self.cahvore_undistort(&rp, linearity),
+        }
+    }
+
+    /// The pinhole models see only points in front of the plane of C. A CAHVORE lens
+    /// (a fisheye such as the MER hazcams, 124° across) also sees points beyond 90° from
+    /// its axis: there the bound is on the incidence angle, checked in the angle solve.
+    fn check_in_front(&self, p: &Vector3<f64>, range_m: f64) -> Result<(), CameraError> {
+        let visible = match self.kind {
+            CameraKind::Cahv | CameraKind::Cahvor => range_m > 0.0,
+            CameraKind::Cahvore { .. } => p.norm() > 0.0,
+        };
+        if visible {
+            Ok(())
+        } else {
+            Err(CameraError::BehindCamera { range_m })
         }
     }
 
@@ -571,7 +586,7 @@ impl CameraModel {
                 last_step: step,
             });
         }
-        if theta * linearity.abs() >= std::f64::consts::FRAC_PI_2 || theta <= 0.0 {
+        if theta * linearity.abs() >= std::f64::consts::FRAC_PI_2 || theta <= 0.0 || theta >= PI {
             return Err(CameraError::ThetaOutOfBounds {
                 theta_rad: theta,
                 linearity,

@@ -1,0 +1,269 @@
+//! Camera-model tests: round trips over the whole image, closed forms, Jacobians.
+
+use epec::geometry::camera::{CahvoreType, CameraError, CameraKind, CameraModel, CameraVectors};
+use epec::models::builtin::builtin_pair;
+use nalgebra::{Vector2, Vector3};
+use proptest::prelude::*;
+
+fn hazcam_left() -> CameraModel {
+    builtin_pair("mer-b", "front_hazcam").expect("built in").0
+}
+
+fn navcam_left() -> CameraModel {
+    builtin_pair("mer-b", "navcam").expect("built in").0
+}
+
+/// The navcam's C, A, H, V as a linear CAHV model.
+fn navcam_cahv() -> CameraModel {
+    CameraModel::new(
+        CameraKind::Cahv,
+        navcam_left().vectors(),
+        Some([1024, 1024]),
+    )
+    .expect("valid")
+}
+
+fn with_kind(base: &CameraModel, kind: CameraKind, r: [f64; 3], e: [f64; 3]) -> CameraModel {
+    let mut v = base.vectors();
+    v.r = Vector3::from(r);
+    v.e = Vector3::from(e);
+    CameraModel::new(kind, v, base.dimensions_px()).expect("valid")
+}
+
+/// Pixel → ray → point at `distance_m` along it → pixel.
+fn pixel_round_trip(cam: &CameraModel, px: Vector2<f64>, distance_m: f64) -> f64 {
+    let ray = cam.unproject(&px).expect("unproject");
+    let p = ray.at(distance_m);
+    let back = cam.project_point(&p).expect("project");
+    (back - px).norm()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn cahv_pixel_round_trip_over_the_image(x in 0.0..1023.0f64, y in 0.0..1023.0f64, d in 0.05..50.0f64) {
+        let err = pixel_round_trip(&navcam_cahv(), Vector2::new(x, y), d);
+        prop_assert!(err <= 1e-9, "error {err} px");
+    }
+
+    #[test]
+    fn cahvor_pixel_round_trip_over_the_image(x in 0.0..1023.0f64, y in 0.0..1023.0f64, d in 0.05..50.0f64) {
+        let err = pixel_round_trip(&navcam_left(), Vector2::new(x, y), d);
+        prop_assert!(err <= 1e-9, "error {err} px");
+    }
+
+    #[test]
+    fn cahvore_pixel_round_trip_over_the_image(x in 0.0..1023.0f64, y in 0.0..1023.0f64, d in 0.05..50.0f64) {
+        let err = pixel_round_trip(&hazcam_left(), Vector2::new(x, y), d);
+        prop_assert!(err <= 1e-6, "error {err} px");
+    }
+
+    #[test]
+    fn cahvore_types_and_linearities_round_trip(
+        x in 0.0..1023.0f64, y in 0.0..1023.0f64, d in 0.1..10.0f64,
+        which in 0usize..4,
+        r1 in -0.02..0.02f64, e0 in -0.002..0.004f64, e1 in -0.002..0.002f64,
+    ) {
+        let kind = match which {
+            0 => CameraKind::Cahvore { model_type: CahvoreType::Perspective, linearity: 1.0 },
+            1 => CameraKind::Cahvore { model_type: CahvoreType::Fisheye, linearity: 0.0 },
+            2 => CameraKind::Cahvore { model_type: CahvoreType::General, linearity: 0.37 },
+            _ => CameraKind::Cahvore { model_type: CahvoreType::General, linearity: -0.2 },
+        };
+        let cam = with_kind(&hazcam_left(), kind, [0.0, r1, -0.005], [e0, e1, 0.0003]);
+        let px = Vector2::new(x, y);
+        match cam.unproject(&px) {
+            Ok(ray) => {
+                let back = cam.project_point(&ray.at(d)).expect("a ray's own point projects");
+                prop_assert!((back - px).norm() <= 1e-6, "error {} px", (back - px).norm());
+            }
+            // A perspective-type lens cannot see past 90° from O; the corners of this
+            // 124° hazcam geometry are outside what linearity 1 can represent.
+            Err(CameraError::BehindCamera { .. } | CameraError::ThetaOutOfBounds { .. }) => {}
+            Err(e) => prop_assert!(false, "unexpected {e}"),
+        }
+    }
+
+    #[test]
+    fn points_project_onto_the_ray_of_their_pixel(
+        x in -0.5..1.5f64, y in -1.0..1.0f64, z in 0.2..3.0f64,
+    ) {
+        // Points in front of the hazcam, in a box 0.2–3 m along its axis.
+        for cam in [hazcam_left(), navcam_left(), navcam_cahv()] {
+            let v = cam.vectors();
+            let ip = cam.internal();
+            let p = v.c + v.a * z + ip.h_prime * x * z * 0.5 + ip.v_prime * y * z * 0.5;
+            let Ok(px) = cam.project_point(&p) else { continue };
+            let ray = cam.unproject(&px).expect("unproject");
+            let along = (p - ray.origin_m).dot(&ray.direction);
+            let off = (p - ray.at(along)).norm();
+            prop_assert!(along > 0.0);
+            prop_assert!(off <= 1e-9 * (1.0 + along), "point is {off} m off its ray");
+        }
+    }
+}
+
+#[test]
+fn cahvor_with_only_r0_scales_the_image_about_the_axis() {
+    // With R = (r0, 0, 0) and O = A, μ = r0 is constant, p' = ζA + (1 + r0)λ, so each pixel
+    // moves to centre + (1 + r0)·(undistorted − centre), centre = (hc, vc).
+    let base = navcam_cahv();
+    // The closed form needs |A| = 1 exactly (the navcam's file A is 1.000001 long).
+    let mut v = base.vectors();
+    v.a = v.a.normalize();
+    v.o = v.a;
+    v.r = Vector3::new(0.05, 0.0, 0.0);
+    let base = CameraModel::new(CameraKind::Cahv, v, None).expect("valid");
+    let cahvor = CameraModel::new(CameraKind::Cahvor, v, None).expect("valid");
+    let ip = base.internal();
+    let centre = Vector2::new(ip.hc_px, ip.vc_px);
+    for p in [
+        Vector3::new(2.0, -0.8, -0.6),
+        Vector3::new(3.0, -0.2, -1.9),
+        Vector3::new(1.5, -1.0, -0.9),
+    ] {
+        let undistorted = base.project_point(&p).expect("visible");
+        let distorted = cahvor.project_point(&p).expect("visible");
+        let expected = centre + (undistorted - centre) * 1.05;
+        assert!(
+            (distorted - expected).norm() < 1e-9,
+            "{distorted} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn cahvore_fisheye_without_distortion_is_equidistant() {
+    // Type 2 (L = 0) with R = 0, E = 0, O = A: χ = θ, so the pixel's distance from the
+    // image centre is hs·θ for square pixels (θ measured from the axis).
+    let a = Vector3::new(0.0, 0.0, 1.0);
+    let f = 300.0;
+    let v = CameraVectors {
+        c: Vector3::zeros(),
+        a,
+        h: Vector3::new(f, 0.0, 0.0) + a * 512.0,
+        v: Vector3::new(0.0, f, 0.0) + a * 512.0,
+        o: a,
+        r: Vector3::zeros(),
+        e: Vector3::zeros(),
+    };
+    let cam = CameraModel::new(
+        CameraKind::Cahvore {
+            model_type: CahvoreType::Fisheye,
+            linearity: 0.0,
+        },
+        v,
+        Some([1024, 1024]),
+    )
+    .expect("valid");
+    for theta in [0.1f64, 0.5, 1.0, 1.4] {
+        let p = Vector3::new(theta.sin() * 0.6, theta.sin() * 0.8, theta.cos());
+        let px = cam.project_point(&p).expect("visible");
+        let r = (px - Vector2::new(512.0, 512.0)).norm();
+        assert!(
+            (r - f * theta).abs() < 1e-9,
+            "θ {theta}: radius {r}, expected {}",
+            f * theta
+        );
+    }
+}
+
+fn central_difference_jacobian(cam: &CameraModel, p: &Vector3<f64>) -> nalgebra::Matrix2x3<f64> {
+    let h = 1e-6;
+    let mut j = nalgebra::Matrix2x3::zeros();
+    for k in 0..3 {
+        let mut dp = Vector3::zeros();
+        dp[k] = h;
+        let plus = cam.project_point(&(p + dp)).expect("visible");
+        let minus = cam.project_point(&(p - dp)).expect("visible");
+        j.set_column(k, &((plus - minus) / (2.0 * h)));
+    }
+    j
+}
+
+#[test]
+fn analytic_projection_jacobians_match_central_differences() {
+    let fisheye = with_kind(
+        &hazcam_left(),
+        CameraKind::Cahvore {
+            model_type: CahvoreType::Fisheye,
+            linearity: 0.0,
+        },
+        [0.0, -0.01, -0.007],
+        [0.0014, 0.0015, 0.0005],
+    );
+    let negative_l = with_kind(
+        &hazcam_left(),
+        CameraKind::Cahvore {
+            model_type: CahvoreType::General,
+            linearity: -0.2,
+        },
+        [0.0, -0.01, -0.007],
+        [0.0014, 0.0015, 0.0005],
+    );
+    for cam in [
+        hazcam_left(),
+        navcam_left(),
+        navcam_cahv(),
+        fisheye,
+        negative_l,
+    ] {
+        let v = cam.vectors();
+        let ip = cam.internal();
+        for (x, y, z) in [
+            (0.0, 0.0, 0.7),
+            (0.3, -0.2, 0.9),
+            (-0.5, 0.4, 1.5),
+            (0.8, 0.7, 0.6),
+        ] {
+            let p = v.c + v.a * z + ip.h_prime * x * z + ip.v_prime * y * z;
+            let analytic = cam.project(&p).expect("visible").jacobian_px_per_m;
+            let numeric = central_difference_jacobian(&cam, &p);
+            let scale = numeric.abs().max();
+            let err = (analytic - numeric).abs().max();
+            assert!(
+                err <= 1e-6 * scale,
+                "{:?} at {p}: analytic {analytic} numeric {numeric}",
+                cam.kind()
+            );
+        }
+    }
+}
+
+#[test]
+fn range_is_the_distance_along_a() {
+    let cam = hazcam_left();
+    let v = cam.vectors();
+    let p = v.c + v.a * 0.8 + cam.internal().h_prime * 0.1;
+    let proj = cam.project(&p).expect("visible");
+    assert!((proj.range_m - (p - v.c).dot(&v.a)).abs() < 1e-15);
+}
+
+#[test]
+fn cahvore_ray_origins_move_with_the_pixel() {
+    let cam = hazcam_left();
+    let centre = cam.unproject(&Vector2::new(512.0, 512.0)).expect("ray");
+    let corner = cam.unproject(&Vector2::new(10.0, 10.0)).expect("ray");
+    let shift = (corner.origin_m - centre.origin_m).norm();
+    // E is of order 1e-3 m: a far-off-axis pixel's entrance pupil moves by a fraction of a
+    // millimetre, and along O.
+    assert!(shift > 1e-5 && shift < 5e-3, "shift {shift} m");
+    let along_o = (corner.origin_m - cam.center_m())
+        .normalize()
+        .dot(&cam.vectors().o);
+    assert!(along_o.abs() > 0.999_999);
+}
+
+#[test]
+fn contains_uses_the_pixel_centre_convention() {
+    let cam = hazcam_left();
+    assert!(cam.contains(&Vector2::new(-0.5, -0.5)));
+    assert!(cam.contains(&Vector2::new(1023.5, 1023.5)));
+    assert!(!cam.contains(&Vector2::new(-0.6, 10.0)));
+    assert!(!cam.contains(&Vector2::new(10.0, 1023.6)));
+    assert_eq!(
+        cam.border_distance_px(&Vector2::new(10.0, 500.0)),
+        Some(10.5)
+    );
+}
