@@ -267,3 +267,32 @@ fn contains_uses_the_pixel_centre_convention() {
         Some(10.5)
     );
 }
+
+#[test]
+fn hazcam_refuses_points_where_its_distortion_folds_back() {
+    // domain.md hazcam: R = (3e-6, −0.012015, −0.007525), L = 0.37. The radial map
+    // (1+r0)χ + r1χ³ + r2χ⁵ turns over at χ² = (−3r1 − √(9r1² − 20r2(1+r0)))/(10r2), i.e.
+    // at θ = atan(Lχ)/L ≈ 1.82 rad. Points just inside project; points beyond are refused.
+    let cam = hazcam_left();
+    let (r0, r1, r2): (f64, f64, f64) = (3e-6, -0.012015, -0.007525);
+    let chi2 = (-3.0 * r1 - (9.0 * r1 * r1 - 20.0 * r2 * (1.0 + r0)).sqrt()) / (10.0 * r2);
+    let theta_max = (0.37 * chi2.sqrt()).atan() / 0.37;
+    let v = cam.vectors();
+    let side = v.o.cross(&Vector3::new(0.0, 0.0, 1.0)).normalize();
+    let at = |theta: f64| v.c + (v.o * theta.cos() + side * theta.sin()) * 0.5;
+    assert!(cam.project_point(&at(theta_max - 0.05)).is_ok());
+    assert!(matches!(
+        cam.project_point(&at(theta_max + 0.05)),
+        Err(CameraError::ThetaOutOfBounds { .. })
+    ));
+    // Every pixel of the image is inside the valid field.
+    for px in [
+        Vector2::new(0.0, 0.0),
+        Vector2::new(1023.0, 0.0),
+        Vector2::new(0.0, 1023.0),
+        Vector2::new(1023.0, 1023.0),
+    ] {
+        let ray = cam.unproject(&px).expect("corner ray");
+        assert!(ray.direction.dot(&v.o).acos() < theta_max);
+    }
+}

@@ -93,8 +93,9 @@ pub enum CameraError {
         /// The signed distance of the point along the axis, metres.
         range_m: f64,
     },
-    /// The ray angle is beyond what the CAHVORE linearity can represent.
-    #[error("ray angle {theta_rad} rad is out of bounds for linearity {linearity}")]
+    /// The ray angle is beyond what the model can represent: past `π/(2|L|)` for CAHVORE,
+    /// or past the turning point of the radial distortion polynomial.
+    #[error("ray angle {theta_rad} rad is outside the model's valid field (linearity {linearity})")]
     ThetaOutOfBounds {
         /// The incidence angle reached, radians.
         theta_rad: f64,
@@ -472,8 +473,31 @@ impl CameraModel {
         }
         let lambda = p - self.o * zeta;
         let tau = lambda.norm_squared() / (zeta * zeta);
+        self.check_radial_monotonic(tau, tau.sqrt().atan(), 1.0)?;
         let mu = self.r[0] + self.r[1] * tau + self.r[2] * tau * tau;
         Ok(p + lambda * mu)
+    }
+
+    /// The radial distortion maps the undistorted radius `χ` (tan of the angle for CAHVOR)
+    /// to `(1 + r0)χ + r1χ³ + r2χ⁵`. Past the first turning point of that polynomial the
+    /// model folds back and would put a point far off axis (even behind the rover, for the
+    /// MER hazcams) inside the image. Calibrations are valid only on the increasing part,
+    /// which is also where the inverse is unique, so points beyond it are refused.
+    fn check_radial_monotonic(
+        &self,
+        chi2: f64,
+        theta_rad: f64,
+        linearity: f64,
+    ) -> Result<(), CameraError> {
+        let slope = (1.0 + self.r[0]) + 3.0 * self.r[1] * chi2 + 5.0 * self.r[2] * chi2 * chi2;
+        if slope > 0.0 {
+            Ok(())
+        } else {
+            Err(CameraError::ThetaOutOfBounds {
+                theta_rad,
+                linearity,
+            })
+        }
     }
 
     fn cahvor_distort_with_jacobian(
@@ -487,6 +511,7 @@ impl CameraModel {
         }
         let lambda = p - o * zeta;
         let tau = lambda.norm_squared() / (zeta * zeta);
+        self.check_radial_monotonic(tau, tau.sqrt().atan(), 1.0)?;
         let mu = self.r[0] + self.r[1] * tau + self.r[2] * tau * tau;
         // λ ⊥ O, so d(λ·λ)/dp = 2λᵀ.
         let dtau = lambda.transpose() * (2.0 / (zeta * zeta)) - o.transpose() * (2.0 * tau / zeta);
@@ -602,6 +627,7 @@ impl CameraModel {
             (theta, 1.0)
         };
         let chi2 = chi * chi;
+        self.check_radial_monotonic(chi2, theta, linearity)?;
         let mu = self.r[0] + self.r[1] * chi2 + self.r[2] * chi2 * chi2;
         let dmu_dchi = 2.0 * self.r[1] * chi + 4.0 * self.r[2] * chi2 * chi;
         let pp = o * (l / chi) + lambda * (1.0 + mu);

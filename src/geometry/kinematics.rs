@@ -707,7 +707,7 @@ fn idd_candidates(
     tool: &ToolFrame,
     target_base: &Vector3<f64>,
     u_base: &Vector3<f64>,
-) -> Vec<[f64; 5]> {
+) -> Vec<Candidate> {
     let j = &arm.joints;
     let (a1, d1) = (j[0].a_m, j[0].d_m);
     let (a2, a3) = (j[1].a_m, j[2].a_m);
@@ -732,11 +732,13 @@ fn idd_candidates(
 
     let rho = o5.x.hypot(o5.y);
     let phi = o5.y.atan2(o5.x);
-    let k = if rho > 0.0 {
-        (d_off / (s_alpha1 * rho)).clamp(-1.0, 1.0)
+    let k_raw = if rho > 0.0 {
+        d_off / (s_alpha1 * rho)
     } else {
         0.0
     };
+    let k = k_raw.clamp(-1.0, 1.0);
+    let shoulder_exact = k_raw.abs() <= 1.0;
     let asin_k = k.asin();
     let mut out = Vec::with_capacity(8);
     for theta1 in [phi - asin_k, phi - PI + asin_k] {
@@ -767,7 +769,9 @@ fn idd_candidates(
             let o3 = o4 - n * d4;
             let wv = o3 - origin1;
             let (wx, wy) = (wv.dot(&x1), wv.dot(&y1));
-            let c3 = ((wx * wx + wy * wy - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)).clamp(-1.0, 1.0);
+            let c3_raw = (wx * wx + wy * wy - a2 * a2 - a3 * a3) / (2.0 * a2 * a3);
+            let c3 = c3_raw.clamp(-1.0, 1.0);
+            let exact = shoulder_exact && c3_raw.abs() <= 1.0;
             for sign_e in [1.0, -1.0] {
                 let theta3 = sign_e * c3.acos();
                 let theta2 = wy.atan2(wx) - (a3 * theta3.sin()).atan2(a2 + a3 * theta3.cos());
@@ -785,11 +789,20 @@ fn idd_candidates(
                 for i in 0..5 {
                     q[i] = wrap_angle(thetas[i] - j[i].theta_offset_rad);
                 }
-                out.push(q);
+                out.push(Candidate { q, exact });
             }
         }
     }
     out
+}
+
+/// A closed-form candidate: `exact` when no clamping was needed, so that for an arm of
+/// the IDD family it already solves the target; a clamped one is the nearest approach of a
+/// branch that cannot reach it.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    q: [f64; 5],
+    exact: bool,
 }
 
 /// Deterministic spread of starting points for arms outside the IDD family.
@@ -974,14 +987,22 @@ impl ArmModel {
                 *best = Some(attempt);
             }
         };
-        for s in starts.drain(..) {
-            let a = problem.polish(s);
-            consider(a, &mut found, &mut best);
+        // Exact candidates first; the clamped ones only when nothing exact converged
+        // (they then give the best residual of an unreachable target), and the
+        // multi-start search only for arms outside the family or a near miss.
+        for c in starts.iter().filter(|c| c.exact || !idd) {
+            consider(problem.polish(c.q), &mut found, &mut best);
         }
-        if !idd || found.is_empty() && best.as_ref().is_some_and(|b| b.position_residual_m < 1e-3) {
+        if idd && found.is_empty() {
+            for c in starts.drain(..).filter(|c| !c.exact) {
+                consider(problem.polish(c.q), &mut found, &mut best);
+            }
+        }
+        let near_miss =
+            found.is_empty() && best.as_ref().is_some_and(|b| b.position_residual_m < 1e-3);
+        if !idd || near_miss {
             for s in multistart_seeds(self, 48) {
-                let a = problem.polish(s);
-                consider(a, &mut found, &mut best);
+                consider(problem.polish(s), &mut found, &mut best);
             }
         }
         let mut rejected = Vec::new();

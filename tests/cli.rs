@@ -1,0 +1,534 @@
+//! Integration tests of the built `epec` binary: outputs, exit codes and JSON problems.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+use serde_json::Value;
+
+const BIN: &str = env!("CARGO_BIN_EXE_epec");
+const HAZ_L: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/models/mer-b/front_hazcam_left.cahvore"
+);
+const HAZ_R: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/models/mer-b/front_hazcam_right.cahvore"
+);
+const NAV_L: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/models/mer-b/navcam_left.cahvor"
+);
+
+fn run(args: &[&str], stdin: Option<&str>) -> Output {
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn epec");
+    if let Some(text) = stdin {
+        child
+            .stdin
+            .take()
+            .expect("stdin")
+            .write_all(text.as_bytes())
+            .expect("write stdin");
+    }
+    drop(child.stdin.take());
+    child.wait_with_output().expect("wait")
+}
+
+fn ok_json(args: &[&str], stdin: Option<&str>) -> Value {
+    let out = run(args, stdin);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
+}
+
+/// Run, expect `code`, and return the JSON problem printed on stderr.
+fn problem(args: &[&str], stdin: Option<&str>, code: i32) -> Value {
+    let out = run(args, stdin);
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "stdout {} stderr {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.stdout.is_empty(), "nothing on stdout on failure");
+    let p: Value = serde_json::from_slice(&out.stderr).expect("stderr is a JSON problem");
+    for key in ["type", "title", "detail"] {
+        assert!(p[key].is_string(), "problem lacks {key}: {p}");
+    }
+    p
+}
+
+fn arr(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+#[test]
+fn camera_project_then_unproject_round_trips_through_the_binary() {
+    let p = ok_json(
+        &[
+            "camera",
+            "project",
+            "--model",
+            HAZ_L,
+            "--point",
+            "1.2,-0.1,0.5",
+        ],
+        None,
+    );
+    let px = arr(&p["pixel"]);
+    assert!(p["range_m"].as_f64().expect("range") > 0.0);
+    let j = p["jacobian_px_per_m"].as_array().expect("jacobian");
+    assert_eq!(j.len(), 2);
+    assert_eq!(arr(&j[0]).len(), 3);
+    let pixel = format!("{},{}", px[0], px[1]);
+    let r = ok_json(
+        &["camera", "unproject", "--model", HAZ_L, "--pixel", &pixel],
+        None,
+    );
+    let (o, d) = (arr(&r["origin_m"]), arr(&r["direction"]));
+    // The point lies on the printed ray.
+    let v: Vec<f64> = [1.2 - o[0], -0.1 - o[1], 0.5 - o[2]].to_vec();
+    let t: f64 = v.iter().zip(&d).map(|(a, b)| a * b).sum();
+    let off: f64 = v
+        .iter()
+        .zip(&d)
+        .map(|(a, b)| (a - t * b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(off < 1e-9, "point is {off} m off the ray");
+}
+
+#[test]
+fn negative_numbers_after_flags_parse() {
+    // (−1, 0.5, 0.2) is behind the navcam: parsing succeeds and the computation refuses.
+    let p = problem(
+        &[
+            "camera",
+            "project",
+            "--model",
+            NAV_L,
+            "--point",
+            "-1,0.5,0.2",
+        ],
+        None,
+        3,
+    );
+    assert_eq!(p["type"], "urn:epec:problem:behind-camera");
+    let r = ok_json(
+        &[
+            "camera",
+            "unproject",
+            "--model",
+            NAV_L,
+            "--pixel",
+            "-0.4,-0.25",
+        ],
+        None,
+    );
+    assert_eq!(r["in_image"], true);
+    let fk = ok_json(
+        &[
+            "arm",
+            "fk",
+            "--rover",
+            "mer-b",
+            "--tool",
+            "mi",
+            "--joints",
+            "-0.5,-1,-2,-0.1,-3",
+        ],
+        None,
+    );
+    assert!(fk["position_m"].is_array());
+}
+
+#[test]
+fn camera_info_prints_kind_dimensions_and_internal_parameters() {
+    let p = ok_json(&["camera", "info", "--model", HAZ_L], None);
+    assert_eq!(p["kind"], "cahvore");
+    assert_eq!(p["cahvore_type"], 3);
+    assert_eq!(p["linearity"], 0.37);
+    assert_eq!(arr(&p["dimensions_px"]), vec![1024.0, 1024.0]);
+    // hs = |A×H| computed by hand from the file's A and H.
+    let (a, h): ([f64; 3], [f64; 3]) =
+        ([0.703447, -0.005161, 0.710729], [351.362, 452.204, 353.494]);
+    let c = [
+        a[1] * h[2] - a[2] * h[1],
+        a[2] * h[0] - a[0] * h[2],
+        a[0] * h[1] - a[1] * h[0],
+    ];
+    let hs = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    assert!((p["hs_px"].as_f64().expect("hs") - hs).abs() < 1e-9);
+}
+
+#[test]
+fn behind_the_camera_exits_3_and_bad_input_exits_2() {
+    let p = problem(
+        &["camera", "project", "--model", NAV_L, "--point", "-1,0,0"],
+        None,
+        3,
+    );
+    assert_eq!(p["type"], "urn:epec:problem:behind-camera");
+    assert!(p["range_m"].as_f64().expect("range") < 0.0);
+    // Behind the rover, 130° off the fisheye hazcam's axis: outside its valid field.
+    let p = problem(
+        &["camera", "project", "--model", HAZ_L, "--point", "-1,0,0"],
+        None,
+        3,
+    );
+    assert_eq!(p["type"], "urn:epec:problem:angle-out-of-bounds");
+    problem(
+        &["camera", "project", "--model", HAZ_L, "--point", "1,2"],
+        None,
+        2,
+    );
+    problem(
+        &["camera", "project", "--model", HAZ_L, "--point", "1,nan,2"],
+        None,
+        2,
+    );
+    problem(
+        &[
+            "camera",
+            "project",
+            "--model",
+            "/nonexistent/file",
+            "--point",
+            "1,2,3",
+        ],
+        None,
+        2,
+    );
+    problem(&["camera", "frobnicate"], None, 2);
+}
+
+#[test]
+fn a_malformed_model_file_names_its_line() {
+    let dir = tempdir();
+    let path = dir.join("bad.cahvor");
+    std::fs::write(&path, "Model = CAHVOR\nC = 1 2 3\nA = 1 0 x\n").expect("write");
+    let p = problem(
+        &["camera", "info", "--model", path.to_str().expect("utf-8")],
+        None,
+        2,
+    );
+    assert_eq!(p["line"], 3);
+    assert!(p["detail"].as_str().expect("detail").contains("line 3"));
+}
+
+fn tempdir() -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "epec-cli-{}-{:?}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    dir
+}
+
+#[test]
+fn stereo_triangulate_recovers_a_projected_point() {
+    let truth = [1.1, 0.05, 0.45];
+    let point = format!("{},{},{}", truth[0], truth[1], truth[2]);
+    let l = arr(&ok_json(
+        &["camera", "project", "--model", HAZ_L, "--point", &point],
+        None,
+    )["pixel"]);
+    let r = arr(&ok_json(
+        &["camera", "project", "--model", HAZ_R, "--point", &point],
+        None,
+    )["pixel"]);
+    let t = ok_json(
+        &[
+            "stereo",
+            "triangulate",
+            "--left",
+            HAZ_L,
+            "--right",
+            HAZ_R,
+            "--left-pixel",
+            &format!("{},{}", l[0], l[1]),
+            "--right-pixel",
+            &format!("{},{}", r[0], r[1]),
+            "--sigma-px",
+            "0.5",
+        ],
+        None,
+    );
+    let p = arr(&t["point_m"]);
+    let err: f64 = p
+        .iter()
+        .zip(truth)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(err < 1e-9, "error {err}");
+    assert!(t["ray_gap_m"].as_f64().expect("gap") < 1e-9);
+    assert!(t["convergence_angle_rad"].as_f64().expect("angle") > 0.05);
+    let cov = t["covariance_m2"].as_array().expect("cov");
+    assert_eq!(cov.len(), 3);
+    let diag: Vec<f64> = (0..3).map(|i| arr(&cov[i])[i]).collect();
+    assert!(diag.iter().all(|d| *d > 0.0));
+}
+
+#[test]
+fn stereo_rejects_parallel_rays_with_exit_3() {
+    let p = problem(
+        &[
+            "stereo",
+            "triangulate",
+            "--left",
+            HAZ_L,
+            "--right",
+            HAZ_L,
+            "--left-pixel",
+            "500,500",
+            "--right-pixel",
+            "500,500",
+        ],
+        None,
+        3,
+    );
+    assert_eq!(p["type"], "urn:epec:problem:parallel-rays");
+}
+
+#[test]
+fn pose_average_reads_stdin_and_averages_antipodal_rotations_to_a_half_turn() {
+    let a = 170f64.to_radians();
+    let (c, s) = (a.cos(), a.sin());
+    let input = format!(
+        r#"{{"poses":[{{"rotation":[[{c},{m},0],[{s},{c},0],[0,0,1]],"translation_m":[0,0,1]}},{{"rotation":[[{c},{s},0],[{m},{c},0],[0,0,1]],"translation_m":[0,0,3]}}]}}"#,
+        m = -s
+    );
+    let out = ok_json(&["pose", "average"], Some(&input));
+    let r = out["pose"]["rotation"].as_array().expect("rotation");
+    assert!(
+        (arr(&r[0])[0] + 1.0).abs() < 1e-9,
+        "r00 = {}",
+        arr(&r[0])[0]
+    );
+    assert!((arr(&r[1])[1] + 1.0).abs() < 1e-9);
+    assert!(out["iterations"].as_u64().expect("iterations") >= 1);
+}
+
+#[test]
+fn pose_average_rejects_matrices_that_are_not_rotations() {
+    let input = r#"{"poses":[{"rotation":[[1,0.01,0],[0,1,0],[0,0,1]],"translation_m":[0,0,0]}]}"#;
+    let p = problem(&["pose", "average"], Some(input), 2);
+    assert!(p["detail"].as_str().expect("detail").contains("rotation"));
+    let reflection =
+        r#"{"poses":[{"rotation":[[1,0,0],[0,1,0],[0,0,-1]],"translation_m":[0,0,0]}]}"#;
+    problem(&["pose", "average"], Some(reflection), 2);
+    problem(&["pose", "average"], Some(r#"{"poses":[]}"#), 2);
+    problem(&["pose", "average"], Some("not json"), 2);
+}
+
+#[test]
+fn pose_fit_recovers_a_translation_of_coplanar_corners() {
+    let input = r#"{"model_points_m":[[0,0,0],[0.05,0,0],[0.05,0.05,0],[0,0.05,0]],
+                    "observed_points_m":[[1,2,3],[1.05,2,3],[1.05,2.05,3],[1,2.05,3]]}"#;
+    let out = ok_json(&["pose", "fit"], Some(input));
+    let t = arr(&out["pose"]["translation_m"]);
+    assert!((t[0] - 1.0).abs() < 1e-12 && (t[1] - 2.0).abs() < 1e-12 && (t[2] - 3.0).abs() < 1e-12);
+    assert!(out["rms_residual_m"].as_f64().expect("rms") < 1e-12);
+    assert_eq!(arr(&out["residuals_m"]).len(), 4);
+    problem(
+        &["pose", "fit"],
+        Some(r#"{"model_points_m":[[0,0,0]],"observed_points_m":[[0,0,0]]}"#),
+        2,
+    );
+}
+
+#[test]
+fn arm_fk_at_zero_matches_the_hand_computed_turret_position() {
+    let out = ok_json(
+        &[
+            "arm",
+            "fk",
+            "--rover",
+            "mer-b",
+            "--tool",
+            "turret",
+            "--joints",
+            "0,0,0,0,0",
+        ],
+        None,
+    );
+    let p = arr(&out["position_m"]);
+    // (a1 + a2 + a3, −d4, d1 + d5) + base, from domain.md §4.
+    let expected = [
+        0.746344 + 0.562450,
+        0.098924 - 0.159900,
+        -0.028637 - 0.186540,
+    ];
+    for k in 0..3 {
+        assert!((p[k] - expected[k]).abs() < 1e-12, "{p:?}");
+    }
+    assert!(out["azimuth_rad"].is_number() && out["elevation_rad"].is_number());
+    problem(
+        &[
+            "arm",
+            "fk",
+            "--rover",
+            "mer-b",
+            "--tool",
+            "nope",
+            "--joints",
+            "0,0,0,0,0",
+        ],
+        None,
+        2,
+    );
+    problem(
+        &[
+            "arm",
+            "fk",
+            "--rover",
+            "mer-z",
+            "--tool",
+            "mi",
+            "--joints",
+            "0,0,0,0,0",
+        ],
+        None,
+        2,
+    );
+    problem(
+        &[
+            "arm", "fk", "--rover", "mer-b", "--tool", "mi", "--joints", "0,0,0,0",
+        ],
+        None,
+        2,
+    );
+}
+
+#[test]
+fn arm_ik_round_trips_fk_and_lists_all_solutions() {
+    let fk = ok_json(
+        &[
+            "arm",
+            "fk",
+            "--rover",
+            "mer-a",
+            "--tool",
+            "apxs",
+            "--joints",
+            "0.3,-0.2,1.1,-0.4,0.7",
+        ],
+        None,
+    );
+    let p = arr(&fk["position_m"]);
+    let target = format!(
+        "{},{},{},{},{}",
+        p[0], p[1], p[2], fk["azimuth_rad"], fk["elevation_rad"]
+    );
+    let ik = ok_json(
+        &[
+            "arm",
+            "ik",
+            "--rover",
+            "mer-a",
+            "--tool",
+            "apxs",
+            "--target",
+            &target,
+            "--seed",
+            "0.3,-0.2,1.1,-0.4,0.7",
+        ],
+        None,
+    );
+    let q = arr(&ik["joints_rad"]);
+    for (a, b) in q.iter().zip([0.3, -0.2, 1.1, -0.4, 0.7]) {
+        assert!((a - b).abs() < 1e-8, "{q:?}");
+    }
+    assert!(ik["position_residual_m"].as_f64().expect("res") <= 1e-9);
+    assert!(ik["pointing_residual_rad"].as_f64().expect("res") <= 1e-9);
+    let all = ok_json(
+        &[
+            "arm", "ik", "--rover", "mer-a", "--tool", "apxs", "--target", &target, "--all",
+        ],
+        None,
+    );
+    assert!(all["solutions"].as_array().expect("solutions").len() >= 2);
+}
+
+#[test]
+fn arm_ik_unreachable_exits_3_with_its_residual() {
+    let p = problem(
+        &[
+            "arm",
+            "ik",
+            "--rover",
+            "mer-b",
+            "--tool",
+            "mi",
+            "--target",
+            "3,0,0,0,1",
+        ],
+        None,
+        3,
+    );
+    assert_eq!(p["type"], "urn:epec:problem:ik-unreachable");
+    assert!(p["position_residual_m"].as_f64().expect("residual") > 1.0);
+}
+
+#[test]
+fn arm_ik_batch_writes_one_line_per_input_in_order() {
+    let fk = ok_json(
+        &[
+            "arm",
+            "fk",
+            "--rover",
+            "mer-b",
+            "--tool",
+            "mi",
+            "--joints",
+            "0.1,0.4,1.0,0.2,0.0",
+        ],
+        None,
+    );
+    let p = arr(&fk["position_m"]);
+    let good = format!(
+        r#"{{"target":[{},{},{},{},{}]}}"#,
+        p[0], p[1], p[2], fk["azimuth_rad"], fk["elevation_rad"]
+    );
+    let input =
+        format!("{good}\n{{\"target\":[3,0,0,0,1]}}\n\n{{\"target\":[1,2]}}\nnot json\n{good}\n");
+    let mut args = vec!["arm", "ik", "--rover", "mer-b", "--tool", "mi", "--batch"];
+    let out = run(&args, Some(&input));
+    assert_eq!(out.status.code(), Some(0));
+    let lines: Vec<Value> = String::from_utf8(out.stdout)
+        .expect("utf-8")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each line is JSON"))
+        .collect();
+    assert_eq!(lines.len(), 5, "blank lines are not inputs");
+    assert!(lines[0]["joints_rad"].is_array());
+    assert_eq!(lines[1]["error"]["type"], "urn:epec:problem:ik-unreachable");
+    assert_eq!(lines[2]["error"]["type"], "urn:epec:problem:invalid-input");
+    assert_eq!(lines[3]["error"]["type"], "urn:epec:problem:invalid-input");
+    assert_eq!(lines[4], lines[0]);
+    args.push("--all");
+    problem(&args, Some(""), 2);
+}
+
+#[test]
+fn help_exits_0() {
+    let out = run(&["--help"], None);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("camera"));
+}
