@@ -4,6 +4,9 @@
 //! `geometry`; `geometry` knows nothing of I/O formats beyond camera-model text.
 
 pub mod cli;
+pub mod epec;
 pub mod geometry;
 pub mod models;
 pub mod problem;
+pub mod report;
+pub mod sim;

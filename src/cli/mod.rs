@@ -8,6 +8,7 @@
 mod arm;
 mod camera;
 mod pose;
+mod simulate;
 mod stereo;
 
 use std::io::Write;
@@ -21,6 +22,7 @@ use crate::problem::{Category, Problem};
 pub use arm::ArmCommand;
 pub use camera::CameraCommand;
 pub use pose::PoseCommand;
+pub use simulate::SimulateArgs;
 pub use stereo::StereoCommand;
 
 /// EPEC ground tools for planetary rover arms.
@@ -47,6 +49,8 @@ pub enum Command {
     /// Arm tools: fk, ik.
     #[command(subcommand)]
     Arm(ArmCommand),
+    /// The EPEC paper's simulation: Table 2 and the locality study.
+    Simulate(SimulateArgs),
 }
 
 /// A command's outcome: a JSON document, or output already written (batch modes).
@@ -80,6 +84,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Stereo(c) => stereo::run(c),
         Command::Pose(c) => pose::run(c),
         Command::Arm(c) => arm::run(c),
+        Command::Simulate(a) => simulate::run_simulate(a),
     };
     match result {
         Ok(Output::Json(v)) => {

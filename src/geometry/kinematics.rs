@@ -625,9 +625,21 @@ impl Problem<'_> {
                 // Accept a step that lowers the cost, or that lands on the target when
                 // the direction term is at the mirror solution (z = −u also zeroes it).
                 if ct < cost || (ct <= cost && self.solved(&et)) {
+                    // A step that barely lowers a non-zero cost means a minimum with a
+                    // residual: the target is out of reach and further steps only polish
+                    // the report.
+                    let stalled = cost - ct <= 1e-10 * cost && !self.solved(&et);
                     q = trial;
                     e = et;
                     cost = ct;
+                    if stalled {
+                        return Attempt {
+                            q,
+                            position_residual_m: e.position_residual_m,
+                            pointing_residual_rad: e.pointing_residual_rad,
+                            converged: false,
+                        };
+                    }
                     lambda = (lambda * 0.1).max(1e-15);
                     improved = true;
                     break;
@@ -965,7 +977,7 @@ impl ArmModel {
         let base_inv = self.rover_from_base.inverse();
         let target_base = base_inv * nalgebra::Point3::from(problem.target);
         let u_base = base_inv.rotation * problem.u;
-        let mut starts = idd_candidates(self, tool, &target_base.coords, &u_base);
+        let starts = idd_candidates(self, tool, &target_base.coords, &u_base);
         let mut found: Vec<[f64; 5]> = Vec::new();
         let mut best: Option<Attempt> = None;
         let consider = |attempt: Attempt, found: &mut Vec<[f64; 5]>, best: &mut Option<Attempt>| {
@@ -994,8 +1006,20 @@ impl ArmModel {
             consider(problem.polish(c.q), &mut found, &mut best);
         }
         if idd && found.is_empty() {
-            for c in starts.drain(..).filter(|c| !c.exact) {
-                consider(problem.polish(c.q), &mut found, &mut best);
+            // Out of reach for every branch: the best residual comes from the clamped
+            // candidates nearest the target, and two of them are enough to find it.
+            let score = |q: &[f64; 5]| {
+                let e = problem.evaluate(q);
+                e.position_residual_m + POINTING_WEIGHT_M_PER_RAD * e.pointing_residual_rad
+            };
+            let mut clamped: Vec<(f64, [f64; 5])> = starts
+                .iter()
+                .filter(|c| !c.exact)
+                .map(|c| (score(&c.q), c.q))
+                .collect();
+            clamped.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (_, q) in clamped.into_iter().take(2) {
+                consider(problem.polish(q), &mut found, &mut best);
             }
         }
         let near_miss =
@@ -1058,6 +1082,28 @@ impl ArmModel {
         }
     }
 
+    /// For an IDD-family arm each configuration branch (shoulder × elbow × wrist) holds
+    /// exactly one solution — the branches are the 2 × 2 × 2 choices of [`idd_candidates`].
+    /// So a Newton polish from the seed that converges, stays within the limits and lands
+    /// in the seed's own (well-defined) branch has found the unique answer, and the full
+    /// enumeration can be skipped. Anything else falls through to it.
+    fn seeded_fast_path(&self, problem: &Problem<'_>, seed: &[f64; 5]) -> Option<IkSolution> {
+        if !is_idd_family(self, problem.tool) {
+            return None;
+        }
+        let seed_branch = self.branch_of(problem.tool, seed);
+        if seed_branch.shoulder == 0 || seed_branch.elbow == 0 || seed_branch.wrist == 0 {
+            return None;
+        }
+        let attempt = problem.polish(*seed);
+        if !attempt.converged {
+            return None;
+        }
+        let q = fit_turns(self, &attempt.q, seed)?;
+        (self.branch_of(problem.tool, &q) == seed_branch)
+            .then(|| self.to_solution(problem, q, Some(seed)))
+    }
+
     /// Every distinct IK solution within the joint limits, sorted by distance from the
     /// zero joint vector.
     ///
@@ -1111,6 +1157,11 @@ impl ArmModel {
             }
         };
         let reference = seed.unwrap_or([0.0; 5]);
+        if let Some(s) = &seed {
+            if let Some(sol) = self.seeded_fast_path(&problem, s) {
+                return Ok(sol);
+            }
+        }
         let (within, best, rejected) = self.solve_all(&problem, &reference);
         if within.is_empty() {
             return Err(Self::no_solution(best, rejected));

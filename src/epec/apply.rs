@@ -1,0 +1,302 @@
+//! Choosing the correction for a new target from stored vectors (domain.md §2: "stored
+//! keyed by workspace location and reused feed-forward").
+//!
+//! Policies: `nearest` (the default) takes the nearest accepted vector within
+//! `max_distance_m`, ties going to the latest sol; `idw` blends the k nearest within range
+//! by inverse distance; `none` applies nothing. The corrected target is `t + c`; pointing
+//! is kept as designated.
+
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// Default reuse radius, metres (EPEC paper §5: at ≤ 10 cm arm- and camera-error growth
+/// nearly agree).
+pub const DEFAULT_MAX_DISTANCE_M: f64 = 0.10;
+
+/// Default k for `idw`.
+pub const DEFAULT_IDW_K: usize = 4;
+
+/// A stored correction vector as the engine sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StoredCorrection {
+    /// Its id in the store.
+    pub id: i64,
+    /// The sol of its observation.
+    pub sol: i64,
+    /// Its anchor, `p_vis`, metres.
+    pub location_m: Vector3<f64>,
+    /// The vector, metres.
+    pub correction_m: Vector3<f64>,
+    /// False for rejected vectors, which are never applied.
+    pub accepted: bool,
+}
+
+/// How to pick a correction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Policy {
+    /// Nearest accepted vector within the radius.
+    Nearest {
+        /// Reuse radius, metres.
+        max_distance_m: f64,
+    },
+    /// Inverse-distance weighting of the k nearest within the radius.
+    Idw {
+        /// How many neighbours.
+        k: usize,
+        /// Reuse radius, metres.
+        max_distance_m: f64,
+    },
+    /// No correction.
+    None,
+}
+
+impl Policy {
+    /// The policy's name on the wire.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Policy::Nearest { .. } => "nearest",
+            Policy::Idw { .. } => "idw",
+            Policy::None => "none",
+        }
+    }
+
+    /// Build a policy from its name and parameters.
+    ///
+    /// # Errors
+    /// [`PolicyError`] for an unknown name, a non-finite or negative radius, or `k = 0`.
+    pub fn parse(
+        name: &str,
+        max_distance_m: Option<f64>,
+        k: Option<usize>,
+    ) -> Result<Policy, PolicyError> {
+        let radius = max_distance_m.unwrap_or(DEFAULT_MAX_DISTANCE_M);
+        if !(radius.is_finite() && radius >= 0.0) {
+            return Err(PolicyError::InvalidRadius(radius));
+        }
+        match name {
+            "nearest" => Ok(Policy::Nearest {
+                max_distance_m: radius,
+            }),
+            "idw" => {
+                let k = k.unwrap_or(DEFAULT_IDW_K);
+                if k == 0 {
+                    return Err(PolicyError::InvalidK);
+                }
+                Ok(Policy::Idw {
+                    k,
+                    max_distance_m: radius,
+                })
+            }
+            "none" => Ok(Policy::None),
+            other => Err(PolicyError::UnknownPolicy(other.to_string())),
+        }
+    }
+
+    /// The reuse radius, when the policy has one.
+    pub fn max_distance_m(&self) -> Option<f64> {
+        match self {
+            Policy::Nearest { max_distance_m } | Policy::Idw { max_distance_m, .. } => {
+                Some(*max_distance_m)
+            }
+            Policy::None => None,
+        }
+    }
+}
+
+/// An unusable policy.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PolicyError {
+    /// Not `nearest`, `idw` or `none`.
+    #[error("unknown policy {0:?}; expected nearest, idw or none")]
+    UnknownPolicy(String),
+    /// Bad radius.
+    #[error("max_distance_m must be finite and non-negative, got {0}")]
+    InvalidRadius(f64),
+    /// k = 0.
+    #[error("k must be at least 1")]
+    InvalidK,
+}
+
+/// One vector that contributed to a correction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorrectionSource {
+    /// Its id.
+    pub correction_id: i64,
+    /// Distance from the target to its anchor, metres.
+    pub distance_m: f64,
+    /// Its sol.
+    pub sol: i64,
+    /// Its weight in the blend (1 for `nearest`).
+    pub weight: f64,
+}
+
+/// The correction chosen for a target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AppliedCorrection {
+    /// The vector to add to the target, metres (zero when nothing applies).
+    pub vector_m: Vector3<f64>,
+    /// What it was made from, nearest first (empty when nothing applies).
+    pub sources: Vec<CorrectionSource>,
+    /// Distance to the nearest accepted vector at all (within range or not), metres;
+    /// `None` when there is none.
+    pub nearest_accepted_distance_m: Option<f64>,
+}
+
+/// Pick the correction for `target_m` from `candidates` (any order; rejected ones are
+/// skipped).
+pub fn select_correction(
+    target_m: &Vector3<f64>,
+    candidates: &[StoredCorrection],
+    policy: &Policy,
+) -> AppliedCorrection {
+    let mut ranked: Vec<(f64, &StoredCorrection)> = candidates
+        .iter()
+        .filter(|c| c.accepted)
+        .map(|c| ((c.location_m - target_m).norm(), c))
+        .collect();
+    // Nearest first; among equal distances the latest sol, then the latest id.
+    ranked.sort_by(|(da, a), (db, b)| {
+        da.total_cmp(db)
+            .then(b.sol.cmp(&a.sol))
+            .then(b.id.cmp(&a.id))
+    });
+    let nearest_accepted_distance_m = ranked.first().map(|(d, _)| *d);
+    let none = |nearest| AppliedCorrection {
+        vector_m: Vector3::zeros(),
+        sources: Vec::new(),
+        nearest_accepted_distance_m: nearest,
+    };
+    let (k, radius) = match policy {
+        Policy::None => return none(nearest_accepted_distance_m),
+        Policy::Nearest { max_distance_m } => (1, *max_distance_m),
+        Policy::Idw { k, max_distance_m } => (*k, *max_distance_m),
+    };
+    let in_range: Vec<(f64, &StoredCorrection)> = ranked
+        .into_iter()
+        .take_while(|(d, _)| *d <= radius)
+        .take(k)
+        .collect();
+    if in_range.is_empty() {
+        return none(nearest_accepted_distance_m);
+    }
+    // A vector exactly at the target takes all the weight.
+    let exact = in_range[0].0 <= f64::EPSILON;
+    let raw: Vec<f64> = in_range
+        .iter()
+        .enumerate()
+        .map(|(i, (d, _))| {
+            if exact {
+                f64::from(u8::from(i == 0))
+            } else {
+                1.0 / d
+            }
+        })
+        .collect();
+    let total: f64 = raw.iter().sum();
+    let mut vector_m = Vector3::zeros();
+    let mut sources = Vec::with_capacity(in_range.len());
+    for ((d, c), w) in in_range.iter().zip(&raw) {
+        let weight = w / total;
+        vector_m += c.correction_m * weight;
+        sources.push(CorrectionSource {
+            correction_id: c.id,
+            distance_m: *d,
+            sol: c.sol,
+            weight,
+        });
+    }
+    AppliedCorrection {
+        vector_m,
+        sources,
+        nearest_accepted_distance_m,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(id: i64, sol: i64, at: [f64; 3], v: [f64; 3], accepted: bool) -> StoredCorrection {
+        StoredCorrection {
+            id,
+            sol,
+            location_m: Vector3::from(at),
+            correction_m: Vector3::from(v),
+            accepted,
+        }
+    }
+
+    #[test]
+    fn nearest_takes_the_closest_accepted_vector_and_ties_go_to_the_latest_sol() {
+        let store = [
+            c(1, 698, [0.0, 0.0, 0.0], [0.001, 0.0, 0.0], true),
+            c(2, 701, [0.02, 0.0, 0.0], [0.002, 0.0, 0.0], true),
+            c(3, 699, [-0.02, 0.0, 0.0], [0.003, 0.0, 0.0], true),
+            c(4, 702, [0.001, 0.0, 0.0], [0.009, 0.0, 0.0], false),
+        ];
+        let policy = Policy::Nearest {
+            max_distance_m: 0.1,
+        };
+        let near_1 = select_correction(&Vector3::new(0.004, 0.0, 0.0), &store, &policy);
+        assert_eq!(
+            near_1.sources[0].correction_id, 1,
+            "rejected vector 4 is skipped"
+        );
+        let tie = select_correction(&Vector3::new(0.0, 0.02, 0.0), &store[1..3], &policy);
+        assert_eq!(
+            tie.sources[0].correction_id, 2,
+            "equal distance: sol 701 beats sol 699"
+        );
+        assert_eq!(tie.vector_m, Vector3::new(0.002, 0.0, 0.0));
+    }
+
+    #[test]
+    fn nothing_is_applied_beyond_the_radius_and_the_nearest_distance_is_reported() {
+        let store = [c(1, 698, [0.0, 0.0, 0.0], [0.001, 0.0, 0.0], true)];
+        let a = select_correction(
+            &Vector3::new(0.3, 0.0, 0.0),
+            &store,
+            &Policy::Nearest {
+                max_distance_m: 0.1,
+            },
+        );
+        assert!(a.sources.is_empty());
+        assert_eq!(a.vector_m, Vector3::zeros());
+        assert!((a.nearest_accepted_distance_m.expect("one exists") - 0.3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn idw_blends_by_inverse_distance() {
+        // Distances 0.01 and 0.03: weights 3/4 and 1/4.
+        let store = [
+            c(1, 1, [0.01, 0.0, 0.0], [0.004, 0.0, 0.0], true),
+            c(2, 1, [-0.03, 0.0, 0.0], [0.0, 0.004, 0.0], true),
+        ];
+        let a = select_correction(
+            &Vector3::zeros(),
+            &store,
+            &Policy::Idw {
+                k: 4,
+                max_distance_m: 0.1,
+            },
+        );
+        assert!((a.vector_m - Vector3::new(0.003, 0.001, 0.0)).norm() < 1e-15);
+        assert!((a.sources[0].weight - 0.75).abs() < 1e-15);
+    }
+
+    #[test]
+    fn none_applies_nothing_and_bad_policies_are_refused() {
+        let store = [c(1, 1, [0.0, 0.0, 0.0], [0.004, 0.0, 0.0], true)];
+        let a = select_correction(&Vector3::zeros(), &store, &Policy::None);
+        assert!(a.sources.is_empty() && a.vector_m == Vector3::zeros());
+        assert!(Policy::parse("closest", None, None).is_err());
+        assert!(Policy::parse("nearest", Some(f64::NAN), None).is_err());
+        assert!(Policy::parse("idw", Some(0.1), Some(0)).is_err());
+        assert_eq!(
+            Policy::parse("nearest", None, None),
+            Ok(Policy::Nearest {
+                max_distance_m: 0.1
+            })
+        );
+    }
+}

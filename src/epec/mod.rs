@@ -1,0 +1,16 @@
+//! The EPEC method (shared/papers/000, §3; domain.md §2): correction vectors from fiducial
+//! observations, their quality, how they are applied to new targets, how far they can be
+//! reused, and when a new vector disagrees with its neighbours.
+//!
+//! Pure Rust on top of `geometry`: no HTTP, SQL, serde or I/O. The service stores what
+//! these functions compute; the simulation drives them with perturbed models.
+
+pub mod apply;
+pub mod locality;
+pub mod observation;
+pub mod outlier;
+
+pub use apply::{AppliedCorrection, CorrectionSource, Policy, StoredCorrection, select_correction};
+pub use locality::{LocalityModel, fit_locality};
+pub use observation::{Flag, Observation, ObservationInput, QualitySettings, observe};
+pub use outlier::{OutlierTest, outlier_test};

@@ -1,0 +1,283 @@
+//! One fiducial observation: `p_kin` from forward kinematics, `p_vis` from stereo, and the
+//! correction `c = p_kin − p_vis` anchored at `p_vis` (EPEC paper §3, eq. 1), with the
+//! quality figures and flags that decide whether the vector may be used.
+//!
+//! Attempt 2 on Mars (EPEC paper, Table 3) failed because sunlight saturated the image near
+//! the fiducial: a doubtful observation must be visible as such, never silently applied.
+
+use nalgebra::{Vector2, Vector3};
+use thiserror::Error;
+
+use crate::geometry::camera::CameraModel;
+use crate::geometry::kinematics::{ArmModel, KinematicsError};
+use crate::geometry::stereo::{
+    StereoError, StereoSettings, position_covariance, triangulate_pixels,
+};
+
+/// Thresholds for the quality flags.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QualitySettings {
+    /// A ray gap above this rejects the observation, metres.
+    pub max_ray_gap_m: f64,
+    /// A fiducial closer than this to an image border is flagged (not rejected), pixels.
+    pub edge_margin_px: f64,
+    /// A correction longer than this is implausible and rejected, metres. MER corrections
+    /// are millimetres to about a centimetre (EPEC paper, Table 3: 5–12 mm).
+    pub max_correction_m: f64,
+    /// Pixel noise assumed for the predicted position σ, pixels.
+    pub sigma_px: f64,
+    /// Triangulation settings.
+    pub stereo: StereoSettings,
+}
+
+impl Default for QualitySettings {
+    fn default() -> Self {
+        QualitySettings {
+            max_ray_gap_m: 0.002,
+            edge_margin_px: 20.0,
+            max_correction_m: 0.03,
+            sigma_px: 0.5,
+            stereo: StereoSettings::default(),
+        }
+    }
+}
+
+impl QualitySettings {
+    /// Check that every threshold is finite and positive.
+    ///
+    /// # Errors
+    /// [`ObservationError::InvalidSetting`] naming the first bad threshold.
+    pub fn validate(&self) -> Result<(), ObservationError> {
+        for (name, x) in [
+            ("max_ray_gap_m", self.max_ray_gap_m),
+            ("edge_margin_px", self.edge_margin_px),
+            ("max_correction_m", self.max_correction_m),
+            ("sigma_px", self.sigma_px),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(ObservationError::InvalidSetting(name));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A quality flag on an observation.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Flag {
+    /// The rays miss each other by more than the threshold (rejects).
+    RayGapLarge {
+        /// Measured gap, metres.
+        ray_gap_m: f64,
+        /// Threshold, metres.
+        max_m: f64,
+    },
+    /// A fiducial pixel is outside its image (rejects).
+    OutsideImage {
+        /// `left` or `right`.
+        eye: &'static str,
+    },
+    /// A fiducial pixel is near an image border, where noise rises (warns).
+    NearImageEdge {
+        /// `left` or `right`.
+        eye: &'static str,
+        /// Distance to the nearest border, pixels.
+        distance_px: f64,
+    },
+    /// The correction is longer than is plausible (rejects).
+    CorrectionImplausible {
+        /// Its length, metres.
+        norm_m: f64,
+        /// The bound, metres.
+        max_m: f64,
+    },
+    /// The vector disagrees with its neighbours (rejects; set by the outlier test).
+    Outlier {
+        /// Robust z-score against the neighbours.
+        score: f64,
+    },
+}
+
+impl Flag {
+    /// True when the flag makes the observation unusable.
+    pub fn rejects(&self) -> bool {
+        !matches!(self, Flag::NearImageEdge { .. })
+    }
+
+    /// A stable snake_case code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Flag::RayGapLarge { .. } => "ray_gap_large",
+            Flag::OutsideImage { .. } => "outside_image",
+            Flag::NearImageEdge { .. } => "near_image_edge",
+            Flag::CorrectionImplausible { .. } => "correction_implausible",
+            Flag::Outlier { .. } => "outlier",
+        }
+    }
+
+    /// A sentence for people.
+    pub fn message(&self) -> String {
+        match self {
+            Flag::RayGapLarge { ray_gap_m, max_m } => {
+                format!(
+                    "stereo rays miss by {ray_gap_m:.6} m (limit {max_m} m): check the fiducial pixels"
+                )
+            }
+            Flag::OutsideImage { eye } => format!("the {eye} pixel is outside the image"),
+            Flag::NearImageEdge { eye, distance_px } => {
+                format!(
+                    "the {eye} pixel is {distance_px:.1} px from the image border, where noise rises"
+                )
+            }
+            Flag::CorrectionImplausible { norm_m, max_m } => {
+                format!("correction of {norm_m:.6} m exceeds the plausibility bound {max_m} m")
+            }
+            Flag::Outlier { score } => {
+                format!("correction disagrees with its neighbours (robust z-score {score:.1})")
+            }
+        }
+    }
+}
+
+/// What an observation is made of.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservationInput {
+    /// Joint angles at which the images were taken, radians.
+    pub joints_rad: Vec<f64>,
+    /// The fiducial's tool-frame name.
+    pub fiducial: String,
+    /// Fiducial pixel in the left image.
+    pub left_pixel: Vector2<f64>,
+    /// Fiducial pixel in the right image.
+    pub right_pixel: Vector2<f64>,
+}
+
+/// A computed observation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Where kinematics puts the fiducial, metres.
+    pub kinematic_position_m: Vector3<f64>,
+    /// Where stereo puts it, metres (the vector's anchor).
+    pub stereo_position_m: Vector3<f64>,
+    /// `p_kin − p_vis`, metres.
+    pub correction_m: Vector3<f64>,
+    /// Distance between the two closest points of the stereo rays, metres.
+    pub ray_gap_m: f64,
+    /// Angle between the rays, radians.
+    pub convergence_angle_rad: f64,
+    /// Distances along the left and right rays, metres.
+    pub range_m: [f64; 2],
+    /// Distance from `p_vis` reprojected to each observed pixel, pixels.
+    pub reprojection_residual_px: [f64; 2],
+    /// Predicted position standard deviation along its worst axis for the settings' pixel
+    /// σ, metres.
+    pub predicted_sigma_m: f64,
+    /// Quality flags.
+    pub flags: Vec<Flag>,
+}
+
+impl Observation {
+    /// True when no flag rejects the observation.
+    pub fn accepted(&self) -> bool {
+        !self.flags.iter().any(Flag::rejects)
+    }
+
+    /// The length of the correction, metres.
+    pub fn correction_norm_m(&self) -> f64 {
+        self.correction_m.norm()
+    }
+}
+
+/// Why an observation could not be computed at all.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ObservationError {
+    /// Forward kinematics refused the joints or fiducial.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// Stereo could not triangulate the pixels.
+    #[error(transparent)]
+    Stereo(#[from] StereoError),
+    /// A threshold is unusable.
+    #[error("invalid quality setting {0}")]
+    InvalidSetting(&'static str),
+}
+
+/// Compute an observation and its quality.
+///
+/// # Errors
+/// [`ObservationError`] when the fiducial or joints are invalid or the pixels cannot be
+/// triangulated (parallel rays, behind a camera, non-finite pixels). A triangulation that
+/// succeeds but looks doubtful is not an error: it comes back flagged.
+pub fn observe(
+    arm: &ArmModel,
+    left: &CameraModel,
+    right: &CameraModel,
+    input: &ObservationInput,
+    settings: &QualitySettings,
+) -> Result<Observation, ObservationError> {
+    settings.validate()?;
+    let p_kin = arm.forward(&input.fiducial, &input.joints_rad)?.position_m;
+    let (lp, rp) = (&input.left_pixel, &input.right_pixel);
+    let tri = triangulate_pixels(left, right, lp, rp, &settings.stereo)?;
+    let p_vis = tri.point_m;
+    let cov = position_covariance(left, right, lp, rp, settings.sigma_px, &settings.stereo)?;
+    let predicted_sigma_m = cov.symmetric_eigenvalues().max().max(0.0).sqrt();
+    let reproject = |cam: &CameraModel, px: &Vector2<f64>| {
+        cam.project_point(&p_vis)
+            .map_or(f64::INFINITY, |q| (q - px).norm())
+    };
+    let reprojection_residual_px = [reproject(left, lp), reproject(right, rp)];
+    let correction_m = p_kin - p_vis;
+
+    let mut flags = Vec::new();
+    if tri.ray_gap_m > settings.max_ray_gap_m {
+        flags.push(Flag::RayGapLarge {
+            ray_gap_m: tri.ray_gap_m,
+            max_m: settings.max_ray_gap_m,
+        });
+    }
+    for (eye, cam, px) in [("left", left, lp), ("right", right, rp)] {
+        if !cam.contains(px) {
+            flags.push(Flag::OutsideImage { eye });
+        } else if let Some(d) = cam.border_distance_px(px) {
+            if d < settings.edge_margin_px {
+                flags.push(Flag::NearImageEdge {
+                    eye,
+                    distance_px: d,
+                });
+            }
+        }
+    }
+    let norm = correction_m.norm();
+    if norm > settings.max_correction_m {
+        flags.push(Flag::CorrectionImplausible {
+            norm_m: norm,
+            max_m: settings.max_correction_m,
+        });
+    }
+    Ok(Observation {
+        kinematic_position_m: p_kin,
+        stereo_position_m: p_vis,
+        correction_m,
+        ray_gap_m: tri.ray_gap_m,
+        convergence_angle_rad: tri.convergence_angle_rad,
+        range_m: [tri.range_left_m, tri.range_right_m],
+        reprojection_residual_px,
+        predicted_sigma_m,
+        flags,
+    })
+}
+
+/// The vision-estimated position of a tool: `FK(tool) − c` (EPEC paper §3): where the same
+/// cameras would see the tool, given the correction measured near it.
+///
+/// # Errors
+/// [`KinematicsError`] for an unknown tool or bad joints.
+pub fn vision_estimated_position(
+    arm: &ArmModel,
+    tool: &str,
+    joints_rad: &[f64],
+    correction_m: &Vector3<f64>,
+) -> Result<Vector3<f64>, KinematicsError> {
+    Ok(arm.forward(tool, joints_rad)?.position_m - correction_m)
+}

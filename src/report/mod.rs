@@ -1,0 +1,3 @@
+//! Reports and plots: the simulation's tables, CSV and SVG figures.
+
+pub mod sim_report;

@@ -1,0 +1,68 @@
+//! Drawing the "real hardware" from a nominal model (EPEC paper §4, Table 1).
+//!
+//! Arm: every one of the 20 DH parameters (a, d in millimetres; α, θ offset in degrees)
+//! gets independent Gaussian noise. Camera (CAHV, one eye): C moves by Gaussian noise per
+//! axis; the whole camera turns by a rotation vector with Gaussian components (A, H, V
+//! rotate together); the image centre (hc, vc) and the scales (hs, vs) shift by Gaussian
+//! pixel noise, applied as `H += Δhc·A + Δhs·H'` and `V += Δvc·A + Δvs·V'`.
+
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+
+use super::ErrorSet;
+use crate::geometry::camera::{CameraKind, CameraModel};
+use crate::geometry::kinematics::{ArmModel, DhJoint};
+use crate::geometry::se3::so3_exp;
+
+fn gauss<R: Rng>(rng: &mut R, sd: f64) -> f64 {
+    if sd == 0.0 {
+        return 0.0;
+    }
+    // sd is a finite positive constant from Table 1.
+    Normal::new(0.0, sd).map_or(0.0, |n| n.sample(rng))
+}
+
+/// A perturbed copy of `nominal` for the error set.
+pub fn perturb_arm<R: Rng>(nominal: &ArmModel, set: &ErrorSet, rng: &mut R) -> ArmModel {
+    let len = set.arm_length_mm / 1000.0;
+    let ang = set.arm_angle_deg.to_radians();
+    let joints: Vec<DhJoint> = nominal
+        .joints()
+        .iter()
+        .map(|j| DhJoint {
+            a_m: j.a_m + gauss(rng, len),
+            d_m: j.d_m + gauss(rng, len),
+            alpha_rad: j.alpha_rad + gauss(rng, ang),
+            theta_offset_rad: j.theta_offset_rad + gauss(rng, ang),
+            ..j.clone()
+        })
+        .collect();
+    ArmModel::new(joints, *nominal.rover_from_base(), nominal.tools().to_vec())
+        .unwrap_or_else(|e| unreachable!("a perturbed valid arm stays valid: {e}"))
+}
+
+/// A perturbed copy of a CAHV camera for the error set.
+pub fn perturb_camera<R: Rng>(nominal: &CameraModel, set: &ErrorSet, rng: &mut R) -> CameraModel {
+    let mut v = nominal.vectors();
+    let ip = nominal.internal();
+    let c_sd = set.cam_center_mm / 1000.0;
+    let a_sd = set.cam_pointing_deg.to_radians();
+    let dc = Vector3::new(gauss(rng, c_sd), gauss(rng, c_sd), gauss(rng, c_sd));
+    let w = Vector3::new(gauss(rng, a_sd), gauss(rng, a_sd), gauss(rng, a_sd));
+    let (dhc, dvc) = (
+        gauss(rng, set.cam_image_center_px),
+        gauss(rng, set.cam_image_center_px),
+    );
+    let (dhs, dvs) = (gauss(rng, set.cam_scale_px), gauss(rng, set.cam_scale_px));
+    v.h += v.a * dhc + ip.h_prime * dhs;
+    v.v += v.a * dvc + ip.v_prime * dvs;
+    let r = so3_exp(&w);
+    v.a = r * v.a;
+    v.h = r * v.h;
+    v.v = r * v.v;
+    v.o = v.a;
+    v.c += dc;
+    CameraModel::new(CameraKind::Cahv, v, nominal.dimensions_px())
+        .unwrap_or_else(|e| unreachable!("a slightly perturbed valid camera stays valid: {e}"))
+}
