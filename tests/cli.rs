@@ -532,3 +532,78 @@ fn help_exits_0() {
     assert_eq!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stdout).contains("camera"));
 }
+
+#[test]
+fn simulate_prints_json_of_the_documented_shape_and_writes_figures() {
+    let dir = tempdir().join("sim");
+    let out = ok_json(
+        &[
+            "simulate",
+            "--sets",
+            "Arm1,Cam1",
+            "--members",
+            "3",
+            "--seed",
+            "5",
+            "--json",
+            "--out",
+            dir.to_str().expect("utf-8"),
+        ],
+        None,
+    );
+    let sets = out["sets"].as_array().expect("sets");
+    assert_eq!(sets.len(), 2);
+    assert_eq!(sets[0]["name"], "Arm1");
+    assert_eq!(sets[0]["members"], 3);
+    for key in ["before_mm", "after_mm"] {
+        assert!(sets[0]["at_target"][key]["mean"].as_f64().expect("mean") >= 0.0);
+        assert!(sets[0]["at_target"][key]["sd"].is_number());
+    }
+    for (fit, coeff) in [
+        ("linear", "slope_mm_per_m"),
+        ("quadratic", "coeff_mm_per_m2"),
+    ] {
+        for key in ["intercept_mm", coeff, "r2"] {
+            assert!(sets[1]["locality"][fit][key].is_number(), "{fit}.{key}");
+        }
+    }
+    assert!(out["elapsed_s"].as_f64().expect("elapsed") > 0.0);
+    for file in [
+        "simulation.json",
+        "table2.md",
+        "locality_samples.csv",
+        "correction_field.csv",
+        "error_vs_distance_arm1.svg",
+        "correction_field_cam1.svg",
+    ] {
+        assert!(dir.join(file).metadata().expect(file).len() > 100, "{file}");
+    }
+    // Same seed, same numbers.
+    let again = ok_json(
+        &[
+            "simulate",
+            "--sets",
+            "Arm1,Cam1",
+            "--members",
+            "3",
+            "--seed",
+            "5",
+            "--json",
+        ],
+        None,
+    );
+    assert_eq!(again["sets"], out["sets"]);
+}
+
+#[test]
+fn simulate_prints_a_markdown_table_and_rejects_unknown_sets() {
+    let out = run(&["simulate", "--sets", "Arm1", "--members", "2"], None);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    assert!(
+        text.contains("| Arm1 | 2 |") && text.contains("12.2 ± 0.7"),
+        "{text}"
+    );
+    problem(&["simulate", "--sets", "Arm9"], None, 2);
+    problem(&["simulate", "--members", "0"], None, 2);
+}
