@@ -1,0 +1,155 @@
+//! The EPEC engine: corrections from observations, quality flags, vision-estimated tools.
+
+use epec::epec::observation::vision_estimated_position;
+use epec::epec::{Flag, ObservationInput, QualitySettings, observe, outlier_test};
+use epec::geometry::camera::CameraModel;
+use epec::geometry::kinematics::ArmModel;
+use epec::models::builtin::{builtin_pair, builtin_rover};
+use nalgebra::{Vector2, Vector3};
+
+fn setup() -> (ArmModel, CameraModel, CameraModel) {
+    let arm = builtin_rover("mer-b").expect("built in").arm;
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
+    (arm, l, r)
+}
+
+const Q: [f64; 5] = [0.05, 0.45, 1.05, 0.05, 0.0];
+
+/// Pixels of a fiducial that really sits at `p_kin + offset`.
+fn input_seen_at(
+    arm: &ArmModel,
+    l: &CameraModel,
+    r: &CameraModel,
+    offset: Vector3<f64>,
+) -> (ObservationInput, Vector3<f64>) {
+    let p_kin = arm.forward("turret", &Q).expect("fk").position_m;
+    let truth = p_kin + offset;
+    let input = ObservationInput {
+        joints_rad: Q.to_vec(),
+        fiducial: "turret".into(),
+        left_pixel: l.project_point(&truth).expect("left sees it"),
+        right_pixel: r.project_point(&truth).expect("right sees it"),
+    };
+    (input, p_kin)
+}
+
+#[test]
+fn the_correction_is_kinematics_minus_vision() {
+    let (arm, l, r) = setup();
+    // Opportunity sol 698 attempt 1 (EPEC paper, Table 3): c = (−4.99736, −4.70137, −1.00508) mm,
+    // so vision saw the fiducial at p_kin − c.
+    let c = Vector3::new(-0.00499736, -0.00470137, -0.00100508);
+    let (input, p_kin) = input_seen_at(&arm, &l, &r, -c);
+    let obs = observe(&arm, &l, &r, &input, &QualitySettings::default()).expect("observes");
+    assert!((obs.kinematic_position_m - p_kin).norm() < 1e-15);
+    assert!((obs.correction_m - c).norm() < 1e-9, "{}", obs.correction_m);
+    assert!((obs.correction_norm_m() - c.norm()).abs() < 1e-9);
+    assert!(obs.ray_gap_m < 1e-9);
+    assert!(obs.reprojection_residual_px.iter().all(|r| *r < 1e-6));
+    assert!(obs.accepted(), "{:?}", obs.flags);
+    assert!(obs.predicted_sigma_m > 1e-4 && obs.predicted_sigma_m < 0.02);
+    // The vision-estimated position of any tool is FK(tool) − c.
+    let mi = arm.forward("mi", &Q).expect("fk").position_m;
+    let est = vision_estimated_position(&arm, "mi", &Q, &obs.correction_m).expect("fk");
+    assert!((est - (mi - c)).norm() < 1e-9);
+}
+
+#[test]
+fn inconsistent_pixels_are_flagged_by_the_ray_gap() {
+    let (arm, l, r) = setup();
+    let (mut input, _) = input_seen_at(&arm, &l, &r, Vector3::zeros());
+    // 8 px vertical disagreement: the rays pass each other by millimetres.
+    input.right_pixel.y += 8.0;
+    let obs = observe(&arm, &l, &r, &input, &QualitySettings::default()).expect("observes");
+    assert!(obs.ray_gap_m > 0.002, "gap {}", obs.ray_gap_m);
+    assert!(
+        obs.flags
+            .iter()
+            .any(|f| matches!(f, Flag::RayGapLarge { .. }))
+    );
+    assert!(!obs.accepted());
+    assert!(obs.reprojection_residual_px.iter().any(|r| *r > 1.0));
+}
+
+#[test]
+fn an_implausibly_large_correction_is_rejected() {
+    let (arm, l, r) = setup();
+    let (input, _) = input_seen_at(&arm, &l, &r, Vector3::new(0.05, 0.0, 0.0));
+    let obs = observe(&arm, &l, &r, &input, &QualitySettings::default()).expect("observes");
+    assert!(
+        matches!(obs.flags.as_slice(), [Flag::CorrectionImplausible { .. }]),
+        "{:?}",
+        obs.flags
+    );
+    assert!(!obs.accepted());
+}
+
+#[test]
+fn pixels_near_or_beyond_the_border_are_flagged() {
+    let (arm, l, r) = setup();
+    let (mut input, _) = input_seen_at(&arm, &l, &r, Vector3::zeros());
+    let settings = QualitySettings {
+        edge_margin_px: 2000.0,
+        ..QualitySettings::default()
+    };
+    let obs = observe(&arm, &l, &r, &input, &settings).expect("observes");
+    assert!(
+        obs.flags
+            .iter()
+            .any(|f| matches!(f, Flag::NearImageEdge { eye: "left", .. }))
+    );
+    assert!(obs.accepted(), "near the edge warns, it does not reject");
+    // A point 0.8 m along the left ray of pixel (−3, 500): just off the left image.
+    let p = l
+        .unproject(&Vector2::new(-3.0, 500.0))
+        .expect("ray")
+        .at(0.8);
+    input.left_pixel = l.project_point(&p).expect("projects");
+    input.right_pixel = r.project_point(&p).expect("projects");
+    let obs = observe(&arm, &l, &r, &input, &QualitySettings::default()).expect("triangulates");
+    assert!(
+        obs.flags
+            .iter()
+            .any(|f| matches!(f, Flag::OutsideImage { eye: "left" })),
+        "{:?}",
+        obs.flags
+    );
+    assert!(!obs.accepted());
+}
+
+#[test]
+fn unknown_fiducials_and_bad_joints_are_errors() {
+    let (arm, l, r) = setup();
+    let (mut input, _) = input_seen_at(&arm, &l, &r, Vector3::zeros());
+    input.fiducial = "nope".into();
+    assert!(observe(&arm, &l, &r, &input, &QualitySettings::default()).is_err());
+    input.fiducial = "turret".into();
+    input.joints_rad.pop();
+    assert!(observe(&arm, &l, &r, &input, &QualitySettings::default()).is_err());
+}
+
+#[test]
+fn table3_attempt_2_stands_out_against_vectors_like_attempts_1_and_3() {
+    // Attempt 2's image was saturated near the fiducial. Against neighbours resembling the
+    // good attempts 1 and 3 (each jittered by 0.2 mm), its vector is an outlier.
+    let a1 = Vector3::new(-0.00499736, -0.00470137, -0.00100508);
+    let a2 = Vector3::new(-0.00523693, -0.00310702, -0.0030674);
+    let jitter = [
+        Vector3::new(0.0002, 0.0, 0.0),
+        Vector3::new(0.0, 0.0002, 0.0),
+        Vector3::new(0.0, 0.0, -0.0002),
+        Vector3::zeros(),
+    ];
+    let neighbours: Vec<Vector3<f64>> = jitter.iter().map(|j| a1 + j).collect();
+    let t = outlier_test(&a2, &neighbours, 3.5, 0.0005);
+    assert!(t.is_outlier, "{t:?}");
+    assert!(
+        !outlier_test(
+            &(a1 + Vector3::new(0.0001, 0.0, 0.0)),
+            &neighbours,
+            3.5,
+            0.0005
+        )
+        .is_outlier
+    );
+}
