@@ -10,3 +10,6 @@ pub mod models;
 pub mod problem;
 pub mod report;
 pub mod sim;
+pub mod store;
+
+pub mod api;

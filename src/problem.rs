@@ -8,6 +8,7 @@
 
 use serde_json::{Map, Value, json};
 
+use crate::epec::observation::ObservationError;
 use crate::geometry::camera::CameraError;
 use crate::geometry::camera_file::ModelFileError;
 use crate::geometry::kinematics::{IkError, KinematicsError};
@@ -322,5 +323,42 @@ impl From<ArmModelError> for Problem {
             "Invalid arm model",
             e.to_string(),
         )
+    }
+}
+
+/// Parse `"x,y,z"` into exactly `n` finite numbers.
+///
+/// # Errors
+/// An invalid-input problem naming `what`.
+pub fn parse_list(text: &str, n: usize, what: &str) -> Result<Vec<f64>, Problem> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != n {
+        return Err(Problem::invalid(format!(
+            "{what} needs {n} comma-separated numbers, got {} in {text:?}",
+            parts.len()
+        )));
+    }
+    parts
+        .iter()
+        .map(|p| {
+            let x: f64 = p
+                .parse()
+                .map_err(|_| Problem::invalid(format!("{what}: {p:?} is not a number")))?;
+            if x.is_finite() {
+                Ok(x)
+            } else {
+                Err(Problem::invalid(format!("{what}: {p} is not finite")))
+            }
+        })
+        .collect()
+}
+
+impl From<ObservationError> for Problem {
+    fn from(e: ObservationError) -> Self {
+        match e {
+            ObservationError::Kinematics(k) => Problem::from(k),
+            ObservationError::Stereo(s) => Problem::from(s),
+            ObservationError::InvalidSetting(_) => Problem::invalid(e.to_string()),
+        }
     }
 }

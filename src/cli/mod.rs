@@ -17,6 +17,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use serde_json::Value;
 
+pub use crate::problem::parse_list;
 use crate::problem::{Category, Problem};
 
 pub use arm::ArmCommand;
@@ -51,6 +52,51 @@ pub enum Command {
     Arm(ArmCommand),
     /// The EPEC paper's simulation: Table 2 and the locality study.
     Simulate(SimulateArgs),
+    /// Run the HTTP service on a SQLite file (created, migrated and seeded on first start).
+    Serve(ServeArgs),
+    /// Print the OpenAPI document (the committed openapi.yaml is this output).
+    Openapi,
+}
+
+/// Arguments of `epec serve`.
+#[derive(Debug, clap::Args)]
+pub struct ServeArgs {
+    /// SQLite database file.
+    #[arg(long, env = "EPEC_DB", default_value = "epec.db")]
+    pub db: std::path::PathBuf,
+    /// Address to listen on.
+    #[arg(long, env = "EPEC_BIND", default_value = "127.0.0.1:8080")]
+    pub bind: std::net::SocketAddr,
+}
+
+fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn")
+            }),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .try_init();
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| Problem::new(Category::Internal, "runtime", "Cannot start", e.to_string()))?;
+    runtime
+        .block_on(crate::api::serve(crate::api::ServeConfig {
+            db: args.db,
+            bind: args.bind,
+        }))
+        .map_err(|e| {
+            Problem::new(
+                Category::Internal,
+                "serve-failed",
+                "The service could not run",
+                e,
+            )
+        })?;
+    Ok(Output::Done)
 }
 
 /// A command's outcome: a JSON document, or output already written (batch modes).
@@ -77,7 +123,7 @@ pub fn report(problem: &Problem) -> ExitCode {
     ExitCode::from(exit_code(problem.category))
 }
 
-/// Run a parsed non-service command.
+/// Run a parsed command.
 pub fn run(command: Command) -> ExitCode {
     let result = match command {
         Command::Camera(c) => camera::run(c),
@@ -85,6 +131,11 @@ pub fn run(command: Command) -> ExitCode {
         Command::Pose(c) => pose::run(c),
         Command::Arm(c) => arm::run(c),
         Command::Simulate(a) => simulate::run_simulate(a),
+        Command::Serve(a) => run_serve(a),
+        Command::Openapi => {
+            print!("{}", crate::api::openapi_yaml());
+            Ok(Output::Done)
+        }
     };
     match result {
         Ok(Output::Json(v)) => {
@@ -126,33 +177,6 @@ pub fn usage_error(e: clap::Error) -> ExitCode {
             e.render().to_string().trim().to_string(),
         )),
     }
-}
-
-/// Parse `"x,y,z"` into exactly `n` finite numbers.
-///
-/// # Errors
-/// An invalid-input problem naming `what`.
-pub fn parse_list(text: &str, n: usize, what: &str) -> Result<Vec<f64>, Problem> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != n {
-        return Err(Problem::invalid(format!(
-            "{what} needs {n} comma-separated numbers, got {} in {text:?}",
-            parts.len()
-        )));
-    }
-    parts
-        .iter()
-        .map(|p| {
-            let x: f64 = p
-                .parse()
-                .map_err(|_| Problem::invalid(format!("{what}: {p:?} is not a number")))?;
-            if x.is_finite() {
-                Ok(x)
-            } else {
-                Err(Problem::invalid(format!("{what}: {p} is not finite")))
-            }
-        })
-        .collect()
 }
 
 /// Read a whole file as text.

@@ -9,6 +9,7 @@ pub mod apply;
 pub mod locality;
 pub mod observation;
 pub mod outlier;
+pub mod plan;
 
 pub use apply::{AppliedCorrection, CorrectionSource, Policy, StoredCorrection, select_correction};
 pub use locality::{LocalityModel, fit_locality};

@@ -1,0 +1,793 @@
+//! Wire types: JSON in snake_case with units in field names, and their OpenAPI schemas.
+//! Conversions to domain types happen in the handlers, where validation errors arise.
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use utoipa::ToSchema;
+
+/// A tool pose target: position plus pointing of the tool's z-axis (MER's azimuth and
+/// elevation; rover frame, z down, so positive elevation points down).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TargetPose {
+    /// Tool point in the rover frame, metres.
+    pub position_m: [f64; 3],
+    /// Azimuth of the tool z-axis, radians.
+    pub azimuth_rad: f64,
+    /// Elevation of the tool z-axis, radians.
+    pub elevation_rad: f64,
+}
+
+/// A target designated by its stereo pixels (triangulated with the named pair's current
+/// version) plus pointing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PixelTarget {
+    /// Stereo pair name.
+    pub stereo_pair: String,
+    /// Target pixel in the left image.
+    pub left_pixel: [f64; 2],
+    /// Target pixel in the right image.
+    pub right_pixel: [f64; 2],
+    /// Azimuth of the tool z-axis, radians.
+    pub azimuth_rad: f64,
+    /// Elevation of the tool z-axis, radians.
+    pub elevation_rad: f64,
+}
+
+/// A placement target: a pose, or stereo pixels plus pointing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum TargetInput {
+    /// Position and pointing.
+    Pose(TargetPose),
+    /// Stereo pixels and pointing.
+    Pixels(PixelTarget),
+}
+
+/// A camera model as JSON vectors.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CameraJson {
+    /// `cahv`, `cahvor` or `cahvore`.
+    pub kind: String,
+    /// CAHVORE type 1 (perspective), 2 (fisheye) or 3 (general).
+    #[serde(default)]
+    pub cahvore_type: Option<u8>,
+    /// CAHVORE linearity (type 3 only; 1 for type 1, 0 for type 2).
+    #[serde(default)]
+    pub linearity: Option<f64>,
+    /// Centre, metres.
+    pub c: [f64; 3],
+    /// Unit optical axis.
+    pub a: [f64; 3],
+    /// Horizontal vector, pixels.
+    pub h: [f64; 3],
+    /// Vertical vector, pixels.
+    pub v: [f64; 3],
+    /// Unit distortion axis (CAHVOR, CAHVORE).
+    #[serde(default)]
+    pub o: Option<[f64; 3]>,
+    /// Radial distortion (CAHVOR, CAHVORE).
+    #[serde(default)]
+    pub r: Option<[f64; 3]>,
+    /// Entrance-pupil terms (CAHVORE).
+    #[serde(default)]
+    pub e: Option<[f64; 3]>,
+    /// Image size `[width, height]`, pixels.
+    #[serde(default)]
+    pub dimensions_px: Option<[u32; 2]>,
+}
+
+/// A camera model: JPL text (as in a `.cahvore` file) or JSON vectors.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum CameraInput {
+    /// The JPL camera-model file text.
+    Text(String),
+    /// JSON vectors.
+    Json(Box<CameraJson>),
+}
+
+/// A stereo pair to register (a new version when the name exists).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StereoPairInput {
+    /// Pair name, e.g. `front_hazcam`.
+    pub name: String,
+    /// Left eye.
+    pub left: CameraInput,
+    /// Right eye.
+    pub right: CameraInput,
+    /// Provenance notes (say here when an eye is a stand-in).
+    #[serde(default)]
+    pub notes: String,
+    /// Refuse with 409 unless the pair's current version is this (0 for a new name).
+    #[serde(default)]
+    pub expected_current_version: Option<i64>,
+}
+
+/// `POST /v1/rovers`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateRoverRequest {
+    /// Unique short name (lowercase letters, digits, `-` and `_`).
+    pub name: String,
+    /// Human name.
+    #[serde(default)]
+    pub display_name: String,
+    /// Provenance notes.
+    #[serde(default)]
+    pub notes: String,
+    /// An `epec-arm-model/1` document.
+    #[schema(value_type = Object)]
+    pub arm_model: Value,
+    /// Its stereo pairs.
+    #[serde(default)]
+    pub stereo_pairs: Vec<StereoPairInput>,
+}
+
+/// `POST /v1/rovers/{rover}/arm-models`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ArmModelRequest {
+    /// An `epec-arm-model/1` document.
+    #[schema(value_type = Object)]
+    pub arm_model: Value,
+    /// Refuse with 409 unless the current version is this.
+    #[serde(default)]
+    pub expected_current_version: Option<i64>,
+}
+
+/// A model version reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct VersionRef {
+    /// Name (stereo pairs) or `arm`.
+    pub name: String,
+    /// Version number.
+    pub version: i64,
+}
+
+/// A rover in a listing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RoverSummary {
+    /// Short name.
+    pub name: String,
+    /// Human name.
+    pub display_name: String,
+    /// Provenance notes.
+    pub notes: String,
+    /// Current arm-model version.
+    pub arm_model_version: i64,
+    /// Current stereo-pair versions.
+    pub stereo_pairs: Vec<VersionRef>,
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+/// `GET /v1/rovers`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RoverList {
+    /// The rovers.
+    pub items: Vec<RoverSummary>,
+}
+
+/// An arm-model version.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ArmModelVersion {
+    /// Version number.
+    pub version: i64,
+    /// The document.
+    #[schema(value_type = Object)]
+    pub arm_model: Value,
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+/// A stereo-pair version.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct StereoPairVersion {
+    /// Pair name.
+    pub name: String,
+    /// Version number.
+    pub version: i64,
+    /// Left eye, JPL text.
+    pub left_model: String,
+    /// Right eye, JPL text.
+    pub right_model: String,
+    /// Provenance notes.
+    pub notes: String,
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+/// `GET /v1/rovers/{rover}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RoverDetail {
+    /// Short name.
+    pub name: String,
+    /// Human name.
+    pub display_name: String,
+    /// Provenance notes.
+    pub notes: String,
+    /// Current arm model.
+    pub arm_model: ArmModelVersion,
+    /// Current stereo pairs.
+    pub stereo_pairs: Vec<StereoPairVersion>,
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+/// A fiducial observation from one sol's stereo images.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationRequest {
+    /// Sol of the images.
+    pub sol: i64,
+    /// Fiducial tool-frame name.
+    pub fiducial: String,
+    /// Joint angles when the images were taken, radians.
+    pub joints_rad: Vec<f64>,
+    /// Stereo pair name.
+    pub stereo_pair: String,
+    /// Fiducial pixel, left image `(sample, line)`.
+    pub left_pixel: [f64; 2],
+    /// Fiducial pixel, right image.
+    pub right_pixel: [f64; 2],
+}
+
+/// A batch of observations, stored all or nothing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationBatchRequest {
+    /// The observations.
+    pub observations: Vec<ObservationRequest>,
+}
+
+/// A quality flag.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FlagDto {
+    /// Stable code.
+    pub code: String,
+    /// A sentence with the numbers.
+    pub message: String,
+    /// True when the flag keeps the vector from being applied.
+    pub rejects: bool,
+}
+
+/// The outlier test of a new vector against its stored neighbours.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct OutlierDto {
+    /// Neighbours within 0.10 m (same arm model, accepted).
+    pub neighbours: usize,
+    /// Robust z-score; null with fewer than 3 neighbours.
+    pub score: Option<f64>,
+    /// Median neighbour vector, metres (null without neighbours).
+    pub median_m: Option<[f64; 3]>,
+}
+
+/// A stored observation with what was computed from it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ObservationResponse {
+    /// Observation id.
+    pub id: i64,
+    /// Rover name.
+    pub rover: String,
+    /// `observation` or `verification`.
+    pub purpose: String,
+    /// Sol of the images.
+    pub sol: i64,
+    /// Fiducial.
+    pub fiducial: String,
+    /// Joint angles, radians.
+    pub joints_rad: Vec<f64>,
+    /// Arm-model version used.
+    pub arm_model_version: i64,
+    /// Stereo pair and version used.
+    pub stereo_pair: VersionRef,
+    /// Left pixel.
+    pub left_pixel: [f64; 2],
+    /// Right pixel.
+    pub right_pixel: [f64; 2],
+    /// `p_kin`, metres.
+    pub kinematic_position_m: [f64; 3],
+    /// `p_vis` (the vector's anchor), metres.
+    pub stereo_position_m: [f64; 3],
+    /// `p_kin − p_vis`, metres.
+    pub correction_m: [f64; 3],
+    /// Its length, metres.
+    pub correction_norm_m: f64,
+    /// Id of the stored correction vector.
+    pub correction_id: i64,
+    /// Stereo ray gap, metres.
+    pub ray_gap_m: f64,
+    /// Angle between the rays, radians.
+    pub convergence_angle_rad: f64,
+    /// Distance along each ray, metres.
+    pub range_m: [f64; 2],
+    /// Reprojection residual of `p_vis` in each eye, pixels.
+    pub reprojection_residual_px: [f64; 2],
+    /// Predicted position σ for 0.5 px of pixel noise, metres.
+    pub predicted_sigma_m: f64,
+    /// Whether the vector may be applied.
+    pub accepted: bool,
+    /// Quality flags.
+    pub flags: Vec<FlagDto>,
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+/// The response of a batch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ObservationBatchResponse {
+    /// In request order.
+    pub items: Vec<ObservationResponse>,
+}
+
+/// Query of `GET /v1/rovers/{rover}/corrections`.
+#[derive(
+    Debug, Clone, PartialEq, Default, Serialize, Deserialize, ToSchema, utoipa::IntoParams,
+)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct CorrectionsQuery {
+    /// `X,Y,Z` in metres: only vectors anchored within `radius_m` of it.
+    pub near: Option<String>,
+    /// Radius for `near`, metres (required with it).
+    pub radius_m: Option<f64>,
+    /// First sol, inclusive.
+    pub sol_min: Option<i64>,
+    /// Last sol, inclusive.
+    pub sol_max: Option<i64>,
+    /// Page size, 1–1000 (default 100).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+    /// Only vectors that may be applied.
+    pub accepted_only: Option<bool>,
+}
+
+/// A correction vector in the history.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CorrectionItem {
+    /// Correction id.
+    pub id: i64,
+    /// Sol of its observation.
+    pub sol: i64,
+    /// Anchor (`p_vis`), metres.
+    pub location_m: [f64; 3],
+    /// `p_kin − p_vis`, metres.
+    pub correction_m: [f64; 3],
+    /// Its length, metres.
+    pub correction_norm_m: f64,
+    /// Whether it may be applied.
+    pub accepted: bool,
+    /// Source observation.
+    pub observation_id: i64,
+    /// Arm-model version it was computed with.
+    pub arm_model_version: i64,
+    /// Stereo pair and version.
+    pub stereo_pair: VersionRef,
+    /// 5 cm workspace-cell key.
+    pub cell_key: i64,
+    /// Distance from `near`, metres (with `near` only).
+    pub distance_m: Option<f64>,
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+/// A page of correction history.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CorrectionPage {
+    /// The vectors, by id.
+    pub items: Vec<CorrectionItem>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// `POST /v1/rovers/{rover}/placements`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PlacementRequest {
+    /// Sol the plan is made on.
+    pub sol: i64,
+    /// Instrument to place.
+    pub tool: String,
+    /// The designated target.
+    pub target: TargetInput,
+    /// `nearest` (default), `idw` or `none`.
+    #[serde(default)]
+    pub policy: Option<String>,
+    /// Reuse radius, metres (default 0.10).
+    #[serde(default)]
+    pub max_distance_m: Option<f64>,
+    /// Neighbours for `idw` (default 4).
+    #[serde(default)]
+    pub k: Option<usize>,
+    /// Accuracy the placement must reach, metres (default 0.001).
+    #[serde(default)]
+    pub tolerance_m: Option<f64>,
+    /// Who proposes it (or the `X-Epec-Actor` header).
+    #[serde(default)]
+    pub actor: Option<String>,
+    /// Why.
+    #[serde(default)]
+    pub comment: Option<String>,
+    /// A proposed or approved placement this one replaces.
+    #[serde(default)]
+    pub supersedes: Option<i64>,
+}
+
+/// One vector that contributed to a correction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SourceDto {
+    /// Correction id.
+    pub correction_id: i64,
+    /// Distance from the target, metres.
+    pub distance_m: f64,
+    /// Its sol.
+    pub sol: i64,
+    /// Weight in the blend.
+    pub weight: f64,
+}
+
+/// The correction a plan applies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CorrectionDto {
+    /// Added to the target position, metres.
+    pub vector_m: [f64; 3],
+    /// `nearest`, `idw`, `none`, or `iteration` for a plan that follows a verification.
+    pub policy: String,
+    /// Reuse radius, metres.
+    pub max_distance_m: Option<f64>,
+    /// The vectors used, nearest first.
+    pub sources: Vec<SourceDto>,
+    /// Distance to the nearest applicable vector, metres.
+    pub nearest_distance_m: Option<f64>,
+}
+
+/// A warning for reviewers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct WarningDto {
+    /// Stable code.
+    pub code: String,
+    /// A sentence with the numbers.
+    pub message: String,
+}
+
+/// A target given as pixels, with its triangulation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TriangulatedTarget {
+    /// What was sent.
+    pub pixels: PixelTarget,
+    /// Stereo-pair version used.
+    pub stereo_pair_version: i64,
+    /// Ray gap, metres.
+    pub ray_gap_m: f64,
+}
+
+/// The immutable part of a placement (stored as it was computed).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlanDoc {
+    /// The designated target.
+    pub target: TargetPose,
+    /// Present when the target was given as pixels.
+    pub target_pixels: Option<TriangulatedTarget>,
+    /// The target to command.
+    pub corrected_target: TargetPose,
+    /// The correction.
+    pub correction: CorrectionDto,
+    /// Joints for the corrected target, radians.
+    pub joints_rad: Vec<f64>,
+    /// Joints for the uncorrected target, radians.
+    pub uncorrected_joints_rad: Vec<f64>,
+    /// Corrected minus uncorrected, radians.
+    pub joint_change_rad: Vec<f64>,
+    /// Configuration branch.
+    pub branch: String,
+    /// IK position residual, metres.
+    pub position_residual_m: f64,
+    /// IK pointing residual, radians.
+    pub pointing_residual_rad: f64,
+    /// Predicted error of the reuse, metres (null without a locality model).
+    pub predicted_error_m: Option<f64>,
+    /// Accuracy required, metres.
+    pub tolerance_m: f64,
+    /// Warnings.
+    pub warnings: Vec<WarningDto>,
+}
+
+/// One status change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct EventDto {
+    /// Before (null at creation).
+    pub from_status: Option<String>,
+    /// After.
+    pub to_status: String,
+    /// Who.
+    pub actor: String,
+    /// Sol.
+    pub sol: i64,
+    /// Why.
+    pub comment: String,
+    /// RFC 3339.
+    pub at: String,
+}
+
+/// A verification summary in a placement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct VerificationSummary {
+    /// Verification id.
+    pub id: i64,
+    /// Sol of the images.
+    pub sol: i64,
+    /// Final error, metres.
+    pub final_error_m: f64,
+    /// Tolerance, metres.
+    pub tolerance_m: f64,
+    /// `verified` or `needs_iteration`.
+    pub status: String,
+    /// Its observation.
+    pub observation_id: i64,
+    /// The next iteration's placement.
+    pub next_placement_id: Option<i64>,
+}
+
+/// A placement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlacementResponse {
+    /// Placement id.
+    pub id: i64,
+    /// Rover name.
+    pub rover: String,
+    /// Sol planned.
+    pub sol: i64,
+    /// Tool.
+    pub tool: String,
+    /// `proposed`, `approved`, `uplinked`, `verified`, `needs_iteration`, `rejected` or
+    /// `superseded`.
+    pub status: String,
+    /// 1 for a first plan.
+    pub iteration: i64,
+    /// The plan this one follows.
+    pub previous_placement_id: Option<i64>,
+    /// Arm-model version used.
+    pub arm_model_version: i64,
+    /// The plan.
+    #[serde(flatten)]
+    pub plan: PlanDoc,
+    /// Status history, oldest first.
+    pub history: Vec<EventDto>,
+    /// Verifications, oldest first.
+    pub verifications: Vec<VerificationSummary>,
+    /// RFC 3339.
+    pub created_at: String,
+    /// RFC 3339.
+    pub updated_at: String,
+}
+
+/// `POST /v1/placements/{id}/approve | reject | uplink`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TransitionRequest {
+    /// Sol of the decision.
+    pub sol: i64,
+    /// Why.
+    pub comment: String,
+    /// Who (or the `X-Epec-Actor` header); required.
+    #[serde(default)]
+    pub actor: Option<String>,
+}
+
+/// `POST /v1/placements/{id}/verification`: the fiducial seen after the move.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VerificationRequest {
+    /// Sol of the images.
+    pub sol: i64,
+    /// Fiducial tool-frame name.
+    pub fiducial: String,
+    /// Joint angles reported after the move, radians.
+    pub joints_rad: Vec<f64>,
+    /// Stereo pair name.
+    pub stereo_pair: String,
+    /// Fiducial pixel, left image.
+    pub left_pixel: [f64; 2],
+    /// Fiducial pixel, right image.
+    pub right_pixel: [f64; 2],
+    /// Verified when the final error is within this, metres (default 0.001).
+    #[serde(default)]
+    pub tolerance_m: Option<f64>,
+    /// Who (or the `X-Epec-Actor` header); required.
+    #[serde(default)]
+    pub actor: Option<String>,
+    /// Comment.
+    #[serde(default)]
+    pub comment: Option<String>,
+}
+
+/// The outcome of a verification.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct VerificationResponse {
+    /// Verification id.
+    pub id: i64,
+    /// Placement verified.
+    pub placement_id: i64,
+    /// `|vision-estimated tool position − target|`, metres.
+    pub final_error_m: f64,
+    /// `verified` or `needs_iteration`.
+    pub status: String,
+    /// Tolerance used, metres.
+    pub tolerance_m: f64,
+    /// Where the cameras see the tool, metres.
+    pub vision_tool_position_m: [f64; 3],
+    /// The verification's observation (its vector is stored).
+    pub observation: ObservationResponse,
+    /// The next iteration, proposed, for a miss.
+    pub next_placement: Option<Box<PlacementResponse>>,
+    /// Warnings.
+    pub warnings: Vec<WarningDto>,
+}
+
+/// `POST /v1/geometry/project`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ProjectRequest {
+    /// The camera.
+    pub camera: CameraInput,
+    /// Rover-frame point, metres.
+    pub point_m: [f64; 3],
+}
+
+/// Projection result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ProjectResponse {
+    /// `(sample, line)`.
+    pub pixel: [f64; 2],
+    /// Distance along A, metres.
+    pub range_m: f64,
+    /// d(pixel)/d(point), pixels per metre.
+    pub jacobian_px_per_m: [[f64; 3]; 2],
+    /// Whether the pixel is on the image.
+    pub in_image: bool,
+}
+
+/// `POST /v1/geometry/unproject`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct UnprojectRequest {
+    /// The camera.
+    pub camera: CameraInput,
+    /// `(sample, line)`.
+    pub pixel: [f64; 2],
+}
+
+/// A ray.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct UnprojectResponse {
+    /// Origin, metres.
+    pub origin_m: [f64; 3],
+    /// Unit direction.
+    pub direction: [f64; 3],
+    /// Whether the pixel is on the image.
+    pub in_image: bool,
+}
+
+/// `POST /v1/geometry/triangulate`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TriangulateRequest {
+    /// Left camera.
+    pub left: CameraInput,
+    /// Right camera.
+    pub right: CameraInput,
+    /// Left pixel.
+    pub left_pixel: [f64; 2],
+    /// Right pixel.
+    pub right_pixel: [f64; 2],
+    /// Pixel σ for the covariance (default 0.5).
+    #[serde(default)]
+    pub sigma_px: Option<f64>,
+    /// Minimum convergence angle, radians (default 0.005).
+    #[serde(default)]
+    pub min_convergence_rad: Option<f64>,
+}
+
+/// A triangulated point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TriangulateResponse {
+    /// Midpoint of closest approach, metres.
+    pub point_m: [f64; 3],
+    /// Ray gap, metres.
+    pub ray_gap_m: f64,
+    /// Angle between the rays, radians.
+    pub convergence_angle_rad: f64,
+    /// Distance along each ray, metres.
+    pub range_m: [f64; 2],
+    /// Position covariance for `sigma_px`, m².
+    pub covariance_m2: [[f64; 3]; 3],
+}
+
+/// The arm for `fk` and `ik`: a registered rover's current model, or a model document.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FkRequest {
+    /// Rover name (its current arm model).
+    #[serde(default)]
+    pub rover: Option<String>,
+    /// Or an `epec-arm-model/1` document.
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    pub arm_model: Option<Value>,
+    /// Tool name.
+    pub tool: String,
+    /// Joint angles, radians.
+    pub joints_rad: Vec<f64>,
+}
+
+/// A tool pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FkResponse {
+    /// Tool point, metres.
+    pub position_m: [f64; 3],
+    /// Row-major rotation.
+    pub rotation: [[f64; 3]; 3],
+    /// Azimuth, radians.
+    pub azimuth_rad: f64,
+    /// Elevation, radians.
+    pub elevation_rad: f64,
+}
+
+/// `POST /v1/geometry/ik`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct IkRequest {
+    /// Rover name (its current arm model).
+    #[serde(default)]
+    pub rover: Option<String>,
+    /// Or an `epec-arm-model/1` document.
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    pub arm_model: Option<Value>,
+    /// Tool name.
+    pub tool: String,
+    /// Target.
+    pub target: TargetPose,
+    /// Keep this joint vector's branch and return the nearest solution.
+    #[serde(default)]
+    pub seed_joints_rad: Option<Vec<f64>>,
+    /// List every solution.
+    #[serde(default)]
+    pub all: bool,
+}
+
+/// An IK solution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct IkSolutionDto {
+    /// Joint angles, radians.
+    pub joints_rad: Vec<f64>,
+    /// Position residual, metres.
+    pub position_residual_m: f64,
+    /// Pointing residual, radians.
+    pub pointing_residual_rad: f64,
+    /// Configuration branch.
+    pub branch: String,
+    /// Solution minus seed, radians (seeded solves).
+    pub joint_change_rad: Option<Vec<f64>>,
+}
+
+/// All IK solutions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct IkAllResponse {
+    /// Distinct solutions within limits.
+    pub solutions: Vec<IkSolutionDto>,
+}
+
+/// `GET /healthz`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Health {
+    /// `ok`.
+    pub status: String,
+    /// Crate version.
+    pub version: String,
+}

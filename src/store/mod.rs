@@ -1,0 +1,108 @@
+//! SQLite persistence: the only module with SQL.
+//!
+//! The pool runs with WAL, a busy timeout and foreign keys on; the migrations in
+//! `migrations/` are embedded and run on open. Every function that changes more than one
+//! row does it in one transaction, so a failed request stores nothing. Rows are read into
+//! private structs and converted to the public records with `TryFrom`, which is where a
+//! corrupt row would be caught.
+//!
+//! Plans are stored as JSON text the API layer hands in: the store keeps them, it does not
+//! interpret them.
+
+mod corrections;
+mod observations;
+mod placements;
+mod rovers;
+
+use std::path::Path;
+use std::str::FromStr;
+use std::time::Duration;
+
+use sqlx::SqlitePool;
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use thiserror::Error;
+
+pub use corrections::{CELL_SIZE_M, CorrectionQuery, CorrectionRecord, cell_key};
+pub use observations::{NewObservation, ObservationRecord};
+pub use placements::{
+    EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
+};
+pub use rovers::{ArmModelRecord, RoverRecord, StereoPairRecord};
+
+/// A storage failure.
+#[derive(Debug, Error)]
+pub enum StoreError {
+    /// The database refused or failed.
+    #[error("database error: {0}")]
+    Sqlx(#[from] sqlx::Error),
+    /// A migration failed.
+    #[error("migration failed: {0}")]
+    Migrate(#[from] sqlx::migrate::MigrateError),
+    /// Something named does not exist.
+    #[error("{0} not found")]
+    NotFound(String),
+    /// The request conflicts with what is stored (duplicate, version, state).
+    #[error("{0}")]
+    Conflict(String),
+    /// A stored row could not be read back.
+    #[error("corrupt row: {0}")]
+    Corrupt(String),
+}
+
+impl StoreError {
+    fn from_insert(e: sqlx::Error, what: &str) -> StoreError {
+        match &e {
+            sqlx::Error::Database(db) if db.is_unique_violation() => {
+                StoreError::Conflict(format!("{what} already exists"))
+            }
+            _ => StoreError::Sqlx(e),
+        }
+    }
+}
+
+/// The current UTC time as RFC 3339 with milliseconds.
+pub fn now() -> String {
+    humantime::format_rfc3339_millis(std::time::SystemTime::now()).to_string()
+}
+
+/// The database.
+#[derive(Debug, Clone)]
+pub struct Store {
+    pool: SqlitePool,
+}
+
+impl Store {
+    /// Open (creating if needed) and migrate the database at `path`.
+    ///
+    /// # Errors
+    /// [`StoreError`] when the file cannot be opened or migrated.
+    pub async fn open(path: &Path) -> Result<Store, StoreError> {
+        let options = SqliteConnectOptions::from_str("sqlite:")?
+            .filename(path)
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .busy_timeout(Duration::from_secs(5))
+            .foreign_keys(true);
+        let pool = SqlitePoolOptions::new()
+            .max_connections(8)
+            .min_connections(1)
+            .connect_with(options)
+            .await?;
+        sqlx::migrate!("./migrations").run(&pool).await?;
+        Ok(Store { pool })
+    }
+
+    /// Close the pool (waits for connections to finish).
+    pub async fn close(&self) {
+        self.pool.close().await;
+    }
+
+    /// True when the database answers.
+    pub async fn ping(&self) -> bool {
+        sqlx::query_scalar::<_, i64>("SELECT 1")
+            .fetch_one(&self.pool)
+            .await
+            .is_ok()
+    }
+}

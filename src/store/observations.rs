@@ -1,0 +1,255 @@
+//! Observations (of fiducials, for corrections or verifications) and the correction vector
+//! each one yields.
+
+use sqlx::{FromRow, Sqlite, Transaction};
+
+use super::corrections::cell_key;
+use super::{Store, StoreError, now};
+
+/// An observation to store, with everything computed from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewObservation {
+    /// Rover row id.
+    pub rover_id: i64,
+    /// Sol of the images.
+    pub sol: i64,
+    /// `observation` or `verification`.
+    pub purpose: &'static str,
+    /// Fiducial frame name.
+    pub fiducial: String,
+    /// Joint angles as JSON.
+    pub joints_json: String,
+    /// Arm-model row used.
+    pub arm_model_id: i64,
+    /// Stereo-pair row used.
+    pub stereo_pair_id: i64,
+    /// Left pixel.
+    pub left_px: [f64; 2],
+    /// Right pixel.
+    pub right_px: [f64; 2],
+    /// `p_kin`, metres.
+    pub kinematic_m: [f64; 3],
+    /// `p_vis`, metres.
+    pub stereo_m: [f64; 3],
+    /// Ray gap, metres.
+    pub ray_gap_m: f64,
+    /// Convergence angle, radians.
+    pub convergence_angle_rad: f64,
+    /// Ranges along the rays, metres.
+    pub range_m: [f64; 2],
+    /// Reprojection residuals, pixels.
+    pub reprojection_px: [f64; 2],
+    /// Predicted σ, metres.
+    pub predicted_sigma_m: f64,
+    /// Flags as JSON.
+    pub flags_json: String,
+    /// Whether the vector may be applied.
+    pub accepted: bool,
+}
+
+/// A stored observation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservationRecord {
+    /// Row id.
+    pub id: i64,
+    /// What was stored.
+    pub data: NewObservation,
+    /// RFC 3339.
+    pub created_at: String,
+    /// Its correction vector's id.
+    pub correction_id: i64,
+}
+
+#[derive(FromRow)]
+struct ObservationRow {
+    id: i64,
+    rover_id: i64,
+    sol: i64,
+    purpose: String,
+    fiducial: String,
+    joints_json: String,
+    arm_model_id: i64,
+    stereo_pair_id: i64,
+    left_x_px: f64,
+    left_y_px: f64,
+    right_x_px: f64,
+    right_y_px: f64,
+    kin_x_m: f64,
+    kin_y_m: f64,
+    kin_z_m: f64,
+    vis_x_m: f64,
+    vis_y_m: f64,
+    vis_z_m: f64,
+    ray_gap_m: f64,
+    convergence_angle_rad: f64,
+    range_left_m: f64,
+    range_right_m: f64,
+    reprojection_left_px: f64,
+    reprojection_right_px: f64,
+    predicted_sigma_m: f64,
+    flags_json: String,
+    accepted: i64,
+    created_at: String,
+    correction_id: i64,
+}
+
+impl TryFrom<ObservationRow> for ObservationRecord {
+    type Error = StoreError;
+    fn try_from(r: ObservationRow) -> Result<Self, StoreError> {
+        let purpose = match r.purpose.as_str() {
+            "observation" => "observation",
+            "verification" => "verification",
+            other => {
+                return Err(StoreError::Corrupt(format!(
+                    "observation {} has purpose {other:?}",
+                    r.id
+                )));
+            }
+        };
+        Ok(ObservationRecord {
+            id: r.id,
+            data: NewObservation {
+                rover_id: r.rover_id,
+                sol: r.sol,
+                purpose,
+                fiducial: r.fiducial,
+                joints_json: r.joints_json,
+                arm_model_id: r.arm_model_id,
+                stereo_pair_id: r.stereo_pair_id,
+                left_px: [r.left_x_px, r.left_y_px],
+                right_px: [r.right_x_px, r.right_y_px],
+                kinematic_m: [r.kin_x_m, r.kin_y_m, r.kin_z_m],
+                stereo_m: [r.vis_x_m, r.vis_y_m, r.vis_z_m],
+                ray_gap_m: r.ray_gap_m,
+                convergence_angle_rad: r.convergence_angle_rad,
+                range_m: [r.range_left_m, r.range_right_m],
+                reprojection_px: [r.reprojection_left_px, r.reprojection_right_px],
+                predicted_sigma_m: r.predicted_sigma_m,
+                flags_json: r.flags_json,
+                accepted: r.accepted != 0,
+            },
+            created_at: r.created_at,
+            correction_id: r.correction_id,
+        })
+    }
+}
+
+/// Insert an observation and its correction (anchored at `p_vis`, with its R*Tree row)
+/// inside `tx`.
+pub(super) async fn insert_observation(
+    tx: &mut Transaction<'_, Sqlite>,
+    o: &NewObservation,
+) -> Result<(i64, i64), StoreError> {
+    let created_at = now();
+    let id: i64 = sqlx::query_scalar(
+        "INSERT INTO observations (rover_id, sol, purpose, fiducial, joints_json, arm_model_id, stereo_pair_id,
+            left_x_px, left_y_px, right_x_px, right_y_px, kin_x_m, kin_y_m, kin_z_m, vis_x_m, vis_y_m, vis_z_m,
+            ray_gap_m, convergence_angle_rad, range_left_m, range_right_m, reprojection_left_px, reprojection_right_px,
+            predicted_sigma_m, flags_json, accepted, created_at)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+    )
+    .bind(o.rover_id)
+    .bind(o.sol)
+    .bind(o.purpose)
+    .bind(&o.fiducial)
+    .bind(&o.joints_json)
+    .bind(o.arm_model_id)
+    .bind(o.stereo_pair_id)
+    .bind(o.left_px[0])
+    .bind(o.left_px[1])
+    .bind(o.right_px[0])
+    .bind(o.right_px[1])
+    .bind(o.kinematic_m[0])
+    .bind(o.kinematic_m[1])
+    .bind(o.kinematic_m[2])
+    .bind(o.stereo_m[0])
+    .bind(o.stereo_m[1])
+    .bind(o.stereo_m[2])
+    .bind(o.ray_gap_m)
+    .bind(o.convergence_angle_rad)
+    .bind(o.range_m[0])
+    .bind(o.range_m[1])
+    .bind(o.reprojection_px[0])
+    .bind(o.reprojection_px[1])
+    .bind(o.predicted_sigma_m)
+    .bind(&o.flags_json)
+    .bind(i64::from(o.accepted))
+    .bind(&created_at)
+    .fetch_one(&mut **tx)
+    .await?;
+    let c = [
+        o.kinematic_m[0] - o.stereo_m[0],
+        o.kinematic_m[1] - o.stereo_m[1],
+        o.kinematic_m[2] - o.stereo_m[2],
+    ];
+    let norm = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    let [x, y, z] = o.stereo_m;
+    let key = cell_key(&o.stereo_m);
+    let correction_id: i64 = sqlx::query_scalar(
+        "INSERT INTO corrections (rover_id, observation_id, sol, arm_model_id, stereo_pair_id, x_m, y_m, z_m, cx_m, cy_m, cz_m, norm_m, cell_key, accepted, created_at)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+    )
+    .bind(o.rover_id)
+    .bind(id)
+    .bind(o.sol)
+    .bind(o.arm_model_id)
+    .bind(o.stereo_pair_id)
+    .bind(x)
+    .bind(y)
+    .bind(z)
+    .bind(c[0])
+    .bind(c[1])
+    .bind(c[2])
+    .bind(norm)
+    .bind(key)
+    .bind(i64::from(o.accepted))
+    .bind(&created_at)
+    .fetch_one(&mut **tx)
+    .await?;
+    sqlx::query("INSERT INTO corrections_rtree (id, min_x, max_x, min_y, max_y, min_z, max_z) VALUES (?, ?, ?, ?, ?, ?, ?)")
+        .bind(correction_id)
+        .bind(x)
+        .bind(x)
+        .bind(y)
+        .bind(y)
+        .bind(z)
+        .bind(z)
+        .execute(&mut **tx)
+        .await?;
+    Ok((id, correction_id))
+}
+
+impl Store {
+    /// Store observations (and their corrections) all or nothing; returns each
+    /// `(observation id, correction id)`.
+    ///
+    /// # Errors
+    /// [`StoreError`]; on any error nothing is stored.
+    pub async fn insert_observations(
+        &self,
+        items: &[NewObservation],
+    ) -> Result<Vec<(i64, i64)>, StoreError> {
+        let mut tx = self.pool.begin().await?;
+        let mut out = Vec::with_capacity(items.len());
+        for o in items {
+            out.push(insert_observation(&mut tx, o).await?);
+        }
+        tx.commit().await?;
+        Ok(out)
+    }
+
+    /// An observation by id.
+    ///
+    /// # Errors
+    /// [`StoreError::NotFound`].
+    pub async fn observation(&self, id: i64) -> Result<ObservationRecord, StoreError> {
+        let row = sqlx::query_as::<_, ObservationRow>(
+            "SELECT o.*, c.id AS correction_id FROM observations o JOIN corrections c ON c.observation_id = o.id WHERE o.id = ?",
+        )
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?
+        .ok_or_else(|| StoreError::NotFound(format!("observation {id}")))?;
+        row.try_into()
+    }
+}
