@@ -478,3 +478,26 @@ fn ik_works_for_a_five_joint_arm_outside_the_idd_family() {
     }
     assert!(solved as f64 >= 0.99 * n as f64, "solved {solved} of {n}");
 }
+
+#[test]
+fn a_seed_at_a_wrist_singularity_gets_its_own_neighbour() {
+    // q5 = 0 with q1 = 0.05 puts the MI axis along the pitch axis: the wrist is singular
+    // and the target has a continuum of solutions; the seed itself is one of them.
+    let arm = mer_b();
+    let q0 = [0.05, 0.45, 1.05, 0.05, 0.0];
+    assert_eq!(arm.branch("mi", &q0).expect("branch").wrist, 0);
+    let t = target_of(&arm, "mi", &q0);
+    let sol = arm
+        .inverse("mi", &t, Some(&q0), &IkSettings::default())
+        .expect("solves");
+    let change = sol
+        .joint_change_rad
+        .expect("seeded")
+        .iter()
+        .map(|x| x.abs())
+        .fold(0.0, f64::max);
+    assert!(
+        change < 1e-8,
+        "moved {change} rad from a seed that already solves the target"
+    );
+}

@@ -1162,7 +1162,17 @@ impl ArmModel {
                 return Ok(sol);
             }
         }
-        let (within, best, rejected) = self.solve_all(&problem, &reference);
+        let (mut within, best, rejected) = self.solve_all(&problem, &reference);
+        if let Some(s) = &seed {
+            // At a singularity the solutions form a continuum and the enumeration holds one
+            // arbitrary member of it; the polish from the seed finds the one next to it.
+            let attempt = problem.polish(*s);
+            if attempt.converged {
+                if let Some(q) = fit_turns(self, &attempt.q, s) {
+                    within.push(q);
+                }
+            }
+        }
         if within.is_empty() {
             return Err(Self::no_solution(best, rejected));
         }

@@ -1,0 +1,862 @@
+//! The service end to end: a real server on 127.0.0.1:0, a real SQLite file, real HTTP.
+
+use std::path::{Path, PathBuf};
+
+use epec::geometry::camera::CameraModel;
+use epec::geometry::kinematics::ArmModel;
+use epec::models::builtin::{builtin_pair, builtin_rover};
+use nalgebra::Vector3;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use tokio::sync::oneshot;
+
+struct Server {
+    base: String,
+    client: reqwest::Client,
+    stop: Option<oneshot::Sender<()>>,
+    task: Option<tokio::task::JoinHandle<()>>,
+}
+
+impl Server {
+    async fn start(db: &Path) -> Server {
+        let state = epec::api::open_state(db).await.expect("open store");
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+            .await
+            .expect("bind");
+        let addr = listener.local_addr().expect("addr");
+        let (stop, stopped) = oneshot::channel::<()>();
+        let store = state.store.clone();
+        let task = tokio::spawn(async move {
+            axum::serve(listener, epec::api::app(state))
+                .with_graceful_shutdown(async {
+                    let _ = stopped.await;
+                })
+                .await
+                .expect("serve");
+            store.close().await;
+        });
+        Server {
+            base: format!("http://{addr}"),
+            client: reqwest::Client::new(),
+            stop: Some(stop),
+            task: Some(task),
+        }
+    }
+
+    async fn shutdown(mut self) {
+        if let Some(s) = self.stop.take() {
+            let _ = s.send(());
+        }
+        if let Some(t) = self.task.take() {
+            t.await.expect("server task");
+        }
+    }
+
+    async fn get(&self, path: &str) -> (StatusCode, Value) {
+        let r = self
+            .client
+            .get(format!("{}{path}", self.base))
+            .send()
+            .await
+            .expect("request");
+        let status = r.status();
+        (status, r.json().await.unwrap_or(Value::Null))
+    }
+
+    async fn post(&self, path: &str, body: &Value) -> (StatusCode, Value) {
+        let r = self
+            .client
+            .post(format!("{}{path}", self.base))
+            .header("x-epec-actor", "test-operator")
+            .json(body)
+            .send()
+            .await
+            .expect("request");
+        let status = r.status();
+        let problem = r.headers().get("content-type").is_some_and(|v| {
+            v.to_str()
+                .unwrap_or("")
+                .starts_with("application/problem+json")
+        });
+        let v: Value = r.json().await.unwrap_or(Value::Null);
+        if !status.is_success() {
+            assert!(problem, "{path}: error responses are problem+json, got {v}");
+            assert_eq!(v["status"], status.as_u16(), "{v}");
+            assert!(
+                v["type"]
+                    .as_str()
+                    .is_some_and(|t| t.starts_with("urn:epec:problem:")),
+                "{v}"
+            );
+        }
+        (status, v)
+    }
+}
+
+fn temp_db() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("epec.db");
+    (dir, db)
+}
+
+fn arm() -> ArmModel {
+    builtin_rover("mer-b").expect("built in").arm
+}
+
+fn hazcams() -> (CameraModel, CameraModel) {
+    builtin_pair("mer-b", "front_hazcam").expect("built in")
+}
+
+fn v3(v: &Value) -> Vector3<f64> {
+    let a = v.as_array().expect("array");
+    Vector3::new(
+        a[0].as_f64().expect("x"),
+        a[1].as_f64().expect("y"),
+        a[2].as_f64().expect("z"),
+    )
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+/// Opportunity sol 698, attempt 1 (EPEC paper, Table 3): the correction vector, metres.
+const TABLE3_C: [f64; 3] = [-0.00499736, -0.00470137, -0.00100508];
+const Q0: [f64; 5] = [0.05, 0.45, 1.05, 0.05, 0.0];
+
+/// An observation body for a fiducial (`turret`) at joints `q` that the cameras really see
+/// at `p_kin − c_true`.
+fn observation_body(sol: i64, q: &[f64], c_true: Vector3<f64>) -> Value {
+    let p_kin = arm().forward("turret", q).expect("fk").position_m;
+    let truth = p_kin - c_true;
+    let (l, r) = hazcams();
+    let lp = l.project_point(&truth).expect("left sees it");
+    let rp = r.project_point(&truth).expect("right sees it");
+    json!({"sol": sol, "fiducial": "turret", "joints_rad": q, "stereo_pair": "front_hazcam",
+           "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]})
+}
+
+fn placement_body(sol: i64, target: Vector3<f64>) -> Value {
+    json!({"sol": sol, "tool": "apxs",
+           "target": {"position_m": [target.x, target.y, target.z], "azimuth_rad": 0.0, "elevation_rad": std::f64::consts::FRAC_PI_2},
+           "policy": "nearest", "max_distance_m": 0.1})
+}
+
+fn transition(sol: i64, comment: &str) -> Value {
+    json!({"sol": sol, "comment": comment})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_three_sol_workflow_corrects_approves_uplinks_and_verifies() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+
+    // Sol 1: image the fiducial.
+    let (st, obs) = s
+        .post(
+            "/v1/rovers/mer-b/observations",
+            &observation_body(698, &Q0, c),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CREATED, "{obs}");
+    assert!(
+        (v3(&obs["correction_m"]) - c).norm() < 1e-9,
+        "{}",
+        obs["correction_m"]
+    );
+    assert!((obs["correction_norm_m"].as_f64().expect("norm") - c.norm()).abs() < 1e-9);
+    assert!(obs["ray_gap_m"].as_f64().expect("gap") < 1e-9);
+    assert_eq!(obs["accepted"], true);
+    assert_eq!(obs["flags"], json!([]));
+    let p_kin = arm().forward("turret", &Q0).expect("fk").position_m;
+    assert!((v3(&obs["kinematic_position_m"]) - p_kin).norm() < 1e-12);
+    assert!((v3(&obs["stereo_position_m"]) - (p_kin - c)).norm() < 1e-9);
+    let (st, again) = s.get(&format!("/v1/observations/{}", obs["id"])).await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(again, obs);
+
+    // Sol 2: plan a placement 2.5 cm from the vector's anchor, review and uplink it.
+    let target = v3(&obs["stereo_position_m"]) + Vector3::new(-0.02, 0.015, 0.0);
+    let (st, plan) = s
+        .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
+        .await;
+    assert_eq!(st, StatusCode::CREATED, "{plan}");
+    assert_eq!(plan["status"], "proposed");
+    let src = &plan["correction"]["sources"][0];
+    assert_eq!(src["correction_id"], obs["correction_id"]);
+    assert!((src["distance_m"].as_f64().expect("d") - 0.025).abs() < 1e-9);
+    assert!((v3(&plan["correction"]["vector_m"]) - c).norm() < 1e-9);
+    assert!((v3(&plan["corrected_target"]["position_m"]) - (target + c)).norm() < 1e-9);
+    // The joints reach the corrected target and the uncorrected ones the target (checked
+    // here by FK, independently of the service).
+    let q = floats(&plan["joints_rad"]);
+    let q_unc = floats(&plan["uncorrected_joints_rad"]);
+    assert!((arm().forward("apxs", &q).expect("fk").position_m - (target + c)).norm() < 1e-9);
+    assert!((arm().forward("apxs", &q_unc).expect("fk").position_m - target).norm() < 1e-9);
+    assert_eq!(
+        arm().branch("apxs", &q).expect("b"),
+        arm().branch("apxs", &q_unc).expect("b"),
+        "a 7 mm correction keeps the branch"
+    );
+    assert!(
+        plan["warnings"]
+            .as_array()
+            .expect("warnings")
+            .iter()
+            .any(|w| w["code"] == "no_locality_model")
+    );
+    let id = plan["id"].as_i64().expect("id");
+
+    let (st, _) = s
+        .post(
+            &format!("/v1/placements/{id}/uplink"),
+            &transition(699, "too early"),
+        )
+        .await;
+    assert_eq!(
+        st,
+        StatusCode::CONFLICT,
+        "uplink needs an approved placement"
+    );
+    let (st, approved) = s
+        .post(
+            &format!("/v1/placements/{id}/approve"),
+            &transition(699, "reviewed: clear of the rock edge"),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK, "{approved}");
+    assert_eq!(approved["status"], "approved");
+    let (st, _) = s
+        .post(
+            &format!("/v1/placements/{id}/approve"),
+            &transition(699, "twice"),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CONFLICT);
+    let (st, uplinked) = s
+        .post(
+            &format!("/v1/placements/{id}/uplink"),
+            &transition(699, "in the sol 699 sequence"),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(uplinked["status"], "uplinked");
+    let history = uplinked["history"].as_array().expect("history");
+    let steps: Vec<&str> = history
+        .iter()
+        .map(|e| e["to_status"].as_str().expect("status"))
+        .collect();
+    assert_eq!(steps, ["proposed", "approved", "uplinked"]);
+    assert!(
+        history
+            .iter()
+            .all(|e| e["actor"] == "test-operator" && e["at"].is_string())
+    );
+    assert_eq!(history[1]["comment"], "reviewed: clear of the rock edge");
+
+    // Sol 3: the arm sits at the uplinked joints; its error is locally the same c.
+    let (st, ver) = s
+        .post(
+            &format!("/v1/placements/{id}/verification"),
+            &observation_body(701, &q, c),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CREATED, "{ver}");
+    assert_eq!(ver["status"], "verified");
+    assert!(
+        ver["final_error_m"].as_f64().expect("err") < 1e-6,
+        "{}",
+        ver["final_error_m"]
+    );
+    assert!((v3(&ver["vision_tool_position_m"]) - target).norm() < 1e-6);
+    assert_eq!(ver["observation"]["purpose"], "verification");
+    let (st, placed) = s.get(&format!("/v1/placements/{id}")).await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(placed["status"], "verified");
+    assert_eq!(placed["verifications"][0]["status"], "verified");
+    // The verification's own vector is stored.
+    let (_, page) = s
+        .get("/v1/rovers/mer-b/corrections?sol_min=701&sol_max=701")
+        .await;
+    assert_eq!(page["items"].as_array().expect("items").len(), 1);
+    assert_eq!(page["items"][0]["id"], ver["observation"]["correction_id"]);
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_missed_placement_needs_iteration_and_proposes_the_next_one() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+    let (_, obs) = s
+        .post(
+            "/v1/rovers/mer-b/observations",
+            &observation_body(698, &Q0, c),
+        )
+        .await;
+    let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.01, -0.02, 0.0);
+    let (_, plan) = s
+        .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
+        .await;
+    let id = plan["id"].as_i64().expect("id");
+    s.post(
+        &format!("/v1/placements/{id}/approve"),
+        &transition(699, "ok"),
+    )
+    .await;
+    s.post(
+        &format!("/v1/placements/{id}/uplink"),
+        &transition(699, "ok"),
+    )
+    .await;
+    // The real error near the target differs by 3 mm along x from the vector applied.
+    let q = floats(&plan["joints_rad"]);
+    let delta = Vector3::new(0.003, 0.0, 0.0);
+    let (st, ver) = s
+        .post(
+            &format!("/v1/placements/{id}/verification"),
+            &observation_body(701, &q, c + delta),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CREATED, "{ver}");
+    assert_eq!(ver["status"], "needs_iteration");
+    assert!((ver["final_error_m"].as_f64().expect("err") - 0.003).abs() < 1e-6);
+    let next = &ver["next_placement"];
+    assert_eq!(next["status"], "proposed");
+    assert_eq!(next["iteration"], 2);
+    assert_eq!(next["previous_placement_id"], id);
+    // Look and move: the next command moves by the miss the cameras saw (target − seen = δ).
+    let moved =
+        v3(&next["corrected_target"]["position_m"]) - v3(&plan["corrected_target"]["position_m"]);
+    assert!((moved - delta).norm() < 1e-6, "moved {moved}");
+    let q2 = floats(&next["joints_rad"]);
+    assert!(
+        (arm().forward("apxs", &q2).expect("fk").position_m
+            - v3(&next["corrected_target"]["position_m"]))
+        .norm()
+            < 1e-9
+    );
+    let (_, old) = s.get(&format!("/v1/placements/{id}")).await;
+    assert_eq!(old["status"], "needs_iteration");
+    assert_eq!(old["verifications"][0]["next_placement_id"], next["id"]);
+    // A verification of a placement that is not uplinked is a conflict.
+    let (st, _) = s
+        .post(
+            &format!("/v1/placements/{}/verification", next["id"]),
+            &observation_body(702, &q2, c),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CONFLICT);
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn everything_persists_across_a_restart() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+    let (_, obs) = s
+        .post(
+            "/v1/rovers/mer-b/observations",
+            &observation_body(698, &Q0, c),
+        )
+        .await;
+    let target = v3(&obs["stereo_position_m"]) + Vector3::new(-0.01, 0.0, 0.0);
+    let (_, plan) = s
+        .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
+        .await;
+    let id = plan["id"].as_i64().expect("id");
+    let (_, approved) = s
+        .post(
+            &format!("/v1/placements/{id}/approve"),
+            &transition(699, "ok"),
+        )
+        .await;
+    let (_, rovers) = s.get("/v1/rovers").await;
+    let (_, page) = s.get("/v1/rovers/mer-b/corrections").await;
+    s.shutdown().await;
+
+    let s = Server::start(&db).await;
+    assert_eq!(s.get(&format!("/v1/placements/{id}")).await.1, approved);
+    assert_eq!(
+        s.get(&format!("/v1/observations/{}", obs["id"])).await.1,
+        obs
+    );
+    assert_eq!(s.get("/v1/rovers").await.1, rovers, "no second seeding");
+    assert_eq!(s.get("/v1/rovers/mer-b/corrections").await.1, page);
+    let (st, _) = s
+        .post(
+            &format!("/v1/placements/{id}/uplink"),
+            &transition(700, "after restart"),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn correction_history_filters_by_place_and_sol_and_pages() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+    let poses: [[f64; 5]; 4] = [
+        Q0,
+        [0.15, 0.45, 1.05, 0.05, 0.0],
+        [-0.1, 0.5, 1.0, 0.1, 0.0],
+        [0.05, 0.3, 1.3, 0.05, 0.0],
+    ];
+    let mut anchors = Vec::new();
+    for (i, q) in poses.iter().enumerate() {
+        let (st, o) = s
+            .post(
+                "/v1/rovers/mer-b/observations",
+                &observation_body(700 + i as i64, q, c),
+            )
+            .await;
+        assert_eq!(st, StatusCode::CREATED, "{o}");
+        anchors.push(v3(&o["stereo_position_m"]));
+    }
+    let a = anchors[0];
+    let within: Vec<usize> = (0..4)
+        .filter(|i| (anchors[*i] - a).norm() <= 0.05)
+        .collect();
+    let (st, near) = s
+        .get(&format!(
+            "/v1/rovers/mer-b/corrections?near={},{},{}&radius_m=0.05",
+            a.x, a.y, a.z
+        ))
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    let items = near["items"].as_array().expect("items");
+    assert_eq!(items.len(), within.len(), "{near}");
+    assert!(
+        items
+            .iter()
+            .all(|i| i["distance_m"].as_f64().expect("d") <= 0.05)
+    );
+    let (_, sols) = s
+        .get("/v1/rovers/mer-b/corrections?sol_min=701&sol_max=702")
+        .await;
+    let got: Vec<i64> = sols["items"]
+        .as_array()
+        .expect("items")
+        .iter()
+        .map(|i| i["sol"].as_i64().expect("sol"))
+        .collect();
+    assert_eq!(got, [701, 702]);
+    // Pages of 3 then 1, by id, with an opaque cursor.
+    let (_, p1) = s.get("/v1/rovers/mer-b/corrections?limit=3").await;
+    assert_eq!(p1["items"].as_array().expect("items").len(), 3);
+    let cursor = p1["next_cursor"].as_str().expect("cursor");
+    let (_, p2) = s
+        .get(&format!(
+            "/v1/rovers/mer-b/corrections?limit=3&cursor={cursor}"
+        ))
+        .await;
+    assert_eq!(p2["items"].as_array().expect("items").len(), 1);
+    assert!(p2["next_cursor"].is_null());
+    assert_eq!(p2["items"][0]["sol"], 703);
+    for bad in [
+        "near=1,2&radius_m=0.1",
+        "near=1,2,3",
+        "radius_m=0.1",
+        "limit=0",
+        "cursor=zz",
+        "sol_min=-4",
+        "near=1,2,3&radius_m=-1",
+        "frobnicate=1",
+    ] {
+        let (st, p) = s.get(&format!("/v1/rovers/mer-b/corrections?{bad}")).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{bad}: {p}");
+    }
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_error_class_is_a_problem_and_stores_nothing() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+    let good = observation_body(698, &Q0, c);
+    let post_obs = |body: Value| {
+        let s = &s;
+        async move { s.post("/v1/rovers/mer-b/observations", &body).await }
+    };
+    // 404s.
+    assert_eq!(s.get("/v1/rovers/nope").await.0, StatusCode::NOT_FOUND);
+    assert_eq!(
+        s.post("/v1/rovers/nope/observations", &good).await.0,
+        StatusCode::NOT_FOUND
+    );
+    assert_eq!(s.get("/v1/placements/999").await.0, StatusCode::NOT_FOUND);
+    assert_eq!(s.get("/v1/observations/999").await.0, StatusCode::NOT_FOUND);
+    assert_eq!(s.get("/v1/nothing-here").await.0, StatusCode::NOT_FOUND);
+    // 422s: non-finite, wrong lengths, unknown names, pixels off the image.
+    let raw = s
+        .client
+        .post(format!("{}/v1/rovers/mer-b/observations", s.base))
+        .header("content-type", "application/json")
+        .body(good.to_string().replacen("0.45", "1e999", 1))
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(raw.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    let mut short = good.clone();
+    short["joints_rad"] = json!([0.1, 0.2, 0.3, 0.4]);
+    let (st, p) = post_obs(short).await;
+    assert_eq!(
+        (
+            st,
+            p["detail"]
+                .as_str()
+                .is_some_and(|d| d.contains("5 joint angles"))
+        ),
+        (StatusCode::UNPROCESSABLE_ENTITY, true),
+        "{p}"
+    );
+    let mut long_px = good.clone();
+    long_px["left_pixel"] = json!([1.0, 2.0, 3.0]);
+    assert_eq!(post_obs(long_px).await.0, StatusCode::UNPROCESSABLE_ENTITY);
+    let mut fid = good.clone();
+    fid["fiducial"] = json!("no-such-frame");
+    assert_eq!(post_obs(fid).await.0, StatusCode::UNPROCESSABLE_ENTITY);
+    let mut pair = good.clone();
+    pair["stereo_pair"] = json!("rear_hazcam");
+    assert_eq!(post_obs(pair).await.0, StatusCode::UNPROCESSABLE_ENTITY);
+    let mut off = good.clone();
+    off["left_pixel"] = json!([1030.0, 10.0]);
+    let (st, p) = post_obs(off.clone()).await;
+    assert_eq!(
+        (st, p["field"].clone()),
+        (StatusCode::UNPROCESSABLE_ENTITY, json!("left_pixel"))
+    );
+    // A batch with one bad item stores none of them.
+    let (st, p) = s
+        .post(
+            "/v1/rovers/mer-b/observations/batch",
+            &json!({"observations": [good.clone(), off]}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(p["location"], "observations[1]");
+    let (_, page) = s.get("/v1/rovers/mer-b/corrections").await;
+    assert_eq!(
+        page["items"],
+        json!([]),
+        "nothing stored by failed requests"
+    );
+    // Placements: unknown tool, unreachable target (with its residual), missing actor.
+    let far = Vector3::new(3.0, 0.0, 0.0);
+    let mut tool = placement_body(699, Vector3::new(1.0, 0.0, 0.3));
+    tool["tool"] = json!("drill");
+    assert_eq!(
+        s.post("/v1/rovers/mer-b/placements", &tool).await.0,
+        StatusCode::UNPROCESSABLE_ENTITY
+    );
+    let (st, p) = s
+        .post("/v1/rovers/mer-b/placements", &placement_body(699, far))
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(p["type"], "urn:epec:problem:ik-unreachable");
+    assert!(p["position_residual_m"].as_f64().expect("residual") > 1.0);
+    let anonymous = s
+        .client
+        .post(format!("{}/v1/rovers/mer-b/placements", s.base))
+        .json(&placement_body(699, Vector3::new(1.0, 0.0, 0.3)))
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(
+        anonymous.status(),
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "every step is attributed"
+    );
+    assert_eq!(
+        s.get("/v1/placements/1").await.0,
+        StatusCode::NOT_FOUND,
+        "no placement was stored"
+    );
+    // 400, 413, 415.
+    let bad_json = s
+        .client
+        .post(format!("{}/v1/rovers/mer-b/observations", s.base))
+        .header("content-type", "application/json")
+        .body("{\"sol\":")
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(bad_json.status(), StatusCode::BAD_REQUEST);
+    let big = json!({"sol": 1, "fiducial": "x".repeat(2 << 20)});
+    assert_eq!(post_obs(big).await.0, StatusCode::PAYLOAD_TOO_LARGE);
+    let no_type = s
+        .client
+        .post(format!("{}/v1/rovers/mer-b/observations", s.base))
+        .body(good.to_string())
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(no_type.status(), StatusCode::UNSUPPORTED_MEDIA_TYPE);
+    // 409s: duplicate rover, version conflict.
+    let arm_doc: Value = serde_json::from_str(epec::models::builtin::MER_A_ARM).expect("json");
+    let (st, _) = s
+        .post(
+            "/v1/rovers",
+            &json!({"name": "mer-b", "arm_model": arm_doc}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CONFLICT);
+    let (st, _) = s
+        .post(
+            "/v1/rovers/mer-b/arm-models",
+            &json!({"arm_model": arm_doc, "expected_current_version": 7}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CONFLICT);
+    // A rejected verification observation stores nothing and leaves the placement uplinked.
+    let (_, obs) = post_obs(good.clone()).await;
+    let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.0, 0.01, 0.0);
+    let (_, plan) = s
+        .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
+        .await;
+    let id = plan["id"].as_i64().expect("id");
+    s.post(
+        &format!("/v1/placements/{id}/approve"),
+        &transition(699, "ok"),
+    )
+    .await;
+    s.post(
+        &format!("/v1/placements/{id}/uplink"),
+        &transition(699, "ok"),
+    )
+    .await;
+    let mut saturated = observation_body(701, &floats(&plan["joints_rad"]), c);
+    saturated["right_pixel"][1] = json!(saturated["right_pixel"][1].as_f64().expect("y") + 9.0);
+    let (st, p) = s
+        .post(&format!("/v1/placements/{id}/verification"), &saturated)
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(
+        p["type"],
+        "urn:epec:problem:verification-observation-rejected"
+    );
+    assert_eq!(
+        s.get(&format!("/v1/placements/{id}")).await.1["status"],
+        "uplinked"
+    );
+    assert_eq!(
+        s.get(&format!(
+            "/v1/observations/{}",
+            obs["id"].as_i64().expect("id") + 1
+        ))
+        .await
+        .0,
+        StatusCode::NOT_FOUND
+    );
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn new_model_versions_keep_history_and_old_vectors_are_not_reused() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+    let (_, first) = s
+        .post(
+            "/v1/rovers/mer-b/observations",
+            &observation_body(698, &Q0, c),
+        )
+        .await;
+    assert_eq!(first["arm_model_version"], 1);
+    let doc: Value = serde_json::from_str(epec::models::builtin::MER_B_ARM).expect("json");
+    let (st, v2) = s
+        .post(
+            "/v1/rovers/mer-b/arm-models",
+            &json!({"arm_model": doc, "expected_current_version": 1}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CREATED, "{v2}");
+    assert_eq!(v2["version"], 2);
+    let (_, detail) = s.get("/v1/rovers/mer-b").await;
+    assert_eq!(detail["arm_model"]["version"], 2);
+    // The old observation still says version 1.
+    assert_eq!(
+        s.get(&format!("/v1/observations/{}", first["id"])).await.1["arm_model_version"],
+        1
+    );
+    // A vector computed with version 1 is not applied under version 2.
+    let target = v3(&first["stereo_position_m"]) + Vector3::new(0.0, 0.01, 0.0);
+    let (_, plan) = s
+        .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
+        .await;
+    assert_eq!(plan["correction"]["sources"], json!([]));
+    assert!(
+        plan["warnings"]
+            .as_array()
+            .expect("w")
+            .iter()
+            .any(|w| w["code"] == "no_correction_in_range")
+    );
+    assert_eq!(plan["arm_model_version"], 2);
+    // A new stereo-pair version from JSON vectors and one from JPL text.
+    let (l, _) = hazcams();
+    let vv = l.vectors();
+    let cam_json = json!({"kind": "cahvore", "cahvore_type": 3, "linearity": 0.37, "c": vv.c.as_slice(), "a": vv.a.as_slice(),
+        "h": vv.h.as_slice(), "v": vv.v.as_slice(), "o": vv.o.as_slice(), "r": vv.r.as_slice(), "e": vv.e.as_slice(), "dimensions_px": [1024, 1024]});
+    let right_text = epec::models::builtin::MER_B_HAZCAM_RIGHT;
+    let (st, pair) = s.post("/v1/rovers/mer-b/stereo-pairs", &json!({"name": "front_hazcam", "left": cam_json, "right": right_text, "notes": "recalibrated", "expected_current_version": 1})).await;
+    assert_eq!(st, StatusCode::CREATED, "{pair}");
+    assert_eq!(pair["version"], 2);
+    assert!(
+        pair["right_model"]
+            .as_str()
+            .expect("text")
+            .contains("STAND-IN"),
+        "comments are kept"
+    );
+    let (_, obs) = s
+        .post(
+            "/v1/rovers/mer-b/observations",
+            &observation_body(700, &Q0, c),
+        )
+        .await;
+    assert_eq!(
+        obs["stereo_pair"],
+        json!({"name": "front_hazcam", "version": 2})
+    );
+    assert!(
+        (v3(&obs["correction_m"]) - c).norm() < 1e-6,
+        "same cameras, same vector"
+    );
+    // A new rover with its own models.
+    let (st, rover) = s.post("/v1/rovers", &json!({"name": "testbed-1", "display_name": "Lab arm", "arm_model": doc,
+        "stereo_pairs": [{"name": "lab_pair", "left": epec::models::builtin::MER_B_NAVCAM_LEFT, "right": epec::models::builtin::MER_B_NAVCAM_RIGHT}]})).await;
+    assert_eq!(st, StatusCode::CREATED, "{rover}");
+    assert_eq!(rover["stereo_pairs"][0]["name"], "lab_pair");
+    let (st, _) = s
+        .post("/v1/rovers", &json!({"name": "Bad Name", "arm_model": doc}))
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn geometry_endpoints_agree_with_the_library() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let text = epec::models::builtin::MER_B_HAZCAM_LEFT;
+    let (l, r) = hazcams();
+    let p = Vector3::new(1.1, 0.05, 0.4);
+    let (st, proj) = s
+        .post(
+            "/v1/geometry/project",
+            &json!({"camera": text, "point_m": [p.x, p.y, p.z]}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK, "{proj}");
+    let px = l.project_point(&p).expect("visible");
+    assert!((floats(&proj["pixel"])[0] - px.x).abs() < 1e-9);
+    let (_, ray) = s
+        .post(
+            "/v1/geometry/unproject",
+            &json!({"camera": text, "pixel": [px.x, px.y]}),
+        )
+        .await;
+    let (o, d) = (v3(&ray["origin_m"]), v3(&ray["direction"]));
+    assert!(((p - o) - d * (p - o).dot(&d)).norm() < 1e-9);
+    let rp = r.project_point(&p).expect("visible");
+    let (_, tri) = s
+        .post(
+            "/v1/geometry/triangulate",
+            &json!({"left": text, "right": epec::models::builtin::MER_B_HAZCAM_RIGHT,
+        "left_pixel": [px.x, px.y], "right_pixel": [rp.x, rp.y]}),
+        )
+        .await;
+    assert!((v3(&tri["point_m"]) - p).norm() < 1e-9);
+    let (_, fk) = s
+        .post(
+            "/v1/geometry/fk",
+            &json!({"rover": "mer-b", "tool": "mi", "joints_rad": Q0}),
+        )
+        .await;
+    let expected = arm().forward("mi", &Q0).expect("fk");
+    assert!((v3(&fk["position_m"]) - expected.position_m).norm() < 1e-12);
+    let (st, ik) = s.post("/v1/geometry/ik", &json!({"rover": "mer-b", "tool": "mi",
+        "target": {"position_m": fk["position_m"], "azimuth_rad": fk["azimuth_rad"], "elevation_rad": fk["elevation_rad"]}, "seed_joints_rad": Q0})).await;
+    assert_eq!(st, StatusCode::OK, "{ik}");
+    for (a, b) in floats(&ik["joints_rad"]).iter().zip(Q0) {
+        assert!((a - b).abs() < 1e-8);
+    }
+    let (_, all) = s.post("/v1/geometry/ik", &json!({"rover": "mer-b", "tool": "mi",
+        "target": {"position_m": fk["position_m"], "azimuth_rad": fk["azimuth_rad"], "elevation_rad": fk["elevation_rad"]}, "all": true})).await;
+    assert!(all["solutions"].as_array().expect("solutions").len() >= 2);
+    let (st, p) = s
+        .post(
+            "/v1/geometry/project",
+            &json!({"camera": text, "point_m": [-1.0, 0.0, 0.0]}),
+        )
+        .await;
+    assert_eq!(
+        (st, p["type"].clone()),
+        (
+            StatusCode::UNPROCESSABLE_ENTITY,
+            json!("urn:epec:problem:angle-out-of-bounds")
+        )
+    );
+    let (st, _) = s
+        .post(
+            "/v1/geometry/project",
+            &json!({"camera": "Model = CAHV\nC = 1 2\n", "point_m": [1.0, 0.0, 0.0]}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    let (st, _) = s
+        .post("/v1/geometry/fk", &json!({"tool": "mi", "joints_rad": Q0}))
+        .await;
+    assert_eq!(
+        st,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "a rover or a model is needed"
+    );
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_committed_openapi_document_is_current_and_served() {
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml"))
+        .expect("openapi.yaml is committed");
+    assert!(
+        committed == epec::api::openapi_yaml(),
+        "openapi.yaml is stale: regenerate it with `cargo run -- openapi > openapi.yaml`"
+    );
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let served = s
+        .client
+        .get(format!("{}/openapi.yaml", s.base))
+        .send()
+        .await
+        .expect("request")
+        .text()
+        .await
+        .expect("text");
+    assert_eq!(served, committed);
+    let docs = s
+        .client
+        .get(format!("{}/docs/", s.base))
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(docs.status(), StatusCode::OK);
+    assert!(
+        docs.text().await.expect("text").contains("swagger"),
+        "Swagger UI is served offline"
+    );
+    let (st, h) = s.get("/healthz").await;
+    assert_eq!((st, h["status"].clone()), (StatusCode::OK, json!("ok")));
+    s.shutdown().await;
+}
