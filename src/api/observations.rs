@@ -26,6 +26,10 @@ use crate::store::{
 /// Neighbours within this distance take part in the outlier test, metres.
 pub const OUTLIER_RADIUS_M: f64 = 0.10;
 
+/// At most this many of the nearest neighbours take part (a robust median needs a few
+/// dozen, not every vector of a dense store).
+pub const OUTLIER_NEIGHBOURS: usize = 25;
+
 /// What a computed observation needs to be stored and shown.
 pub(super) struct Computed {
     pub observation: Observation,
@@ -131,21 +135,11 @@ pub(super) async fn compute(
         .map_err(Problem::from)?;
     if observation.accepted() {
         let p = observation.stereo_position_m;
-        let (stored, _) = state
+        let stored = state
             .store
-            .corrections(&CorrectionQuery {
-                rover_id: models.rover.id,
-                near: Some((p.into(), OUTLIER_RADIUS_M)),
-                arm_model_id: Some(arm_model_id),
-                accepted_only: true,
-                limit: 500,
-                ..CorrectionQuery::default()
-            })
+            .nearest_corrections(models.rover.id, arm_model_id, &p.into(), OUTLIER_RADIUS_M, OUTLIER_NEIGHBOURS)
             .await?;
-        let mut neighbours: Vec<Vector3<f64>> = stored
-            .iter()
-            .map(|c| Vector3::from(c.correction_m))
-            .collect();
+        let mut neighbours: Vec<Vector3<f64>> = stored.iter().map(|(c, _)| Vector3::from(c.correction_m)).collect();
         neighbours.extend(
             extra_neighbours
                 .iter()
@@ -252,28 +246,13 @@ fn parts(req: &ObservationRequest) -> ObservationParts<'_> {
     }
 }
 
-async fn store_and_respond(
-    state: &SharedState,
-    models: &Models,
-    computed: Vec<Computed>,
-) -> Result<Vec<ObservationResponse>, ApiError> {
+async fn store_and_respond(state: &SharedState, models: &Models, computed: Vec<Computed>) -> Result<Vec<ObservationResponse>, ApiError> {
     let news: Vec<NewObservation> = computed.iter().map(|c| c.new.clone()).collect();
     let ids = state.store.insert_observations(&news).await?;
-    let mut out = Vec::with_capacity(ids.len());
-    for ((oid, cid), c) in ids.into_iter().zip(computed) {
-        let created = state.store.observation(oid).await?.created_at;
-        out.push(response(
-            oid,
-            cid,
-            &models.rover.name,
-            &c.new,
-            c.flags,
-            models.arm_rec.version,
-            &c.pair,
-            created,
-        )?);
-    }
-    Ok(out)
+    ids.into_iter()
+        .zip(computed)
+        .map(|((oid, cid, created), c)| response(oid, cid, &models.rover.name, &c.new, c.flags, models.arm_rec.version, &c.pair, created))
+        .collect()
 }
 
 /// Post a fiducial observation: computes `p_kin`, `p_vis`, the correction and its quality,

@@ -22,7 +22,7 @@ use crate::epec::plan::{PlanError, PlanRequest, Warning, look_and_move, plan_pla
 use crate::geometry::kinematics::{IkSettings, IkTarget};
 use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
 use crate::problem::{Category, Problem};
-use crate::store::{CorrectionQuery, NewPlacement, NewVerification, PlacementRecord, Transition};
+use crate::store::{NewPlacement, NewVerification, PlacementRecord, Transition};
 
 /// Default accuracy a placement must reach, metres (domain: MER placements are verified to
 /// about a millimetre).
@@ -171,31 +171,25 @@ pub async fn create_placement(
             )
         }
     };
+    let k = match policy {
+        Policy::Idw { k, .. } => k,
+        _ => 1,
+    };
     let candidates: Vec<StoredCorrection> = match policy.max_distance_m() {
         None => Vec::new(),
-        Some(radius) => {
-            let (found, _) = state
-                .store
-                .corrections(&CorrectionQuery {
-                    rover_id: models.rover.id,
-                    near: Some((ik_target.position_m.into(), radius)),
-                    arm_model_id: Some(models.arm_rec.id),
-                    accepted_only: true,
-                    limit: 1000,
-                    ..CorrectionQuery::default()
-                })
-                .await?;
-            found
-                .into_iter()
-                .map(|c| StoredCorrection {
-                    id: c.id,
-                    sol: c.sol,
-                    location_m: Vector3::from(c.location_m),
-                    correction_m: Vector3::from(c.correction_m),
-                    accepted: c.accepted,
-                })
-                .collect()
-        }
+        Some(radius) => state
+            .store
+            .nearest_corrections(models.rover.id, models.arm_rec.id, &ik_target.position_m.into(), radius, k)
+            .await?
+            .into_iter()
+            .map(|(c, _)| StoredCorrection {
+                id: c.id,
+                sol: c.sol,
+                location_m: Vector3::from(c.location_m),
+                correction_m: Vector3::from(c.correction_m),
+                accepted: c.accepted,
+            })
+            .collect(),
     };
     let history = state.store.locality_history(models.rover.id).await?;
     let locality = if history.len() >= MIN_LOCALITY_SAMPLES {

@@ -131,25 +131,40 @@ impl Store {
         let limit = q.limit.max(1);
         let (center, radius) = q.near.unwrap_or(([0.0; 3], -1.0));
         let near = i64::from(q.near.is_some());
-        let rows = sqlx::query_as::<_, CorrectionRow>(
+        // With `near`, the R*Tree drives the query (see `nearest_corrections`).
+        let sql = if q.near.is_some() {
             "SELECT c.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
-             FROM corrections c
+             FROM corrections_rtree r
+             JOIN corrections c ON c.id = r.id
              JOIN arm_models a ON a.id = c.arm_model_id
              JOIN stereo_pairs s ON s.id = c.stereo_pair_id
-             WHERE c.rover_id = ?1
-               AND (?2 = 0 OR c.id IN (SELECT id FROM corrections_rtree
-                                        WHERE min_x <= ?3 + ?6 AND max_x >= ?3 - ?6
-                                          AND min_y <= ?4 + ?6 AND max_y >= ?4 - ?6
-                                          AND min_z <= ?5 + ?6 AND max_z >= ?5 - ?6))
-               AND (?2 = 0 OR (c.x_m - ?3) * (c.x_m - ?3) + (c.y_m - ?4) * (c.y_m - ?4) + (c.z_m - ?5) * (c.z_m - ?5) <= ?6 * ?6)
+             WHERE +c.rover_id = ?1 AND ?2 = 1
+               AND r.min_x <= ?3 + ?6 AND r.max_x >= ?3 - ?6
+               AND r.min_y <= ?4 + ?6 AND r.max_y >= ?4 - ?6
+               AND r.min_z <= ?5 + ?6 AND r.max_z >= ?5 - ?6
+               AND (c.x_m - ?3) * (c.x_m - ?3) + (c.y_m - ?4) * (c.y_m - ?4) + (c.z_m - ?5) * (c.z_m - ?5) <= ?6 * ?6
                AND (?7 IS NULL OR c.arm_model_id = ?7)
                AND (?8 = 0 OR c.accepted = 1)
                AND (?9 IS NULL OR c.sol >= ?9)
                AND (?10 IS NULL OR c.sol <= ?10)
                AND (?11 IS NULL OR c.id > ?11)
              ORDER BY c.id
-             LIMIT ?12",
-        )
+             LIMIT ?12"
+        } else {
+            "SELECT c.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
+             FROM corrections c
+             JOIN arm_models a ON a.id = c.arm_model_id
+             JOIN stereo_pairs s ON s.id = c.stereo_pair_id
+             WHERE c.rover_id = ?1 AND ?2 = 0 AND ?3 = ?3 AND ?4 = ?4 AND ?5 = ?5 AND ?6 = ?6
+               AND (?7 IS NULL OR c.arm_model_id = ?7)
+               AND (?8 = 0 OR c.accepted = 1)
+               AND (?9 IS NULL OR c.sol >= ?9)
+               AND (?10 IS NULL OR c.sol <= ?10)
+               AND (?11 IS NULL OR c.id > ?11)
+             ORDER BY c.id
+             LIMIT ?12"
+        };
+        let rows = sqlx::query_as::<_, CorrectionRow>(sql)
         .bind(q.rover_id)
         .bind(near)
         .bind(center[0])
@@ -172,6 +187,64 @@ impl Store {
             None
         };
         Ok((items, next))
+    }
+
+    /// The `k` corrections nearest `point` within `max_radius_m` (nearest first; equal
+    /// distances go to the latest sol, then the latest id). The search starts at 1/16 of
+    /// the radius and doubles: once `k` vectors lie within radius r nothing outside r can be
+    /// nearer, so the answer is exact while dense stores read only a few rows.
+    ///
+    /// # Errors
+    /// [`StoreError::Sqlx`].
+    pub async fn nearest_corrections(
+        &self,
+        rover_id: i64,
+        arm_model_id: i64,
+        point: &[f64; 3],
+        max_radius_m: f64,
+        k: usize,
+    ) -> Result<Vec<(CorrectionRecord, f64)>, StoreError> {
+        let k = k.max(1) as i64;
+        let mut radius = max_radius_m / 16.0;
+        loop {
+            radius = radius.min(max_radius_m);
+            let rows = sqlx::query_as::<_, CorrectionRow>(
+                // Driven from the R*Tree; the unary + keeps SQLite from scanning the
+                // rover's whole index instead (54x slower at 40,000 vectors).
+                "SELECT c.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
+                 FROM corrections_rtree r
+                 JOIN corrections c ON c.id = r.id
+                 JOIN arm_models a ON a.id = c.arm_model_id
+                 JOIN stereo_pairs s ON s.id = c.stereo_pair_id
+                 WHERE r.min_x <= ?1 + ?4 AND r.max_x >= ?1 - ?4
+                   AND r.min_y <= ?2 + ?4 AND r.max_y >= ?2 - ?4
+                   AND r.min_z <= ?3 + ?4 AND r.max_z >= ?3 - ?4
+                   AND +c.rover_id = ?5 AND +c.arm_model_id = ?6 AND c.accepted = 1
+                   AND (c.x_m - ?1) * (c.x_m - ?1) + (c.y_m - ?2) * (c.y_m - ?2) + (c.z_m - ?3) * (c.z_m - ?3) <= ?4 * ?4
+                 ORDER BY (c.x_m - ?1) * (c.x_m - ?1) + (c.y_m - ?2) * (c.y_m - ?2) + (c.z_m - ?3) * (c.z_m - ?3), c.sol DESC, c.id DESC
+                 LIMIT ?7",
+            )
+            .bind(point[0])
+            .bind(point[1])
+            .bind(point[2])
+            .bind(radius)
+            .bind(rover_id)
+            .bind(arm_model_id)
+            .bind(k)
+            .fetch_all(&self.pool)
+            .await?;
+            if rows.len() as i64 >= k || radius >= max_radius_m {
+                return Ok(rows
+                    .into_iter()
+                    .map(|r| {
+                        let c = CorrectionRecord::from(r);
+                        let d = ((c.location_m[0] - point[0]).powi(2) + (c.location_m[1] - point[1]).powi(2) + (c.location_m[2] - point[2]).powi(2)).sqrt();
+                        (c, d)
+                    })
+                    .collect());
+            }
+            radius *= 2.0;
+        }
     }
 
     /// A correction by id.

@@ -65,10 +65,12 @@ pub fn now() -> String {
     humantime::format_rfc3339_millis(std::time::SystemTime::now()).to_string()
 }
 
-/// The database.
+/// The database: a read pool, and a single-connection write pool so that writers queue
+/// here instead of sleeping in SQLite's busy handler.
 #[derive(Debug, Clone)]
 pub struct Store {
     pool: SqlitePool,
+    write: SqlitePool,
 }
 
 impl Store {
@@ -84,18 +86,23 @@ impl Store {
             .synchronous(SqliteSynchronous::Normal)
             .busy_timeout(Duration::from_secs(5))
             .foreign_keys(true);
+        let write = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(options.clone())
+            .await?;
+        sqlx::migrate!("./migrations").run(&write).await?;
         let pool = SqlitePoolOptions::new()
             .max_connections(8)
             .min_connections(1)
             .connect_with(options)
             .await?;
-        sqlx::migrate!("./migrations").run(&pool).await?;
-        Ok(Store { pool })
+        Ok(Store { pool, write })
     }
 
     /// Close the pool (waits for connections to finish).
     pub async fn close(&self) {
         self.pool.close().await;
+        self.write.close().await;
     }
 
     /// True when the database answers.

@@ -139,7 +139,7 @@ impl TryFrom<ObservationRow> for ObservationRecord {
 pub(super) async fn insert_observation(
     tx: &mut Transaction<'_, Sqlite>,
     o: &NewObservation,
-) -> Result<(i64, i64), StoreError> {
+) -> Result<(i64, i64, String), StoreError> {
     let created_at = now();
     let id: i64 = sqlx::query_scalar(
         "INSERT INTO observations (rover_id, sol, purpose, fiducial, joints_json, arm_model_id, stereo_pair_id,
@@ -216,20 +216,20 @@ pub(super) async fn insert_observation(
         .bind(z)
         .execute(&mut **tx)
         .await?;
-    Ok((id, correction_id))
+    Ok((id, correction_id, created_at))
 }
 
 impl Store {
     /// Store observations (and their corrections) all or nothing; returns each
-    /// `(observation id, correction id)`.
+    /// `(observation id, correction id, created_at)`.
     ///
     /// # Errors
     /// [`StoreError`]; on any error nothing is stored.
     pub async fn insert_observations(
         &self,
         items: &[NewObservation],
-    ) -> Result<Vec<(i64, i64)>, StoreError> {
-        let mut tx = self.pool.begin().await?;
+    ) -> Result<Vec<(i64, i64, String)>, StoreError> {
+        let mut tx = self.write.begin().await?;
         let mut out = Vec::with_capacity(items.len());
         for o in items {
             out.push(insert_observation(&mut tx, o).await?);

@@ -237,7 +237,7 @@ impl Store {
         p: &NewPlacement,
         supersedes: Option<i64>,
     ) -> Result<i64, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write.begin().await?;
         let id = insert_placement(&mut tx, p).await?;
         if let Some(old) = supersedes {
             let rover: Option<i64> =
@@ -322,7 +322,7 @@ impl Store {
         id: i64,
         t: &Transition<'_>,
     ) -> Result<PlacementRecord, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write.begin().await?;
         transition_in(&mut tx, id, t).await?;
         tx.commit().await?;
         self.placement(id).await
@@ -337,7 +337,7 @@ impl Store {
         &self,
         v: &NewVerification,
     ) -> Result<(VerificationRecord, i64), StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write.begin().await?;
         let placement_sol = v.observation.sol;
         transition_in(
             &mut tx,
@@ -351,7 +351,7 @@ impl Store {
             },
         )
         .await?;
-        let (observation_id, correction_id) = insert_observation(&mut tx, &v.observation).await?;
+        let (observation_id, correction_id, _) = insert_observation(&mut tx, &v.observation).await?;
         let next_id = match &v.next {
             Some(p) => Some(insert_placement(&mut tx, p).await?),
             None => None,

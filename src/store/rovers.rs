@@ -112,7 +112,7 @@ impl Store {
         arm_model_json: &str,
         pairs: &[NewPair<'_>],
     ) -> Result<RoverRecord, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write.begin().await?;
         let rover = sqlx::query_as::<_, RoverRecord>(
             "INSERT INTO rovers (name, display_name, notes, created_at) VALUES (?, ?, ?, ?) RETURNING *",
         )
@@ -204,7 +204,7 @@ impl Store {
         json: &str,
         expected_current_version: Option<i64>,
     ) -> Result<ArmModelRecord, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write.begin().await?;
         let current: i64 = sqlx::query_scalar(
             "SELECT COALESCE(MAX(version), 0) FROM arm_models WHERE rover_id = ?",
         )
@@ -282,7 +282,7 @@ impl Store {
         pair: NewPair<'_>,
         expected_current_version: Option<i64>,
     ) -> Result<StereoPairRecord, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write.begin().await?;
         let current: i64 = sqlx::query_scalar(
             "SELECT COALESCE(MAX(version), 0) FROM stereo_pairs WHERE rover_id = ? AND name = ?",
         )

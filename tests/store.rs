@@ -1,0 +1,145 @@
+//! The store against a real SQLite file: versions, atomicity, the nearest search, the
+//! placement state machine.
+
+use epec::store::{CorrectionQuery, NewObservation, NewPlacement, Store, StoreError, Transition, cell_key};
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+}
+
+async fn store() -> (tempfile::TempDir, Store, i64, i64, i64) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = Store::open(&dir.path().join("t.db")).await.expect("open");
+    let r = s.create_rover("r1", "Rover one", "", "{}", &[("pair", "L", "R", "")]).await.expect("rover");
+    let arm = s.current_arm_model(r.id).await.expect("arm").id;
+    let pair = s.current_stereo_pair(r.id, "pair").await.expect("pair").id;
+    (dir, s, r.id, arm, pair)
+}
+
+fn obs(rover_id: i64, arm: i64, pair: i64, sol: i64, at: [f64; 3], c: [f64; 3], accepted: bool) -> NewObservation {
+    NewObservation {
+        rover_id,
+        sol,
+        purpose: "observation",
+        fiducial: "turret".into(),
+        joints_json: "[0,0,0,0,0]".into(),
+        arm_model_id: arm,
+        stereo_pair_id: pair,
+        left_px: [1.0, 2.0],
+        right_px: [3.0, 4.0],
+        kinematic_m: [at[0] + c[0], at[1] + c[1], at[2] + c[2]],
+        stereo_m: at,
+        ray_gap_m: 0.0,
+        convergence_angle_rad: 0.2,
+        range_m: [0.6, 0.6],
+        reprojection_px: [0.0, 0.0],
+        predicted_sigma_m: 0.001,
+        flags_json: "[]".into(),
+        accepted,
+    }
+}
+
+#[tokio::test]
+async fn model_versions_count_up_and_refuse_a_stale_expected_version() {
+    let (_d, s, rover, _, _) = store().await;
+    assert!(matches!(s.create_rover("r1", "", "", "{}", &[]).await, Err(StoreError::Conflict(_))));
+    let v2 = s.add_arm_model(rover, "{\"v\":2}", Some(1)).await.expect("v2");
+    assert_eq!(v2.version, 2);
+    assert!(matches!(s.add_arm_model(rover, "{}", Some(1)).await, Err(StoreError::Conflict(_))));
+    assert_eq!(s.current_arm_model(rover).await.expect("current").version, 2);
+    let p2 = s.add_stereo_pair(rover, ("pair", "L2", "R2", ""), None).await.expect("pair v2");
+    assert_eq!(p2.version, 2);
+    let new = s.add_stereo_pair(rover, ("other", "L", "R", ""), Some(0)).await.expect("new pair");
+    assert_eq!(new.version, 1);
+    let current = s.current_stereo_pairs(rover).await.expect("pairs");
+    assert_eq!(current.iter().map(|p| (p.name.as_str(), p.version)).collect::<Vec<_>>(), [("other", 1), ("pair", 2)]);
+    assert!(matches!(s.rover("nope").await, Err(StoreError::NotFound(_))));
+}
+
+#[tokio::test]
+async fn a_batch_of_observations_is_stored_all_or_nothing() {
+    let (_d, s, rover, arm, pair) = store().await;
+    let good = obs(rover, arm, pair, 1, [1.0, 0.0, 0.3], [0.001, 0.0, 0.0], true);
+    let mut bad = good.clone();
+    bad.stereo_pair_id = 9999; // violates the foreign key
+    assert!(s.insert_observations(&[good.clone(), bad]).await.is_err());
+    let q = CorrectionQuery { rover_id: rover, limit: 10, ..CorrectionQuery::default() };
+    assert!(s.corrections(&q).await.expect("query").0.is_empty());
+    let ids = s.insert_observations(&[good]).await.expect("stored");
+    let rec = s.observation(ids[0].0).await.expect("read back");
+    assert_eq!(rec.correction_id, ids[0].1);
+    let c = s.correction(ids[0].1).await.expect("correction");
+    assert!((c.correction_m[0] - 0.001).abs() < 1e-15 && (c.norm_m - 0.001).abs() < 1e-15);
+    assert_eq!(c.cell_key, cell_key(&[1.0, 0.0, 0.3]));
+    assert_eq!(c.arm_model_version, 1);
+}
+
+#[tokio::test]
+async fn the_nearest_search_matches_brute_force() {
+    let (_d, s, rover, arm, pair) = store().await;
+    let mut rng = Lcg(9);
+    let mut items = Vec::new();
+    for i in 0..400 {
+        let at = [0.8 + 0.4 * rng.next(), -0.3 + 0.6 * rng.next(), 0.1 + 0.3 * rng.next()];
+        items.push(obs(rover, arm, pair, i % 7, at, [0.001, 0.0, 0.0], i % 5 != 0));
+    }
+    s.insert_observations(&items).await.expect("stored");
+    let (all, _) = s.corrections(&CorrectionQuery { rover_id: rover, limit: 1000, ..CorrectionQuery::default() }).await.expect("all");
+    for _ in 0..50 {
+        let p = [0.8 + 0.4 * rng.next(), -0.3 + 0.6 * rng.next(), 0.1 + 0.3 * rng.next()];
+        for (radius, k) in [(0.1, 1), (0.1, 4), (0.02, 3)] {
+            let got = s.nearest_corrections(rover, arm, &p, radius, k).await.expect("nearest");
+            let mut brute: Vec<(f64, i64, i64)> = all
+                .iter()
+                .filter(|c| c.accepted)
+                .map(|c| {
+                    let d = ((c.location_m[0] - p[0]).powi(2) + (c.location_m[1] - p[1]).powi(2) + (c.location_m[2] - p[2]).powi(2)).sqrt();
+                    (d, c.sol, c.id)
+                })
+                .filter(|(d, _, _)| *d <= radius)
+                .collect();
+            brute.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)).then(b.2.cmp(&a.2)));
+            brute.truncate(k);
+            let got_ids: Vec<i64> = got.iter().map(|(c, _)| c.id).collect();
+            let want: Vec<i64> = brute.iter().map(|b| b.2).collect();
+            assert_eq!(got_ids, want, "radius {radius} k {k}");
+        }
+    }
+    // Wrong arm model: nothing.
+    assert!(s.nearest_corrections(rover, arm + 1, &[1.0, 0.0, 0.25], 1.0, 3).await.expect("query").is_empty());
+}
+
+#[tokio::test]
+async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_change() {
+    let (_d, s, rover, arm, _) = store().await;
+    let p = NewPlacement {
+        rover_id: rover,
+        sol: 10,
+        tool: "mi".into(),
+        arm_model_id: arm,
+        stereo_pair_id: None,
+        iteration: 1,
+        previous_placement_id: None,
+        plan_json: "{}".into(),
+        actor: "alice".into(),
+        comment: "plan".into(),
+    };
+    let id = s.create_placement(&p, None).await.expect("created");
+    let t = |from: &'static [&'static str], to: &'static str| Transition { from, to, actor: "bob", sol: 10, comment: "c" };
+    assert!(matches!(s.transition(id, &t(&["approved"], "uplinked")).await, Err(StoreError::Conflict(_))));
+    s.transition(id, &t(&["proposed"], "approved")).await.expect("approve");
+    let second = s.create_placement(&p, Some(id)).await.expect("supersedes");
+    assert_eq!(s.placement(id).await.expect("old").status, "superseded");
+    assert!(matches!(s.create_placement(&p, Some(id)).await, Err(StoreError::Conflict(_))), "a superseded plan cannot be superseded again");
+    let events = s.placement_events(id).await.expect("events");
+    let steps: Vec<(Option<String>, String)> = events.iter().map(|e| (e.from_status.clone(), e.to_status.clone())).collect();
+    assert_eq!(steps, [(None, "proposed".into()), (Some("proposed".into()), "approved".into()), (Some("approved".into()), "superseded".into())]);
+    assert_eq!(events[1].actor, "bob");
+    assert!(matches!(s.transition(9999, &t(&["proposed"], "approved")).await, Err(StoreError::NotFound(_))));
+    assert_eq!(s.placement(second).await.expect("new").status, "proposed");
+    assert!(s.locality_history(rover).await.expect("history").is_empty());
+}
