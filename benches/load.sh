@@ -17,13 +17,19 @@ fi
 cargo build --release --quiet --bin epec --example load_seed
 work=$(mktemp -d)
 trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -rf "$work"' EXIT
-./target/release/epec serve --db "$work/load.db" --bind "127.0.0.1:$PORT" 2>"$work/server.log" &
+# EPEC_LOAD_DB=path keeps the seeded database there and reuses it on the next run.
+db=${EPEC_LOAD_DB:-$work/load.db}
+fresh=1
+[ -f "$db" ] && fresh=0
+./target/release/epec serve --db "$db" --bind "127.0.0.1:$PORT" 2>"$work/server.log" &
 server=$!
 for _ in $(seq 50); do curl -sf "http://127.0.0.1:$PORT/healthz" >/dev/null && break; sleep 0.1; done
 base="http://127.0.0.1:$PORT"
-./target/release/examples/load_seed "$base" "$N" "$work/targets.txt"
-stored=$(curl -s "$base/v1/rovers/mer-b/corrections?limit=1&sol_min=0" >/dev/null; echo "$N")
-echo "stored correction vectors: $stored"
+if [ "$fresh" = 1 ]; then
+  ./target/release/examples/load_seed "$base" "$N" "$db.targets"
+fi
+cp "$db.targets" "$work/targets.txt"
+echo "stored correction vectors: $(python3 -c "import sqlite3,sys; print(sqlite3.connect('file:'+sys.argv[1]+'?mode=ro', uri=True).execute('select count(*) from corrections').fetchone()[0])" "$db")"
 
 cat > "$work/corrections.lua" <<'LUA'
 local paths = {}

@@ -128,11 +128,11 @@ async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_
         actor: "alice".into(),
         comment: "plan".into(),
     };
-    let id = s.create_placement(&p, None).await.expect("created");
+    let id = s.create_placement(&p, None).await.expect("created").id;
     let t = |from: &'static [&'static str], to: &'static str| Transition { from, to, actor: "bob", sol: 10, comment: "c" };
     assert!(matches!(s.transition(id, &t(&["approved"], "uplinked")).await, Err(StoreError::Conflict(_))));
     s.transition(id, &t(&["proposed"], "approved")).await.expect("approve");
-    let second = s.create_placement(&p, Some(id)).await.expect("supersedes");
+    let second = s.create_placement(&p, Some(id)).await.expect("supersedes").id;
     assert_eq!(s.placement(id).await.expect("old").status, "superseded");
     assert!(matches!(s.create_placement(&p, Some(id)).await, Err(StoreError::Conflict(_))), "a superseded plan cannot be superseded again");
     let events = s.placement_events(id).await.expect("events");
@@ -142,4 +142,30 @@ async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_
     assert!(matches!(s.transition(9999, &t(&["proposed"], "approved")).await, Err(StoreError::NotFound(_))));
     assert_eq!(s.placement(second).await.expect("new").status, "proposed");
     assert!(s.locality_history(rover).await.expect("history").is_empty());
+}
+
+#[tokio::test]
+async fn stored_coordinates_come_back_bit_for_bit() {
+    let (_d, s, rover, arm, pair) = store().await;
+    let mut rng = Lcg(77);
+    let mut items = Vec::new();
+    for i in 0..300 {
+        // Values with every kind of mantissa, around the workspace and at odd scales.
+        let at = [1.0 + (rng.next() - 0.5) * 1e-3, -0.1 + rng.next() * 1e-9, 0.3 + rng.next() / 3.0];
+        let c = [(rng.next() - 0.5) * 10f64.powi(-(i % 9)), f64::EPSILON * rng.next(), -1.0 / 3.0];
+        items.push(obs(rover, arm, pair, i64::from(i), at, c, true));
+    }
+    s.insert_observations(&items).await.expect("stored");
+    let (back, _) = s.corrections(&CorrectionQuery { rover_id: rover, limit: 1000, ..CorrectionQuery::default() }).await.expect("read");
+    assert_eq!(back.len(), items.len());
+    for (b, o) in back.iter().zip(&items) {
+        assert_eq!(b.location_m.map(f64::to_bits), o.stereo_m.map(f64::to_bits));
+        let c = [o.kinematic_m[0] - o.stereo_m[0], o.kinematic_m[1] - o.stereo_m[1], o.kinematic_m[2] - o.stereo_m[2]];
+        assert_eq!(b.correction_m.map(f64::to_bits), c.map(f64::to_bits));
+        let one = s.correction(b.id).await.expect("by id");
+        assert_eq!(&one, b);
+    }
+    let near = s.nearest_corrections(rover, arm, &items[5].stereo_m, 0.01, 3).await.expect("nearest");
+    assert_eq!(near[0].0.location_m.map(f64::to_bits), items[5].stereo_m.map(f64::to_bits));
+    assert_eq!(near[0].1, 0.0);
 }

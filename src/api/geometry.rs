@@ -30,8 +30,8 @@ async fn arm_for(
 ) -> Result<Arc<ArmModel>, ApiError> {
     match (rover, doc) {
         (Some(r), None) => {
-            let rover = state.store.rover(r).await?;
-            let rec = state.store.current_arm_model(rover.id).await?;
+            let rover = state.rover(r).await?;
+            let rec = state.current_arm(rover.id).await?;
             state.cache.arm(&rec)
         }
         (None, Some(v)) => {

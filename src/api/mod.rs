@@ -31,7 +31,7 @@ use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::ArmModel;
 use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
-use crate::store::{ArmModelRecord, StereoPairRecord, Store, StoreError};
+use crate::store::{ArmModelRecord, RoverRecord, StereoPairRecord, Store, StoreError};
 use error::ApiError;
 
 /// Largest request body accepted, bytes.
@@ -88,12 +88,89 @@ impl ModelCache {
 }
 
 /// Shared state of the handlers.
+///
+/// Rover records never change and model versions only change through this service, so
+/// both are cached in-process (the cache is updated when a version is added). One service
+/// process owns a database file; several processes on one file would each keep their own
+/// cache and could plan with a model version another process has replaced.
 #[derive(Debug)]
 pub struct AppState {
     /// The database.
     pub store: Store,
     /// Parsed models.
     pub cache: ModelCache,
+    rovers: RwLock<HashMap<String, RoverRecord>>,
+    current_arms: RwLock<HashMap<i64, ArmModelRecord>>,
+    current_pairs: RwLock<HashMap<(i64, String), StereoPairRecord>>,
+}
+
+impl AppState {
+    /// State over an opened store.
+    pub fn new(store: Store) -> AppState {
+        AppState {
+            store,
+            cache: ModelCache::default(),
+            rovers: RwLock::default(),
+            current_arms: RwLock::default(),
+            current_pairs: RwLock::default(),
+        }
+    }
+
+    /// A rover by name.
+    ///
+    /// # Errors
+    /// 404 for an unknown rover.
+    pub async fn rover(&self, name: &str) -> Result<RoverRecord, StoreError> {
+        if let Some(r) = self.rovers.read().ok().and_then(|m| m.get(name).cloned()) {
+            return Ok(r);
+        }
+        let r = self.store.rover(name).await?;
+        if let Ok(mut m) = self.rovers.write() {
+            m.insert(name.to_string(), r.clone());
+        }
+        Ok(r)
+    }
+
+    /// The current arm-model version of a rover.
+    ///
+    /// # Errors
+    /// From the store.
+    pub async fn current_arm(&self, rover_id: i64) -> Result<ArmModelRecord, StoreError> {
+        if let Some(r) = self.current_arms.read().ok().and_then(|m| m.get(&rover_id).cloned()) {
+            return Ok(r);
+        }
+        let r = self.store.current_arm_model(rover_id).await?;
+        self.set_current_arm(&r);
+        Ok(r)
+    }
+
+    /// Record a new current arm-model version.
+    pub fn set_current_arm(&self, rec: &ArmModelRecord) {
+        if let Ok(mut m) = self.current_arms.write() {
+            m.insert(rec.rover_id, rec.clone());
+        }
+    }
+
+    /// The current version of a named stereo pair.
+    ///
+    /// # Errors
+    /// From the store (`NotFound` for an unknown pair).
+    pub async fn current_pair(&self, rover_id: i64, name: &str) -> Result<StereoPairRecord, StoreError> {
+        let key = (rover_id, name.to_string());
+        if let Some(r) = self.current_pairs.read().ok().and_then(|m| m.get(&key).cloned()) {
+            return Ok(r);
+        }
+        let r = self.store.current_stereo_pair(rover_id, name).await?;
+        self.set_current_pair(&r);
+        Ok(r)
+    }
+
+    /// Record a new current stereo-pair version.
+    pub fn set_current_pair(&self, rec: &StereoPairRecord) {
+        if let Ok(mut m) = self.current_pairs.write() {
+            m.insert((rec.rover_id, rec.name.clone()), rec.clone());
+        }
+    }
 }
 
 /// The state as handlers receive it.
@@ -275,10 +352,7 @@ pub async fn open_state(db: &Path) -> Result<SharedState, StoreError> {
     if !seeded.is_empty() {
         tracing::info!(rovers = ?seeded, "seeded built-in rovers");
     }
-    Ok(Arc::new(AppState {
-        store,
-        cache: ModelCache::default(),
-    }))
+    Ok(Arc::new(AppState::new(store)))
 }
 
 /// Run the service until SIGINT or SIGTERM, then finish in-flight requests and close the

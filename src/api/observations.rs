@@ -57,8 +57,8 @@ pub(super) async fn current_models(
     state: &SharedState,
     rover_name: &str,
 ) -> Result<Models, ApiError> {
-    let rover = state.store.rover(rover_name).await?;
-    let arm_rec = state.store.current_arm_model(rover.id).await?;
+    let rover = state.rover(rover_name).await?;
+    let arm_rec = state.current_arm(rover.id).await?;
     let arm = state.cache.arm(&arm_rec)?;
     Ok(Models {
         rover,
@@ -72,7 +72,7 @@ pub(super) async fn pair_models(
     rover_id: i64,
     name: &str,
 ) -> Result<(StereoPairRecord, Arc<(CameraModel, CameraModel)>), ApiError> {
-    let rec = match state.store.current_stereo_pair(rover_id, name).await {
+    let rec = match state.current_pair(rover_id, name).await {
         Ok(r) => r,
         Err(StoreError::NotFound(_)) => return Err(unknown("stereo pair", name)),
         Err(e) => return Err(e.into()),
@@ -359,7 +359,7 @@ pub async fn list_corrections(
     ApiPath(rover): ApiPath<String>,
     ApiQuery(q): ApiQuery<CorrectionsQuery>,
 ) -> Result<Json<CorrectionPage>, ApiError> {
-    let rover = state.store.rover(&rover).await?;
+    let rover = state.rover(&rover).await?;
     let near = match (&q.near, q.radius_m) {
         (Some(text), Some(r)) => {
             let p = parse_list(text, 3, "near")?;

@@ -254,11 +254,33 @@ pub async fn create_placement(
         actor: who,
         comment: req.comment.clone().unwrap_or_default(),
     };
-    let id = state.store.create_placement(&new, req.supersedes).await?;
-    let rec = state.store.placement(id).await?;
+    let rec = state.store.create_placement(&new, req.supersedes).await?;
+    // Everything the response holds is known here: build it without reading it back.
+    let history = vec![EventDto {
+        from_status: None,
+        to_status: rec.status.clone(),
+        actor: new.actor,
+        sol: rec.sol,
+        comment: new.comment,
+        at: rec.created_at.clone(),
+    }];
     Ok((
         StatusCode::CREATED,
-        Json(placement_response(&state, &rec).await?),
+        Json(PlacementResponse {
+            id: rec.id,
+            rover: models.rover.name.clone(),
+            sol: rec.sol,
+            tool: rec.tool,
+            status: rec.status,
+            iteration: rec.iteration,
+            previous_placement_id: rec.previous_placement_id,
+            arm_model_version: models.arm_rec.version,
+            plan: doc,
+            history,
+            verifications: Vec::new(),
+            created_at: rec.created_at,
+            updated_at: rec.updated_at,
+        }),
     ))
 }
 

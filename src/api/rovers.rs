@@ -28,8 +28,8 @@ fn arm_doc(value: &serde_json::Value) -> Result<(String, ArmModelDoc), ApiError>
 fn pair_texts(p: &StereoPairInput, index: usize) -> Result<(String, String), ApiError> {
     let (l, lc) = camera(&p.left, &format!("stereo_pairs[{index}].left"))?;
     let (r, rc) = camera(&p.right, &format!("stereo_pairs[{index}].right"))?;
-    if p.name.trim().is_empty() || p.name.len() > 64 {
-        return Err(Problem::invalid("a stereo pair name must have 1-64 characters").into());
+    if p.name.trim().is_empty() || p.name.len() > 64 || p.name.chars().any(char::is_control) {
+        return Err(Problem::invalid("a stereo pair name must have 1-64 characters and no control characters").into());
     }
     Ok((camera_text(&l, &lc), camera_text(&r, &rc)))
 }
@@ -148,12 +148,13 @@ pub async fn add_arm_model(
     ApiPath(name): ApiPath<String>,
     ApiJson(req): ApiJson<ArmModelRequest>,
 ) -> Result<(StatusCode, Json<ArmModelVersion>), ApiError> {
-    let rover = state.store.rover(&name).await?;
+    let rover = state.rover(&name).await?;
     let (text, _) = arm_doc(&req.arm_model)?;
     let rec = state
         .store
         .add_arm_model(rover.id, &text, req.expected_current_version)
         .await?;
+    state.set_current_arm(&rec);
     Ok((StatusCode::CREATED, Json(arm_version(&rec)?)))
 }
 
@@ -166,7 +167,7 @@ pub async fn add_stereo_pair(
     ApiPath(name): ApiPath<String>,
     ApiJson(req): ApiJson<StereoPairInput>,
 ) -> Result<(StatusCode, Json<StereoPairVersion>), ApiError> {
-    let rover = state.store.rover(&name).await?;
+    let rover = state.rover(&name).await?;
     let (l, r) = pair_texts(&req, 0).map_err(|mut e| {
         e.problem.detail = e.problem.detail.replace("stereo_pairs[0].", "");
         e
@@ -179,5 +180,6 @@ pub async fn add_stereo_pair(
             req.expected_current_version,
         )
         .await?;
+    state.set_current_pair(&rec);
     Ok((StatusCode::CREATED, Json(pair_version(&rec))))
 }

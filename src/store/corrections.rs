@@ -1,8 +1,6 @@
 //! Correction vectors keyed by workspace location: an R*Tree over their anchors and an
 //! integer cell key per 5 cm cell.
 
-use sqlx::FromRow;
-
 use super::{Store, StoreError};
 
 /// Edge of a workspace cell, metres.
@@ -53,49 +51,55 @@ pub struct CorrectionRecord {
     pub stereo_pair_version: i64,
 }
 
-#[derive(FromRow)]
-struct CorrectionRow {
-    id: i64,
-    rover_id: i64,
-    observation_id: i64,
-    sol: i64,
-    arm_model_id: i64,
-    stereo_pair_id: i64,
-    x_m: f64,
-    y_m: f64,
-    z_m: f64,
-    cx_m: f64,
-    cy_m: f64,
-    cz_m: f64,
-    norm_m: f64,
-    cell_key: i64,
-    accepted: i64,
-    created_at: String,
-    arm_model_version: i64,
-    stereo_pair_name: String,
-    stereo_pair_version: i64,
+/// Each selected correction packed into one text field: integers as decimals, reals with
+/// `printf('%!.17g')` (17 significant digits round-trip an f64 exactly; checked by
+/// `tests/store.rs`), fields separated by U+001F and rows by U+001E. sqlx-sqlite hands
+/// every result row from its worker thread to the async side separately; one packed row
+/// per query instead of twenty took `GET /corrections?near=` from ~3,000 to the figures in
+/// benches/README.md. The stereo-pair name comes last and may not hold control characters.
+const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observation_id || char(31) || c.sol
+    || char(31) || c.arm_model_id || char(31) || c.stereo_pair_id
+    || char(31) || printf('%!.17g', c.x_m) || char(31) || printf('%!.17g', c.y_m) || char(31) || printf('%!.17g', c.z_m)
+    || char(31) || printf('%!.17g', c.cx_m) || char(31) || printf('%!.17g', c.cy_m) || char(31) || printf('%!.17g', c.cz_m)
+    || char(31) || printf('%!.17g', c.norm_m) || char(31) || c.cell_key || char(31) || c.accepted || char(31) || c.created_at
+    || char(31) || a.version || char(31) || s.version || char(31) || s.name";
+
+/// The model tables every correction query joins to `c`.
+const JOIN_MODELS: &str = "JOIN arm_models a ON a.id = c.arm_model_id JOIN stereo_pairs s ON s.id = c.stereo_pair_id";
+
+fn corrupt(what: &str) -> StoreError {
+    StoreError::Corrupt(format!("packed correction row: {what}"))
 }
 
-impl From<CorrectionRow> for CorrectionRecord {
-    fn from(r: CorrectionRow) -> Self {
-        CorrectionRecord {
-            id: r.id,
-            rover_id: r.rover_id,
-            observation_id: r.observation_id,
-            sol: r.sol,
-            arm_model_id: r.arm_model_id,
-            stereo_pair_id: r.stereo_pair_id,
-            location_m: [r.x_m, r.y_m, r.z_m],
-            correction_m: [r.cx_m, r.cy_m, r.cz_m],
-            norm_m: r.norm_m,
-            cell_key: r.cell_key,
-            accepted: r.accepted != 0,
-            created_at: r.created_at,
-            arm_model_version: r.arm_model_version,
-            stereo_pair_name: r.stereo_pair_name,
-            stereo_pair_version: r.stereo_pair_version,
-        }
-    }
+fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreError> {
+    let Some(text) = text else { return Ok(Vec::new()) };
+    text.split('\u{1e}')
+        .map(|row| {
+            let f: Vec<&str> = row.split('\u{1f}').collect();
+            if f.len() != 19 {
+                return Err(corrupt(&format!("{} fields", f.len())));
+            }
+            let int = |i: usize| f[i].parse::<i64>().map_err(|_| corrupt(&format!("field {i} = {:?}", f[i])));
+            let real = |i: usize| f[i].parse::<f64>().map_err(|_| corrupt(&format!("field {i} = {:?}", f[i])));
+            Ok(CorrectionRecord {
+                id: int(0)?,
+                rover_id: int(1)?,
+                observation_id: int(2)?,
+                sol: int(3)?,
+                arm_model_id: int(4)?,
+                stereo_pair_id: int(5)?,
+                location_m: [real(6)?, real(7)?, real(8)?],
+                correction_m: [real(9)?, real(10)?, real(11)?],
+                norm_m: real(12)?,
+                cell_key: int(13)?,
+                accepted: int(14)? != 0,
+                created_at: f[15].to_string(),
+                arm_model_version: int(16)?,
+                stereo_pair_version: int(17)?,
+                stereo_pair_name: f[18].to_string(),
+            })
+        })
+        .collect()
 }
 
 /// A correction-history query.
@@ -132,39 +136,32 @@ impl Store {
         let (center, radius) = q.near.unwrap_or(([0.0; 3], -1.0));
         let near = i64::from(q.near.is_some());
         // With `near`, the R*Tree drives the query (see `nearest_corrections`).
-        let sql = if q.near.is_some() {
-            "SELECT c.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
-             FROM corrections_rtree r
-             JOIN corrections c ON c.id = r.id
-             JOIN arm_models a ON a.id = c.arm_model_id
-             JOIN stereo_pairs s ON s.id = c.stereo_pair_id
-             WHERE +c.rover_id = ?1 AND ?2 = 1
-               AND r.min_x <= ?3 + ?6 AND r.max_x >= ?3 - ?6
-               AND r.min_y <= ?4 + ?6 AND r.max_y >= ?4 - ?6
-               AND r.min_z <= ?5 + ?6 AND r.max_z >= ?5 - ?6
-               AND (c.x_m - ?3) * (c.x_m - ?3) + (c.y_m - ?4) * (c.y_m - ?4) + (c.z_m - ?5) * (c.z_m - ?5) <= ?6 * ?6
-               AND (?7 IS NULL OR c.arm_model_id = ?7)
+        let filters = "AND (?7 IS NULL OR c.arm_model_id = ?7)
                AND (?8 = 0 OR c.accepted = 1)
                AND (?9 IS NULL OR c.sol >= ?9)
                AND (?10 IS NULL OR c.sol <= ?10)
-               AND (?11 IS NULL OR c.id > ?11)
-             ORDER BY c.id
-             LIMIT ?12"
+               AND (?11 IS NULL OR c.id > ?11)";
+        let inner = if q.near.is_some() {
+            format!(
+                "SELECT {PACKED_ROW} AS row, c.id AS id FROM corrections_rtree r JOIN corrections c ON c.id = r.id {JOIN_MODELS}
+                 WHERE +c.rover_id = ?1 AND ?2 = 1
+                   AND r.min_x <= ?3 + ?6 AND r.max_x >= ?3 - ?6
+                   AND r.min_y <= ?4 + ?6 AND r.max_y >= ?4 - ?6
+                   AND r.min_z <= ?5 + ?6 AND r.max_z >= ?5 - ?6
+                   AND (c.x_m - ?3) * (c.x_m - ?3) + (c.y_m - ?4) * (c.y_m - ?4) + (c.z_m - ?5) * (c.z_m - ?5) <= ?6 * ?6
+                   {filters}
+                 ORDER BY c.id LIMIT ?12"
+            )
         } else {
-            "SELECT c.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
-             FROM corrections c
-             JOIN arm_models a ON a.id = c.arm_model_id
-             JOIN stereo_pairs s ON s.id = c.stereo_pair_id
-             WHERE c.rover_id = ?1 AND ?2 = 0 AND ?3 = ?3 AND ?4 = ?4 AND ?5 = ?5 AND ?6 = ?6
-               AND (?7 IS NULL OR c.arm_model_id = ?7)
-               AND (?8 = 0 OR c.accepted = 1)
-               AND (?9 IS NULL OR c.sol >= ?9)
-               AND (?10 IS NULL OR c.sol <= ?10)
-               AND (?11 IS NULL OR c.id > ?11)
-             ORDER BY c.id
-             LIMIT ?12"
+            format!(
+                "SELECT {PACKED_ROW} AS row, c.id AS id FROM corrections c {JOIN_MODELS}
+                 WHERE c.rover_id = ?1 AND ?2 = 0 AND ?3 = ?3 AND ?4 = ?4 AND ?5 = ?5 AND ?6 = ?6
+                   {filters}
+                 ORDER BY c.id LIMIT ?12"
+            )
         };
-        let rows = sqlx::query_as::<_, CorrectionRow>(sql)
+        let sql = format!("SELECT group_concat(row, char(30) ORDER BY id) FROM ({inner})");
+        let packed: Option<String> = sqlx::query_scalar(&sql)
         .bind(q.rover_id)
         .bind(near)
         .bind(center[0])
@@ -177,9 +174,9 @@ impl Store {
         .bind(q.sol_max)
         .bind(q.after_id)
         .bind(limit + 1)
-        .fetch_all(&self.pool)
+        .fetch_one(&self.pool)
         .await?;
-        let mut items: Vec<CorrectionRecord> = rows.into_iter().map(Into::into).collect();
+        let mut items = parse_packed(packed)?;
         let next = if items.len() as i64 > limit {
             items.truncate(limit as usize);
             items.last().map(|c| c.id)
@@ -208,22 +205,22 @@ impl Store {
         let mut radius = max_radius_m / 16.0;
         loop {
             radius = radius.min(max_radius_m);
-            let rows = sqlx::query_as::<_, CorrectionRow>(
-                // Driven from the R*Tree; the unary + keeps SQLite from scanning the
-                // rover's whole index instead (54x slower at 40,000 vectors).
-                "SELECT c.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
-                 FROM corrections_rtree r
-                 JOIN corrections c ON c.id = r.id
-                 JOIN arm_models a ON a.id = c.arm_model_id
-                 JOIN stereo_pairs s ON s.id = c.stereo_pair_id
-                 WHERE r.min_x <= ?1 + ?4 AND r.max_x >= ?1 - ?4
-                   AND r.min_y <= ?2 + ?4 AND r.max_y >= ?2 - ?4
-                   AND r.min_z <= ?3 + ?4 AND r.max_z >= ?3 - ?4
-                   AND +c.rover_id = ?5 AND +c.arm_model_id = ?6 AND c.accepted = 1
-                   AND (c.x_m - ?1) * (c.x_m - ?1) + (c.y_m - ?2) * (c.y_m - ?2) + (c.z_m - ?3) * (c.z_m - ?3) <= ?4 * ?4
-                 ORDER BY (c.x_m - ?1) * (c.x_m - ?1) + (c.y_m - ?2) * (c.y_m - ?2) + (c.z_m - ?3) * (c.z_m - ?3), c.sol DESC, c.id DESC
-                 LIMIT ?7",
-            )
+            // Driven from the R*Tree; the unary + keeps SQLite from scanning the rover's
+            // whole index instead (54x slower at 40,000 vectors).
+            let sql = format!(
+                "SELECT group_concat(row, char(30) ORDER BY d, sol DESC, id DESC) FROM (
+                   SELECT {PACKED_ROW} AS row, c.id AS id, c.sol AS sol,
+                          (c.x_m - ?1) * (c.x_m - ?1) + (c.y_m - ?2) * (c.y_m - ?2) + (c.z_m - ?3) * (c.z_m - ?3) AS d
+                   FROM corrections_rtree r JOIN corrections c ON c.id = r.id {JOIN_MODELS}
+                   WHERE r.min_x <= ?1 + ?4 AND r.max_x >= ?1 - ?4
+                     AND r.min_y <= ?2 + ?4 AND r.max_y >= ?2 - ?4
+                     AND r.min_z <= ?3 + ?4 AND r.max_z >= ?3 - ?4
+                     AND +c.rover_id = ?5 AND +c.arm_model_id = ?6 AND c.accepted = 1
+                     AND (c.x_m - ?1) * (c.x_m - ?1) + (c.y_m - ?2) * (c.y_m - ?2) + (c.z_m - ?3) * (c.z_m - ?3) <= ?4 * ?4
+                   ORDER BY d, c.sol DESC, c.id DESC
+                   LIMIT ?7)"
+            );
+            let packed: Option<String> = sqlx::query_scalar(&sql)
             .bind(point[0])
             .bind(point[1])
             .bind(point[2])
@@ -231,13 +228,13 @@ impl Store {
             .bind(rover_id)
             .bind(arm_model_id)
             .bind(k)
-            .fetch_all(&self.pool)
+            .fetch_one(&self.pool)
             .await?;
+            let rows = parse_packed(packed)?;
             if rows.len() as i64 >= k || radius >= max_radius_m {
                 return Ok(rows
                     .into_iter()
-                    .map(|r| {
-                        let c = CorrectionRecord::from(r);
+                    .map(|c| {
                         let d = ((c.location_m[0] - point[0]).powi(2) + (c.location_m[1] - point[1]).powi(2) + (c.location_m[2] - point[2]).powi(2)).sqrt();
                         (c, d)
                     })
@@ -252,15 +249,10 @@ impl Store {
     /// # Errors
     /// [`StoreError::NotFound`].
     pub async fn correction(&self, id: i64) -> Result<CorrectionRecord, StoreError> {
-        sqlx::query_as::<_, CorrectionRow>(
-            "SELECT c.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
-             FROM corrections c JOIN arm_models a ON a.id = c.arm_model_id JOIN stereo_pairs s ON s.id = c.stereo_pair_id
-             WHERE c.id = ?",
-        )
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?
-            .map(Into::into)
+        let sql = format!("SELECT {PACKED_ROW} FROM corrections c {JOIN_MODELS} WHERE c.id = ?");
+        let packed: Option<String> = sqlx::query_scalar(&sql).bind(id).fetch_optional(&self.pool).await?;
+        parse_packed(packed)?
+            .pop()
             .ok_or_else(|| StoreError::NotFound(format!("correction {id}")))
     }
 }

@@ -60,6 +60,9 @@ impl StoreError {
     }
 }
 
+/// Connections in the read pool.
+pub const READ_CONNECTIONS: u32 = 2;
+
 /// The current UTC time as RFC 3339 with milliseconds.
 pub fn now() -> String {
     humantime::format_rfc3339_millis(std::time::SystemTime::now()).to_string()
@@ -86,13 +89,19 @@ impl Store {
             .synchronous(SqliteSynchronous::Normal)
             .busy_timeout(Duration::from_secs(5))
             .foreign_keys(true);
+        // An in-process SQLite connection does not go stale: the health-check ping sqlx
+        // sends before every acquire is only a thread round trip.
         let write = SqlitePoolOptions::new()
             .max_connections(1)
+            .test_before_acquire(false)
             .connect_with(options.clone())
             .await?;
         sqlx::migrate!("./migrations").run(&write).await?;
+        // Two readers: on a 2-core machine more SQLite worker threads only add context
+        // switches (measured with benches/load.sh).
         let pool = SqlitePoolOptions::new()
-            .max_connections(8)
+            .max_connections(READ_CONNECTIONS)
+            .test_before_acquire(false)
             .min_connections(1)
             .connect_with(options)
             .await?;

@@ -167,14 +167,11 @@ async fn insert_event(
     Ok(())
 }
 
-async fn insert_placement(
-    tx: &mut Transaction<'_, Sqlite>,
-    p: &NewPlacement,
-) -> Result<i64, StoreError> {
+async fn insert_placement(tx: &mut Transaction<'_, Sqlite>, p: &NewPlacement) -> Result<PlacementRecord, StoreError> {
     let at = now();
-    let id: i64 = sqlx::query_scalar(
+    let rec = sqlx::query_as::<_, PlacementRecord>(
         "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at)
-         VALUES (?, ?, ?, ?, ?, 'proposed', ?, ?, ?, ?, ?) RETURNING id",
+         VALUES (?, ?, ?, ?, ?, 'proposed', ?, ?, ?, ?, ?) RETURNING *",
     )
     .bind(p.rover_id)
     .bind(p.sol)
@@ -188,15 +185,9 @@ async fn insert_placement(
     .bind(&at)
     .fetch_one(&mut **tx)
     .await?;
-    let created = Transition {
-        from: &[],
-        to: "proposed",
-        actor: &p.actor,
-        sol: p.sol,
-        comment: &p.comment,
-    };
-    insert_event(tx, id, None, &created, &at).await?;
-    Ok(id)
+    let created = Transition { from: &[], to: "proposed", actor: &p.actor, sol: p.sol, comment: &p.comment };
+    insert_event(tx, rec.id, None, &created, &at).await?;
+    Ok(rec)
 }
 
 async fn transition_in(
@@ -228,7 +219,8 @@ async fn transition_in(
 
 impl Store {
     /// Store a proposed plan; with `supersedes`, mark that plan superseded in the same
-    /// transaction (it must be proposed or approved).
+    /// transaction (it must be proposed or approved). Its creation event has the record's
+    /// `created_at` as time, `p.actor`, `p.sol` and `p.comment`.
     ///
     /// # Errors
     /// [`StoreError::NotFound`] or [`StoreError::Conflict`] for the superseded plan.
@@ -236,9 +228,10 @@ impl Store {
         &self,
         p: &NewPlacement,
         supersedes: Option<i64>,
-    ) -> Result<i64, StoreError> {
+    ) -> Result<PlacementRecord, StoreError> {
         let mut tx = self.write.begin().await?;
-        let id = insert_placement(&mut tx, p).await?;
+        let rec = insert_placement(&mut tx, p).await?;
+        let id = rec.id;
         if let Some(old) = supersedes {
             let rover: Option<i64> =
                 sqlx::query_scalar("SELECT rover_id FROM placements WHERE id = ?")
@@ -269,7 +262,7 @@ impl Store {
             .await?;
         }
         tx.commit().await?;
-        Ok(id)
+        Ok(rec)
     }
 
     /// A placement by id.
@@ -353,7 +346,7 @@ impl Store {
         .await?;
         let (observation_id, correction_id, _) = insert_observation(&mut tx, &v.observation).await?;
         let next_id = match &v.next {
-            Some(p) => Some(insert_placement(&mut tx, p).await?),
+            Some(p) => Some(insert_placement(&mut tx, p).await?.id),
             None => None,
         };
         let rec = sqlx::query_as::<_, VerificationRecord>(
