@@ -15,7 +15,10 @@ use serde_json::{Value, json};
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
@@ -24,11 +27,21 @@ impl Lcg {
 }
 
 fn error_field(p: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(-0.005 + 0.004 * (p.y * 3.0).sin(), -0.004 + 0.003 * (p.x - 1.0), -0.001 + 0.002 * (p.z * 2.0).cos())
+    Vector3::new(
+        -0.005 + 0.004 * (p.y * 3.0).sin(),
+        -0.004 + 0.003 * (p.x - 1.0),
+        -0.001 + 0.002 * (p.z * 2.0).cos(),
+    )
 }
 
 fn joints(rng: &mut Lcg) -> [f64; 5] {
-    [rng.range(-0.45, 0.45), rng.range(0.2, 0.8), rng.range(0.7, 1.5), rng.range(-0.5, 0.5), rng.range(0.3, 1.2)]
+    [
+        rng.range(-0.45, 0.45),
+        rng.range(0.2, 0.8),
+        rng.range(0.7, 1.5),
+        rng.range(-0.5, 0.5),
+        rng.range(0.3, 1.2),
+    ]
 }
 
 #[tokio::main]
@@ -49,8 +62,12 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
         let q = joints(&mut rng);
         let p_kin = arm.forward("turret", &q)?.position_m;
         let truth = p_kin - error_field(&p_kin);
-        let (Ok(lp), Ok(rp)) = (l.project_point(&truth), r.project_point(&truth)) else { continue };
-        let inside = |cam: &epec::geometry::camera::CameraModel, px| cam.border_distance_px(px).is_some_and(|d| d > 25.0);
+        let (Ok(lp), Ok(rp)) = (l.project_point(&truth), r.project_point(&truth)) else {
+            continue;
+        };
+        let inside = |cam: &epec::geometry::camera::CameraModel, px| {
+            cam.border_distance_px(px).is_some_and(|d| d > 25.0)
+        };
         if !(inside(&l, &lp) && inside(&r, &rp)) {
             continue;
         }
@@ -64,10 +81,17 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .send()
                 .await?;
             if !resp.status().is_success() {
-                return Err(format!("batch {batches} failed: {} {}", resp.status(), resp.text().await?).into());
+                return Err(format!(
+                    "batch {batches} failed: {} {}",
+                    resp.status(),
+                    resp.text().await?
+                )
+                .into());
             }
             let body: Value = resp.json().await?;
-            let rejected = body["items"].as_array().map_or(0, |a| a.iter().filter(|i| i["accepted"] != true).count());
+            let rejected = body["items"]
+                .as_array()
+                .map_or(0, |a| a.iter().filter(|i| i["accepted"] != true).count());
             if rejected > 0 {
                 eprintln!("batch {batches}: {rejected} observations were not accepted");
             }
@@ -75,14 +99,20 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
             batches += 1;
         }
     }
-    eprintln!("seeded {sent} observations in {batches} batches, {:.1} s", start.elapsed().as_secs_f64());
+    eprintln!(
+        "seeded {sent} observations in {batches} batches, {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
     // Placement targets: turret poses drawn the same way, so each is reachable and near
     // stored vectors.
     let mut lines = String::new();
     for _ in 0..2000 {
         let q = joints(&mut rng);
         let t = arm.forward("turret", &q)?;
-        lines.push_str(&format!("{} {} {} {} {}\n", t.position_m.x, t.position_m.y, t.position_m.z, t.azimuth_rad, t.elevation_rad));
+        lines.push_str(&format!(
+            "{} {} {} {} {}\n",
+            t.position_m.x, t.position_m.y, t.position_m.z, t.azimuth_rad, t.elevation_rad
+        ));
     }
     std::fs::write(targets_file, lines)?;
     Ok(())

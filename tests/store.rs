@@ -1,12 +1,17 @@
 //! The store against a real SQLite file: versions, atomicity, the nearest search, the
 //! placement state machine.
 
-use epec::store::{CorrectionQuery, NewObservation, NewPlacement, Store, StoreError, Transition, cell_key};
+use epec::store::{
+    CorrectionQuery, NewObservation, NewPlacement, Store, StoreError, Transition, cell_key,
+};
 
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
 }
@@ -14,13 +19,24 @@ impl Lcg {
 async fn store() -> (tempfile::TempDir, Store, i64, i64, i64) {
     let dir = tempfile::tempdir().expect("tempdir");
     let s = Store::open(&dir.path().join("t.db")).await.expect("open");
-    let r = s.create_rover("r1", "Rover one", "", "{}", &[("pair", "L", "R", "")]).await.expect("rover");
+    let r = s
+        .create_rover("r1", "Rover one", "", "{}", &[("pair", "L", "R", "")])
+        .await
+        .expect("rover");
     let arm = s.current_arm_model(r.id).await.expect("arm").id;
     let pair = s.current_stereo_pair(r.id, "pair").await.expect("pair").id;
     (dir, s, r.id, arm, pair)
 }
 
-fn obs(rover_id: i64, arm: i64, pair: i64, sol: i64, at: [f64; 3], c: [f64; 3], accepted: bool) -> NewObservation {
+fn obs(
+    rover_id: i64,
+    arm: i64,
+    pair: i64,
+    sol: i64,
+    at: [f64; 3],
+    c: [f64; 3],
+    accepted: bool,
+) -> NewObservation {
     NewObservation {
         rover_id,
         sol,
@@ -46,28 +62,67 @@ fn obs(rover_id: i64, arm: i64, pair: i64, sol: i64, at: [f64; 3], c: [f64; 3], 
 #[tokio::test]
 async fn model_versions_count_up_and_refuse_a_stale_expected_version() {
     let (_d, s, rover, _, _) = store().await;
-    assert!(matches!(s.create_rover("r1", "", "", "{}", &[]).await, Err(StoreError::Conflict(_))));
-    let v2 = s.add_arm_model(rover, "{\"v\":2}", Some(1)).await.expect("v2");
+    assert!(matches!(
+        s.create_rover("r1", "", "", "{}", &[]).await,
+        Err(StoreError::Conflict(_))
+    ));
+    let v2 = s
+        .add_arm_model(rover, "{\"v\":2}", Some(1))
+        .await
+        .expect("v2");
     assert_eq!(v2.version, 2);
-    assert!(matches!(s.add_arm_model(rover, "{}", Some(1)).await, Err(StoreError::Conflict(_))));
-    assert_eq!(s.current_arm_model(rover).await.expect("current").version, 2);
-    let p2 = s.add_stereo_pair(rover, ("pair", "L2", "R2", ""), None).await.expect("pair v2");
+    assert!(matches!(
+        s.add_arm_model(rover, "{}", Some(1)).await,
+        Err(StoreError::Conflict(_))
+    ));
+    assert_eq!(
+        s.current_arm_model(rover).await.expect("current").version,
+        2
+    );
+    let p2 = s
+        .add_stereo_pair(rover, ("pair", "L2", "R2", ""), None)
+        .await
+        .expect("pair v2");
     assert_eq!(p2.version, 2);
-    let new = s.add_stereo_pair(rover, ("other", "L", "R", ""), Some(0)).await.expect("new pair");
+    let new = s
+        .add_stereo_pair(rover, ("other", "L", "R", ""), Some(0))
+        .await
+        .expect("new pair");
     assert_eq!(new.version, 1);
     let current = s.current_stereo_pairs(rover).await.expect("pairs");
-    assert_eq!(current.iter().map(|p| (p.name.as_str(), p.version)).collect::<Vec<_>>(), [("other", 1), ("pair", 2)]);
-    assert!(matches!(s.rover("nope").await, Err(StoreError::NotFound(_))));
+    assert_eq!(
+        current
+            .iter()
+            .map(|p| (p.name.as_str(), p.version))
+            .collect::<Vec<_>>(),
+        [("other", 1), ("pair", 2)]
+    );
+    assert!(matches!(
+        s.rover("nope").await,
+        Err(StoreError::NotFound(_))
+    ));
 }
 
 #[tokio::test]
 async fn a_batch_of_observations_is_stored_all_or_nothing() {
     let (_d, s, rover, arm, pair) = store().await;
-    let good = obs(rover, arm, pair, 1, [1.0, 0.0, 0.3], [0.001, 0.0, 0.0], true);
+    let good = obs(
+        rover,
+        arm,
+        pair,
+        1,
+        [1.0, 0.0, 0.3],
+        [0.001, 0.0, 0.0],
+        true,
+    );
     let mut bad = good.clone();
     bad.stereo_pair_id = 9999; // violates the foreign key
     assert!(s.insert_observations(&[good.clone(), bad]).await.is_err());
-    let q = CorrectionQuery { rover_id: rover, limit: 10, ..CorrectionQuery::default() };
+    let q = CorrectionQuery {
+        rover_id: rover,
+        limit: 10,
+        ..CorrectionQuery::default()
+    };
     assert!(s.corrections(&q).await.expect("query").0.is_empty());
     let ids = s.insert_observations(&[good]).await.expect("stored");
     let rec = s.observation(ids[0].0).await.expect("read back");
@@ -84,20 +139,49 @@ async fn the_nearest_search_matches_brute_force() {
     let mut rng = Lcg(9);
     let mut items = Vec::new();
     for i in 0..400 {
-        let at = [0.8 + 0.4 * rng.next(), -0.3 + 0.6 * rng.next(), 0.1 + 0.3 * rng.next()];
-        items.push(obs(rover, arm, pair, i % 7, at, [0.001, 0.0, 0.0], i % 5 != 0));
+        let at = [
+            0.8 + 0.4 * rng.next(),
+            -0.3 + 0.6 * rng.next(),
+            0.1 + 0.3 * rng.next(),
+        ];
+        items.push(obs(
+            rover,
+            arm,
+            pair,
+            i % 7,
+            at,
+            [0.001, 0.0, 0.0],
+            i % 5 != 0,
+        ));
     }
     s.insert_observations(&items).await.expect("stored");
-    let (all, _) = s.corrections(&CorrectionQuery { rover_id: rover, limit: 1000, ..CorrectionQuery::default() }).await.expect("all");
+    let (all, _) = s
+        .corrections(&CorrectionQuery {
+            rover_id: rover,
+            limit: 1000,
+            ..CorrectionQuery::default()
+        })
+        .await
+        .expect("all");
     for _ in 0..50 {
-        let p = [0.8 + 0.4 * rng.next(), -0.3 + 0.6 * rng.next(), 0.1 + 0.3 * rng.next()];
+        let p = [
+            0.8 + 0.4 * rng.next(),
+            -0.3 + 0.6 * rng.next(),
+            0.1 + 0.3 * rng.next(),
+        ];
         for (radius, k) in [(0.1, 1), (0.1, 4), (0.02, 3)] {
-            let got = s.nearest_corrections(rover, arm, &p, radius, k).await.expect("nearest");
+            let got = s
+                .nearest_corrections(rover, arm, &p, radius, k)
+                .await
+                .expect("nearest");
             let mut brute: Vec<(f64, i64, i64)> = all
                 .iter()
                 .filter(|c| c.accepted)
                 .map(|c| {
-                    let d = ((c.location_m[0] - p[0]).powi(2) + (c.location_m[1] - p[1]).powi(2) + (c.location_m[2] - p[2]).powi(2)).sqrt();
+                    let d = ((c.location_m[0] - p[0]).powi(2)
+                        + (c.location_m[1] - p[1]).powi(2)
+                        + (c.location_m[2] - p[2]).powi(2))
+                    .sqrt();
                     (d, c.sol, c.id)
                 })
                 .filter(|(d, _, _)| *d <= radius)
@@ -110,7 +194,12 @@ async fn the_nearest_search_matches_brute_force() {
         }
     }
     // Wrong arm model: nothing.
-    assert!(s.nearest_corrections(rover, arm + 1, &[1.0, 0.0, 0.25], 1.0, 3).await.expect("query").is_empty());
+    assert!(
+        s.nearest_corrections(rover, arm + 1, &[1.0, 0.0, 0.25], 1.0, 3)
+            .await
+            .expect("query")
+            .is_empty()
+    );
 }
 
 #[tokio::test]
@@ -129,17 +218,51 @@ async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_
         comment: "plan".into(),
     };
     let id = s.create_placement(&p, None).await.expect("created").id;
-    let t = |from: &'static [&'static str], to: &'static str| Transition { from, to, actor: "bob", sol: 10, comment: "c" };
-    assert!(matches!(s.transition(id, &t(&["approved"], "uplinked")).await, Err(StoreError::Conflict(_))));
-    s.transition(id, &t(&["proposed"], "approved")).await.expect("approve");
-    let second = s.create_placement(&p, Some(id)).await.expect("supersedes").id;
+    let t = |from: &'static [&'static str], to: &'static str| Transition {
+        from,
+        to,
+        actor: "bob",
+        sol: 10,
+        comment: "c",
+    };
+    assert!(matches!(
+        s.transition(id, &t(&["approved"], "uplinked")).await,
+        Err(StoreError::Conflict(_))
+    ));
+    s.transition(id, &t(&["proposed"], "approved"))
+        .await
+        .expect("approve");
+    let second = s
+        .create_placement(&p, Some(id))
+        .await
+        .expect("supersedes")
+        .id;
     assert_eq!(s.placement(id).await.expect("old").status, "superseded");
-    assert!(matches!(s.create_placement(&p, Some(id)).await, Err(StoreError::Conflict(_))), "a superseded plan cannot be superseded again");
+    assert!(
+        matches!(
+            s.create_placement(&p, Some(id)).await,
+            Err(StoreError::Conflict(_))
+        ),
+        "a superseded plan cannot be superseded again"
+    );
     let events = s.placement_events(id).await.expect("events");
-    let steps: Vec<(Option<String>, String)> = events.iter().map(|e| (e.from_status.clone(), e.to_status.clone())).collect();
-    assert_eq!(steps, [(None, "proposed".into()), (Some("proposed".into()), "approved".into()), (Some("approved".into()), "superseded".into())]);
+    let steps: Vec<(Option<String>, String)> = events
+        .iter()
+        .map(|e| (e.from_status.clone(), e.to_status.clone()))
+        .collect();
+    assert_eq!(
+        steps,
+        [
+            (None, "proposed".into()),
+            (Some("proposed".into()), "approved".into()),
+            (Some("approved".into()), "superseded".into())
+        ]
+    );
     assert_eq!(events[1].actor, "bob");
-    assert!(matches!(s.transition(9999, &t(&["proposed"], "approved")).await, Err(StoreError::NotFound(_))));
+    assert!(matches!(
+        s.transition(9999, &t(&["proposed"], "approved")).await,
+        Err(StoreError::NotFound(_))
+    ));
     assert_eq!(s.placement(second).await.expect("new").status, "proposed");
     assert!(s.locality_history(rover).await.expect("history").is_empty());
 }
@@ -151,21 +274,46 @@ async fn stored_coordinates_come_back_bit_for_bit() {
     let mut items = Vec::new();
     for i in 0..300 {
         // Values with every kind of mantissa, around the workspace and at odd scales.
-        let at = [1.0 + (rng.next() - 0.5) * 1e-3, -0.1 + rng.next() * 1e-9, 0.3 + rng.next() / 3.0];
-        let c = [(rng.next() - 0.5) * 10f64.powi(-(i % 9)), f64::EPSILON * rng.next(), -1.0 / 3.0];
+        let at = [
+            1.0 + (rng.next() - 0.5) * 1e-3,
+            -0.1 + rng.next() * 1e-9,
+            0.3 + rng.next() / 3.0,
+        ];
+        let c = [
+            (rng.next() - 0.5) * 10f64.powi(-(i % 9)),
+            f64::EPSILON * rng.next(),
+            -1.0 / 3.0,
+        ];
         items.push(obs(rover, arm, pair, i64::from(i), at, c, true));
     }
     s.insert_observations(&items).await.expect("stored");
-    let (back, _) = s.corrections(&CorrectionQuery { rover_id: rover, limit: 1000, ..CorrectionQuery::default() }).await.expect("read");
+    let (back, _) = s
+        .corrections(&CorrectionQuery {
+            rover_id: rover,
+            limit: 1000,
+            ..CorrectionQuery::default()
+        })
+        .await
+        .expect("read");
     assert_eq!(back.len(), items.len());
     for (b, o) in back.iter().zip(&items) {
         assert_eq!(b.location_m.map(f64::to_bits), o.stereo_m.map(f64::to_bits));
-        let c = [o.kinematic_m[0] - o.stereo_m[0], o.kinematic_m[1] - o.stereo_m[1], o.kinematic_m[2] - o.stereo_m[2]];
+        let c = [
+            o.kinematic_m[0] - o.stereo_m[0],
+            o.kinematic_m[1] - o.stereo_m[1],
+            o.kinematic_m[2] - o.stereo_m[2],
+        ];
         assert_eq!(b.correction_m.map(f64::to_bits), c.map(f64::to_bits));
         let one = s.correction(b.id).await.expect("by id");
         assert_eq!(&one, b);
     }
-    let near = s.nearest_corrections(rover, arm, &items[5].stereo_m, 0.01, 3).await.expect("nearest");
-    assert_eq!(near[0].0.location_m.map(f64::to_bits), items[5].stereo_m.map(f64::to_bits));
+    let near = s
+        .nearest_corrections(rover, arm, &items[5].stereo_m, 0.01, 3)
+        .await
+        .expect("nearest");
+    assert_eq!(
+        near[0].0.location_m.map(f64::to_bits),
+        items[5].stereo_m.map(f64::to_bits)
+    );
     assert_eq!(near[0].1, 0.0);
 }

@@ -136,7 +136,12 @@ impl AppState {
     /// # Errors
     /// From the store.
     pub async fn current_arm(&self, rover_id: i64) -> Result<ArmModelRecord, StoreError> {
-        if let Some(r) = self.current_arms.read().ok().and_then(|m| m.get(&rover_id).cloned()) {
+        if let Some(r) = self
+            .current_arms
+            .read()
+            .ok()
+            .and_then(|m| m.get(&rover_id).cloned())
+        {
             return Ok(r);
         }
         let r = self.store.current_arm_model(rover_id).await?;
@@ -155,9 +160,18 @@ impl AppState {
     ///
     /// # Errors
     /// From the store (`NotFound` for an unknown pair).
-    pub async fn current_pair(&self, rover_id: i64, name: &str) -> Result<StereoPairRecord, StoreError> {
+    pub async fn current_pair(
+        &self,
+        rover_id: i64,
+        name: &str,
+    ) -> Result<StereoPairRecord, StoreError> {
         let key = (rover_id, name.to_string());
-        if let Some(r) = self.current_pairs.read().ok().and_then(|m| m.get(&key).cloned()) {
+        if let Some(r) = self
+            .current_pairs
+            .read()
+            .ok()
+            .and_then(|m| m.get(&key).cloned())
+        {
             return Ok(r);
         }
         let r = self.store.current_stereo_pair(rover_id, name).await?;

@@ -137,9 +137,18 @@ pub(super) async fn compute(
         let p = observation.stereo_position_m;
         let stored = state
             .store
-            .nearest_corrections(models.rover.id, arm_model_id, &p.into(), OUTLIER_RADIUS_M, OUTLIER_NEIGHBOURS)
+            .nearest_corrections(
+                models.rover.id,
+                arm_model_id,
+                &p.into(),
+                OUTLIER_RADIUS_M,
+                OUTLIER_NEIGHBOURS,
+            )
             .await?;
-        let mut neighbours: Vec<Vector3<f64>> = stored.iter().map(|(c, _)| Vector3::from(c.correction_m)).collect();
+        let mut neighbours: Vec<Vector3<f64>> = stored
+            .iter()
+            .map(|(c, _)| Vector3::from(c.correction_m))
+            .collect();
         neighbours.extend(
             extra_neighbours
                 .iter()
@@ -246,12 +255,27 @@ fn parts(req: &ObservationRequest) -> ObservationParts<'_> {
     }
 }
 
-async fn store_and_respond(state: &SharedState, models: &Models, computed: Vec<Computed>) -> Result<Vec<ObservationResponse>, ApiError> {
+async fn store_and_respond(
+    state: &SharedState,
+    models: &Models,
+    computed: Vec<Computed>,
+) -> Result<Vec<ObservationResponse>, ApiError> {
     let news: Vec<NewObservation> = computed.iter().map(|c| c.new.clone()).collect();
     let ids = state.store.insert_observations(&news).await?;
     ids.into_iter()
         .zip(computed)
-        .map(|((oid, cid, created), c)| response(oid, cid, &models.rover.name, &c.new, c.flags, models.arm_rec.version, &c.pair, created))
+        .map(|((oid, cid, created), c)| {
+            response(
+                oid,
+                cid,
+                &models.rover.name,
+                &c.new,
+                c.flags,
+                models.arm_rec.version,
+                &c.pair,
+                created,
+            )
+        })
         .collect()
 }
 

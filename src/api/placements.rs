@@ -179,7 +179,13 @@ pub async fn create_placement(
         None => Vec::new(),
         Some(radius) => state
             .store
-            .nearest_corrections(models.rover.id, models.arm_rec.id, &ik_target.position_m.into(), radius, k)
+            .nearest_corrections(
+                models.rover.id,
+                models.arm_rec.id,
+                &ik_target.position_m.into(),
+                radius,
+                k,
+            )
             .await?
             .into_iter()
             .map(|(c, _)| StoredCorrection {

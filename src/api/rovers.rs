@@ -29,7 +29,10 @@ fn pair_texts(p: &StereoPairInput, index: usize) -> Result<(String, String), Api
     let (l, lc) = camera(&p.left, &format!("stereo_pairs[{index}].left"))?;
     let (r, rc) = camera(&p.right, &format!("stereo_pairs[{index}].right"))?;
     if p.name.trim().is_empty() || p.name.len() > 64 || p.name.chars().any(char::is_control) {
-        return Err(Problem::invalid("a stereo pair name must have 1-64 characters and no control characters").into());
+        return Err(Problem::invalid(
+            "a stereo pair name must have 1-64 characters and no control characters",
+        )
+        .into());
     }
     Ok((camera_text(&l, &lc), camera_text(&r, &rc)))
 }

@@ -65,22 +65,31 @@ const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observ
     || char(31) || a.version || char(31) || s.version || char(31) || s.name";
 
 /// The model tables every correction query joins to `c`.
-const JOIN_MODELS: &str = "JOIN arm_models a ON a.id = c.arm_model_id JOIN stereo_pairs s ON s.id = c.stereo_pair_id";
+const JOIN_MODELS: &str =
+    "JOIN arm_models a ON a.id = c.arm_model_id JOIN stereo_pairs s ON s.id = c.stereo_pair_id";
 
 fn corrupt(what: &str) -> StoreError {
     StoreError::Corrupt(format!("packed correction row: {what}"))
 }
 
 fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreError> {
-    let Some(text) = text else { return Ok(Vec::new()) };
+    let Some(text) = text else {
+        return Ok(Vec::new());
+    };
     text.split('\u{1e}')
         .map(|row| {
             let f: Vec<&str> = row.split('\u{1f}').collect();
             if f.len() != 19 {
                 return Err(corrupt(&format!("{} fields", f.len())));
             }
-            let int = |i: usize| f[i].parse::<i64>().map_err(|_| corrupt(&format!("field {i} = {:?}", f[i])));
-            let real = |i: usize| f[i].parse::<f64>().map_err(|_| corrupt(&format!("field {i} = {:?}", f[i])));
+            let int = |i: usize| {
+                f[i].parse::<i64>()
+                    .map_err(|_| corrupt(&format!("field {i} = {:?}", f[i])))
+            };
+            let real = |i: usize| {
+                f[i].parse::<f64>()
+                    .map_err(|_| corrupt(&format!("field {i} = {:?}", f[i])))
+            };
             Ok(CorrectionRecord {
                 id: int(0)?,
                 rover_id: int(1)?,
@@ -162,20 +171,20 @@ impl Store {
         };
         let sql = format!("SELECT group_concat(row, char(30) ORDER BY id) FROM ({inner})");
         let packed: Option<String> = sqlx::query_scalar(&sql)
-        .bind(q.rover_id)
-        .bind(near)
-        .bind(center[0])
-        .bind(center[1])
-        .bind(center[2])
-        .bind(radius)
-        .bind(q.arm_model_id)
-        .bind(i64::from(q.accepted_only))
-        .bind(q.sol_min)
-        .bind(q.sol_max)
-        .bind(q.after_id)
-        .bind(limit + 1)
-        .fetch_one(&self.pool)
-        .await?;
+            .bind(q.rover_id)
+            .bind(near)
+            .bind(center[0])
+            .bind(center[1])
+            .bind(center[2])
+            .bind(radius)
+            .bind(q.arm_model_id)
+            .bind(i64::from(q.accepted_only))
+            .bind(q.sol_min)
+            .bind(q.sol_max)
+            .bind(q.after_id)
+            .bind(limit + 1)
+            .fetch_one(&self.pool)
+            .await?;
         let mut items = parse_packed(packed)?;
         let next = if items.len() as i64 > limit {
             items.truncate(limit as usize);
@@ -221,21 +230,24 @@ impl Store {
                    LIMIT ?7)"
             );
             let packed: Option<String> = sqlx::query_scalar(&sql)
-            .bind(point[0])
-            .bind(point[1])
-            .bind(point[2])
-            .bind(radius)
-            .bind(rover_id)
-            .bind(arm_model_id)
-            .bind(k)
-            .fetch_one(&self.pool)
-            .await?;
+                .bind(point[0])
+                .bind(point[1])
+                .bind(point[2])
+                .bind(radius)
+                .bind(rover_id)
+                .bind(arm_model_id)
+                .bind(k)
+                .fetch_one(&self.pool)
+                .await?;
             let rows = parse_packed(packed)?;
             if rows.len() as i64 >= k || radius >= max_radius_m {
                 return Ok(rows
                     .into_iter()
                     .map(|c| {
-                        let d = ((c.location_m[0] - point[0]).powi(2) + (c.location_m[1] - point[1]).powi(2) + (c.location_m[2] - point[2]).powi(2)).sqrt();
+                        let d = ((c.location_m[0] - point[0]).powi(2)
+                            + (c.location_m[1] - point[1]).powi(2)
+                            + (c.location_m[2] - point[2]).powi(2))
+                        .sqrt();
                         (c, d)
                     })
                     .collect());
@@ -250,7 +262,10 @@ impl Store {
     /// [`StoreError::NotFound`].
     pub async fn correction(&self, id: i64) -> Result<CorrectionRecord, StoreError> {
         let sql = format!("SELECT {PACKED_ROW} FROM corrections c {JOIN_MODELS} WHERE c.id = ?");
-        let packed: Option<String> = sqlx::query_scalar(&sql).bind(id).fetch_optional(&self.pool).await?;
+        let packed: Option<String> = sqlx::query_scalar(&sql)
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
         parse_packed(packed)?
             .pop()
             .ok_or_else(|| StoreError::NotFound(format!("correction {id}")))

@@ -167,7 +167,10 @@ async fn insert_event(
     Ok(())
 }
 
-async fn insert_placement(tx: &mut Transaction<'_, Sqlite>, p: &NewPlacement) -> Result<PlacementRecord, StoreError> {
+async fn insert_placement(
+    tx: &mut Transaction<'_, Sqlite>,
+    p: &NewPlacement,
+) -> Result<PlacementRecord, StoreError> {
     let at = now();
     let rec = sqlx::query_as::<_, PlacementRecord>(
         "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at)
@@ -185,7 +188,13 @@ async fn insert_placement(tx: &mut Transaction<'_, Sqlite>, p: &NewPlacement) ->
     .bind(&at)
     .fetch_one(&mut **tx)
     .await?;
-    let created = Transition { from: &[], to: "proposed", actor: &p.actor, sol: p.sol, comment: &p.comment };
+    let created = Transition {
+        from: &[],
+        to: "proposed",
+        actor: &p.actor,
+        sol: p.sol,
+        comment: &p.comment,
+    };
     insert_event(tx, rec.id, None, &created, &at).await?;
     Ok(rec)
 }
@@ -344,7 +353,8 @@ impl Store {
             },
         )
         .await?;
-        let (observation_id, correction_id, _) = insert_observation(&mut tx, &v.observation).await?;
+        let (observation_id, correction_id, _) =
+            insert_observation(&mut tx, &v.observation).await?;
         let next_id = match &v.next {
             Some(p) => Some(insert_placement(&mut tx, p).await?.id),
             None => None,
