@@ -31,7 +31,8 @@ use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::ArmModel;
 use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
-use crate::store::{ArmModelRecord, RoverRecord, StereoPairRecord, Store, StoreError};
+use crate::geometry::spatial::SpatialIndex;
+use crate::store::{ArmModelRecord, CELL_SIZE_M, CorrectionQuery, CorrectionRecord, RoverRecord, StereoPairRecord, Store, StoreError};
 use error::ApiError;
 
 /// Largest request body accepted, bytes.
@@ -102,6 +103,7 @@ pub struct AppState {
     rovers: RwLock<HashMap<String, RoverRecord>>,
     current_arms: RwLock<HashMap<i64, ArmModelRecord>>,
     current_pairs: RwLock<HashMap<(i64, String), StereoPairRecord>>,
+    vectors: RwLock<HashMap<i64, SpatialIndex<CorrectionRecord>>>,
 }
 
 impl AppState {
@@ -113,7 +115,72 @@ impl AppState {
             rovers: RwLock::default(),
             current_arms: RwLock::default(),
             current_pairs: RwLock::default(),
+            vectors: RwLock::default(),
         }
+    }
+
+    /// Load every stored correction vector into the in-memory spatial index. The database
+    /// (and its R*Tree) stays the record; the index serves the hot lookups without a
+    /// database round trip each, and is appended to after every commit.
+    ///
+    /// # Errors
+    /// From the store.
+    pub async fn load_vectors(&self) -> Result<usize, StoreError> {
+        let mut total = 0;
+        for rover in self.store.list_rovers().await? {
+            let mut after_id = None;
+            loop {
+                let (page, next) = self
+                    .store
+                    .corrections(&CorrectionQuery { rover_id: rover.id, after_id, limit: 1000, ..CorrectionQuery::default() })
+                    .await?;
+                total += page.len();
+                self.index_vectors(page);
+                match next {
+                    Some(n) => after_id = Some(n),
+                    None => break,
+                }
+            }
+        }
+        Ok(total)
+    }
+
+    /// Add committed vectors to the index (ids already present are ignored).
+    pub fn index_vectors(&self, records: impl IntoIterator<Item = CorrectionRecord>) {
+        if let Ok(mut m) = self.vectors.write() {
+            for r in records {
+                let p = nalgebra::Vector3::from(r.location_m);
+                m.entry(r.rover_id).or_insert_with(|| SpatialIndex::new(CELL_SIZE_M)).insert(r.id, p, r);
+            }
+        }
+    }
+
+    /// The `k` accepted vectors of an arm-model version nearest `point` within
+    /// `radius_m`, nearest first, equal distances to the latest sol then the latest id.
+    pub fn nearest_vectors(&self, rover_id: i64, arm_model_id: i64, point: &[f64; 3], radius_m: f64, k: usize) -> Vec<(CorrectionRecord, f64)> {
+        let Ok(m) = self.vectors.read() else { return Vec::new() };
+        let Some(index) = m.get(&rover_id) else { return Vec::new() };
+        index
+            .nearest(
+                &nalgebra::Vector3::from(*point),
+                radius_m,
+                k,
+                |c| c.accepted && c.arm_model_id == arm_model_id,
+                |a, b| b.sol.cmp(&a.sol).then(b.id.cmp(&a.id)),
+            )
+            .into_iter()
+            .map(|(c, d)| (c.clone(), d))
+            .collect()
+    }
+
+    /// Vectors within `radius_m` of `point` passing `keep`, by id.
+    pub fn vectors_near(&self, rover_id: i64, point: &[f64; 3], radius_m: f64, keep: impl Fn(&CorrectionRecord) -> bool) -> Vec<(CorrectionRecord, f64)> {
+        let Ok(m) = self.vectors.read() else { return Vec::new() };
+        let Some(index) = m.get(&rover_id) else { return Vec::new() };
+        let mut out: Vec<(CorrectionRecord, f64)> =
+            index.within(&nalgebra::Vector3::from(*point), radius_m, keep).into_iter().map(|(c, d)| (c.clone(), d)).collect();
+        out.sort_by_key(|(c, _)| c.id);
+        out
     }
 
     /// A rover by name.
@@ -366,7 +433,10 @@ pub async fn open_state(db: &Path) -> Result<SharedState, StoreError> {
     if !seeded.is_empty() {
         tracing::info!(rovers = ?seeded, "seeded built-in rovers");
     }
-    Ok(Arc::new(AppState::new(store)))
+    let state = AppState::new(store);
+    let vectors = state.load_vectors().await?;
+    tracing::info!(vectors, "correction vectors indexed");
+    Ok(Arc::new(state))
 }
 
 /// Run the service until SIGINT or SIGTERM, then finish in-flight requests and close the

@@ -135,20 +135,8 @@ pub(super) async fn compute(
         .map_err(Problem::from)?;
     if observation.accepted() {
         let p = observation.stereo_position_m;
-        let stored = state
-            .store
-            .nearest_corrections(
-                models.rover.id,
-                arm_model_id,
-                &p.into(),
-                OUTLIER_RADIUS_M,
-                OUTLIER_NEIGHBOURS,
-            )
-            .await?;
-        let mut neighbours: Vec<Vector3<f64>> = stored
-            .iter()
-            .map(|(c, _)| Vector3::from(c.correction_m))
-            .collect();
+        let stored = state.nearest_vectors(models.rover.id, arm_model_id, &p.into(), OUTLIER_RADIUS_M, OUTLIER_NEIGHBOURS);
+        let mut neighbours: Vec<Vector3<f64>> = stored.iter().map(|(c, _)| Vector3::from(c.correction_m)).collect();
         neighbours.extend(
             extra_neighbours
                 .iter()
@@ -262,20 +250,12 @@ async fn store_and_respond(
 ) -> Result<Vec<ObservationResponse>, ApiError> {
     let news: Vec<NewObservation> = computed.iter().map(|c| c.new.clone()).collect();
     let ids = state.store.insert_observations(&news).await?;
+    state.index_vectors(ids.iter().zip(&computed).map(|((oid, cid, created), c)| {
+        c.new.correction_record(*oid, *cid, created, models.arm_rec.version, (&c.pair.name, c.pair.version))
+    }));
     ids.into_iter()
         .zip(computed)
-        .map(|((oid, cid, created), c)| {
-            response(
-                oid,
-                cid,
-                &models.rover.name,
-                &c.new,
-                c.flags,
-                models.arm_rec.version,
-                &c.pair,
-                created,
-            )
-        })
+        .map(|((oid, cid, created), c)| response(oid, cid, &models.rover.name, &c.new, c.flags, models.arm_rec.version, &c.pair, created))
         .collect()
 }
 
@@ -415,19 +395,42 @@ pub async fn list_corrections(
             sol(s).map_err(|e| e.at(name))?;
         }
     }
-    let (items, next) = state
-        .store
-        .corrections(&CorrectionQuery {
-            rover_id: rover.id,
-            near,
-            arm_model_id: None,
-            accepted_only: q.accepted_only.unwrap_or(false),
-            sol_min: q.sol_min,
-            sol_max: q.sol_max,
-            after_id,
-            limit,
-        })
-        .await?;
+    let accepted_only = q.accepted_only.unwrap_or(false);
+    let (items, next) = match near {
+        // Near a point, the in-memory index answers (the same filters as the SQL below).
+        Some((p, r)) => {
+            let mut found: Vec<_> = state
+                .vectors_near(rover.id, &p, r, |c| {
+                    (!accepted_only || c.accepted)
+                        && q.sol_min.is_none_or(|s| c.sol >= s)
+                        && q.sol_max.is_none_or(|s| c.sol <= s)
+                        && after_id.is_none_or(|a| c.id > a)
+                })
+                .into_iter()
+                .map(|(c, _)| c)
+                .collect();
+            let next = (found.len() as i64 > limit).then(|| {
+                found.truncate(limit as usize);
+                found.last().map(|c| c.id)
+            });
+            (found, next.flatten())
+        }
+        None => {
+            state
+                .store
+                .corrections(&CorrectionQuery {
+                    rover_id: rover.id,
+                    near: None,
+                    arm_model_id: None,
+                    accepted_only,
+                    sol_min: q.sol_min,
+                    sol_max: q.sol_max,
+                    after_id,
+                    limit,
+                })
+                .await?
+        }
+    };
     let items = items
         .into_iter()
         .map(|c| CorrectionItem {

@@ -178,15 +178,7 @@ pub async fn create_placement(
     let candidates: Vec<StoredCorrection> = match policy.max_distance_m() {
         None => Vec::new(),
         Some(radius) => state
-            .store
-            .nearest_corrections(
-                models.rover.id,
-                models.arm_rec.id,
-                &ik_target.position_m.into(),
-                radius,
-                k,
-            )
-            .await?
+            .nearest_vectors(models.rover.id, models.arm_rec.id, &ik_target.position_m.into(), radius, k)
             .into_iter()
             .map(|(c, _)| StoredCorrection {
                 id: c.id,
@@ -560,6 +552,13 @@ pub async fn verify(
         })
         .await?;
     let obs_rec = state.store.observation(vrec.observation_id).await?;
+    state.index_vectors([computed.new.correction_record(
+        obs_rec.id,
+        correction_id,
+        &obs_rec.created_at,
+        arm_rec.version,
+        (&computed.pair.name, computed.pair.version),
+    )]);
     let observation = response(
         obs_rec.id,
         correction_id,

@@ -10,6 +10,7 @@ pub mod camera_file;
 pub mod kinematics;
 pub mod registration;
 pub mod se3;
+pub mod spatial;
 pub mod stereo;
 
 use nalgebra::Vector3;

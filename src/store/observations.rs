@@ -3,7 +3,7 @@
 
 use sqlx::{FromRow, Sqlite, Transaction};
 
-use super::corrections::cell_key;
+use super::corrections::{CorrectionRecord, cell_key};
 use super::{Store, StoreError, now};
 
 /// An observation to store, with everything computed from it.
@@ -45,6 +45,48 @@ pub struct NewObservation {
     pub flags_json: String,
     /// Whether the vector may be applied.
     pub accepted: bool,
+}
+
+impl NewObservation {
+    /// The correction `p_kin − p_vis` and its length, as stored.
+    pub fn correction(&self) -> ([f64; 3], f64) {
+        let c = [
+            self.kinematic_m[0] - self.stereo_m[0],
+            self.kinematic_m[1] - self.stereo_m[1],
+            self.kinematic_m[2] - self.stereo_m[2],
+        ];
+        (c, (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
+    }
+
+    /// The correction record this observation was stored with, given what the insert
+    /// returned and the model versions used.
+    pub fn correction_record(
+        &self,
+        observation_id: i64,
+        correction_id: i64,
+        created_at: &str,
+        arm_model_version: i64,
+        stereo_pair: (&str, i64),
+    ) -> CorrectionRecord {
+        let (correction_m, norm_m) = self.correction();
+        CorrectionRecord {
+            id: correction_id,
+            rover_id: self.rover_id,
+            observation_id,
+            sol: self.sol,
+            arm_model_id: self.arm_model_id,
+            stereo_pair_id: self.stereo_pair_id,
+            location_m: self.stereo_m,
+            correction_m,
+            norm_m,
+            cell_key: cell_key(&self.stereo_m),
+            accepted: self.accepted,
+            created_at: created_at.to_string(),
+            arm_model_version,
+            stereo_pair_name: stereo_pair.0.to_string(),
+            stereo_pair_version: stereo_pair.1,
+        }
+    }
 }
 
 /// A stored observation.
@@ -177,12 +219,7 @@ pub(super) async fn insert_observation(
     .bind(&created_at)
     .fetch_one(&mut **tx)
     .await?;
-    let c = [
-        o.kinematic_m[0] - o.stereo_m[0],
-        o.kinematic_m[1] - o.stereo_m[1],
-        o.kinematic_m[2] - o.stereo_m[2],
-    ];
-    let norm = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    let (c, norm) = o.correction();
     let [x, y, z] = o.stereo_m;
     let key = cell_key(&o.stereo_m);
     let correction_id: i64 = sqlx::query_scalar(
