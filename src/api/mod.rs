@@ -29,10 +29,13 @@ use utoipa_swagger_ui::SwaggerUi;
 use crate::geometry::camera::CameraModel;
 use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::ArmModel;
+use crate::geometry::spatial::SpatialIndex;
 use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
-use crate::geometry::spatial::SpatialIndex;
-use crate::store::{ArmModelRecord, CELL_SIZE_M, CorrectionQuery, CorrectionRecord, RoverRecord, StereoPairRecord, Store, StoreError};
+use crate::store::{
+    ArmModelRecord, CELL_SIZE_M, CorrectionQuery, CorrectionRecord, RoverRecord, StereoPairRecord,
+    Store, StoreError,
+};
 use error::ApiError;
 
 /// Largest request body accepted, bytes.
@@ -132,7 +135,12 @@ impl AppState {
             loop {
                 let (page, next) = self
                     .store
-                    .corrections(&CorrectionQuery { rover_id: rover.id, after_id, limit: 1000, ..CorrectionQuery::default() })
+                    .corrections(&CorrectionQuery {
+                        rover_id: rover.id,
+                        after_id,
+                        limit: 1000,
+                        ..CorrectionQuery::default()
+                    })
                     .await?;
                 total += page.len();
                 self.index_vectors(page);
@@ -150,16 +158,29 @@ impl AppState {
         if let Ok(mut m) = self.vectors.write() {
             for r in records {
                 let p = nalgebra::Vector3::from(r.location_m);
-                m.entry(r.rover_id).or_insert_with(|| SpatialIndex::new(CELL_SIZE_M)).insert(r.id, p, r);
+                m.entry(r.rover_id)
+                    .or_insert_with(|| SpatialIndex::new(CELL_SIZE_M))
+                    .insert(r.id, p, r);
             }
         }
     }
 
     /// The `k` accepted vectors of an arm-model version nearest `point` within
     /// `radius_m`, nearest first, equal distances to the latest sol then the latest id.
-    pub fn nearest_vectors(&self, rover_id: i64, arm_model_id: i64, point: &[f64; 3], radius_m: f64, k: usize) -> Vec<(CorrectionRecord, f64)> {
-        let Ok(m) = self.vectors.read() else { return Vec::new() };
-        let Some(index) = m.get(&rover_id) else { return Vec::new() };
+    pub fn nearest_vectors(
+        &self,
+        rover_id: i64,
+        arm_model_id: i64,
+        point: &[f64; 3],
+        radius_m: f64,
+        k: usize,
+    ) -> Vec<(CorrectionRecord, f64)> {
+        let Ok(m) = self.vectors.read() else {
+            return Vec::new();
+        };
+        let Some(index) = m.get(&rover_id) else {
+            return Vec::new();
+        };
         index
             .nearest(
                 &nalgebra::Vector3::from(*point),
@@ -174,11 +195,24 @@ impl AppState {
     }
 
     /// Vectors within `radius_m` of `point` passing `keep`, by id.
-    pub fn vectors_near(&self, rover_id: i64, point: &[f64; 3], radius_m: f64, keep: impl Fn(&CorrectionRecord) -> bool) -> Vec<(CorrectionRecord, f64)> {
-        let Ok(m) = self.vectors.read() else { return Vec::new() };
-        let Some(index) = m.get(&rover_id) else { return Vec::new() };
-        let mut out: Vec<(CorrectionRecord, f64)> =
-            index.within(&nalgebra::Vector3::from(*point), radius_m, keep).into_iter().map(|(c, d)| (c.clone(), d)).collect();
+    pub fn vectors_near(
+        &self,
+        rover_id: i64,
+        point: &[f64; 3],
+        radius_m: f64,
+        keep: impl Fn(&CorrectionRecord) -> bool,
+    ) -> Vec<(CorrectionRecord, f64)> {
+        let Ok(m) = self.vectors.read() else {
+            return Vec::new();
+        };
+        let Some(index) = m.get(&rover_id) else {
+            return Vec::new();
+        };
+        let mut out: Vec<(CorrectionRecord, f64)> = index
+            .within(&nalgebra::Vector3::from(*point), radius_m, keep)
+            .into_iter()
+            .map(|(c, d)| (c.clone(), d))
+            .collect();
         out.sort_by_key(|(c, _)| c.id);
         out
     }

@@ -135,8 +135,17 @@ pub(super) async fn compute(
         .map_err(Problem::from)?;
     if observation.accepted() {
         let p = observation.stereo_position_m;
-        let stored = state.nearest_vectors(models.rover.id, arm_model_id, &p.into(), OUTLIER_RADIUS_M, OUTLIER_NEIGHBOURS);
-        let mut neighbours: Vec<Vector3<f64>> = stored.iter().map(|(c, _)| Vector3::from(c.correction_m)).collect();
+        let stored = state.nearest_vectors(
+            models.rover.id,
+            arm_model_id,
+            &p.into(),
+            OUTLIER_RADIUS_M,
+            OUTLIER_NEIGHBOURS,
+        );
+        let mut neighbours: Vec<Vector3<f64>> = stored
+            .iter()
+            .map(|(c, _)| Vector3::from(c.correction_m))
+            .collect();
         neighbours.extend(
             extra_neighbours
                 .iter()
@@ -251,11 +260,28 @@ async fn store_and_respond(
     let news: Vec<NewObservation> = computed.iter().map(|c| c.new.clone()).collect();
     let ids = state.store.insert_observations(&news).await?;
     state.index_vectors(ids.iter().zip(&computed).map(|((oid, cid, created), c)| {
-        c.new.correction_record(*oid, *cid, created, models.arm_rec.version, (&c.pair.name, c.pair.version))
+        c.new.correction_record(
+            *oid,
+            *cid,
+            created,
+            models.arm_rec.version,
+            (&c.pair.name, c.pair.version),
+        )
     }));
     ids.into_iter()
         .zip(computed)
-        .map(|((oid, cid, created), c)| response(oid, cid, &models.rover.name, &c.new, c.flags, models.arm_rec.version, &c.pair, created))
+        .map(|((oid, cid, created), c)| {
+            response(
+                oid,
+                cid,
+                &models.rover.name,
+                &c.new,
+                c.flags,
+                models.arm_rec.version,
+                &c.pair,
+                created,
+            )
+        })
         .collect()
 }
 

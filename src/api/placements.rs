@@ -178,7 +178,13 @@ pub async fn create_placement(
     let candidates: Vec<StoredCorrection> = match policy.max_distance_m() {
         None => Vec::new(),
         Some(radius) => state
-            .nearest_vectors(models.rover.id, models.arm_rec.id, &ik_target.position_m.into(), radius, k)
+            .nearest_vectors(
+                models.rover.id,
+                models.arm_rec.id,
+                &ik_target.position_m.into(),
+                radius,
+                k,
+            )
             .into_iter()
             .map(|(c, _)| StoredCorrection {
                 id: c.id,

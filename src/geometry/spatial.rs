@@ -22,7 +22,11 @@ impl<T> SpatialIndex<T> {
     /// An empty index with cells of edge `cell_m` (positive and finite, else 0.05 m).
     pub fn new(cell_m: f64) -> Self {
         SpatialIndex {
-            cell_m: if cell_m.is_finite() && cell_m > 0.0 { cell_m } else { 0.05 },
+            cell_m: if cell_m.is_finite() && cell_m > 0.0 {
+                cell_m
+            } else {
+                0.05
+            },
             cells: HashMap::new(),
             items: Vec::new(),
             ids: HashSet::new(),
@@ -57,9 +61,14 @@ impl<T> SpatialIndex<T> {
 
     /// Every item within `radius_m` of `point` (inclusive) that passes `keep`, with its
     /// distance, in no particular order.
-    pub fn within<'a>(&'a self, point: &Vector3<f64>, radius_m: f64, keep: impl Fn(&T) -> bool) -> Vec<(&'a T, f64)> {
+    pub fn within<'a>(
+        &'a self,
+        point: &Vector3<f64>,
+        radius_m: f64,
+        keep: impl Fn(&T) -> bool,
+    ) -> Vec<(&'a T, f64)> {
         let mut out = Vec::new();
-        if !(radius_m.is_finite() && radius_m >= 0.0) || !point.iter().all(|x| x.is_finite()) {
+        if !(radius_m.is_finite() && radius_m >= 0.0 && point.iter().all(|x| x.is_finite())) {
             return out;
         }
         let lo = self.cell(&point.add_scalar(-radius_m));
@@ -68,7 +77,9 @@ impl<T> SpatialIndex<T> {
         for x in lo[0]..=hi[0] {
             for y in lo[1]..=hi[1] {
                 for z in lo[2]..=hi[2] {
-                    let Some(members) = self.cells.get(&[x, y, z]) else { continue };
+                    let Some(members) = self.cells.get(&[x, y, z]) else {
+                        continue;
+                    };
                     for &i in members {
                         let (p, t) = &self.items[i];
                         let d2 = (p - point).norm_squared();
@@ -107,7 +118,9 @@ mod tests {
     fn queries_match_brute_force_across_cell_boundaries() {
         let mut state = 5u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         let mut index = SpatialIndex::new(0.05);
@@ -117,18 +130,37 @@ mod tests {
             assert!(index.insert(id, p, id));
             all.push((id, p));
         }
-        assert!(!index.insert(7, Vector3::zeros(), 7), "duplicate ids are ignored");
+        assert!(
+            !index.insert(7, Vector3::zeros(), 7),
+            "duplicate ids are ignored"
+        );
         assert_eq!(index.len(), 3000);
         for _ in 0..200 {
             let q = Vector3::new(next(), next(), next()) * 0.6;
             for r in [0.0, 0.01, 0.049, 0.05, 0.13] {
-                let mut got: Vec<i64> = index.within(&q, r, |id| id % 3 != 0).iter().map(|(id, _)| **id).collect();
+                let mut got: Vec<i64> = index
+                    .within(&q, r, |id| id % 3 != 0)
+                    .iter()
+                    .map(|(id, _)| **id)
+                    .collect();
                 got.sort_unstable();
-                let want: Vec<i64> = all.iter().filter(|(id, p)| (p - q).norm() <= r && id % 3 != 0).map(|(id, _)| *id).collect();
+                let want: Vec<i64> = all
+                    .iter()
+                    .filter(|(id, p)| (p - q).norm() <= r && id % 3 != 0)
+                    .map(|(id, _)| *id)
+                    .collect();
                 assert_eq!(got, want, "r = {r}");
             }
-            let near: Vec<i64> = index.nearest(&q, 0.2, 4, |_| true, |a, b| b.cmp(a)).iter().map(|(id, _)| **id).collect();
-            let mut brute: Vec<(f64, i64)> = all.iter().map(|(id, p)| ((p - q).norm(), *id)).filter(|(d, _)| *d <= 0.2).collect();
+            let near: Vec<i64> = index
+                .nearest(&q, 0.2, 4, |_| true, |a, b| b.cmp(a))
+                .iter()
+                .map(|(id, _)| **id)
+                .collect();
+            let mut brute: Vec<(f64, i64)> = all
+                .iter()
+                .map(|(id, p)| ((p - q).norm(), *id))
+                .filter(|(d, _)| *d <= 0.2)
+                .collect();
             brute.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
             let want: Vec<i64> = brute.iter().take(4).map(|(_, id)| *id).collect();
             assert_eq!(near, want);

@@ -167,14 +167,17 @@ async fn insert_event(
     Ok(())
 }
 
-async fn insert_placement(
-    tx: &mut Transaction<'_, Sqlite>,
+/// Insert a proposed placement; the `placement_created` trigger writes its creation event
+/// (actor, sol, comment, time) in the same statement.
+async fn insert_placement<'e, E: sqlx::SqliteExecutor<'e>>(
+    executor: E,
     p: &NewPlacement,
 ) -> Result<PlacementRecord, StoreError> {
     let at = now();
-    let rec = sqlx::query_as::<_, PlacementRecord>(
-        "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at)
-         VALUES (?, ?, ?, ?, ?, 'proposed', ?, ?, ?, ?, ?) RETURNING *",
+    Ok(sqlx::query_as::<_, PlacementRecord>(
+        "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment)
+         VALUES (?, ?, ?, ?, ?, 'proposed', ?, ?, ?, ?, ?, ?, ?)
+         RETURNING id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at",
     )
     .bind(p.rover_id)
     .bind(p.sol)
@@ -186,17 +189,10 @@ async fn insert_placement(
     .bind(&p.plan_json)
     .bind(&at)
     .bind(&at)
-    .fetch_one(&mut **tx)
-    .await?;
-    let created = Transition {
-        from: &[],
-        to: "proposed",
-        actor: &p.actor,
-        sol: p.sol,
-        comment: &p.comment,
-    };
-    insert_event(tx, rec.id, None, &created, &at).await?;
-    Ok(rec)
+    .bind(&p.actor)
+    .bind(&p.comment)
+    .fetch_one(executor)
+    .await?)
 }
 
 async fn transition_in(
@@ -238,10 +234,14 @@ impl Store {
         p: &NewPlacement,
         supersedes: Option<i64>,
     ) -> Result<PlacementRecord, StoreError> {
+        let Some(old) = supersedes else {
+            // One statement (with its trigger) is atomic on its own.
+            return insert_placement(&self.write, p).await;
+        };
         let mut tx = self.write.begin().await?;
-        let rec = insert_placement(&mut tx, p).await?;
+        let rec = insert_placement(&mut *tx, p).await?;
         let id = rec.id;
-        if let Some(old) = supersedes {
+        {
             let rover: Option<i64> =
                 sqlx::query_scalar("SELECT rover_id FROM placements WHERE id = ?")
                     .bind(old)
@@ -356,7 +356,7 @@ impl Store {
         let (observation_id, correction_id, _) =
             insert_observation(&mut tx, &v.observation).await?;
         let next_id = match &v.next {
-            Some(p) => Some(insert_placement(&mut tx, p).await?.id),
+            Some(p) => Some(insert_placement(&mut *tx, p).await?.id),
             None => None,
         };
         let rec = sqlx::query_as::<_, VerificationRecord>(
@@ -379,13 +379,15 @@ impl Store {
     }
 
     /// (distance to the applied vector, final error) of every verification of a rover's
-    /// placements that applied a vector: the data of its locality model.
+    /// placements that applied a vector: the data of its locality model. `CROSS JOIN`
+    /// makes SQLite walk the verifications and look placements up, not scan every placement
+    /// of the rover (2 ms per plan at 40,000 placements, against 3 µs).
     ///
     /// # Errors
     /// [`StoreError::Sqlx`].
     pub async fn locality_history(&self, rover_id: i64) -> Result<Vec<(f64, f64)>, StoreError> {
         let rows: Vec<(f64, f64)> = sqlx::query_as(
-            "SELECT v.source_distance_m, v.final_error_m FROM verifications v JOIN placements p ON p.id = v.placement_id
+            "SELECT v.source_distance_m, v.final_error_m FROM verifications v CROSS JOIN placements p ON p.id = v.placement_id
              WHERE p.rover_id = ? AND v.source_distance_m IS NOT NULL ORDER BY v.id",
         )
         .bind(rover_id)
