@@ -860,3 +860,95 @@ async fn the_committed_openapi_document_is_current_and_served() {
     assert_eq!((st, h["status"].clone()), (StatusCode::OK, json!("ok")));
     s.shutdown().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn verification_history_feeds_the_predicted_error_of_later_plans() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+    let (_, obs) = s
+        .post(
+            "/v1/rovers/mer-b/observations",
+            &observation_body(698, &Q0, c),
+        )
+        .await;
+    let anchor = v3(&obs["stereo_position_m"]);
+    // Three placements at 1, 2 and 3 cm from the vector, each missing by a known amount.
+    let mut pairs = Vec::new();
+    for (i, (offset, miss)) in [(0.01, 0.0004), (0.02, 0.0009), (0.03, 0.0016)]
+        .iter()
+        .enumerate()
+    {
+        let sol = 699 + 2 * i as i64;
+        let (_, plan) = s
+            .post(
+                "/v1/rovers/mer-b/placements",
+                &placement_body(sol, anchor + Vector3::new(0.0, *offset, 0.0)),
+            )
+            .await;
+        let id = plan["id"].as_i64().expect("id");
+        s.post(
+            &format!("/v1/placements/{id}/approve"),
+            &transition(sol, "ok"),
+        )
+        .await;
+        s.post(
+            &format!("/v1/placements/{id}/uplink"),
+            &transition(sol, "ok"),
+        )
+        .await;
+        let q = floats(&plan["joints_rad"]);
+        let (st, ver) = s
+            .post(
+                &format!("/v1/placements/{id}/verification"),
+                &observation_body(sol + 1, &q, c + Vector3::new(*miss, 0.0, 0.0)),
+            )
+            .await;
+        assert_eq!(st, StatusCode::CREATED, "{ver}");
+        let distance = plan["correction"]["sources"][0]["distance_m"]
+            .as_f64()
+            .expect("d");
+        pairs.push((distance, ver["final_error_m"].as_f64().expect("e")));
+    }
+    // The next plan's prediction is the locality model of those three verifications.
+    let model = epec::epec::locality::fit_locality(&pairs).expect("fits");
+    let (_, plan) = s
+        .post(
+            "/v1/rovers/mer-b/placements",
+            &placement_body(710, anchor + Vector3::new(0.025, 0.0, 0.0)),
+        )
+        .await;
+    let d = plan["correction"]["sources"][0]["distance_m"]
+        .as_f64()
+        .expect("d");
+    let predicted = plan["predicted_error_m"]
+        .as_f64()
+        .expect("a prediction once three verifications exist");
+    assert!(
+        (predicted - model.predicted_error_m(d)).abs() < 1e-12,
+        "{predicted} vs {}",
+        model.predicted_error_m(d)
+    );
+    assert!(predicted > 0.0005 && predicted < 0.0015, "{predicted}");
+    assert!(
+        !plan["warnings"]
+            .as_array()
+            .expect("w")
+            .iter()
+            .any(|w| w["code"] == "no_locality_model")
+    );
+    // A reuse predicted beyond the tolerance is said so.
+    let mut strict = placement_body(710, anchor + Vector3::new(0.025, 0.0, 0.0));
+    strict["tolerance_m"] = json!(0.0002);
+    let (_, plan) = s.post("/v1/rovers/mer-b/placements", &strict).await;
+    assert!(
+        plan["warnings"]
+            .as_array()
+            .expect("w")
+            .iter()
+            .any(|w| w["code"] == "predicted_error_above_tolerance"),
+        "{}",
+        plan["warnings"]
+    );
+    s.shutdown().await;
+}
