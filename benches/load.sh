@@ -23,7 +23,7 @@ fresh=1
 [ -f "$db" ] && fresh=0
 ./target/release/epec serve --db "$db" --bind "127.0.0.1:$PORT" 2>"$work/server.log" &
 server=$!
-for _ in $(seq 50); do curl -sf "http://127.0.0.1:$PORT/healthz" >/dev/null && break; sleep 0.1; done
+for _ in $(seq 600); do curl -sf "http://127.0.0.1:$PORT/healthz" >/dev/null && break; sleep 0.1; done
 base="http://127.0.0.1:$PORT"
 if [ "$fresh" = 1 ]; then
   ./target/release/examples/load_seed "$base" "$N" "$db.targets"

@@ -15,6 +15,7 @@ mod rovers;
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, RwLock};
 
 use axum::Router;
@@ -26,6 +27,7 @@ use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
+use crate::epec::locality::{LocalityModel, fit_locality};
 use crate::geometry::camera::CameraModel;
 use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::ArmModel;
@@ -107,7 +109,12 @@ pub struct AppState {
     current_arms: RwLock<HashMap<i64, ArmModelRecord>>,
     current_pairs: RwLock<HashMap<(i64, String), StereoPairRecord>>,
     vectors: RwLock<HashMap<i64, SpatialIndex<CorrectionRecord>>>,
+    locality: RwLock<HashMap<i64, Option<LocalityModel>>>,
+    locality_generation: AtomicU64,
 }
+
+/// Verifications needed before the locality model predicts errors.
+pub const MIN_LOCALITY_SAMPLES: usize = 3;
 
 impl AppState {
     /// State over an opened store.
@@ -119,6 +126,46 @@ impl AppState {
             current_arms: RwLock::default(),
             current_pairs: RwLock::default(),
             vectors: RwLock::default(),
+            locality: RwLock::default(),
+            locality_generation: AtomicU64::new(0),
+        }
+    }
+
+    /// The rover's locality model from its verification history (`None` below
+    /// [`MIN_LOCALITY_SAMPLES`]), fitted once and kept until the next verification.
+    ///
+    /// # Errors
+    /// From the store.
+    pub async fn locality_model(&self, rover_id: i64) -> Result<Option<LocalityModel>, StoreError> {
+        if let Some(m) = self
+            .locality
+            .read()
+            .ok()
+            .and_then(|m| m.get(&rover_id).copied())
+        {
+            return Ok(m);
+        }
+        let generation = self.locality_generation.load(Ordering::Acquire);
+        let history = self.store.locality_history(rover_id).await?;
+        let model = if history.len() >= MIN_LOCALITY_SAMPLES {
+            fit_locality(&history).ok()
+        } else {
+            None
+        };
+        // A verification committed while we read: do not cache what may predate it.
+        if self.locality_generation.load(Ordering::Acquire) == generation {
+            if let Ok(mut m) = self.locality.write() {
+                m.insert(rover_id, model);
+            }
+        }
+        Ok(model)
+    }
+
+    /// Drop the cached locality model after a verification of the rover was stored.
+    pub fn forget_locality(&self, rover_id: i64) {
+        self.locality_generation.fetch_add(1, Ordering::AcqRel);
+        if let Ok(mut m) = self.locality.write() {
+            m.remove(&rover_id);
         }
     }
 

@@ -17,7 +17,6 @@ use super::observations::{
 };
 use super::{ProblemDoc, SharedState};
 use crate::epec::apply::{Policy, StoredCorrection};
-use crate::epec::locality::fit_locality;
 use crate::epec::plan::{PlanError, PlanRequest, Warning, look_and_move, plan_placement};
 use crate::geometry::kinematics::{IkSettings, IkTarget};
 use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
@@ -30,9 +29,6 @@ pub const DEFAULT_TOLERANCE_M: f64 = 0.001;
 
 /// A pixel-designated target whose rays miss by more than this gets a warning, metres.
 const TARGET_RAY_GAP_WARN_M: f64 = 0.002;
-
-/// Verifications needed before the locality model predicts errors.
-const MIN_LOCALITY_SAMPLES: usize = 3;
 
 fn warning_dto(w: &Warning) -> WarningDto {
     WarningDto {
@@ -195,12 +191,7 @@ pub async fn create_placement(
             })
             .collect(),
     };
-    let history = state.store.locality_history(models.rover.id).await?;
-    let locality = if history.len() >= MIN_LOCALITY_SAMPLES {
-        fit_locality(&history).ok()
-    } else {
-        None
-    };
+    let locality = state.locality_model(models.rover.id).await?;
     let plan = plan_placement(&PlanRequest {
         arm: &models.arm,
         tool: &req.tool,
@@ -557,6 +548,7 @@ pub async fn verify(
             comment: req.comment.clone().unwrap_or_default(),
         })
         .await?;
+    state.forget_locality(rec.rover_id);
     let obs_rec = state.store.observation(vrec.observation_id).await?;
     state.index_vectors([computed.new.correction_record(
         obs_rec.id,
