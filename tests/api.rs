@@ -52,6 +52,23 @@ impl Server {
         }
     }
 
+    /// Plan a placement and take it through approval and uplink, checking each step.
+    async fn uplinked(&self, body: &Value, sol: i64) -> (Value, i64) {
+        let (st, plan) = self.post("/v1/rovers/mer-b/placements", body).await;
+        assert_eq!(st, StatusCode::CREATED, "{plan}");
+        let id = plan["id"].as_i64().expect("id");
+        for step in ["approve", "uplink"] {
+            let (st, p) = self
+                .post(
+                    &format!("/v1/placements/{id}/{step}"),
+                    &transition(sol, "ok"),
+                )
+                .await;
+            assert_eq!(st, StatusCode::OK, "{step}: {p}");
+        }
+        (plan, id)
+    }
+
     async fn get(&self, path: &str) -> (StatusCode, Value) {
         let r = self
             .client
@@ -300,20 +317,7 @@ async fn a_missed_placement_needs_iteration_and_proposes_the_next_one() {
         )
         .await;
     let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.01, -0.02, 0.0);
-    let (_, plan) = s
-        .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
-        .await;
-    let id = plan["id"].as_i64().expect("id");
-    s.post(
-        &format!("/v1/placements/{id}/approve"),
-        &transition(699, "ok"),
-    )
-    .await;
-    s.post(
-        &format!("/v1/placements/{id}/uplink"),
-        &transition(699, "ok"),
-    )
-    .await;
+    let (plan, id) = s.uplinked(&placement_body(699, target), 699).await;
     // The real error near the target differs by 3 mm along x from the vector applied.
     let q = floats(&plan["joints_rad"]);
     let delta = Vector3::new(0.003, 0.0, 0.0);
@@ -620,20 +624,7 @@ async fn every_error_class_is_a_problem_and_stores_nothing() {
     // A rejected verification observation stores nothing and leaves the placement uplinked.
     let (_, obs) = post_obs(good.clone()).await;
     let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.0, 0.01, 0.0);
-    let (_, plan) = s
-        .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
-        .await;
-    let id = plan["id"].as_i64().expect("id");
-    s.post(
-        &format!("/v1/placements/{id}/approve"),
-        &transition(699, "ok"),
-    )
-    .await;
-    s.post(
-        &format!("/v1/placements/{id}/uplink"),
-        &transition(699, "ok"),
-    )
-    .await;
+    let (plan, id) = s.uplinked(&placement_body(699, target), 699).await;
     let mut saturated = observation_body(701, &floats(&plan["joints_rad"]), c);
     saturated["right_pixel"][1] = json!(saturated["right_pixel"][1].as_f64().expect("y") + 9.0);
     let (st, p) = s
@@ -880,23 +871,12 @@ async fn verification_history_feeds_the_predicted_error_of_later_plans() {
         .enumerate()
     {
         let sol = 699 + 2 * i as i64;
-        let (_, plan) = s
-            .post(
-                "/v1/rovers/mer-b/placements",
+        let (plan, id) = s
+            .uplinked(
                 &placement_body(sol, anchor + Vector3::new(0.0, *offset, 0.0)),
+                sol,
             )
             .await;
-        let id = plan["id"].as_i64().expect("id");
-        s.post(
-            &format!("/v1/placements/{id}/approve"),
-            &transition(sol, "ok"),
-        )
-        .await;
-        s.post(
-            &format!("/v1/placements/{id}/uplink"),
-            &transition(sol, "ok"),
-        )
-        .await;
         let q = floats(&plan["joints_rad"]);
         let (st, ver) = s
             .post(

@@ -96,12 +96,12 @@ pub(super) struct ObservationParts<'a> {
 pub(super) async fn compute(
     state: &SharedState,
     models: &Models,
-    arm: &ArmModel,
-    arm_model_id: i64,
     parts: &ObservationParts<'_>,
     purpose: &'static str,
     extra_neighbours: &[(Vector3<f64>, Vector3<f64>)],
 ) -> Result<Computed, ApiError> {
+    let arm: &ArmModel = &models.arm;
+    let arm_model_id = models.arm_rec.id;
     let sol = sol(parts.sol)?;
     let q = joints(parts.joints_rad, arm.joints().len(), "joints_rad")?;
     let lp = pixel(parts.left_pixel, "left_pixel")?;
@@ -296,17 +296,7 @@ pub async fn create_observation(
     ApiJson(req): ApiJson<ObservationRequest>,
 ) -> Result<(StatusCode, Json<ObservationResponse>), ApiError> {
     let models = current_models(&state, &rover).await?;
-    let arm = models.arm.clone();
-    let computed = compute(
-        &state,
-        &models,
-        &arm,
-        models.arm_rec.id,
-        &parts(&req),
-        "observation",
-        &[],
-    )
-    .await?;
+    let computed = compute(&state, &models, &parts(&req), "observation", &[]).await?;
     let mut out = store_and_respond(&state, &models, vec![computed]).await?;
     let first = out
         .pop()
@@ -328,21 +318,12 @@ pub async fn create_observation_batch(
         return Err(Problem::invalid("a batch holds 1 to 1000 observations").into());
     }
     let models = current_models(&state, &rover).await?;
-    let arm = models.arm.clone();
     let mut computed = Vec::with_capacity(req.observations.len());
     let mut earlier: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
     for (i, o) in req.observations.iter().enumerate() {
-        let c = compute(
-            &state,
-            &models,
-            &arm,
-            models.arm_rec.id,
-            &parts(o),
-            "observation",
-            &earlier,
-        )
-        .await
-        .map_err(|e| e.at(&format!("observations[{i}]")))?;
+        let c = compute(&state, &models, &parts(o), "observation", &earlier)
+            .await
+            .map_err(|e| e.at(&format!("observations[{i}]")))?;
         if c.new.accepted {
             earlier.push((c.observation.stereo_position_m, c.observation.correction_m));
         }

@@ -422,16 +422,7 @@ pub async fn verify(
         left_pixel: &req.left_pixel,
         right_pixel: &req.right_pixel,
     };
-    let computed = compute(
-        &state,
-        &models,
-        &arm,
-        arm_rec.id,
-        &parts,
-        "verification",
-        &[],
-    )
-    .await?;
+    let computed = compute(&state, &models, &parts, "verification", &[]).await?;
     if !computed.new.accepted {
         let codes: Vec<String> = computed
             .flags

@@ -10,10 +10,7 @@ use nalgebra::Vector3;
 
 use super::apply::{AppliedCorrection, Policy, StoredCorrection, select_correction};
 use super::locality::LocalityModel;
-use super::observation::{
-    Observation, ObservationError, ObservationInput, QualitySettings, observe,
-};
-use crate::geometry::camera::CameraModel;
+use super::observation::vision_estimated_position;
 use crate::geometry::kinematics::{ArmModel, IkError, IkSettings, IkTarget};
 
 /// A correction older than this many sols gets a warning.
@@ -250,7 +247,7 @@ pub fn look_and_move(
     commanded: &IkTarget,
     tolerance_m: f64,
 ) -> Result<LookAndMove, crate::geometry::kinematics::KinematicsError> {
-    let seen = arm.forward(tool, joints_rad)?.position_m - correction_m;
+    let seen = vision_estimated_position(arm, tool, joints_rad, correction_m)?;
     let miss = target.position_m - seen;
     let final_error_m = miss.norm();
     let verified = final_error_m <= tolerance_m;
@@ -263,37 +260,4 @@ pub fn look_and_move(
             ..*commanded
         }),
     })
-}
-
-/// Verify a placement from the next sol's images: observe the fiducial, then
-/// [`look_and_move`].
-///
-/// # Errors
-/// [`ObservationError`] when the observation cannot be computed or the tool is unknown.
-#[expect(
-    clippy::too_many_arguments,
-    reason = "each argument is a distinct input of the verification"
-)]
-pub fn verify_placement(
-    arm: &ArmModel,
-    left: &CameraModel,
-    right: &CameraModel,
-    tool: &str,
-    target: &IkTarget,
-    commanded: &IkTarget,
-    input: &ObservationInput,
-    quality: &QualitySettings,
-    tolerance_m: f64,
-) -> Result<(Observation, LookAndMove), ObservationError> {
-    let observation = observe(arm, left, right, input, quality)?;
-    let step = look_and_move(
-        arm,
-        tool,
-        &input.joints_rad,
-        &observation.correction_m,
-        target,
-        commanded,
-        tolerance_m,
-    )?;
-    Ok((observation, step))
 }
