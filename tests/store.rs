@@ -317,3 +317,33 @@ async fn stored_coordinates_come_back_bit_for_bit() {
     );
     assert_eq!(near[0].1, 0.0);
 }
+
+#[tokio::test]
+async fn the_wal_stays_bounded_under_a_stream_of_placements() {
+    // SQLite checkpoints its WAL automatically after about 1,000 pages (4 MiB). Each of
+    // these placements writes several pages, so without working checkpoints the WAL would
+    // pass 30 MiB; with them it is reset and stays near the 4 MiB mark.
+    let (dir, s, rover, arm, _) = store().await;
+    let p = NewPlacement {
+        rover_id: rover,
+        sol: 10,
+        tool: "mi".into(),
+        arm_model_id: arm,
+        stereo_pair_id: None,
+        iteration: 1,
+        previous_placement_id: None,
+        plan_json: format!("{{\"pad\":\"{}\"}}", "x".repeat(3000)),
+        actor: "alice".into(),
+        comment: "plan".into(),
+    };
+    for _ in 0..2000 {
+        s.create_placement(&p, None).await.expect("created");
+    }
+    let wal = std::fs::metadata(dir.path().join("t.db-wal"))
+        .expect("WAL file")
+        .len();
+    assert!(
+        wal < 8 * 1024 * 1024,
+        "WAL is {wal} bytes after 2,000 placements"
+    );
+}

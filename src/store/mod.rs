@@ -60,6 +60,9 @@ impl StoreError {
     }
 }
 
+/// Size the WAL file is truncated back to after a checkpoint resets it, bytes.
+pub const JOURNAL_SIZE_LIMIT_BYTES: u64 = 64 * 1024 * 1024;
+
 /// Connections in the read pool.
 pub const READ_CONNECTIONS: u32 = 2;
 
@@ -88,7 +91,10 @@ impl Store {
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .busy_timeout(Duration::from_secs(5))
-            .foreign_keys(true);
+            .foreign_keys(true)
+            // After a checkpoint resets the WAL, shrink the file back to this size: a
+            // burst must not leave a WAL of its peak size behind.
+            .pragma("journal_size_limit", JOURNAL_SIZE_LIMIT_BYTES.to_string());
         // An in-process SQLite connection does not go stale: the health-check ping sqlx
         // sends before every acquire is only a thread round trip.
         let write = SqlitePoolOptions::new()

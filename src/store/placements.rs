@@ -169,12 +169,17 @@ async fn insert_event(
 
 /// Insert a proposed placement; the `placement_created` trigger writes its creation event
 /// (actor, sol, comment, time) in the same statement.
+///
+/// The statement is stepped to completion (`fetch_all`), not stopped at its one row: in
+/// autocommit mode SQLite commits when the statement is reset, but runs its WAL
+/// auto-checkpoint only when a step returns DONE, so a `fetch_one` here starved every
+/// checkpoint and the WAL grew by every placement ever written (2.6 GB in a load run).
 async fn insert_placement<'e, E: sqlx::SqliteExecutor<'e>>(
     executor: E,
     p: &NewPlacement,
 ) -> Result<PlacementRecord, StoreError> {
     let at = now();
-    Ok(sqlx::query_as::<_, PlacementRecord>(
+    sqlx::query_as::<_, PlacementRecord>(
         "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment)
          VALUES (?, ?, ?, ?, ?, 'proposed', ?, ?, ?, ?, ?, ?, ?)
          RETURNING id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at",
@@ -191,8 +196,10 @@ async fn insert_placement<'e, E: sqlx::SqliteExecutor<'e>>(
     .bind(&at)
     .bind(&p.actor)
     .bind(&p.comment)
-    .fetch_one(executor)
-    .await?)
+    .fetch_all(executor)
+    .await?
+    .pop()
+    .ok_or_else(|| StoreError::Corrupt("INSERT … RETURNING gave no row".into()))
 }
 
 async fn transition_in(
