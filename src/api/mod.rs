@@ -35,8 +35,8 @@ use crate::geometry::spatial::SpatialIndex;
 use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
 use crate::store::{
-    ArmModelRecord, CELL_SIZE_M, CorrectionQuery, CorrectionRecord, RoverRecord, StereoPairRecord,
-    Store, StoreError,
+    ArmModelRecord, CorrectionQuery, CorrectionRecord, RoverRecord, StereoPairRecord, Store,
+    StoreError,
 };
 use error::ApiError;
 
@@ -205,9 +205,7 @@ impl AppState {
         if let Ok(mut m) = self.vectors.write() {
             for r in records {
                 let p = nalgebra::Vector3::from(r.location_m);
-                m.entry(r.rover_id)
-                    .or_insert_with(|| SpatialIndex::new(CELL_SIZE_M))
-                    .insert(r.id, p, r);
+                m.entry(r.rover_id).or_default().insert(r.id, p, r);
             }
         }
     }

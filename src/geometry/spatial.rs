@@ -1,40 +1,38 @@
-//! An in-memory spatial hash of points with payloads: exact radius and k-nearest queries.
+//! An in-memory index of points with payloads: exact radius and k-nearest queries.
 //!
-//! Points go in cubic cells of a fixed edge; a query visits the cells that overlap the
-//! query sphere's bounding box and tests exact distances, so answers are exact whatever
-//! the cell size (which only trades cells visited against points tested). Items are never
-//! removed: the service's correction vectors are append-only.
+//! The points live in an R*-tree (`rstar`), so a k-nearest query walks outward from the
+//! query point and stops as soon as no unvisited point can be nearer than the k-th found,
+//! however many points lie inside the search radius. Items are never removed: the
+//! service's correction vectors are append-only.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 
 use nalgebra::Vector3;
+use rstar::RTree;
+use rstar::primitives::GeomWithData;
 
 /// A point set with payloads.
 #[derive(Debug, Clone)]
 pub struct SpatialIndex<T> {
-    cell_m: f64,
-    cells: HashMap<[i64; 3], Vec<usize>>,
-    items: Vec<(Vector3<f64>, T)>,
+    tree: RTree<GeomWithData<[f64; 3], usize>>,
+    items: Vec<T>,
     ids: HashSet<i64>,
 }
 
-impl<T> SpatialIndex<T> {
-    /// An empty index with cells of edge `cell_m` (positive and finite, else 0.05 m).
-    pub fn new(cell_m: f64) -> Self {
+impl<T> Default for SpatialIndex<T> {
+    fn default() -> Self {
         SpatialIndex {
-            cell_m: if cell_m.is_finite() && cell_m > 0.0 {
-                cell_m
-            } else {
-                0.05
-            },
-            cells: HashMap::new(),
+            tree: RTree::new(),
             items: Vec::new(),
             ids: HashSet::new(),
         }
     }
+}
 
-    fn cell(&self, p: &Vector3<f64>) -> [i64; 3] {
-        [0, 1, 2].map(|k| (p[k] / self.cell_m).floor() as i64)
+impl<T> SpatialIndex<T> {
+    /// An empty index.
+    pub fn new() -> Self {
+        Self::default()
     }
 
     /// Add an item under a unique `id`; an id already present is ignored (returns false).
@@ -43,9 +41,11 @@ impl<T> SpatialIndex<T> {
         if !point.iter().all(|x| x.is_finite()) || !self.ids.insert(id) {
             return false;
         }
-        let c = self.cell(&point);
-        self.cells.entry(c).or_default().push(self.items.len());
-        self.items.push((point, payload));
+        self.tree.insert(GeomWithData::new(
+            [point.x, point.y, point.z],
+            self.items.len(),
+        ));
+        self.items.push(payload);
         true
     }
 
@@ -59,6 +59,10 @@ impl<T> SpatialIndex<T> {
         self.items.is_empty()
     }
 
+    fn valid_query(point: &Vector3<f64>, radius_m: f64) -> bool {
+        radius_m.is_finite() && radius_m >= 0.0 && point.iter().all(|x| x.is_finite())
+    }
+
     /// Every item within `radius_m` of `point` (inclusive) that passes `keep`, with its
     /// distance, in no particular order.
     pub fn within<'a>(
@@ -67,30 +71,16 @@ impl<T> SpatialIndex<T> {
         radius_m: f64,
         keep: impl Fn(&T) -> bool,
     ) -> Vec<(&'a T, f64)> {
-        let mut out = Vec::new();
-        if !(radius_m.is_finite() && radius_m >= 0.0 && point.iter().all(|x| x.is_finite())) {
-            return out;
+        if !Self::valid_query(point, radius_m) {
+            return Vec::new();
         }
-        let lo = self.cell(&point.add_scalar(-radius_m));
-        let hi = self.cell(&point.add_scalar(radius_m));
-        let r2 = radius_m * radius_m;
-        for x in lo[0]..=hi[0] {
-            for y in lo[1]..=hi[1] {
-                for z in lo[2]..=hi[2] {
-                    let Some(members) = self.cells.get(&[x, y, z]) else {
-                        continue;
-                    };
-                    for &i in members {
-                        let (p, t) = &self.items[i];
-                        let d2 = (p - point).norm_squared();
-                        if d2 <= r2 && keep(t) {
-                            out.push((t, d2.sqrt()));
-                        }
-                    }
-                }
-            }
-        }
-        out
+        self.tree
+            .locate_within_distance([point.x, point.y, point.z], radius_m * radius_m)
+            .filter_map(|g| {
+                let t = &self.items[g.data];
+                keep(t).then(|| (t, distance_m(g.geom(), point)))
+            })
+            .collect()
     }
 
     /// The `k` items nearest `point` within `radius_m` that pass `keep`, nearest first;
@@ -103,11 +93,33 @@ impl<T> SpatialIndex<T> {
         keep: impl Fn(&T) -> bool,
         tie: impl Fn(&T, &T) -> std::cmp::Ordering,
     ) -> Vec<(&'a T, f64)> {
-        let mut found = self.within(point, radius_m, keep);
+        if k == 0 || !Self::valid_query(point, radius_m) {
+            return Vec::new();
+        }
+        let r2 = radius_m * radius_m;
+        // (item, squared distance), in the tree's nondecreasing distance order. Past the
+        // k-th, only items at exactly its distance can still displace it (through `tie`).
+        let mut found: Vec<(&T, f64)> = Vec::new();
+        for (g, d2) in self
+            .tree
+            .nearest_neighbor_iter_with_distance_2([point.x, point.y, point.z])
+        {
+            if d2 > r2 || (found.len() >= k && d2 > found[k - 1].1) {
+                break;
+            }
+            let t = &self.items[g.data];
+            if keep(t) {
+                found.push((t, d2));
+            }
+        }
         found.sort_by(|a, b| a.1.total_cmp(&b.1).then_with(|| tie(a.0, b.0)));
         found.truncate(k);
-        found
+        found.into_iter().map(|(t, d2)| (t, d2.sqrt())).collect()
     }
+}
+
+fn distance_m(p: &[f64; 3], q: &Vector3<f64>) -> f64 {
+    (Vector3::from(*p) - q).norm()
 }
 
 #[cfg(test)]
@@ -123,7 +135,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
-        let mut index = SpatialIndex::new(0.05);
+        let mut index = SpatialIndex::new();
         let mut all = Vec::new();
         for id in 0..3000 {
             let p = Vector3::new(next(), next(), next()) * 0.6;
@@ -165,5 +177,55 @@ mod tests {
             let want: Vec<i64> = brute.iter().take(4).map(|(_, id)| *id).collect();
             assert_eq!(near, want);
         }
+    }
+
+    #[test]
+    fn equal_distances_are_ordered_by_tie_and_filtered_items_skipped() {
+        // Six points 1 cm from the origin along the axes, ids 0..6, and a nearer point
+        // (id 6) that the filter refuses.
+        let mut index = SpatialIndex::new();
+        let axes = [
+            Vector3::x(),
+            -Vector3::x(),
+            Vector3::y(),
+            -Vector3::y(),
+            Vector3::z(),
+            -Vector3::z(),
+        ];
+        for (id, a) in axes.iter().enumerate() {
+            assert!(index.insert(id as i64, a * 0.01, id as i64));
+        }
+        assert!(index.insert(6, Vector3::new(0.001, 0.0, 0.0), 6));
+        assert!(!index.insert(8, Vector3::new(f64::NAN, 0.0, 0.0), 8));
+        let got: Vec<(i64, f64)> = index
+            .nearest(&Vector3::zeros(), 0.05, 3, |id| *id != 6, |a, b| b.cmp(a))
+            .iter()
+            .map(|(id, d)| (**id, *d))
+            .collect();
+        // Largest ids first among the equal distances.
+        assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), vec![5, 4, 3]);
+        assert!(got.iter().all(|g| (g.1 - 0.01).abs() < 1e-15));
+        // The radius is inclusive, and nothing comes back beyond it or for k = 0.
+        assert_eq!(
+            index
+                .nearest(&Vector3::zeros(), 0.01, 9, |_| true, |a, b| a.cmp(b))
+                .len(),
+            7
+        );
+        assert!(
+            index
+                .nearest(&Vector3::zeros(), 0.0099, 9, |id| *id != 6, |a, b| a.cmp(b))
+                .is_empty()
+        );
+        assert!(
+            index
+                .nearest(&Vector3::zeros(), 0.05, 0, |_| true, |a, b| a.cmp(b))
+                .is_empty()
+        );
+        assert!(
+            index
+                .within(&Vector3::zeros(), f64::NAN, |_| true)
+                .is_empty()
+        );
     }
 }
