@@ -537,6 +537,12 @@ pub async fn serve(config: ServeConfig) -> Result<(), String> {
         config.db.display()
     );
     let store = state.store.clone();
+    // Responses are written whole; Nagle's algorithm could only hold a segment back.
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!(error = %e, "TCP_NODELAY not set");
+        }
+    });
     axum::serve(listener, app(state))
         .with_graceful_shutdown(shutdown_signal())
         .await
