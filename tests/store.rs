@@ -202,21 +202,26 @@ async fn the_nearest_search_matches_brute_force() {
     );
 }
 
-#[tokio::test]
-async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_change() {
-    let (_d, s, rover, arm, _) = store().await;
-    let p = NewPlacement {
-        rover_id: rover,
+/// A first plan on sol 10 for the MI, proposed by alice.
+fn proposal(rover_id: i64, arm_model_id: i64, plan_json: &str) -> NewPlacement {
+    NewPlacement {
+        rover_id,
         sol: 10,
         tool: "mi".into(),
-        arm_model_id: arm,
+        arm_model_id,
         stereo_pair_id: None,
         iteration: 1,
         previous_placement_id: None,
-        plan_json: "{}".into(),
+        plan_json: plan_json.into(),
         actor: "alice".into(),
         comment: "plan".into(),
-    };
+    }
+}
+
+#[tokio::test]
+async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_change() {
+    let (_d, s, rover, arm, _) = store().await;
+    let p = proposal(rover, arm, "{}");
     let id = s.create_placement(&p, None).await.expect("created").id;
     let t = |from: &'static [&'static str], to: &'static str| Transition {
         from,
@@ -324,18 +329,7 @@ async fn the_wal_stays_bounded_under_a_stream_of_placements() {
     // these placements writes several pages, so without working checkpoints the WAL would
     // pass 30 MiB; with them it is reset and stays near the 4 MiB mark.
     let (dir, s, rover, arm, _) = store().await;
-    let p = NewPlacement {
-        rover_id: rover,
-        sol: 10,
-        tool: "mi".into(),
-        arm_model_id: arm,
-        stereo_pair_id: None,
-        iteration: 1,
-        previous_placement_id: None,
-        plan_json: format!("{{\"pad\":\"{}\"}}", "x".repeat(3000)),
-        actor: "alice".into(),
-        comment: "plan".into(),
-    };
+    let p = proposal(rover, arm, &format!("{{\"pad\":\"{}\"}}", "x".repeat(3000)));
     for _ in 0..2000 {
         s.create_placement(&p, None).await.expect("created");
     }
