@@ -513,8 +513,10 @@ pub async fn open_state(db: &Path) -> Result<SharedState, StoreError> {
         tracing::info!(rovers = ?seeded, "seeded built-in rovers");
     }
     let state = AppState::new(store);
+    let started = std::time::Instant::now();
     let vectors = state.load_vectors().await?;
-    tracing::info!(vectors, "correction vectors indexed");
+    let elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
+    tracing::info!(vectors, elapsed_ms, "correction vectors indexed");
     Ok(Arc::new(state))
 }
 
