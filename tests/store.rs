@@ -341,3 +341,62 @@ async fn the_wal_stays_bounded_under_a_stream_of_placements() {
         "WAL is {wal} bytes after 2,000 placements"
     );
 }
+
+#[tokio::test]
+async fn the_placement_queue_answers_every_caller_with_its_own_plan_and_isolates_a_bad_one() {
+    let (dir, s, rover, arm, _) = store().await;
+    let queue = epec::store::PlacementQueue::start(s.clone());
+    // On this single-threaded test runtime every caller enqueues before the committing
+    // task runs, so all of them land in one group (at most MAX_GROUP per group).
+    let mut calls = Vec::new();
+    for i in 0..100 {
+        let mut p = proposal(rover, arm, &format!("{{\"n\":{i}}}"));
+        p.actor = format!("op{i}");
+        if i == 37 {
+            p.arm_model_id = 999_999; // no such arm model: a foreign-key failure
+        }
+        let q = queue.clone();
+        calls.push(tokio::spawn(async move { q.insert(p).await }));
+    }
+    let mut ids = std::collections::HashSet::new();
+    for (i, call) in calls.into_iter().enumerate() {
+        let result = call.await.expect("task");
+        if i == 37 {
+            assert!(result.is_err(), "the bad plan fails");
+            continue;
+        }
+        let rec = result.expect("a good plan is stored");
+        assert_eq!(rec.plan_json, format!("{{\"n\":{i}}}"), "caller {i}");
+        assert_eq!(rec.status, "proposed");
+        assert!(ids.insert(rec.id));
+        let events = s.placement_events(rec.id).await.expect("events");
+        assert_eq!(events.len(), 1);
+        assert_eq!(events[0].actor, format!("op{i}"));
+    }
+    assert_eq!(ids.len(), 99);
+    assert_eq!(
+        row_counts(
+            &dir.path().join("t.db"),
+            &["placements", "placement_events"]
+        )
+        .await,
+        vec![99, 99],
+        "the good plans and their creation events, nothing of the bad one"
+    );
+}
+
+/// Row counts of `tables`, read over a connection of the test's own.
+async fn row_counts(db: &std::path::Path, tables: &[&str]) -> Vec<i64> {
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
+        .await
+        .expect("second connection");
+    let mut out = Vec::new();
+    for table in tables {
+        let n: i64 = sqlx::query_scalar(&format!("SELECT count(*) FROM {table}"))
+            .fetch_one(&pool)
+            .await
+            .expect("count");
+        out.push(n);
+    }
+    out
+}

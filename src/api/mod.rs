@@ -35,8 +35,8 @@ use crate::geometry::spatial::SpatialIndex;
 use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
 use crate::store::{
-    ArmModelRecord, CorrectionQuery, CorrectionRecord, RoverRecord, StereoPairRecord, Store,
-    StoreError,
+    ArmModelRecord, CorrectionQuery, CorrectionRecord, PlacementQueue, RoverRecord,
+    StereoPairRecord, Store, StoreError,
 };
 use error::ApiError;
 
@@ -103,6 +103,8 @@ impl ModelCache {
 pub struct AppState {
     /// The database.
     pub store: Store,
+    /// Group commit of new first plans.
+    pub placements: PlacementQueue,
     /// Parsed models.
     pub cache: ModelCache,
     rovers: RwLock<HashMap<String, RoverRecord>>,
@@ -117,9 +119,13 @@ pub struct AppState {
 pub const MIN_LOCALITY_SAMPLES: usize = 3;
 
 impl AppState {
-    /// State over an opened store.
+    /// State over an opened store; starts the placement queue's task.
+    ///
+    /// # Panics
+    /// Outside a Tokio runtime.
     pub fn new(store: Store) -> AppState {
         AppState {
+            placements: PlacementQueue::start(store.clone()),
             store,
             cache: ModelCache::default(),
             rovers: RwLock::default(),

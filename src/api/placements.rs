@@ -249,14 +249,18 @@ pub async fn create_placement(
         actor: who,
         comment: req.comment.clone().unwrap_or_default(),
     };
-    let rec = state.store.create_placement(&new, req.supersedes).await?;
+    let (actor, comment) = (new.actor.clone(), new.comment.clone());
+    let rec = match req.supersedes {
+        None => state.placements.insert(new).await?,
+        Some(old) => state.store.create_placement(&new, Some(old)).await?,
+    };
     // Everything the response holds is known here: build it without reading it back.
     let history = vec![EventDto {
         from_status: None,
         to_status: rec.status.clone(),
-        actor: new.actor,
+        actor,
         sol: rec.sol,
-        comment: new.comment,
+        comment,
         at: rec.created_at.clone(),
     }];
     Ok((

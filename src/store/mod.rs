@@ -12,6 +12,7 @@
 mod corrections;
 mod observations;
 mod placements;
+mod queue;
 mod rovers;
 
 use std::path::Path;
@@ -27,6 +28,7 @@ pub use observations::{NewObservation, ObservationRecord};
 pub use placements::{
     EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
 };
+pub use queue::{MAX_GROUP, PlacementQueue};
 pub use rovers::{ArmModelRecord, RoverRecord, StereoPairRecord};
 
 /// A storage failure.

@@ -167,39 +167,60 @@ async fn insert_event(
     Ok(())
 }
 
-/// Insert a proposed placement; the `placement_created` trigger writes its creation event
-/// (actor, sol, comment, time) in the same statement.
+/// Columns of a placement read back after an insert.
+const PLACEMENT_COLUMNS: &str = "id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at";
+
+/// Insert proposed placements in one statement, returned in the order given; the
+/// `placement_created` trigger writes each one's creation event (actor, sol, comment, time)
+/// in the same statement, so the statement is atomic on its own.
 ///
-/// The statement is stepped to completion (`fetch_all`), not stopped at its one row: in
-/// autocommit mode SQLite commits when the statement is reset, but runs its WAL
-/// auto-checkpoint only when a step returns DONE, so a `fetch_one` here starved every
-/// checkpoint and the WAL grew by every placement ever written (2.6 GB in a load run).
-async fn insert_placement<'e, E: sqlx::SqliteExecutor<'e>>(
+/// The statement is stepped to completion (`fetch_all`): in autocommit mode SQLite commits
+/// when the statement is reset, but runs its WAL auto-checkpoint only when a step returns
+/// DONE, so stopping at the first row (`fetch_one`) starved every checkpoint and the WAL
+/// grew by every placement ever written (2.6 GB in a load run).
+async fn insert_placements<'e, E: sqlx::SqliteExecutor<'e>>(
     executor: E,
-    p: &NewPlacement,
-) -> Result<PlacementRecord, StoreError> {
+    batch: &[&NewPlacement],
+) -> Result<Vec<PlacementRecord>, StoreError> {
+    if batch.is_empty() {
+        return Ok(Vec::new());
+    }
     let at = now();
-    sqlx::query_as::<_, PlacementRecord>(
-        "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment)
-         VALUES (?, ?, ?, ?, ?, 'proposed', ?, ?, ?, ?, ?, ?, ?)
-         RETURNING id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at",
-    )
-    .bind(p.rover_id)
-    .bind(p.sol)
-    .bind(&p.tool)
-    .bind(p.arm_model_id)
-    .bind(p.stereo_pair_id)
-    .bind(p.iteration)
-    .bind(p.previous_placement_id)
-    .bind(&p.plan_json)
-    .bind(&at)
-    .bind(&at)
-    .bind(&p.actor)
-    .bind(&p.comment)
-    .fetch_all(executor)
-    .await?
-    .pop()
-    .ok_or_else(|| StoreError::Corrupt("INSERT … RETURNING gave no row".into()))
+    let mut q = sqlx::QueryBuilder::<Sqlite>::new(
+        "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment) ",
+    );
+    q.push_values(batch, |mut row, p| {
+        row.push_bind(p.rover_id)
+            .push_bind(p.sol)
+            .push_bind(&p.tool)
+            .push_bind(p.arm_model_id)
+            .push_bind(p.stereo_pair_id)
+            .push_bind("proposed")
+            .push_bind(p.iteration)
+            .push_bind(p.previous_placement_id)
+            .push_bind(&p.plan_json)
+            .push_bind(at.clone())
+            .push_bind(at.clone())
+            .push_bind(&p.actor)
+            .push_bind(&p.comment);
+    });
+    q.push(" RETURNING ").push(PLACEMENT_COLUMNS);
+    let mut rows: Vec<PlacementRecord> = q.build_query_as().fetch_all(executor).await?;
+    // SQLite does not promise RETURNING's order, but row ids are given in VALUES order.
+    rows.sort_by_key(|r| r.id);
+    let matches = rows.len() == batch.len()
+        && rows.iter().zip(batch).all(|(r, p)| {
+            r.rover_id == p.rover_id
+                && r.sol == p.sol
+                && r.tool == p.tool
+                && r.plan_json == p.plan_json
+        });
+    if !matches {
+        return Err(StoreError::Corrupt(
+            "the placements read back do not match those inserted".into(),
+        ));
+    }
+    Ok(rows)
 }
 
 async fn transition_in(
@@ -229,7 +250,25 @@ async fn transition_in(
     insert_event(tx, id, Some(&status), t, &at).await
 }
 
+fn one(mut rows: Vec<PlacementRecord>) -> Result<PlacementRecord, StoreError> {
+    rows.pop()
+        .ok_or_else(|| StoreError::Corrupt("an insert returned no placement".into()))
+}
+
 impl Store {
+    /// Store several proposed first plans (none superseding another) in one statement:
+    /// all or none. Records come back in the order given. Used by
+    /// [`super::PlacementQueue`] to commit concurrent plans together.
+    ///
+    /// # Errors
+    /// From the database; nothing is stored then.
+    pub async fn create_placements(
+        &self,
+        batch: &[&NewPlacement],
+    ) -> Result<Vec<PlacementRecord>, StoreError> {
+        insert_placements(&self.write, batch).await
+    }
+
     /// Store a proposed plan; with `supersedes`, mark that plan superseded in the same
     /// transaction (it must be proposed or approved). Its creation event has the record's
     /// `created_at` as time, `p.actor`, `p.sol` and `p.comment`.
@@ -242,11 +281,10 @@ impl Store {
         supersedes: Option<i64>,
     ) -> Result<PlacementRecord, StoreError> {
         let Some(old) = supersedes else {
-            // One statement (with its trigger) is atomic on its own.
-            return insert_placement(&self.write, p).await;
+            return one(insert_placements(&self.write, &[p]).await?);
         };
         let mut tx = self.write.begin().await?;
-        let rec = insert_placement(&mut *tx, p).await?;
+        let rec = one(insert_placements(&mut *tx, &[p]).await?)?;
         let id = rec.id;
         {
             let rover: Option<i64> =
@@ -363,7 +401,7 @@ impl Store {
         let (observation_id, correction_id, _) =
             insert_observation(&mut tx, &v.observation).await?;
         let next_id = match &v.next {
-            Some(p) => Some(insert_placement(&mut *tx, p).await?.id),
+            Some(p) => Some(one(insert_placements(&mut *tx, &[p]).await?)?.id),
             None => None,
         };
         let rec = sqlx::query_as::<_, VerificationRecord>(
