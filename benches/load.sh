@@ -1,22 +1,31 @@
 #!/usr/bin/env bash
-# Load test of the service (issue #5): a release build on a fresh SQLite file seeded with
-# 100,000 correction vectors, driven by wrk on loopback at 32 connections, 15 s per
-# endpoint. Reports requests/s and latency percentiles for GET /healthz,
-# GET /v1/rovers/mer-b/corrections?near=…&radius_m=0.01 and POST /v1/rovers/mer-b/placements.
+# Load test of the service (issue #5): a release build on a SQLite file seeded with 100,000
+# correction vectors, on loopback, 32 connections, 15 s per endpoint and tool. Endpoints:
+# GET /healthz (before and after the write load), GET /v1/rovers/mer-b/corrections?near=…
+# &radius_m=0.01, POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert).
 #
-# Two references are measured in the same run, to read the tails against:
-#  - nginx answering a constant 200 with the same wrk settings (one worker process): the
-#    tail this machine gives a minimal, mature server;
-#  - examples/stall_probe beside every wrk run: how often and how long the machine itself
-#    stopped running a sleeping thread (late wake-ups over 10 ms).
+# Each endpoint is driven by two load generators, because they define latency differently:
+#  - oha: the time each request took, as its connection saw it (per-request percentiles);
+#  - wrk 4.1: the same closed loop, but its percentiles are "corrected" for coordinated
+#    omission: for every response slower than twice the mean interval it adds the requests a
+#    constant-rate client would have sent meanwhile. When the whole machine pauses (client
+#    included), those synthetic requests are the pause, not the server.
+# Two references in the same run show the machine's share of the tail:
+#  - nginx answering a constant 200 (one worker process), under both generators;
+#  - examples/stall_probe beside every run: late wake-ups (> 10 ms) of a thread that sleeps
+#    1 ms at a time, i.e. time the virtual machine was not running.
 #
 # Run from the repository root: bash benches/load.sh
-# Needs wrk and nginx (installed with apt-get when missing). Traffic goes to 127.0.0.1 only.
+# Needs wrk and nginx (apt-get installs them when missing) and oha (built once with
+# `cargo install --locked` into target/load-tools). Traffic goes to 127.0.0.1 only.
+# EPEC_LOAD_DB=path keeps the seeded database there and reuses it on the next run.
 set -euo pipefail
 PORT=${EPEC_LOAD_PORT:-18765}
 N=${EPEC_LOAD_VECTORS:-100000}
 DURATION=${EPEC_LOAD_DURATION:-15s}
 CONNECTIONS=${EPEC_LOAD_CONNECTIONS:-32}
+OHA_VERSION=1.16.0
+
 missing=()
 command -v wrk >/dev/null || missing+=(wrk)
 command -v nginx >/dev/null || [ -x /usr/sbin/nginx ] || missing+=(nginx-light)
@@ -24,10 +33,15 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq >/dev/null && apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 NGINX=$(command -v nginx || echo /usr/sbin/nginx)
+OHA=target/load-tools/bin/oha
+if ! "$OHA" --version 2>/dev/null | grep -q "$OHA_VERSION"; then
+  echo "building oha $OHA_VERSION (once)..."
+  cargo install --quiet --locked oha --version "$OHA_VERSION" --root target/load-tools
+fi
 cargo build --release --quiet --bin epec --example load_seed --example stall_probe
+
 work=$(mktemp -d)
 trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; [ -f "$work/nginx/nginx.pid" ] && kill "$(cat "$work/nginx/nginx.pid")" 2>/dev/null; rm -rf "$work"' EXIT
-# EPEC_LOAD_DB=path keeps the seeded database there and reuses it on the next run.
 db=${EPEC_LOAD_DB:-$work/load.db}
 fresh=1
 [ -f "$db" ] && fresh=0
@@ -38,15 +52,25 @@ base="http://127.0.0.1:$PORT"
 if [ "$fresh" = 1 ]; then
   ./target/release/examples/load_seed "$base" "$N" "$db.targets"
 fi
-cp "$db.targets" "$work/targets.txt"
 echo "stored correction vectors: $(python3 -c "import sqlite3,sys; print(sqlite3.connect('file:'+sys.argv[1]+'?mode=ro', uri=True).execute('select count(*) from corrections').fetchone()[0])" "$db")"
 
+# Targets: "x y z azimuth elevation" of reachable turret poses among the stored vectors.
+awk -v base="$base" '{printf "%s/v1/rovers/mer-b/corrections?near=%s,%s,%s&radius_m=0.01&limit=100\n", base, $1, $2, $3}' \
+  "$db.targets" > "$work/urls.txt"
+awk '{printf "{\"sol\":1200,\"tool\":\"turret\",\"target\":{\"position_m\":[%s,%s,%s],\"azimuth_rad\":%s,\"elevation_rad\":%s},\"policy\":\"nearest\",\"max_distance_m\":0.1}\n", $1, $2, $3, $4, $5}' \
+  "$db.targets" > "$work/bodies.txt"
+cat > "$work/percentiles.lua" <<'LUA'
+done = function(summary, latency, requests)
+  local p = function(q) return latency:percentile(q) / 1000 end
+  local e = summary.errors
+  io.write(string.format("wrk | requests/s %.0f | p50 %.2f ms | p90 %.2f ms | p99 %.2f ms | p99.9 %.2f ms | max %.1f ms | %d requests, %d non-2xx, %d socket errors\n",
+    summary.requests / (summary.duration / 1e6), p(50), p(90), p(99), p(99.9), latency.max / 1000,
+    summary.requests, e.status, e.connect + e.read + e.write + e.timeout))
+end
+LUA
 cat > "$work/corrections.lua" <<'LUA'
 local paths = {}
-for line in io.lines(os.getenv("EPEC_TARGETS")) do
-  local x, y, z = line:match("(%S+) (%S+) (%S+)")
-  paths[#paths + 1] = string.format("/v1/rovers/mer-b/corrections?near=%s,%s,%s&radius_m=0.01&limit=100", x, y, z)
-end
+for line in io.lines(os.getenv("EPEC_URLS")) do paths[#paths + 1] = line:match("^https?://[^/]+(/.*)$") end
 local i = 0
 request = function()
   i = i % #paths + 1
@@ -55,10 +79,7 @@ end
 LUA
 cat > "$work/placements.lua" <<'LUA'
 local bodies = {}
-for line in io.lines(os.getenv("EPEC_TARGETS")) do
-  local x, y, z, az, el = line:match("(%S+) (%S+) (%S+) (%S+) (%S+)")
-  bodies[#bodies + 1] = string.format('{"sol":1200,"tool":"turret","target":{"position_m":[%s,%s,%s],"azimuth_rad":%s,"elevation_rad":%s},"policy":"nearest","max_distance_m":0.1}', x, y, z, az, el)
-end
+for line in io.lines(os.getenv("EPEC_BODIES")) do bodies[#bodies + 1] = line end
 local i = 0
 local headers = {["Content-Type"] = "application/json", ["X-Epec-Actor"] = "load-test"}
 request = function()
@@ -66,14 +87,9 @@ request = function()
   return wrk.format("POST", "/v1/rovers/mer-b/placements", headers, bodies[i])
 end
 LUA
-cat > "$work/percentiles.lua" <<'LUA'
-done = function(summary, latency, requests)
-  local p = function(q) return latency:percentile(q) / 1000 end
-  io.write(string.format("requests/s %.0f | p50 %.2f ms | p90 %.2f ms | p99 %.2f ms | p99.9 %.2f ms | max %.1f ms | %d requests\n",
-    summary.requests / (summary.duration / 1e6), p(50), p(90), p(99), p(99.9), latency.max / 1000, summary.requests))
-end
-LUA
 for f in corrections placements; do cat "$work/percentiles.lua" >> "$work/$f.lua"; done
+export EPEC_URLS="$work/urls.txt" EPEC_BODIES="$work/bodies.txt"
+
 mkdir -p "$work/nginx"
 NGINX_PORT=$((PORT + 1))
 cat > "$work/nginx/nginx.conf" <<NGINX
@@ -87,19 +103,48 @@ http {
 }
 NGINX
 "$NGINX" -c "$work/nginx/nginx.conf" -p "$work/nginx" 2>/dev/null
-export EPEC_TARGETS="$work/targets.txt"
+
 seconds=${DURATION%s}
-run() {
-  echo "== $1"
-  shift
+probe() {
   ./target/release/examples/stall_probe "$seconds" > "$work/probe.json" &
-  probe=$!
-  wrk -t1 -c"$CONNECTIONS" -d"$DURATION" "$@" | grep -E "^requests/s|Non-2xx|Socket errors"
-  wait "$probe"
-  echo "machine stalls during the run: $(cat "$work/probe.json")"
+  probe_pid=$!
 }
-run "GET /healthz" -s "$work/percentiles.lua" "$base/healthz"
-run "GET /v1/rovers/mer-b/corrections?near=...&radius_m=0.01" -s "$work/corrections.lua" "$base"
-run "POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert)" -s "$work/placements.lua" "$base"
-run "GET /healthz (again, after the write load)" -s "$work/percentiles.lua" "$base/healthz"
-run "reference: nginx 1 worker, constant 200 (same wrk settings)" -s "$work/percentiles.lua" "http://127.0.0.1:$NGINX_PORT/"
+stalls() { wait "$probe_pid"; echo "    machine stalls during it: $(cat "$work/probe.json")"; }
+oha_line() {
+  python3 - "$1" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+s, p = d["summary"], d["latencyPercentiles"]
+codes = d.get("statusCodeDistribution", {})
+ok = sum(v for k, v in codes.items() if k.startswith("2"))
+bad = sum(codes.values()) - ok
+errors = d.get("errorDistribution", {})
+ms = lambda k: (p.get(k) or 0) * 1e3
+print(f"oha | requests/s {s['requestsPerSec']:.0f} | p50 {ms('p50'):.2f} ms | p90 {ms('p90'):.2f} ms | "
+      f"p99 {ms('p99'):.2f} ms | p99.9 {ms('p99.9'):.2f} ms | max {s['slowest'] * 1e3:.1f} ms | "
+      f"{ok + bad} responses, {bad} non-2xx, {sum(errors.values())} errors {errors or ''}")
+PY
+}
+# measure NAME OHA_ARGS... -- WRK_ARGS...
+measure() {
+  local name=$1
+  shift
+  local oha_args=() wrk_args=()
+  while [ "$1" != "--" ]; do oha_args+=("$1"); shift; done
+  shift
+  wrk_args=("$@")
+  echo "== $name"
+  probe
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z "$DURATION" "${oha_args[@]}" > "$work/oha.json"
+  echo "    $(oha_line "$work/oha.json")"
+  stalls
+  probe
+  echo "    $(wrk -t1 -c"$CONNECTIONS" -d"$DURATION" "${wrk_args[@]}" | grep '^wrk |')"
+  stalls
+}
+placement_oha=(-m POST -T application/json -H "X-Epec-Actor: load-test" -Z "$work/bodies.txt" "$base/v1/rovers/mer-b/placements")
+measure "GET /healthz" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
+measure "GET /v1/rovers/mer-b/corrections?near=...&radius_m=0.01" --urls-from-file "$work/urls.txt" -- -s "$work/corrections.lua" "$base"
+measure "POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert)" "${placement_oha[@]}" -- -s "$work/placements.lua" "$base"
+measure "GET /healthz (again, after the write load)" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
+measure "reference: nginx 1 worker, constant 200" "http://127.0.0.1:$NGINX_PORT/" -- -s "$work/percentiles.lua" "http://127.0.0.1:$NGINX_PORT/"
