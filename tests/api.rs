@@ -932,3 +932,85 @@ async fn verification_history_feeds_the_predicted_error_of_later_plans() {
     );
     s.shutdown().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn concurrent_plans_are_committed_together_and_each_caller_gets_its_own() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let c = Vector3::from(TABLE3_C);
+    let (_, obs) = s
+        .post(
+            "/v1/rovers/mer-b/observations",
+            &observation_body(698, &Q0, c),
+        )
+        .await;
+    let anchor = v3(&obs["stereo_position_m"]);
+    // 48 plans in flight at once, each 1 mm further along x; one of them for a tool the
+    // arm does not have (refused before it reaches the writer).
+    let mut calls = tokio::task::JoinSet::new();
+    for i in 0..48 {
+        let mut body = placement_body(699, anchor + Vector3::new(-0.001 * i as f64, 0.0, 0.0));
+        if i == 17 {
+            body["tool"] = json!("drill");
+        }
+        let (client, base) = (s.client.clone(), s.base.clone());
+        calls.spawn(async move {
+            let r = client
+                .post(format!("{base}/v1/rovers/mer-b/placements"))
+                .header("x-epec-actor", format!("op{i}"))
+                .json(&body)
+                .send()
+                .await
+                .expect("request");
+            (i, r.status(), r.json::<Value>().await.expect("json"))
+        });
+    }
+    let mut ids = std::collections::HashSet::new();
+    while let Some(done) = calls.join_next().await {
+        let (i, status, plan) = done.expect("task");
+        if i == 17 {
+            assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{plan}");
+            continue;
+        }
+        assert_eq!(status, StatusCode::CREATED, "{plan}");
+        let want = anchor + Vector3::new(-0.001 * i as f64, 0.0, 0.0);
+        assert!(
+            (v3(&plan["target"]["position_m"]) - want).norm() < 1e-12,
+            "plan {i}"
+        );
+        assert_eq!(plan["history"][0]["actor"], format!("op{i}"));
+        let id = plan["id"].as_i64().expect("id");
+        assert!(ids.insert(id));
+        // What was stored under the id is what this caller was told.
+        assert_eq!(
+            s.get(&format!("/v1/placements/{id}")).await.1,
+            plan,
+            "plan {i}"
+        );
+    }
+    assert_eq!(ids.len(), 47);
+    s.shutdown().await;
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(20_000))]
+    /// Plans are stored as JSON text and served from it, so every number must come back
+    /// bit for bit (serde_json's default float parser can be one ulp off; the
+    /// `float_roundtrip` feature makes it exact).
+    #[test]
+    fn json_numbers_round_trip_bit_for_bit(bits in proptest::prelude::any::<u64>()) {
+        let x = f64::from_bits(bits);
+        proptest::prop_assume!(x.is_finite());
+        let back: f64 = serde_json::from_str(&serde_json::to_string(&x).expect("write")).expect("read");
+        proptest::prop_assert_eq!(back.to_bits(), x.to_bits(), "{:e}", x);
+    }
+}
+
+#[test]
+fn a_residual_that_came_back_one_ulp_off_is_exact() {
+    // Found by the concurrent-plans test: GET returned 3.634479232117051e-16 for a plan
+    // whose POST said 3.6344792321170513e-16.
+    let x = 3.634_479_232_117_051_3e-16_f64;
+    let back: f64 = serde_json::from_str(&serde_json::to_string(&x).expect("write")).expect("read");
+    assert_eq!(back.to_bits(), x.to_bits());
+}
