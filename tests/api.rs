@@ -69,6 +69,14 @@ impl Server {
         (plan, id)
     }
 
+    /// Store Table 3's sol-698 vector (fiducial at `Q0`, true error `TABLE3_C`).
+    async fn table3_observation(&self) -> Value {
+        let body = observation_body(698, &Q0, Vector3::from(TABLE3_C));
+        let (st, obs) = self.post("/v1/rovers/mer-b/observations", &body).await;
+        assert_eq!(st, StatusCode::CREATED, "{obs}");
+        obs
+    }
+
     async fn get(&self, path: &str) -> (StatusCode, Value) {
         let r = self
             .client
@@ -309,13 +317,8 @@ async fn the_three_sol_workflow_corrects_approves_uplinks_and_verifies() {
 async fn a_missed_placement_needs_iteration_and_proposes_the_next_one() {
     let (_dir, db) = temp_db();
     let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
     let c = Vector3::from(TABLE3_C);
-    let (_, obs) = s
-        .post(
-            "/v1/rovers/mer-b/observations",
-            &observation_body(698, &Q0, c),
-        )
-        .await;
     let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.01, -0.02, 0.0);
     let (plan, id) = s.uplinked(&placement_body(699, target), 699).await;
     // The real error near the target differs by 3 mm along x from the vector applied.
@@ -363,13 +366,7 @@ async fn a_missed_placement_needs_iteration_and_proposes_the_next_one() {
 async fn everything_persists_across_a_restart() {
     let (_dir, db) = temp_db();
     let s = Server::start(&db).await;
-    let c = Vector3::from(TABLE3_C);
-    let (_, obs) = s
-        .post(
-            "/v1/rovers/mer-b/observations",
-            &observation_body(698, &Q0, c),
-        )
-        .await;
+    let obs = s.table3_observation().await;
     let target = v3(&obs["stereo_position_m"]) + Vector3::new(-0.01, 0.0, 0.0);
     let (_, plan) = s
         .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
@@ -655,13 +652,8 @@ async fn every_error_class_is_a_problem_and_stores_nothing() {
 async fn new_model_versions_keep_history_and_old_vectors_are_not_reused() {
     let (_dir, db) = temp_db();
     let s = Server::start(&db).await;
+    let first = s.table3_observation().await;
     let c = Vector3::from(TABLE3_C);
-    let (_, first) = s
-        .post(
-            "/v1/rovers/mer-b/observations",
-            &observation_body(698, &Q0, c),
-        )
-        .await;
     assert_eq!(first["arm_model_version"], 1);
     let doc: Value = serde_json::from_str(epec::models::builtin::MER_B_ARM).expect("json");
     let (st, v2) = s
@@ -856,13 +848,8 @@ async fn the_committed_openapi_document_is_current_and_served() {
 async fn verification_history_feeds_the_predicted_error_of_later_plans() {
     let (_dir, db) = temp_db();
     let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
     let c = Vector3::from(TABLE3_C);
-    let (_, obs) = s
-        .post(
-            "/v1/rovers/mer-b/observations",
-            &observation_body(698, &Q0, c),
-        )
-        .await;
     let anchor = v3(&obs["stereo_position_m"]);
     // Three placements at 1, 2 and 3 cm from the vector, each missing by a known amount.
     let mut pairs = Vec::new();
@@ -937,13 +924,7 @@ async fn verification_history_feeds_the_predicted_error_of_later_plans() {
 async fn concurrent_plans_are_committed_together_and_each_caller_gets_its_own() {
     let (_dir, db) = temp_db();
     let s = Server::start(&db).await;
-    let c = Vector3::from(TABLE3_C);
-    let (_, obs) = s
-        .post(
-            "/v1/rovers/mer-b/observations",
-            &observation_body(698, &Q0, c),
-        )
-        .await;
+    let obs = s.table3_observation().await;
     let anchor = v3(&obs["stereo_position_m"]);
     // 48 plans in flight at once, each 1 mm further along x; one of them for a tool the
     // arm does not have (refused before it reaches the writer).
