@@ -844,6 +844,54 @@ async fn the_committed_openapi_document_is_current_and_served() {
     s.shutdown().await;
 }
 
+/// Every `http://` or `https://` address in a text.
+fn absolute_urls(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for scheme in ["http://", "https://"] {
+        let mut rest = text;
+        while let Some(i) = rest.find(scheme) {
+            let tail = &rest[i..];
+            let end = tail
+                .find(|c: char| c.is_whitespace() || "\"'<>)".contains(c))
+                .unwrap_or(tail.len());
+            out.push(tail[..end].to_string());
+            rest = &tail[scheme.len()..];
+        }
+    }
+    out
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn swagger_ui_page_and_config_name_no_outside_host() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let fetch = |path: &'static str| {
+        let url = format!("{}{path}", s.base);
+        let client = s.client.clone();
+        async move {
+            let r = client.get(url).send().await.expect("request");
+            assert_eq!(r.status(), StatusCode::OK, "{path}");
+            r.text().await.expect("text")
+        }
+    };
+    let page = fetch("/docs/").await;
+    let config = fetch("/docs/swagger-initializer.js").await;
+    for (name, text) in [("index.html", &page), ("swagger-initializer.js", &config)] {
+        assert!(
+            absolute_urls(text).is_empty(),
+            "{name} names outside hosts: {:?}",
+            absolute_urls(text)
+        );
+    }
+    // The validator badge would send the document to an outside host: it must be off.
+    assert!(
+        config.contains("\"validatorUrl\": \"none\""),
+        "validator not switched off: {config}"
+    );
+    assert!(config.contains("/openapi.json"), "{config}");
+    s.shutdown().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn verification_history_feeds_the_predicted_error_of_later_plans() {
     let (_dir, db) = temp_db();

@@ -270,7 +270,7 @@ fn contains_uses_the_pixel_centre_convention() {
 
 #[test]
 fn hazcam_refuses_points_where_its_distortion_folds_back() {
-    // domain.md hazcam: R = (3e-6, −0.012015, −0.007525), L = 0.37. The radial map
+    // The sol-4004 hazcam model (docs/cameras.md): R = (3e-6, −0.012015, −0.007525), L = 0.37. The radial map
     // (1+r0)χ + r1χ³ + r2χ⁵ turns over at χ² = (−3r1 − √(9r1² − 20r2(1+r0)))/(10r2), i.e.
     // at θ = atan(Lχ)/L ≈ 1.82 rad. Points just inside project; points beyond are refused.
     let cam = hazcam_left();

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::process::{Command, Output, Stdio};
 
-use serde_json::Value;
+use serde_json::{Value, json};
 
 const BIN: &str = env!("CARGO_BIN_EXE_epec");
 const HAZ_L: &str = concat!(
@@ -369,7 +369,7 @@ fn arm_fk_at_zero_matches_the_hand_computed_turret_position() {
         None,
     );
     let p = arr(&out["position_m"]);
-    // (a1 + a2 + a3, −d4, d1 + d5) + base, from domain.md §4.
+    // (a1 + a2 + a3, −d4, d1 + d5) + base, from the DH table in docs/arm.md.
     let expected = [
         0.746344 + 0.562450,
         0.098924 - 0.159900,
@@ -464,6 +464,66 @@ fn arm_ik_round_trips_fk_and_lists_all_solutions() {
         None,
     );
     assert!(all["solutions"].as_array().expect("solutions").len() >= 2);
+}
+
+#[test]
+fn arm_ik_all_with_a_seed_lists_every_branch_nearest_the_seed_first() {
+    let q0 = [0.3, -0.2, 1.1, -0.4, 0.7];
+    let seed = "0.3,-0.2,1.1,-0.4,0.7";
+    let fk = ok_json(
+        &[
+            "arm", "fk", "--rover", "mer-a", "--tool", "apxs", "--joints", seed,
+        ],
+        None,
+    );
+    let p = arr(&fk["position_m"]);
+    let target = format!(
+        "{},{},{},{},{}",
+        p[0], p[1], p[2], fk["azimuth_rad"], fk["elevation_rad"]
+    );
+    let base = [
+        "arm", "ik", "--rover", "mer-a", "--tool", "apxs", "--target", &target, "--all",
+    ];
+    let plain = ok_json(&base, None);
+    let mut args = base.to_vec();
+    args.extend(["--seed", seed]);
+    let seeded = ok_json(&args, None);
+    let sols = seeded["solutions"].as_array().expect("solutions");
+    // The seed is itself a solution, so it comes first with no joint change.
+    assert_eq!(
+        sols.len(),
+        plain["solutions"].as_array().expect("plain").len()
+    );
+    let first = arr(&sols[0]["joints_rad"]);
+    for (a, b) in first.iter().zip(q0) {
+        assert!((a - b).abs() < 1e-8, "{first:?}");
+    }
+    assert_eq!(sols[0]["in_seed_branch"], json!(true));
+    assert_eq!(sols[0]["branch"], seeded["seed_branch"]);
+    // Every entry's change is its joints minus the seed, and the list is ordered by it.
+    let mut last = 0.0;
+    let mut other_branches = 0;
+    for s in sols {
+        let q = arr(&s["joints_rad"]);
+        let dq = arr(&s["joint_change_rad"]);
+        for k in 0..5 {
+            assert!((q[k] - q0[k] - dq[k]).abs() < 1e-12);
+        }
+        let norm = dq.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(
+            norm >= last - 1e-12,
+            "not ordered by distance from the seed"
+        );
+        last = norm;
+        if s["in_seed_branch"] == json!(false) {
+            other_branches += 1;
+        }
+    }
+    assert!(other_branches >= 1, "the list shows the other branches too");
+    // The seed is checked, not ignored.
+    let mut bad = base.to_vec();
+    bad.extend(["--seed", "0.3,-0.2,1.1"]);
+    problem(&bad, None, 2);
 }
 
 #[test]

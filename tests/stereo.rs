@@ -119,7 +119,8 @@ fn monte_carlo_scatter_matches_the_predicted_covariance() {
 
 #[test]
 fn half_a_pixel_of_disparity_moves_a_hazcam_point_by_millimetres() {
-    // domain.md §6: at 0.6–0.7 m, 0.5 px of disparity error moves the point 3–6 mm.
+    // docs/cameras.md: at 0.6–0.7 m, 0.5 px of disparity error moves the point 3–6 mm
+    // (Z²·σ_d/(f·b) with f ≈ 455 px and b = 0.10 m gives 4.0–5.4 mm).
     let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
     let settings = StereoSettings::default();
     let c = (l.center_m() + r.center_m()) * 0.5;

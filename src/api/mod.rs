@@ -466,7 +466,13 @@ pub fn app(state: SharedState) -> Router {
         .route("/healthz", get(health))
         .route("/openapi.yaml", get(openapi_handler))
         .nest("/v1", v1)
-        .merge(SwaggerUi::new("/docs").url("/openapi.json", ApiDoc::openapi()))
+        .merge(
+            SwaggerUi::new("/docs")
+                .url("/openapi.json", ApiDoc::openapi())
+                // Swagger UI's default validator badge sends the document to an outside
+                // host; a mission support area has none, and the document is ours.
+                .config(utoipa_swagger_ui::Config::default().validator_url("none")),
+        )
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES))

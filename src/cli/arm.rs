@@ -81,7 +81,8 @@ pub enum ArmCommand {
         /// Seed joints: keep the seed's branch and return the nearest solution.
         #[arg(long, allow_hyphen_values = true)]
         seed: Option<String>,
-        /// List every distinct solution.
+        /// List every distinct solution (with --seed: nearest the seed first, each with its
+        /// joint change and whether it is in the seed's branch).
         #[arg(long)]
         all: bool,
         /// Read JSON lines `{"target":[5],"seed":[5]}` on stdin; write one line each.
@@ -220,16 +221,34 @@ pub(super) fn run(cmd: ArmCommand) -> Result<Output, Problem> {
             }
             let t = parse_list(target.as_deref().unwrap_or(""), 5, "--target")?;
             let target = target_from(&t);
-            if all {
-                let sols = arm.inverse_all(&tool, &target, &settings)?;
-                return Ok(Output::Json(json!({
-                    "solutions": sols.iter().map(solution_json).collect::<Vec<_>>(),
-                })));
-            }
             let seed = match seed {
                 Some(s) => Some(parse_list(&s, arm.joints().len(), "--seed")?),
                 None => None,
             };
+            if all {
+                // With a seed: nearest the seed first, each with its joint change and
+                // whether it is in the seed's branch (the one a seeded solve may return).
+                let sols = arm.inverse_all_near(&tool, &target, seed.as_deref(), &settings)?;
+                let seed_branch = match &seed {
+                    Some(s) => Some(arm.branch(&tool, s)?),
+                    None => None,
+                };
+                let solutions: Vec<Value> = sols
+                    .iter()
+                    .map(|s| {
+                        let mut v = solution_json(s);
+                        if let (Some(b), Some(obj)) = (&seed_branch, v.as_object_mut()) {
+                            obj.insert("in_seed_branch".into(), json!(b.compatible(&s.branch)));
+                        }
+                        v
+                    })
+                    .collect();
+                let mut out = json!({ "solutions": solutions });
+                if let (Some(b), Some(obj)) = (&seed_branch, out.as_object_mut()) {
+                    obj.insert("seed_branch".into(), json!(b.label()));
+                }
+                return Ok(Output::Json(out));
+            }
             let sol = arm.inverse(&tool, &target, seed.as_deref(), &settings)?;
             Ok(Output::Json(solution_json(&sol)))
         }

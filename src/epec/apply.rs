@@ -1,5 +1,5 @@
-//! Choosing the correction for a new target from stored vectors (domain.md §2: "stored
-//! keyed by workspace location and reused feed-forward").
+//! Choosing the correction for a new target from stored vectors: the EPEC paper (§3)
+//! stores vectors by workspace location and reuses them feed-forward (`docs/method.md`).
 //!
 //! Policies: `nearest` (the default) takes the nearest accepted vector within
 //! `max_distance_m`, ties going to the latest sol; `idw` blends the k nearest within range

@@ -1,4 +1,5 @@
-//! The EPEC method (shared/papers/000, §3; domain.md §2): correction vectors from fiducial
+//! The EPEC method (DiCicco et al., *The EPEC Algorithm for Vision Guided Manipulation*,
+//! IEEE Aerospace 2007, §3; summarised in `docs/method.md`): correction vectors from fiducial
 //! observations, their quality, how they are applied to new targets, how far they can be
 //! reused, and when a new vector disagrees with its neighbours.
 //!

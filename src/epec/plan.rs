@@ -1,4 +1,4 @@
-//! Planning a placement (sol 2 of MER's loop, domain.md §1): choose the correction for the
+//! Planning a placement (sol 2 of MER's loop, `docs/method.md`): choose the correction for the
 //! designated target, solve IK for the uncorrected and the corrected target (the latter
 //! seeded with the former, so a millimetre correction never flips the arm), predict the
 //! error of the reuse, and say every doubt as a warning for the people who review it.
@@ -232,7 +232,7 @@ pub struct LookAndMove {
     pub next_commanded: Option<IkTarget>,
 }
 
-/// The look-and-move step (EPEC paper §3; domain.md §2): with the verification's own
+/// The look-and-move step (EPEC paper §3; `docs/method.md`): with the verification's own
 /// correction `c` measured at the tool, the cameras see the tool at `FK(tool) − c`; a miss
 /// moves the next command by the same amount.
 ///

@@ -3,8 +3,8 @@
 //! Sources: Yakimovsky & Cunningham (1978) for CAHV; Gennery, "Least-squares camera
 //! calibration including lens distortion and automatic editing of calibration points"
 //! (2001) for CAHVOR; Gennery, "Generalized camera calibration including fish-eye lenses"
-//! (IJCV 2006) for CAHVORE. The equations implemented are the ones written out in
-//! `shared/docs/domain.md` §5.
+//! (IJCV 2006) for CAHVORE. The equations implemented are written out in
+//! `docs/cameras.md`.
 //!
 //! Conventions: vectors are in the rover frame; pixels are `(sample, line)` with the
 //! centre of the top-left pixel at `(0, 0)`.
@@ -827,7 +827,7 @@ mod tests {
 
     #[test]
     fn cahvore_with_unit_linearity_and_no_pupil_matches_cahvor() {
-        // domain.md §5: CAHVOR is CAHVORE with L = 1 and E = 0, up to the definition of
+        // docs/cameras.md: CAHVOR is CAHVORE with L = 1 and E = 0, up to the definition of
         // the radial variable (tan²θ in both once E = 0 and L = 1).
         let mut vectors = simple_cahv().vectors();
         vectors.o = Vector3::new(0.99, 0.1, 0.05).normalize();

@@ -1,11 +1,11 @@
 //! Serial-arm kinematics in standard Denavit–Hartenberg form, and inverse kinematics for
 //! 5-DOF arms aimed at a tool position plus pointing direction.
 //!
-//! Link `i` is `Rz(θᵢ)·Tz(dᵢ)·Tx(aᵢ)·Rx(αᵢ)` with `θᵢ = qᵢ + offsetᵢ` (domain.md §4). The
+//! Link `i` is `Rz(θᵢ)·Tz(dᵢ)·Tx(aᵢ)·Rx(αᵢ)` with `θᵢ = qᵢ + offsetᵢ` (`docs/arm.md`). The
 //! arm's base transform places frame 0 in the rover frame; each tool (instrument or
 //! fiducial) is a fixed transform from the last link's frame (the turret).
 //!
-//! Inverse kinematics (domain.md §4): the target is `(x, y, z, azimuth, elevation)`, the
+//! Inverse kinematics (`docs/arm.md`): the target is `(x, y, z, azimuth, elevation)`, the
 //! tool point and the direction of the tool's z-axis. The solver takes closed-form
 //! candidates for the MER IDD family (yaw, three parallel pitches, yaw — derived in
 //! [`idd_candidates`]), polishes each with damped Newton steps on the exact model, and
@@ -1116,16 +1116,41 @@ impl ArmModel {
         target: &IkTarget,
         settings: &IkSettings,
     ) -> Result<Vec<IkSolution>, IkError> {
+        self.inverse_all_near(tool, target, None, settings)
+    }
+
+    /// Every distinct solution, each angle on the turn nearest `seed` (the zero vector
+    /// without one), nearest the seed first; with a seed each solution reports its joint
+    /// change. Unlike [`ArmModel::inverse`] this lists every branch, so a reviewer sees
+    /// what a seeded solve would refuse to flip to.
+    ///
+    /// # Errors
+    /// As [`ArmModel::inverse_all`]; a seed of the wrong length or with non-finite values
+    /// is a [`KinematicsError`].
+    pub fn inverse_all_near(
+        &self,
+        tool: &str,
+        target: &IkTarget,
+        seed: Option<&[f64]>,
+        settings: &IkSettings,
+    ) -> Result<Vec<IkSolution>, IkError> {
         let problem = self.problem(tool, target, settings)?;
-        let zero = [0.0; 5];
-        let (mut within, best, rejected) = self.solve_all(&problem, &zero);
+        let seed: Option<[f64; 5]> = match seed {
+            None => None,
+            Some(s) => {
+                self.check_joints(s)?;
+                Some([s[0], s[1], s[2], s[3], s[4]])
+            }
+        };
+        let reference = seed.unwrap_or([0.0; 5]);
+        let (mut within, best, rejected) = self.solve_all(&problem, &reference);
         if within.is_empty() {
             return Err(Self::no_solution(best, rejected));
         }
-        within.sort_by(|a, b| distance(a, &zero).total_cmp(&distance(b, &zero)));
+        within.sort_by(|a, b| distance(a, &reference).total_cmp(&distance(b, &reference)));
         Ok(within
             .into_iter()
-            .map(|q| self.to_solution(&problem, q, None))
+            .map(|q| self.to_solution(&problem, q, seed.as_ref()))
             .collect())
     }
 
@@ -1214,7 +1239,7 @@ pub fn rotation_y(angle_rad: f64) -> Rotation3<f64> {
 }
 
 /// The MER turret-tool transform: a tool at distance `length_m` from the turret origin,
-/// at `(L·sin θ, 0, L·cos θ)` and rotated about the turret's y-axis by θ (domain.md §4).
+/// at `(L·sin θ, 0, L·cos θ)` and rotated about the turret's y-axis by θ (`docs/arm.md`).
 pub fn turret_tool(length_m: f64, angle_rad: f64) -> IsometryMatrix3<f64> {
     let (s, c) = angle_rad.sin_cos();
     IsometryMatrix3::from_parts(

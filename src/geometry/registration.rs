@@ -1,6 +1,6 @@
 //! Rigid registration of two point sets by SVD (Arun, Huang & Blostein 1987; Umeyama 1991,
 //! without scale), as used by Ranger/EASE to fit a fiducial's pose to its triangulated
-//! corners (shared/papers/001, §III-A).
+//! corners (the Ranger/EASE truss-assembly paper, §III-A; `docs/method.md`).
 //!
 //! A square fiducial's corners are coplanar, so the cross-covariance has rank 2 and the
 //! plain `V·Uᵀ` can be a reflection; the determinant fix (flip the singular vector of the

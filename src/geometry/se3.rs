@@ -3,7 +3,7 @@
 //! Twists are ordered `(ρ, ω)`: translation part first, rotation part second, so
 //! `exp((ρ, ω)) = (exp(ω), V(ω)·ρ)` with `V` the left Jacobian of SO(3) (Barfoot, *State
 //! Estimation for Robotics*, §7.1.3). The mean is Algorithm 1 of the Ranger/EASE paper
-//! (shared/papers/001, §III-A): start from one sample, move by the mean of the logs of the
+//! (truss assembly with Ranger, §III-A; `docs/method.md`): start from one sample, move by the mean of the logs of the
 //! residuals, stop when the step is small.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6};

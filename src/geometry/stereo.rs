@@ -1,7 +1,7 @@
 //! Stereo triangulation: the midpoint of closest approach of two rays.
 //!
 //! The ray gap (distance between the two closest points) and the convergence angle are
-//! the quality figures EPEC stores with every observation (domain.md §6). The position
+//! the quality figures EPEC stores with every observation (`docs/cameras.md`). The position
 //! covariance for a pixel σ is propagated through the Jacobian of the triangulated point
 //! with respect to the four pixel coordinates.
 

@@ -6,7 +6,7 @@
 //! it (the solution nearest the zero joint vector becomes the target's IK seed) and both
 //! nominal hazcams see it at least 40 px inside the image. The paper's own grid is not
 //! published; its lab used 100 targets on a 5 cm grid, and this plane gives a comparable
-//! count (see [`target_grid`]'s doc test figures in docs/simulation.md).
+//! count: 227 of the plane's 13 × 21 = 273 points are kept (docs/simulation.md).
 
 use std::f64::consts::FRAC_PI_2;
 

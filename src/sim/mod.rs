@@ -1,4 +1,5 @@
-//! The EPEC paper's simulation environment (shared/papers/000, §4–6; domain.md §7).
+//! The EPEC paper's simulation environment (DiCicco et al., IEEE Aerospace 2007, §4–6;
+//! set-up and comparison in `docs/simulation.md`).
 //!
 //! Two copies of every model: *nominal* (what the ground software uses) and *perturbed*
 //! (the real hardware). One evaluation of a commanded tool position `t`:

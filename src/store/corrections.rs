@@ -54,9 +54,12 @@ pub struct CorrectionRecord {
 /// Each selected correction packed into one text field: integers as decimals, reals with
 /// `printf('%!.17g')` (17 significant digits round-trip an f64 exactly; checked by
 /// `tests/store.rs`), fields separated by U+001F and rows by U+001E. sqlx-sqlite hands
-/// every result row from its worker thread to the async side separately; one packed row
-/// per query instead of twenty took `GET /corrections?near=` from ~3,000 to the figures in
-/// benches/README.md. The stereo-pair name comes last and may not hold control characters.
+/// every result row from its worker thread to the async side separately, so one packed row
+/// per query instead of one per vector makes the history pages and the start-up index load
+/// several times faster. (`near` and nearest lookups of the running service are answered
+/// from its in-memory spatial index, not from here; the R*Tree queries below stay for the
+/// store's own tests and tools.) The stereo-pair name comes last and may not hold control
+/// characters.
 const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observation_id || char(31) || c.sol
     || char(31) || c.arm_model_id || char(31) || c.stereo_pair_id
     || char(31) || printf('%!.17g', c.x_m) || char(31) || printf('%!.17g', c.y_m) || char(31) || printf('%!.17g', c.z_m)
