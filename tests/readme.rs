@@ -1,0 +1,328 @@
+//! The README runs as written: every command of its command-line section, and its curl
+//! walkthrough against a real `epec serve` process, whose answers must match the JSON the
+//! README prints to the digits it prints.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+use serde_json::Value;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const BIN: &str = env!("CARGO_BIN_EXE_epec");
+
+/// The fenced blocks (language, text) of the README section whose heading starts with
+/// `heading`, in order.
+fn section_blocks(heading: &str) -> Vec<(String, String)> {
+    let readme = std::fs::read_to_string(Path::new(ROOT).join("README.md")).expect("README");
+    let start = readme
+        .find(&format!("\n## {heading}"))
+        .unwrap_or_else(|| panic!("README has no section {heading:?}"));
+    let body = &readme[start + 4..];
+    let end = body.find("\n## ").unwrap_or(body.len());
+    let mut blocks = Vec::new();
+    let mut lines = body[..end].lines();
+    while let Some(line) = lines.next() {
+        if let Some(lang) = line.strip_prefix("```") {
+            let mut text = String::new();
+            for l in lines.by_ref() {
+                if l.starts_with("```") {
+                    break;
+                }
+                text.push_str(l);
+                text.push('\n');
+            }
+            blocks.push((lang.trim().to_string(), text));
+        }
+    }
+    blocks
+}
+
+/// Shell commands of a block: continuation lines and lines inside an open single quote
+/// are joined; comment lines are dropped (trailing comments are left to the shell).
+fn commands(block: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut current = String::new();
+    for line in block.lines() {
+        if current.is_empty() && (line.trim().is_empty() || line.trim_start().starts_with('#')) {
+            continue;
+        }
+        current.push_str(line);
+        current.push('\n');
+        let open_quote = ends_inside_single_quote(&current);
+        if !(open_quote || line.ends_with('\\')) {
+            out.push(current.trim_end().to_string());
+            current.clear();
+        }
+    }
+    assert!(current.is_empty(), "unterminated command: {current}");
+    out
+}
+
+/// Whether shell text ends inside a single-quoted string (a `#` after white space outside
+/// quotes starts a comment that runs to the end of its line).
+fn ends_inside_single_quote(text: &str) -> bool {
+    let mut quoted = false;
+    let mut comment = false;
+    let mut prev = '\n';
+    for c in text.chars() {
+        if comment {
+            comment = c != '\n';
+        } else if c == '\'' {
+            quoted = !quoted;
+        } else if c == '#' && !quoted && prev.is_whitespace() {
+            comment = true;
+        }
+        prev = c;
+    }
+    quoted
+}
+
+fn is_assignment(cmd: &str) -> bool {
+    cmd.split(';').all(|part| {
+        let part = part.trim();
+        part.split_once('=').is_some_and(|(name, _)| {
+            !name.is_empty() && name.chars().all(|c| c.is_ascii_uppercase() || c == '_')
+        })
+    })
+}
+
+/// The folder of the binary under test, first on `PATH`, as the README asks.
+fn path_with_epec() -> String {
+    let bin_dir = Path::new(BIN).parent().expect("bin dir");
+    format!(
+        "{}:{}",
+        bin_dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    )
+}
+
+/// A scratch folder that looks like the repository's root to the README's commands
+/// (`models/`, `examples/`), so that what they write stays out of the repository.
+fn scratch_root() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for name in ["models", "examples"] {
+        std::os::unix::fs::symlink(Path::new(ROOT).join(name), dir.path().join(name))
+            .expect("symlink");
+    }
+    let path = dir.path().to_path_buf();
+    (dir, path)
+}
+
+fn bash(prefix: &[String], cmd: &str, cwd: &Path) -> std::process::Output {
+    let script = format!("{}\n{cmd}", prefix.join("\n"));
+    Command::new("bash")
+        .arg("-c")
+        .arg(&script)
+        .current_dir(cwd)
+        .env("PATH", path_with_epec())
+        .stdin(Stdio::null())
+        .output()
+        .expect("run bash")
+}
+
+#[test]
+fn every_command_of_the_readme_cli_section_runs_as_written() {
+    let blocks = section_blocks("Command-line tools");
+    let (_dir, cwd) = scratch_root();
+    let mut prefix = Vec::new();
+    let mut ran = 0;
+    for (lang, text) in blocks.iter().filter(|(l, _)| l == "sh") {
+        assert_eq!(lang, "sh");
+        for cmd in commands(text) {
+            if cmd.starts_with("export PATH=") {
+                // Stands for what `path_with_epec` does for the binary under test.
+                continue;
+            }
+            if is_assignment(&cmd) {
+                prefix.push(cmd);
+                continue;
+            }
+            assert!(cmd.contains("epec "), "not an epec command: {cmd}");
+            let out = bash(&prefix, &cmd, &cwd);
+            assert_eq!(
+                out.status.code(),
+                Some(0),
+                "{cmd}\nstdout: {}\nstderr: {}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            assert!(!out.stdout.is_empty(), "{cmd} printed nothing");
+            ran += 1;
+        }
+    }
+    // The section lists 3 camera, 1 stereo, 2 pose, 5 arm and 3 simulate commands; fewer
+    // means the parse lost some.
+    assert!(ran >= 14, "ran only {ran} commands");
+    assert!(
+        cwd.join("sim-out").is_dir(),
+        "simulate --out wrote its folder"
+    );
+}
+
+/// A real `epec serve` on a fresh database and a free loopback port.
+struct Serve {
+    child: Child,
+    addr: String,
+    _dir: tempfile::TempDir,
+}
+
+impl Serve {
+    fn start() -> Serve {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut child = Command::new(BIN)
+            .args(["serve", "--bind", "127.0.0.1:0", "--db"])
+            .arg(dir.path().join("epec.db"))
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn serve");
+        let stderr = child.stderr.take().expect("stderr");
+        let mut lines = BufReader::new(stderr).lines();
+        let addr = loop {
+            let line = lines
+                .next()
+                .expect("serve ended before listening")
+                .expect("stderr line");
+            if let Some(rest) = line.split("listening on http://").nth(1) {
+                break rest.split_whitespace().next().expect("addr").to_string();
+            }
+        };
+        // Keep draining stderr so the server never blocks on a full pipe.
+        std::thread::spawn(move || for _ in lines {});
+        Serve {
+            child,
+            addr,
+            _dir: dir,
+        }
+    }
+}
+
+impl Drop for Serve {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Half a unit in the last digit the README prints for `x` (its shortest form); integers
+/// are exact.
+fn printed_tolerance(x: f64) -> f64 {
+    if x.fract() == 0.0 {
+        return 0.0;
+    }
+    let e = format!("{x:e}");
+    let (mantissa, exponent) = e.split_once('e').expect("exponent form");
+    let decimals = mantissa.split_once('.').map_or(0, |(_, d)| d.len()) as i32;
+    let exponent: i32 = exponent.parse().expect("exponent");
+    0.5 * 10f64.powi(exponent - decimals) * (1.0 + 1e-9)
+}
+
+/// Every member the README prints (except its `"..."` placeholders) is in `actual`, with
+/// numbers equal to the printed digits.
+fn matches_printed(printed: &Value, actual: &Value, path: &str, misses: &mut Vec<String>) {
+    match (printed, actual) {
+        (Value::Object(p), Value::Object(a)) => {
+            for (k, v) in p {
+                if k == "..." {
+                    continue;
+                }
+                match a.get(k) {
+                    Some(av) => matches_printed(v, av, &format!("{path}.{k}"), misses),
+                    None => misses.push(format!("{path}.{k}: missing")),
+                }
+            }
+        }
+        (Value::Array(p), Value::Array(a)) => {
+            if p.len() != a.len() {
+                misses.push(format!(
+                    "{path}: {} items, README shows {}",
+                    a.len(),
+                    p.len()
+                ));
+            }
+            for (i, (pv, av)) in p.iter().zip(a).enumerate() {
+                matches_printed(pv, av, &format!("{path}[{i}]"), misses);
+            }
+        }
+        (Value::Number(p), Value::Number(a)) => {
+            let (p, a) = (p.as_f64().expect("f64"), a.as_f64().expect("f64"));
+            if (p - a).abs() > printed_tolerance(p) {
+                misses.push(format!("{path}: {a}, README shows {p}"));
+            }
+        }
+        (p, a) => {
+            if p != a {
+                misses.push(format!("{path}: {a}, README shows {p}"));
+            }
+        }
+    }
+}
+
+#[test]
+fn the_curl_walkthrough_runs_against_a_live_server_and_answers_what_the_readme_shows() {
+    let server = Serve::start();
+    let blocks = section_blocks("The three-sol workflow with curl");
+    let (_dir, cwd) = scratch_root();
+    let mut prefix: Vec<String> = Vec::new();
+    let mut last_output: Option<(String, Value)> = None;
+    let (mut ran, mut compared) = (0, 0);
+    for (lang, text) in &blocks {
+        match lang.as_str() {
+            "sh" => {
+                for cmd in commands(text) {
+                    if is_assignment(&cmd) {
+                        prefix.push(cmd);
+                        // The README's port is the default; the test server has its own.
+                        prefix.push(format!("API=http://{}", server.addr));
+                        continue;
+                    }
+                    assert!(cmd.starts_with("curl "), "not a curl command: {cmd}");
+                    let out = bash(&prefix, &cmd, &cwd);
+                    assert_eq!(out.status.code(), Some(0), "{cmd}");
+                    let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+                        panic!(
+                            "{cmd}: not JSON ({e}): {}",
+                            String::from_utf8_lossy(&out.stdout)
+                        )
+                    });
+                    assert!(
+                        !v["type"]
+                            .as_str()
+                            .is_some_and(|t| t.starts_with("urn:epec:problem:")),
+                        "{cmd} answered a problem: {v}"
+                    );
+                    last_output = Some((cmd, v));
+                    ran += 1;
+                }
+            }
+            "json" => {
+                let printed: Value = serde_json::from_str(text)
+                    .unwrap_or_else(|e| panic!("README JSON does not parse ({e}): {text}"));
+                let (cmd, actual) = last_output.take().expect("a JSON block follows a command");
+                let mut misses = Vec::new();
+                matches_printed(&printed, &actual, "", &mut misses);
+                assert!(
+                    misses.is_empty(),
+                    "{cmd}\nanswered {actual}\ndiffers from the README:\n{}",
+                    misses.join("\n")
+                );
+                compared += 1;
+            }
+            other => panic!("unexpected block language {other:?}"),
+        }
+    }
+    // Observation, plan, approve, uplink, verification; three printed answers.
+    assert!(ran >= 5, "ran only {ran} curl commands");
+    assert!(compared >= 3, "compared only {compared} answers");
+}
+
+#[test]
+fn printed_tolerance_is_half_the_last_printed_digit() {
+    assert!((printed_tolerance(1.0381845) - 0.5e-7).abs() < 1e-15);
+    assert!((printed_tolerance(4.0e-7) - 0.5e-7).abs() < 1e-15);
+    assert!((printed_tolerance(0.0082) - 0.5e-4).abs() < 1e-12);
+    assert_eq!(printed_tolerance(698.0), 0.0);
+}
