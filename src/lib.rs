@@ -1,7 +1,10 @@
 //! epec: End-Effector Position Error Compensation for planetary rover arms.
 //!
-//! The crate is layered so that dependencies point one way: `cli` and (later) `api` use
-//! `geometry`; `geometry` knows nothing of I/O formats beyond camera-model text.
+//! The crate is layered so that dependencies point one way: the entry points (`api` for
+//! HTTP, `cli` for the command line) call the application layer (`service`), which calls
+//! the method (`epec`, `geometry`) and persistence (`store`). `geometry` and `epec` know
+//! nothing of storage, transport or async runtimes; `geometry` knows no I/O format beyond
+//! camera-model text. `tests/layering.rs` checks these rules.
 
 pub mod cli;
 pub mod epec;
@@ -13,3 +16,4 @@ pub mod sim;
 pub mod store;
 
 pub mod api;
+pub mod service;

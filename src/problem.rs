@@ -85,6 +85,14 @@ impl Problem {
         self
     }
 
+    /// Prefix the detail with where the problem was found (e.g. `observations[3]`) and
+    /// record it as `location`.
+    pub fn at(mut self, location: &str) -> Self {
+        self.detail = format!("{location}: {}", self.detail);
+        self.extra.insert("location".into(), json!(location));
+        self
+    }
+
     /// The `type` URI.
     pub fn type_uri(&self) -> String {
         format!("{TYPE_BASE}{}", self.slug)

@@ -77,6 +77,14 @@ impl Server {
         obs
     }
 
+    /// A proposed plan for the README's APXS target (no stored vector near it needed).
+    async fn table3_plan(&self) -> Value {
+        let body = placement_body(699, Vector3::new(1.023, -0.017, 0.345));
+        let (st, plan) = self.post("/v1/rovers/mer-b/placements", &body).await;
+        assert_eq!(st, StatusCode::CREATED, "{plan}");
+        plan
+    }
+
     async fn get(&self, path: &str) -> (StatusCode, Value) {
         let r = self
             .client
@@ -841,6 +849,81 @@ async fn the_committed_openapi_document_is_current_and_served() {
     );
     let (st, h) = s.get("/healthz").await;
     assert_eq!((st, h["status"].clone()), (StatusCode::OK, json!("ok")));
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unknown_resource_is_a_404_whatever_the_body_holds() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let bad_bodies = [json!({}), json!({"sol": "x"}), json!([1, 2])];
+    let paths = [
+        "/v1/placements/999/approve",
+        "/v1/placements/999/reject",
+        "/v1/placements/999/uplink",
+        "/v1/placements/999/verification",
+        "/v1/rovers/nope/observations",
+        "/v1/rovers/nope/observations/batch",
+        "/v1/rovers/nope/placements",
+        "/v1/rovers/nope/arm-models",
+        "/v1/rovers/nope/stereo-pairs",
+    ];
+    for path in paths {
+        for body in &bad_bodies {
+            let (st, p) = s.post(path, body).await;
+            assert_eq!(st, StatusCode::NOT_FOUND, "{path} {body}: {p}");
+            assert_eq!(p["type"], "urn:epec:problem:not-found", "{p}");
+        }
+        // Not even JSON: still the missing resource first.
+        let r = s
+            .client
+            .post(format!("{}{path}", s.base))
+            .header("content-type", "text/plain")
+            .body("not json")
+            .send()
+            .await
+            .expect("request");
+        assert_eq!(r.status(), StatusCode::NOT_FOUND, "{path}");
+    }
+    // An existing resource with the same bodies is judged on the body.
+    let plan = s.table3_plan().await;
+    let id = plan["id"].as_i64().expect("id");
+    for body in &bad_bodies {
+        let (st, _) = s.post(&format!("/v1/placements/{id}/approve"), body).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    }
+    let (st, _) = s.post("/v1/rovers/mer-b/observations", &json!({})).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_transition_without_a_comment_is_refused_and_changes_nothing() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let plan = s.table3_plan().await;
+    let id = plan["id"].as_i64().expect("id");
+    let (st, p) = s
+        .post(
+            &format!("/v1/placements/{id}/approve"),
+            &json!({"sol": 699}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(
+        p["detail"].as_str().expect("detail").contains("comment"),
+        "{p}"
+    );
+    let (_, now) = s.get(&format!("/v1/placements/{id}")).await;
+    assert_eq!(now["status"], "proposed");
+    // An empty comment is a comment.
+    let (st, _) = s
+        .post(
+            &format!("/v1/placements/{id}/approve"),
+            &json!({"sol": 699, "comment": ""}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK);
     s.shutdown().await;
 }
 

@@ -326,3 +326,57 @@ fn printed_tolerance_is_half_the_last_printed_digit() {
     assert!((printed_tolerance(0.0082) - 0.5e-4).abs() < 1e-12);
     assert_eq!(printed_tolerance(698.0), 0.0);
 }
+
+#[test]
+fn healthcheck_exits_0_for_a_live_server_and_1_otherwise() {
+    let server = Serve::start();
+    let check = |url: &str| {
+        Command::new(BIN)
+            .args(["healthcheck", "--timeout-s", "5", "--url", url])
+            .output()
+            .expect("run healthcheck")
+    };
+    let url = format!("http://{}/healthz", server.addr);
+    let ok = check(&url);
+    assert_eq!(ok.status.code(), Some(0), "{ok:?}");
+    let v: Value = serde_json::from_slice(&ok.stdout).expect("JSON");
+    assert_eq!(
+        (v["status"].as_u64(), v["body"]["status"].as_str()),
+        (Some(200), Some("ok"))
+    );
+    let missing = check(&format!("http://{}/no-such-page", server.addr));
+    assert_eq!(missing.status.code(), Some(1));
+    let p: Value = serde_json::from_slice(&missing.stderr).expect("problem");
+    assert_eq!(p["status"], 404);
+    drop(server);
+    let down = check(&url);
+    assert_eq!(down.status.code(), Some(1), "nothing listens any more");
+    let p: Value = serde_json::from_slice(&down.stderr).expect("problem");
+    assert_eq!(p["type"], "urn:epec:problem:unhealthy");
+    assert_eq!(check("https://127.0.0.1/healthz").status.code(), Some(2));
+}
+
+#[test]
+fn the_dockerfile_is_in_step_with_the_readme() {
+    let docker = std::fs::read_to_string(Path::new(ROOT).join("Dockerfile")).expect("Dockerfile");
+    let readme = std::fs::read_to_string(Path::new(ROOT).join("README.md")).expect("README");
+    assert!(readme.contains("cargo build --release --locked"));
+    assert!(docker.contains("cargo build --release --locked --bin epec"));
+    // The log filter: the README's configuration table, the image, and the binary agree.
+    let row = readme
+        .lines()
+        .find(|l| l.starts_with("| – | `RUST_LOG` |"))
+        .expect("RUST_LOG row");
+    let readme_filter = row.split('`').nth(3).expect("default in backticks");
+    assert!(
+        docker.contains(&format!("RUST_LOG={readme_filter}")),
+        "Dockerfile's RUST_LOG is not {readme_filter}"
+    );
+    let cli = std::fs::read_to_string(Path::new(ROOT).join("src/cli/mod.rs")).expect("cli");
+    assert!(cli.contains(&format!("EnvFilter::new(\"{readme_filter}\")")));
+    // The health check asks the port the image listens on.
+    assert!(docker.contains("EPEC_BIND=0.0.0.0:8080") && docker.contains("EXPOSE 8080"));
+    assert!(docker.contains(
+        r#"CMD ["/usr/local/bin/epec", "healthcheck", "--url", "http://127.0.0.1:8080/healthz"]"#
+    ));
+}

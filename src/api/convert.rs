@@ -1,15 +1,29 @@
-//! From wire types to domain types: every number is checked here, where a bad value
-//! becomes a 422 problem that names the field.
+//! From wire types to the use cases' validated inputs (`crate::service::input`): every
+//! number is checked here, once, where a bad value becomes a 422 problem that names the
+//! field. The use cases never check these values again.
 
 use axum::http::HeaderMap;
 use nalgebra::{Vector2, Vector3};
 
-use super::dto::{CameraInput, CameraJson, TargetPose};
+use super::dto::{
+    CameraInput, CameraJson, CorrectionsQuery, CreateRoverRequest, ObservationRequest,
+    PlacementRequest, StereoPairInput, TargetInput, TargetPose, TransitionRequest,
+    VerificationRequest,
+};
 use super::error::ApiError;
+use crate::epec::apply::Policy;
 use crate::geometry::camera::{CahvoreType, CameraKind, CameraModel, CameraVectors};
-use crate::geometry::camera_file::{parse_model_file, write_model_file};
+use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::IkTarget;
-use crate::problem::{Category, Problem};
+use crate::problem::{Problem, parse_list};
+use crate::service::input::{
+    Actor, ArmModelText, CorrectionFilter, JointAngles, Length, NewRoverInput, ObservationInput,
+    Pixel, PlacementInput, RoverName, Sol, StereoPairText, TargetSpec, TransitionInput,
+    VerificationInput, ik_target,
+};
+use crate::service::placements::DEFAULT_TOLERANCE_M;
+
+pub use crate::service::placements::target_doc as target_dto;
 
 /// The header that can carry the actor of a request.
 pub const ACTOR_HEADER: &str = "x-epec-actor";
@@ -20,11 +34,7 @@ fn invalid(detail: String) -> ApiError {
 
 /// A finite number.
 pub fn finite(x: f64, name: &str) -> Result<f64, ApiError> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(invalid(format!("{name} must be finite, got {x}")))
-    }
+    Ok(crate::service::input::finite(x, name)?)
 }
 
 /// A finite 3-vector.
@@ -37,21 +47,7 @@ pub fn vec3(v: &[f64; 3], name: &str) -> Result<Vector3<f64>, ApiError> {
 
 /// A finite pixel.
 pub fn pixel(v: &[f64; 2], name: &str) -> Result<Vector2<f64>, ApiError> {
-    for (i, x) in v.iter().enumerate() {
-        finite(*x, &format!("{name}[{i}]"))?;
-    }
-    Ok(Vector2::from(*v))
-}
-
-/// A sol number.
-pub fn sol(s: i64) -> Result<i64, ApiError> {
-    if (0..=1_000_000).contains(&s) {
-        Ok(s)
-    } else {
-        Err(invalid(format!(
-            "sol must be between 0 and 1000000, got {s}"
-        )))
-    }
+    Ok(Pixel::new(v, name)?.vector())
 }
 
 /// Joint angles: the arm's count, all finite.
@@ -62,76 +58,206 @@ pub fn joints(q: &[f64], expected: usize, name: &str) -> Result<Vec<f64>, ApiErr
             q.len()
         )));
     }
-    for (i, x) in q.iter().enumerate() {
-        finite(*x, &format!("{name}[{i}]"))?;
-    }
-    Ok(q.to_vec())
-}
-
-/// A non-negative finite length with a default.
-pub fn length_or(x: Option<f64>, default: f64, name: &str) -> Result<f64, ApiError> {
-    let v = x.unwrap_or(default);
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(invalid(format!(
-            "{name} must be finite and non-negative, got {v}"
-        )))
-    }
+    Ok(JointAngles::new(q, name)?.as_slice().to_vec())
 }
 
 /// An IK target from its wire form.
 pub fn target(t: &TargetPose, name: &str) -> Result<IkTarget, ApiError> {
-    Ok(IkTarget {
-        position_m: vec3(&t.position_m, &format!("{name}.position_m"))?,
-        azimuth_rad: finite(t.azimuth_rad, &format!("{name}.azimuth_rad"))?,
-        elevation_rad: finite(t.elevation_rad, &format!("{name}.elevation_rad"))?,
-    })
-}
-
-/// The wire form of an IK target.
-pub fn target_dto(t: &IkTarget) -> TargetPose {
-    TargetPose {
-        position_m: t.position_m.into(),
-        azimuth_rad: t.azimuth_rad,
-        elevation_rad: t.elevation_rad,
-    }
+    Ok(ik_target(
+        &t.position_m,
+        t.azimuth_rad,
+        t.elevation_rad,
+        name,
+    )?)
 }
 
 /// The actor of a request: the body's `actor`, else the `X-Epec-Actor` header. Required:
 /// every step of the review workflow is attributed.
-pub fn actor(body: Option<&str>, headers: &HeaderMap) -> Result<String, ApiError> {
+pub fn actor(body: Option<&str>, headers: &HeaderMap) -> Result<Actor, ApiError> {
     let from_header = headers.get(ACTOR_HEADER).and_then(|v| v.to_str().ok());
-    let a = body.or(from_header).map(str::trim).unwrap_or("");
-    if a.is_empty() {
-        return Err(invalid(format!(
-            "actor is required: give \"actor\" in the body or the {ACTOR_HEADER} header"
-        )));
-    }
-    if a.len() > 200 {
-        return Err(invalid("actor must be at most 200 characters".into()));
-    }
-    Ok(a.to_string())
+    Ok(Actor::new(
+        body.or(from_header),
+        &format!("give \"actor\" in the body or the {ACTOR_HEADER} header"),
+    )?)
 }
 
-/// A rover name: 1–64 of lowercase letters, digits, `-` and `_`, starting alphanumeric.
-pub fn rover_name(name: &str) -> Result<&str, ApiError> {
-    let ok = !name.is_empty()
-        && name.len() <= 64
-        && name
-            .chars()
-            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_')
-        && name
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_ascii_alphanumeric());
-    if ok {
-        Ok(name)
-    } else {
-        Err(invalid(format!(
-            "invalid rover name {name:?}: use 1-64 lowercase letters, digits, - and _"
-        )))
+/// The parts of an observation (shared by observations and verifications).
+fn observation_parts(
+    sol: i64,
+    fiducial: &str,
+    joints_rad: &[f64],
+    stereo_pair: &str,
+    left_pixel: &[f64; 2],
+    right_pixel: &[f64; 2],
+) -> Result<ObservationInput, ApiError> {
+    Ok(ObservationInput {
+        sol: Sol::new(sol)?,
+        joints: JointAngles::new(joints_rad, "joints_rad")?,
+        left_pixel: Pixel::new(left_pixel, "left_pixel")?,
+        right_pixel: Pixel::new(right_pixel, "right_pixel")?,
+        fiducial: fiducial.to_string(),
+        stereo_pair: stereo_pair.to_string(),
+    })
+}
+
+/// An observation request.
+pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiError> {
+    observation_parts(
+        req.sol,
+        &req.fiducial,
+        &req.joints_rad,
+        &req.stereo_pair,
+        &req.left_pixel,
+        &req.right_pixel,
+    )
+}
+
+/// A placement request.
+pub fn placement(req: &PlacementRequest, headers: &HeaderMap) -> Result<PlacementInput, ApiError> {
+    let sol = Sol::new(req.sol)?;
+    let who = actor(req.actor.as_deref(), headers)?;
+    let policy = Policy::parse(
+        req.policy.as_deref().unwrap_or("nearest"),
+        req.max_distance_m,
+        req.k,
+    )
+    .map_err(|e| invalid(e.to_string()))?;
+    let tolerance_m = Length::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
+    let target = match &req.target {
+        TargetInput::Pose(p) => TargetSpec::Pose(target(p, "target")?),
+        TargetInput::Pixels(px) => TargetSpec::Pixels {
+            left: Pixel::new(&px.left_pixel, "target.left_pixel")?,
+            right: Pixel::new(&px.right_pixel, "target.right_pixel")?,
+            azimuth_rad: finite(px.azimuth_rad, "target.azimuth_rad")?,
+            elevation_rad: finite(px.elevation_rad, "target.elevation_rad")?,
+            sent: px.clone(),
+        },
+    };
+    Ok(PlacementInput {
+        sol,
+        actor: who,
+        tool: req.tool.clone(),
+        policy,
+        tolerance_m,
+        target,
+        comment: req.comment.clone().unwrap_or_default(),
+        supersedes: req.supersedes,
+    })
+}
+
+/// A review decision.
+pub fn transition(
+    req: &TransitionRequest,
+    headers: &HeaderMap,
+) -> Result<TransitionInput, ApiError> {
+    Ok(TransitionInput {
+        sol: Sol::new(req.sol)?,
+        actor: actor(req.actor.as_deref(), headers)?,
+        comment: req.comment.clone(),
+    })
+}
+
+/// A verification request.
+pub fn verification(
+    req: &VerificationRequest,
+    headers: &HeaderMap,
+) -> Result<VerificationInput, ApiError> {
+    let actor = actor(req.actor.as_deref(), headers)?;
+    let tolerance_m = Length::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
+    Ok(VerificationInput {
+        observation: observation_parts(
+            req.sol,
+            &req.fiducial,
+            &req.joints_rad,
+            &req.stereo_pair,
+            &req.left_pixel,
+            &req.right_pixel,
+        )?,
+        actor,
+        tolerance_m,
+        comment: req.comment.clone().unwrap_or_default(),
+    })
+}
+
+/// A correction-history query.
+pub fn corrections_filter(q: &CorrectionsQuery) -> Result<CorrectionFilter, ApiError> {
+    let near = match (&q.near, q.radius_m) {
+        (Some(text), Some(r)) => {
+            let p = parse_list(text, 3, "near")?;
+            if !(r.is_finite() && (0.0..=10.0).contains(&r)) {
+                return Err(invalid(format!(
+                    "radius_m must be between 0 and 10, got {r}"
+                )));
+            }
+            Some(([p[0], p[1], p[2]], r))
+        }
+        (None, None) => None,
+        _ => return Err(invalid("near and radius_m go together".into())),
+    };
+    let limit = q.limit.unwrap_or(100);
+    if !(1..=1000).contains(&limit) {
+        return Err(invalid(format!(
+            "limit must be between 1 and 1000, got {limit}"
+        )));
     }
+    let after_id = match &q.cursor {
+        None => None,
+        Some(c) => Some(
+            c.parse::<i64>()
+                .map_err(|_| invalid(format!("cursor {c:?} is not one this service issued")))?,
+        ),
+    };
+    let sol_bound = |name: &str, s: Option<i64>| -> Result<Option<Sol>, ApiError> {
+        s.map(|s| Sol::new(s).map_err(|e| ApiError::from(e).at(name)))
+            .transpose()
+    };
+    Ok(CorrectionFilter {
+        near,
+        accepted_only: q.accepted_only.unwrap_or(false),
+        sol_min: sol_bound("sol_min", q.sol_min)?,
+        sol_max: sol_bound("sol_max", q.sol_max)?,
+        after_id,
+        limit,
+    })
+}
+
+/// An arm-model document from its JSON.
+pub fn arm_model(value: &serde_json::Value) -> Result<ArmModelText, ApiError> {
+    let doc: crate::models::ArmModelDoc = serde_json::from_value(value.clone()).map_err(|e| {
+        ApiError::from(Problem::from(crate::models::ArmModelError::from(e))).at("arm_model")
+    })?;
+    ArmModelText::new(&doc).map_err(|e| ApiError::from(e).at("arm_model"))
+}
+
+/// A stereo pair; `location` prefixes the camera fields in errors (`stereo_pairs[0].`).
+pub fn stereo_pair(p: &StereoPairInput, location: &str) -> Result<StereoPairText, ApiError> {
+    let (l, lc) = camera(&p.left, &format!("{location}left"))?;
+    let (r, rc) = camera(&p.right, &format!("{location}right"))?;
+    Ok(StereoPairText::new(
+        &p.name,
+        (&l, &lc),
+        (&r, &rc),
+        &p.notes,
+    )?)
+}
+
+/// A new rover.
+pub fn new_rover(req: &CreateRoverRequest) -> Result<NewRoverInput, ApiError> {
+    let name = RoverName::new(&req.name)?;
+    let arm = arm_model(&req.arm_model)?;
+    let pairs = req
+        .stereo_pairs
+        .iter()
+        .enumerate()
+        .map(|(i, p)| stereo_pair(p, &format!("stereo_pairs[{i}].")))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(NewRoverInput {
+        name,
+        display_name: req.display_name.clone(),
+        notes: req.notes.clone(),
+        arm,
+        pairs,
+    })
 }
 
 /// A camera model from JSON vectors or JPL text, with the comments to keep.
@@ -194,21 +320,4 @@ fn camera_json(j: &CameraJson) -> Result<CameraModel, ApiError> {
         e: req(j.e, "e", needs_e)?,
     };
     CameraModel::new(kind, vectors, j.dimensions_px).map_err(|e| Problem::from(e).into())
-}
-
-/// The JPL text a camera model is stored as.
-pub fn camera_text(model: &CameraModel, comments: &[String]) -> String {
-    write_model_file(model, comments)
-}
-
-/// 422 naming a reference in the body that does not exist.
-pub fn unknown(what: &str, name: &str) -> ApiError {
-    Problem::new(
-        Category::InvalidInput,
-        "unknown-reference",
-        "Unknown reference",
-        format!("no {what} {name:?}"),
-    )
-    .with("name", serde_json::json!(name))
-    .into()
 }

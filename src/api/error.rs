@@ -47,22 +47,12 @@ impl ApiError {
 
     /// 500, logged and masked.
     pub fn internal(cause: &dyn std::fmt::Display) -> Self {
-        tracing::error!(error = %cause, "internal error");
-        Problem::new(
-            Category::Internal,
-            "internal",
-            "Internal error",
-            "the service failed; the cause is in its log",
-        )
-        .into()
+        crate::service::internal(cause).into()
     }
 
     /// Prefix the detail with where the problem was found (e.g. `observations[3]`).
     pub fn at(mut self, location: &str) -> Self {
-        self.problem.detail = format!("{location}: {}", self.problem.detail);
-        self.problem
-            .extra
-            .insert("location".into(), json!(location));
+        self.problem = self.problem.at(location);
         self
     }
 }
@@ -78,13 +68,7 @@ impl From<Problem> for ApiError {
 
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
-        match e {
-            StoreError::NotFound(what) => ApiError::not_found(format!("{what} not found")),
-            StoreError::Conflict(msg) => {
-                Problem::new(Category::Conflict, "conflict", "Conflict", msg).into()
-            }
-            other => ApiError::internal(&other),
-        }
+        Problem::from(e).into()
     }
 }
 
@@ -120,6 +104,33 @@ where
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        LazyJson::<T>::from_request(req, state)
+            .await?
+            .parse()
+            .map(ApiJson)
+    }
+}
+
+/// A JSON body read but not yet judged: a handler of a resource named in the path first
+/// checks that the resource exists, then calls [`LazyJson::parse`], so that an unknown
+/// resource is a 404 whatever the body holds. Only a body over the size limit (413) is
+/// refused before the handler runs, because it cannot be read. [`LazyJson::parse`] fails
+/// as [`ApiJson`] does.
+#[derive(Debug)]
+pub struct LazyJson<T> {
+    body: Result<axum::body::Bytes, ApiError>,
+    json_type: bool,
+    _target: std::marker::PhantomData<fn() -> T>,
+}
+
+impl<S, T> FromRequest<S> for LazyJson<T>
+where
+    T: DeserializeOwned,
+    S: Send + Sync,
+{
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
         let json_type = req
             .headers()
             .get(header::CONTENT_TYPE)
@@ -130,7 +141,42 @@ where
                 m == "application/json" || (m.starts_with("application/") && m.ends_with("+json"))
             })
             .unwrap_or(false);
-        if !json_type {
+        let body = match axum::body::Bytes::from_request(req, state).await {
+            Ok(b) => Ok(b),
+            Err(r) if r.status() == StatusCode::PAYLOAD_TOO_LARGE => {
+                return Err(ApiError::from(Problem::new(
+                    Category::TooLarge,
+                    "body-too-large",
+                    "Request body too large",
+                    r.body_text(),
+                )));
+            }
+            Err(r) => Err(ApiError::with_status(
+                r.status(),
+                Problem::new(
+                    Category::InvalidInput,
+                    "bad-request",
+                    "Bad request",
+                    r.body_text(),
+                ),
+            )),
+        };
+        Ok(LazyJson {
+            body,
+            json_type,
+            _target: std::marker::PhantomData,
+        })
+    }
+}
+
+impl<T: DeserializeOwned> LazyJson<T> {
+    /// The body as a `T`.
+    ///
+    /// # Errors
+    /// 415 without a JSON content type, 400 for text that is not JSON, 422 for JSON of the
+    /// wrong shape or with a number beyond the range of f64.
+    pub fn parse(self) -> Result<T, ApiError> {
+        if !self.json_type {
             return Err(ApiError::with_status(
                 StatusCode::UNSUPPORTED_MEDIA_TYPE,
                 Problem::new(
@@ -141,28 +187,7 @@ where
                 ),
             ));
         }
-        let bytes = axum::body::Bytes::from_request(req, state)
-            .await
-            .map_err(|r| {
-                if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                    ApiError::from(Problem::new(
-                        Category::TooLarge,
-                        "body-too-large",
-                        "Request body too large",
-                        r.body_text(),
-                    ))
-                } else {
-                    ApiError::with_status(
-                        r.status(),
-                        Problem::new(
-                            Category::InvalidInput,
-                            "bad-request",
-                            "Bad request",
-                            r.body_text(),
-                        ),
-                    )
-                }
-            })?;
+        let bytes = self.body?;
         let value: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| {
             let detail = e.to_string();
             if detail.contains("number out of range") {
@@ -184,17 +209,15 @@ where
                 )
             }
         })?;
-        serde_path_to_error::deserialize(value)
-            .map(ApiJson)
-            .map_err(|e| {
-                let path = e.path().to_string();
-                let detail = if path == "." {
-                    e.inner().to_string()
-                } else {
-                    format!("{path}: {}", e.inner())
-                };
-                Problem::invalid(detail).with("field", json!(path)).into()
-            })
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let detail = if path == "." {
+                e.inner().to_string()
+            } else {
+                format!("{path}: {}", e.inner())
+            };
+            Problem::invalid(detail).with("field", json!(path)).into()
+        })
     }
 }
 

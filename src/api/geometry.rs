@@ -29,11 +29,7 @@ async fn arm_for(
     doc: Option<&serde_json::Value>,
 ) -> Result<Arc<ArmModel>, ApiError> {
     match (rover, doc) {
-        (Some(r), None) => {
-            let rover = state.rover(r).await?;
-            let rec = state.current_arm(rover.id).await?;
-            state.cache.arm(&rec)
-        }
+        (Some(r), None) => Ok(state.current_models(r).await?.arm),
         (None, Some(v)) => {
             let doc: ArmModelDoc = serde_json::from_value(v.clone()).map_err(|e| {
                 ApiError::from(Problem::from(crate::models::ArmModelError::from(e))).at("arm_model")

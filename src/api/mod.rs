@@ -1,8 +1,10 @@
 //! The HTTP API (axum): router, handlers per resource, wire types and errors.
 //!
-//! A handler extracts its request DTO, converts it to domain types (validation errors
-//! arise there), calls the domain (`epec`, `geometry`), persists through `store`, and maps
-//! the result to a response DTO. Every 4xx and 5xx is RFC 9457 problem+json.
+//! A handler extracts its request DTO, converts it once to the validated inputs of the
+//! application layer (`convert`; validation errors arise there), calls one use case of
+//! `crate::service` (or, for the stateless geometry tools, one `geometry` function), and
+//! maps the result to a response DTO. Handlers hold no workflow logic and no SQL. Every
+//! 4xx and 5xx is RFC 9457 problem+json.
 
 pub mod convert;
 pub mod dto;
@@ -12,11 +14,9 @@ mod observations;
 mod placements;
 mod rovers;
 
-use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, RwLock};
+use std::sync::Arc;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
@@ -27,317 +27,16 @@ use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
-use crate::epec::locality::{LocalityModel, fit_locality};
-use crate::geometry::camera::CameraModel;
-use crate::geometry::camera_file::parse_model_file;
-use crate::geometry::kinematics::ArmModel;
-use crate::geometry::spatial::SpatialIndex;
-use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
-use crate::store::{
-    ArmModelRecord, CorrectionQuery, CorrectionRecord, PlacementQueue, RoverRecord,
-    StereoPairRecord, Store, StoreError,
-};
+use crate::service::Service;
+use crate::store::StoreError;
 use error::ApiError;
 
 /// Largest request body accepted, bytes.
 pub const BODY_LIMIT_BYTES: usize = 1 << 20;
 
-/// Parsed models by row id. Model rows never change, so entries never go stale.
-#[derive(Debug, Default)]
-pub struct ModelCache {
-    arms: RwLock<HashMap<i64, Arc<ArmModel>>>,
-    pairs: RwLock<HashMap<i64, Arc<(CameraModel, CameraModel)>>>,
-}
-
-impl ModelCache {
-    /// The parsed arm of a stored version.
-    ///
-    /// # Errors
-    /// 500 when a stored model no longer parses (it was validated on the way in).
-    pub fn arm(&self, rec: &ArmModelRecord) -> Result<Arc<ArmModel>, ApiError> {
-        if let Some(a) = self.arms.read().ok().and_then(|m| m.get(&rec.id).cloned()) {
-            return Ok(a);
-        }
-        let (_, model) = parse_arm_model(&rec.model_json).map_err(|e| {
-            ApiError::internal(&StoreError::Corrupt(format!("arm model {}: {e}", rec.id)))
-        })?;
-        let model = Arc::new(model);
-        if let Ok(mut m) = self.arms.write() {
-            m.insert(rec.id, model.clone());
-        }
-        Ok(model)
-    }
-
-    /// The parsed cameras of a stored stereo-pair version.
-    ///
-    /// # Errors
-    /// 500 when a stored model no longer parses.
-    pub fn pair(
-        &self,
-        rec: &StereoPairRecord,
-    ) -> Result<Arc<(CameraModel, CameraModel)>, ApiError> {
-        if let Some(p) = self.pairs.read().ok().and_then(|m| m.get(&rec.id).cloned()) {
-            return Ok(p);
-        }
-        let parse = |t: &str| {
-            parse_model_file(t).map(|f| f.model).map_err(|e| {
-                ApiError::internal(&StoreError::Corrupt(format!("stereo pair {}: {e}", rec.id)))
-            })
-        };
-        let pair = Arc::new((parse(&rec.left_model)?, parse(&rec.right_model)?));
-        if let Ok(mut m) = self.pairs.write() {
-            m.insert(rec.id, pair.clone());
-        }
-        Ok(pair)
-    }
-}
-
-/// Shared state of the handlers.
-///
-/// Rover records never change and model versions only change through this service, so
-/// both are cached in-process (the cache is updated when a version is added). One service
-/// process owns a database file; several processes on one file would each keep their own
-/// cache and could plan with a model version another process has replaced.
-#[derive(Debug)]
-pub struct AppState {
-    /// The database.
-    pub store: Store,
-    /// Group commit of new first plans.
-    pub placements: PlacementQueue,
-    /// Parsed models.
-    pub cache: ModelCache,
-    rovers: RwLock<HashMap<String, RoverRecord>>,
-    current_arms: RwLock<HashMap<i64, ArmModelRecord>>,
-    current_pairs: RwLock<HashMap<(i64, String), StereoPairRecord>>,
-    vectors: RwLock<HashMap<i64, SpatialIndex<CorrectionRecord>>>,
-    locality: RwLock<HashMap<i64, Option<LocalityModel>>>,
-    locality_generation: AtomicU64,
-}
-
-/// Verifications needed before the locality model predicts errors.
-pub const MIN_LOCALITY_SAMPLES: usize = 3;
-
-impl AppState {
-    /// State over an opened store; starts the placement queue's task.
-    ///
-    /// # Panics
-    /// Outside a Tokio runtime.
-    pub fn new(store: Store) -> AppState {
-        AppState {
-            placements: PlacementQueue::start(store.clone()),
-            store,
-            cache: ModelCache::default(),
-            rovers: RwLock::default(),
-            current_arms: RwLock::default(),
-            current_pairs: RwLock::default(),
-            vectors: RwLock::default(),
-            locality: RwLock::default(),
-            locality_generation: AtomicU64::new(0),
-        }
-    }
-
-    /// The rover's locality model from its verification history (`None` below
-    /// [`MIN_LOCALITY_SAMPLES`]), fitted once and kept until the next verification.
-    ///
-    /// # Errors
-    /// From the store.
-    pub async fn locality_model(&self, rover_id: i64) -> Result<Option<LocalityModel>, StoreError> {
-        if let Some(m) = self
-            .locality
-            .read()
-            .ok()
-            .and_then(|m| m.get(&rover_id).copied())
-        {
-            return Ok(m);
-        }
-        let generation = self.locality_generation.load(Ordering::Acquire);
-        let history = self.store.locality_history(rover_id).await?;
-        let model = if history.len() >= MIN_LOCALITY_SAMPLES {
-            fit_locality(&history).ok()
-        } else {
-            None
-        };
-        // A verification committed while we read: do not cache what may predate it.
-        if self.locality_generation.load(Ordering::Acquire) == generation {
-            if let Ok(mut m) = self.locality.write() {
-                m.insert(rover_id, model);
-            }
-        }
-        Ok(model)
-    }
-
-    /// Drop the cached locality model after a verification of the rover was stored.
-    pub fn forget_locality(&self, rover_id: i64) {
-        self.locality_generation.fetch_add(1, Ordering::AcqRel);
-        if let Ok(mut m) = self.locality.write() {
-            m.remove(&rover_id);
-        }
-    }
-
-    /// Load every stored correction vector into the in-memory spatial index. The database
-    /// (and its R*Tree) stays the record; the index serves the hot lookups without a
-    /// database round trip each, and is appended to after every commit.
-    ///
-    /// # Errors
-    /// From the store.
-    pub async fn load_vectors(&self) -> Result<usize, StoreError> {
-        let mut total = 0;
-        for rover in self.store.list_rovers().await? {
-            let mut after_id = None;
-            loop {
-                let (page, next) = self
-                    .store
-                    .corrections(&CorrectionQuery {
-                        rover_id: rover.id,
-                        after_id,
-                        limit: 1000,
-                        ..CorrectionQuery::default()
-                    })
-                    .await?;
-                total += page.len();
-                self.index_vectors(page);
-                match next {
-                    Some(n) => after_id = Some(n),
-                    None => break,
-                }
-            }
-        }
-        Ok(total)
-    }
-
-    /// Add committed vectors to the index (ids already present are ignored).
-    pub fn index_vectors(&self, records: impl IntoIterator<Item = CorrectionRecord>) {
-        if let Ok(mut m) = self.vectors.write() {
-            for r in records {
-                let p = nalgebra::Vector3::from(r.location_m);
-                m.entry(r.rover_id).or_default().insert(r.id, p, r);
-            }
-        }
-    }
-
-    /// The `k` accepted vectors of an arm-model version nearest `point` within
-    /// `radius_m`, nearest first, equal distances to the latest sol then the latest id.
-    pub fn nearest_vectors(
-        &self,
-        rover_id: i64,
-        arm_model_id: i64,
-        point: &[f64; 3],
-        radius_m: f64,
-        k: usize,
-    ) -> Vec<(CorrectionRecord, f64)> {
-        let Ok(m) = self.vectors.read() else {
-            return Vec::new();
-        };
-        let Some(index) = m.get(&rover_id) else {
-            return Vec::new();
-        };
-        index
-            .nearest(
-                &nalgebra::Vector3::from(*point),
-                radius_m,
-                k,
-                |c| c.accepted && c.arm_model_id == arm_model_id,
-                |a, b| b.sol.cmp(&a.sol).then(b.id.cmp(&a.id)),
-            )
-            .into_iter()
-            .map(|(c, d)| (c.clone(), d))
-            .collect()
-    }
-
-    /// Vectors within `radius_m` of `point` passing `keep`, by id.
-    pub fn vectors_near(
-        &self,
-        rover_id: i64,
-        point: &[f64; 3],
-        radius_m: f64,
-        keep: impl Fn(&CorrectionRecord) -> bool,
-    ) -> Vec<(CorrectionRecord, f64)> {
-        let Ok(m) = self.vectors.read() else {
-            return Vec::new();
-        };
-        let Some(index) = m.get(&rover_id) else {
-            return Vec::new();
-        };
-        let mut out: Vec<(CorrectionRecord, f64)> = index
-            .within(&nalgebra::Vector3::from(*point), radius_m, keep)
-            .into_iter()
-            .map(|(c, d)| (c.clone(), d))
-            .collect();
-        out.sort_by_key(|(c, _)| c.id);
-        out
-    }
-
-    /// A rover by name.
-    ///
-    /// # Errors
-    /// 404 for an unknown rover.
-    pub async fn rover(&self, name: &str) -> Result<RoverRecord, StoreError> {
-        if let Some(r) = self.rovers.read().ok().and_then(|m| m.get(name).cloned()) {
-            return Ok(r);
-        }
-        let r = self.store.rover(name).await?;
-        if let Ok(mut m) = self.rovers.write() {
-            m.insert(name.to_string(), r.clone());
-        }
-        Ok(r)
-    }
-
-    /// The current arm-model version of a rover.
-    ///
-    /// # Errors
-    /// From the store.
-    pub async fn current_arm(&self, rover_id: i64) -> Result<ArmModelRecord, StoreError> {
-        if let Some(r) = self
-            .current_arms
-            .read()
-            .ok()
-            .and_then(|m| m.get(&rover_id).cloned())
-        {
-            return Ok(r);
-        }
-        let r = self.store.current_arm_model(rover_id).await?;
-        self.set_current_arm(&r);
-        Ok(r)
-    }
-
-    /// Record a new current arm-model version.
-    pub fn set_current_arm(&self, rec: &ArmModelRecord) {
-        if let Ok(mut m) = self.current_arms.write() {
-            m.insert(rec.rover_id, rec.clone());
-        }
-    }
-
-    /// The current version of a named stereo pair.
-    ///
-    /// # Errors
-    /// From the store (`NotFound` for an unknown pair).
-    pub async fn current_pair(
-        &self,
-        rover_id: i64,
-        name: &str,
-    ) -> Result<StereoPairRecord, StoreError> {
-        let key = (rover_id, name.to_string());
-        if let Some(r) = self
-            .current_pairs
-            .read()
-            .ok()
-            .and_then(|m| m.get(&key).cloned())
-        {
-            return Ok(r);
-        }
-        let r = self.store.current_stereo_pair(rover_id, name).await?;
-        self.set_current_pair(&r);
-        Ok(r)
-    }
-
-    /// Record a new current stereo-pair version.
-    pub fn set_current_pair(&self, rec: &StereoPairRecord) {
-        if let Ok(mut m) = self.current_pairs.write() {
-            m.insert((rec.rover_id, rec.name.clone()), rec.clone());
-        }
-    }
-}
+/// What the handlers share: the application layer.
+pub type AppState = Service;
 
 /// The state as handlers receive it.
 pub type SharedState = Arc<AppState>;
@@ -384,7 +83,7 @@ pub fn openapi_yaml() -> String {
 async fn health(
     axum::extract::State(state): axum::extract::State<SharedState>,
 ) -> Result<axum::Json<dto::Health>, ApiError> {
-    if state.store.ping().await {
+    if state.healthy().await {
         Ok(axum::Json(dto::Health {
             status: "ok".into(),
             version: env!("CARGO_PKG_VERSION").into(),
@@ -480,31 +179,6 @@ pub fn app(state: SharedState) -> Router {
         .with_state(state)
 }
 
-/// Seed the built-in rovers that are missing. Returns the names seeded.
-///
-/// # Errors
-/// [`StoreError`] from the inserts.
-pub async fn seed_builtins(store: &Store) -> Result<Vec<String>, StoreError> {
-    let mut seeded = Vec::new();
-    for b in crate::models::builtin_rovers() {
-        match store.rover(b.id).await {
-            Ok(_) => continue,
-            Err(StoreError::NotFound(_)) => {}
-            Err(e) => return Err(e),
-        }
-        let pairs: Vec<(&str, &str, &str, &str)> = b
-            .pairs
-            .iter()
-            .map(|p| (p.name, p.left_text, p.right_text, b.notes))
-            .collect();
-        store
-            .create_rover(b.id, b.name, b.notes, b.arm_text, &pairs)
-            .await?;
-        seeded.push(b.id.to_string());
-    }
-    Ok(seeded)
-}
-
 /// Service configuration.
 #[derive(Debug, Clone)]
 pub struct ServeConfig {
@@ -514,22 +188,12 @@ pub struct ServeConfig {
     pub bind: SocketAddr,
 }
 
-/// Open the store, seed it, and build the state.
+/// Open the store, seed it, and build the state (the application layer over it).
 ///
 /// # Errors
 /// [`StoreError`] when the database cannot be opened, migrated or seeded.
 pub async fn open_state(db: &Path) -> Result<SharedState, StoreError> {
-    let store = Store::open(db).await?;
-    let seeded = seed_builtins(&store).await?;
-    if !seeded.is_empty() {
-        tracing::info!(rovers = ?seeded, "seeded built-in rovers");
-    }
-    let state = AppState::new(store);
-    let started = std::time::Instant::now();
-    let vectors = state.load_vectors().await?;
-    let elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
-    tracing::info!(vectors, elapsed_ms, "correction vectors indexed");
-    Ok(Arc::new(state))
+    Ok(Arc::new(Service::open(db).await?))
 }
 
 /// Run the service until SIGINT or SIGTERM, then finish in-flight requests and close the

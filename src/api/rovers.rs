@@ -4,38 +4,15 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
 
-use super::convert::{camera, camera_text, rover_name};
+use super::convert::{arm_model, new_rover, stereo_pair};
 use super::dto::{
     ArmModelRequest, ArmModelVersion, CreateRoverRequest, RoverDetail, RoverList, RoverSummary,
     StereoPairInput, StereoPairVersion, VersionRef,
 };
-use super::error::{ApiError, ApiJson, ApiPath};
+use super::error::{ApiError, ApiJson, ApiPath, LazyJson};
 use super::{ProblemDoc, SharedState};
-use crate::models::ArmModelDoc;
-use crate::problem::Problem;
-use crate::store::{ArmModelRecord, RoverRecord, StereoPairRecord};
-
-fn arm_doc(value: &serde_json::Value) -> Result<(String, ArmModelDoc), ApiError> {
-    let doc: ArmModelDoc = serde_json::from_value(value.clone()).map_err(|e| {
-        ApiError::from(Problem::from(crate::models::ArmModelError::from(e))).at("arm_model")
-    })?;
-    doc.to_model()
-        .map_err(|e| ApiError::from(Problem::from(e)).at("arm_model"))?;
-    let text = serde_json::to_string_pretty(&doc).map_err(|e| ApiError::internal(&e))?;
-    Ok((text, doc))
-}
-
-fn pair_texts(p: &StereoPairInput, index: usize) -> Result<(String, String), ApiError> {
-    let (l, lc) = camera(&p.left, &format!("stereo_pairs[{index}].left"))?;
-    let (r, rc) = camera(&p.right, &format!("stereo_pairs[{index}].right"))?;
-    if p.name.trim().is_empty() || p.name.len() > 64 || p.name.chars().any(char::is_control) {
-        return Err(Problem::invalid(
-            "a stereo pair name must have 1-64 characters and no control characters",
-        )
-        .into());
-    }
-    Ok((camera_text(&l, &lc), camera_text(&r, &rc)))
-}
+use crate::service::rovers::RoverView;
+use crate::store::{ArmModelRecord, StereoPairRecord};
 
 fn arm_version(rec: &ArmModelRecord) -> Result<ArmModelVersion, ApiError> {
     Ok(ArmModelVersion {
@@ -56,41 +33,40 @@ fn pair_version(rec: &StereoPairRecord) -> StereoPairVersion {
     }
 }
 
-async fn detail(state: &SharedState, rover: &RoverRecord) -> Result<RoverDetail, ApiError> {
-    let arm = state.store.current_arm_model(rover.id).await?;
-    let pairs = state.store.current_stereo_pairs(rover.id).await?;
+fn detail(v: &RoverView) -> Result<RoverDetail, ApiError> {
     Ok(RoverDetail {
-        name: rover.name.clone(),
-        display_name: rover.display_name.clone(),
-        notes: rover.notes.clone(),
-        arm_model: arm_version(&arm)?,
-        stereo_pairs: pairs.iter().map(pair_version).collect(),
-        created_at: rover.created_at.clone(),
+        name: v.rover.name.clone(),
+        display_name: v.rover.display_name.clone(),
+        notes: v.rover.notes.clone(),
+        arm_model: arm_version(&v.arm)?,
+        stereo_pairs: v.pairs.iter().map(pair_version).collect(),
+        created_at: v.rover.created_at.clone(),
     })
 }
 
 /// List the rovers with their current model versions.
 #[utoipa::path(get, path = "/v1/rovers", tag = "rovers", responses((status = 200, body = RoverList)))]
 pub async fn list_rovers(State(state): State<SharedState>) -> Result<Json<RoverList>, ApiError> {
-    let mut items = Vec::new();
-    for r in state.store.list_rovers().await? {
-        let arm = state.store.current_arm_model(r.id).await?;
-        let pairs = state.store.current_stereo_pairs(r.id).await?;
-        items.push(RoverSummary {
-            name: r.name,
-            display_name: r.display_name,
-            notes: r.notes,
-            arm_model_version: arm.version,
-            stereo_pairs: pairs
+    let items = state
+        .rovers()
+        .await?
+        .into_iter()
+        .map(|v| RoverSummary {
+            name: v.rover.name,
+            display_name: v.rover.display_name,
+            notes: v.rover.notes,
+            arm_model_version: v.arm.version,
+            stereo_pairs: v
+                .pairs
                 .into_iter()
                 .map(|p| VersionRef {
                     name: p.name,
                     version: p.version,
                 })
                 .collect(),
-            created_at: r.created_at,
-        });
-    }
+            created_at: v.rover.created_at,
+        })
+        .collect();
     Ok(Json(RoverList { items }))
 }
 
@@ -101,8 +77,7 @@ pub async fn get_rover(
     State(state): State<SharedState>,
     ApiPath(name): ApiPath<String>,
 ) -> Result<Json<RoverDetail>, ApiError> {
-    let rover = state.store.rover(&name).await?;
-    Ok(Json(detail(&state, &rover).await?))
+    Ok(Json(detail(&state.rover_detail(&name).await?)?))
 }
 
 /// Register a rover with its arm model (version 1) and stereo pairs.
@@ -112,33 +87,9 @@ pub async fn create_rover(
     State(state): State<SharedState>,
     ApiJson(req): ApiJson<CreateRoverRequest>,
 ) -> Result<(StatusCode, Json<RoverDetail>), ApiError> {
-    let name = rover_name(&req.name)?;
-    let (arm_text, _) = arm_doc(&req.arm_model)?;
-    let mut texts = Vec::with_capacity(req.stereo_pairs.len());
-    for (i, p) in req.stereo_pairs.iter().enumerate() {
-        if req.stereo_pairs[..i].iter().any(|q| q.name == p.name) {
-            return Err(
-                Problem::invalid(format!("stereo pair {:?} is given twice", p.name)).into(),
-            );
-        }
-        texts.push(pair_texts(p, i)?);
-    }
-    let pairs: Vec<(&str, &str, &str, &str)> = req
-        .stereo_pairs
-        .iter()
-        .zip(&texts)
-        .map(|(p, (l, r))| (p.name.as_str(), l.as_str(), r.as_str(), p.notes.as_str()))
-        .collect();
-    let display = if req.display_name.is_empty() {
-        name
-    } else {
-        req.display_name.as_str()
-    };
-    let rover = state
-        .store
-        .create_rover(name, display, &req.notes, &arm_text, &pairs)
-        .await?;
-    Ok((StatusCode::CREATED, Json(detail(&state, &rover).await?)))
+    let input = new_rover(&req)?;
+    let view = state.create_rover(&input).await?;
+    Ok((StatusCode::CREATED, Json(detail(&view)?)))
 }
 
 /// Register a new arm-model version (history is kept; observations and plans record the
@@ -149,15 +100,14 @@ pub async fn create_rover(
 pub async fn add_arm_model(
     State(state): State<SharedState>,
     ApiPath(name): ApiPath<String>,
-    ApiJson(req): ApiJson<ArmModelRequest>,
+    body: LazyJson<ArmModelRequest>,
 ) -> Result<(StatusCode, Json<ArmModelVersion>), ApiError> {
-    let rover = state.rover(&name).await?;
-    let (text, _) = arm_doc(&req.arm_model)?;
+    state.rover(&name).await?;
+    let req = body.parse()?;
+    let arm = arm_model(&req.arm_model)?;
     let rec = state
-        .store
-        .add_arm_model(rover.id, &text, req.expected_current_version)
+        .add_arm_model(&name, &arm, req.expected_current_version)
         .await?;
-    state.set_current_arm(&rec);
     Ok((StatusCode::CREATED, Json(arm_version(&rec)?)))
 }
 
@@ -168,21 +118,13 @@ pub async fn add_arm_model(
 pub async fn add_stereo_pair(
     State(state): State<SharedState>,
     ApiPath(name): ApiPath<String>,
-    ApiJson(req): ApiJson<StereoPairInput>,
+    body: LazyJson<StereoPairInput>,
 ) -> Result<(StatusCode, Json<StereoPairVersion>), ApiError> {
-    let rover = state.rover(&name).await?;
-    let (l, r) = pair_texts(&req, 0).map_err(|mut e| {
-        e.problem.detail = e.problem.detail.replace("stereo_pairs[0].", "");
-        e
-    })?;
+    state.rover(&name).await?;
+    let req = body.parse()?;
+    let pair = stereo_pair(&req, "")?;
     let rec = state
-        .store
-        .add_stereo_pair(
-            rover.id,
-            (&req.name, &l, &r, &req.notes),
-            req.expected_current_version,
-        )
+        .add_stereo_pair(&name, &pair, req.expected_current_version)
         .await?;
-    state.set_current_pair(&rec);
     Ok((StatusCode::CREATED, Json(pair_version(&rec))))
 }

@@ -7,6 +7,7 @@
 
 mod arm;
 mod camera;
+mod healthcheck;
 mod pose;
 mod simulate;
 mod stereo;
@@ -22,6 +23,7 @@ use crate::problem::{Category, Problem};
 
 pub use arm::ArmCommand;
 pub use camera::CameraCommand;
+pub use healthcheck::HealthcheckArgs;
 pub use pose::PoseCommand;
 pub use simulate::SimulateArgs;
 pub use stereo::StereoCommand;
@@ -56,6 +58,9 @@ pub enum Command {
     Serve(ServeArgs),
     /// Print the OpenAPI document (the committed openapi.yaml is this output).
     Openapi,
+    /// Ask a running service for its health (exit 0 healthy, 1 not): for container
+    /// health checks on machines without curl.
+    Healthcheck(HealthcheckArgs),
 }
 
 /// Arguments of `epec serve`.
@@ -132,6 +137,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Arm(c) => arm::run(c),
         Command::Simulate(a) => simulate::run_simulate(a),
         Command::Serve(a) => run_serve(a),
+        Command::Healthcheck(a) => healthcheck::run(&a),
         Command::Openapi => {
             print!("{}", crate::api::openapi_yaml());
             Ok(Output::Done)

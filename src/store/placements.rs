@@ -376,14 +376,16 @@ impl Store {
     }
 
     /// Store a verification: its observation and vector, the next plan for a miss, the
-    /// verification row and the placement's new status, all in one transaction.
+    /// verification row and the placement's new status, all in one transaction. Returns
+    /// the verification, its vector's id and its observation's creation time (what the
+    /// caller needs to index the committed vector without reading it back).
     ///
     /// # Errors
     /// [`StoreError::Conflict`] unless the placement is uplinked; nothing is stored then.
     pub async fn insert_verification(
         &self,
         v: &NewVerification,
-    ) -> Result<(VerificationRecord, i64), StoreError> {
+    ) -> Result<(VerificationRecord, i64, String), StoreError> {
         let mut tx = self.write.begin().await?;
         let placement_sol = v.observation.sol;
         transition_in(
@@ -398,7 +400,7 @@ impl Store {
             },
         )
         .await?;
-        let (observation_id, correction_id, _) =
+        let (observation_id, correction_id, observed_at) =
             insert_observation(&mut tx, &v.observation).await?;
         let next_id = match &v.next {
             Some(p) => Some(one(insert_placements(&mut *tx, &[p]).await?)?.id),
@@ -420,7 +422,7 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok((rec, correction_id))
+        Ok((rec, correction_id, observed_at))
     }
 
     /// (distance to the applied vector, final error) of every verification of a rover's

@@ -1,0 +1,387 @@
+//! Validated inputs of the use cases.
+//!
+//! Entry points build these once from their wire or command-line form (`api::convert`,
+//! the CLI); a value of these types cannot hold a non-finite number, a sol out of range or
+//! a vector of the wrong length, so the use cases never check them again. What can only be
+//! checked against a rover's models (the joint count of its arm, a pixel inside a named
+//! camera's image, a known tool) is checked by the use case that resolves those models.
+
+use nalgebra::Vector2;
+
+use super::records::PixelTarget;
+use crate::epec::apply::Policy;
+use crate::geometry::kinematics::IkTarget;
+use crate::problem::Problem;
+
+/// Largest sol accepted (MER's missions lasted about 2,200 and 5,100 sols).
+pub const MAX_SOL: i64 = 1_000_000;
+
+/// A sol number in `0..=MAX_SOL`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Sol(i64);
+
+impl Sol {
+    /// Check a sol.
+    ///
+    /// # Errors
+    /// Invalid input outside `0..=MAX_SOL`.
+    pub fn new(s: i64) -> Result<Sol, Problem> {
+        if (0..=MAX_SOL).contains(&s) {
+            Ok(Sol(s))
+        } else {
+            Err(Problem::invalid(format!(
+                "sol must be between 0 and {MAX_SOL}, got {s}"
+            )))
+        }
+    }
+
+    /// The number.
+    pub fn get(self) -> i64 {
+        self.0
+    }
+}
+
+/// A finite number.
+///
+/// # Errors
+/// Invalid input naming `name`.
+pub fn finite(x: f64, name: &str) -> Result<f64, Problem> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(Problem::invalid(format!("{name} must be finite, got {x}")))
+    }
+}
+
+/// A pixel with finite coordinates, as sent and as a vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pixel([f64; 2]);
+
+impl Pixel {
+    /// Check a pixel.
+    ///
+    /// # Errors
+    /// Invalid input naming the coordinate.
+    pub fn new(v: &[f64; 2], name: &str) -> Result<Pixel, Problem> {
+        for (i, x) in v.iter().enumerate() {
+            finite(*x, &format!("{name}[{i}]"))?;
+        }
+        Ok(Pixel(*v))
+    }
+
+    /// As sent.
+    pub fn raw(&self) -> [f64; 2] {
+        self.0
+    }
+
+    /// As a vector.
+    pub fn vector(&self) -> Vector2<f64> {
+        Vector2::from(self.0)
+    }
+}
+
+/// Finite joint angles, radians (the count is checked against the arm that uses them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointAngles(Vec<f64>);
+
+impl JointAngles {
+    /// Check joint angles.
+    ///
+    /// # Errors
+    /// Invalid input naming the first non-finite angle.
+    pub fn new(q: &[f64], name: &str) -> Result<JointAngles, Problem> {
+        for (i, x) in q.iter().enumerate() {
+            finite(*x, &format!("{name}[{i}]"))?;
+        }
+        Ok(JointAngles(q.to_vec()))
+    }
+
+    /// The angles.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.0
+    }
+}
+
+/// A finite, non-negative length, metres.
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
+pub struct Length(f64);
+
+impl Length {
+    /// Check a length, taking `default` when absent.
+    ///
+    /// # Errors
+    /// Invalid input for a negative or non-finite value.
+    pub fn or(x: Option<f64>, default: f64, name: &str) -> Result<Length, Problem> {
+        let v = x.unwrap_or(default);
+        if v.is_finite() && v >= 0.0 {
+            Ok(Length(v))
+        } else {
+            Err(Problem::invalid(format!(
+                "{name} must be finite and non-negative, got {v}"
+            )))
+        }
+    }
+
+    /// Metres.
+    pub fn m(self) -> f64 {
+        self.0
+    }
+}
+
+/// A tool pose target with finite numbers.
+///
+/// # Errors
+/// Invalid input naming the field.
+pub fn ik_target(
+    position_m: &[f64; 3],
+    azimuth_rad: f64,
+    elevation_rad: f64,
+    name: &str,
+) -> Result<IkTarget, Problem> {
+    for (i, x) in position_m.iter().enumerate() {
+        finite(*x, &format!("{name}.position_m[{i}]"))?;
+    }
+    Ok(IkTarget {
+        position_m: (*position_m).into(),
+        azimuth_rad: finite(azimuth_rad, &format!("{name}.azimuth_rad"))?,
+        elevation_rad: finite(elevation_rad, &format!("{name}.elevation_rad"))?,
+    })
+}
+
+/// Who asks for a change: a non-empty name of at most 200 characters.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Actor(String);
+
+impl Actor {
+    /// Check an actor name (surrounding white space is dropped).
+    ///
+    /// # Errors
+    /// Invalid input for an empty or overlong name; `missing` says where it can be given.
+    pub fn new(name: Option<&str>, missing: &str) -> Result<Actor, Problem> {
+        let a = name.map(str::trim).unwrap_or("");
+        if a.is_empty() {
+            return Err(Problem::invalid(format!("actor is required: {missing}")));
+        }
+        if a.len() > 200 {
+            return Err(Problem::invalid("actor must be at most 200 characters"));
+        }
+        Ok(Actor(a.to_string()))
+    }
+
+    /// The name.
+    pub fn name(&self) -> &str {
+        &self.0
+    }
+}
+
+/// A fiducial observation: the joints the arm sat at and the fiducial's pixels in one
+/// stereo pair's images.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservationInput {
+    /// Sol of the images.
+    pub sol: Sol,
+    /// The tool frame that is the fiducial.
+    pub fiducial: String,
+    /// Joint angles at image time.
+    pub joints: JointAngles,
+    /// Stereo pair name (its current version is used).
+    pub stereo_pair: String,
+    /// The fiducial in the left image.
+    pub left_pixel: Pixel,
+    /// The fiducial in the right image.
+    pub right_pixel: Pixel,
+}
+
+/// Where a placement should go.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetSpec {
+    /// A tool pose in the rover frame.
+    Pose(IkTarget),
+    /// Stereo pixels of the target (triangulated with the pair's current version) and the
+    /// pointing.
+    Pixels {
+        /// What was sent, kept with the plan.
+        sent: PixelTarget,
+        /// Left pixel.
+        left: Pixel,
+        /// Right pixel.
+        right: Pixel,
+        /// Azimuth of the tool z-axis, radians.
+        azimuth_rad: f64,
+        /// Elevation of the tool z-axis, radians.
+        elevation_rad: f64,
+    },
+}
+
+/// A request for a corrected placement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlacementInput {
+    /// Sol of the plan.
+    pub sol: Sol,
+    /// Who plans.
+    pub actor: Actor,
+    /// The tool to place.
+    pub tool: String,
+    /// How the correction is chosen.
+    pub policy: Policy,
+    /// Accuracy the placement must reach (positive).
+    pub tolerance_m: Length,
+    /// The target.
+    pub target: TargetSpec,
+    /// A comment for the history.
+    pub comment: String,
+    /// A proposed or approved placement this one replaces.
+    pub supersedes: Option<i64>,
+}
+
+/// A review decision on a placement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransitionInput {
+    /// Sol of the decision.
+    pub sol: Sol,
+    /// Who decides.
+    pub actor: Actor,
+    /// Why.
+    pub comment: String,
+}
+
+/// The fiducial seen after an uplinked placement moved the arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerificationInput {
+    /// The observation (its sol is the verification's).
+    pub observation: ObservationInput,
+    /// Who verifies.
+    pub actor: Actor,
+    /// Accuracy the placement had to reach.
+    pub tolerance_m: Length,
+    /// A comment for the history.
+    pub comment: String,
+}
+
+/// A correction-history query.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CorrectionFilter {
+    /// Only vectors anchored within this distance (metres, 0 to 10) of this point.
+    pub near: Option<([f64; 3], f64)>,
+    /// Only accepted vectors.
+    pub accepted_only: bool,
+    /// Sol range, inclusive.
+    pub sol_min: Option<Sol>,
+    /// Sol range, inclusive.
+    pub sol_max: Option<Sol>,
+    /// Only ids after this one (the page cursor).
+    pub after_id: Option<i64>,
+    /// Page size, 1 to 1000.
+    pub limit: i64,
+}
+
+/// An arm model that parsed and validated, as the text it is stored as.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmModelText(String);
+
+impl ArmModelText {
+    /// Validate an arm-model document and render its stored text.
+    ///
+    /// # Errors
+    /// Invalid input naming what is wrong with the model.
+    pub fn new(doc: &crate::models::ArmModelDoc) -> Result<ArmModelText, Problem> {
+        doc.to_model().map_err(Problem::from)?;
+        serde_json::to_string_pretty(doc)
+            .map(ArmModelText)
+            .map_err(|e| super::internal(&e))
+    }
+
+    /// The stored text.
+    pub fn text(&self) -> &str {
+        &self.0
+    }
+}
+
+/// A stereo pair whose cameras parsed, as the JPL text they are stored as.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StereoPairText {
+    name: String,
+    left: String,
+    right: String,
+    notes: String,
+}
+
+impl StereoPairText {
+    /// A pair from its cameras (and the comment lines to keep with each).
+    ///
+    /// # Errors
+    /// Invalid input for an empty, overlong or control-character name.
+    pub fn new(
+        name: &str,
+        left: (&crate::geometry::camera::CameraModel, &[String]),
+        right: (&crate::geometry::camera::CameraModel, &[String]),
+        notes: &str,
+    ) -> Result<StereoPairText, Problem> {
+        if name.trim().is_empty() || name.len() > 64 || name.chars().any(char::is_control) {
+            return Err(Problem::invalid(
+                "a stereo pair name must have 1-64 characters and no control characters",
+            ));
+        }
+        use crate::geometry::camera_file::write_model_file;
+        Ok(StereoPairText {
+            name: name.to_string(),
+            left: write_model_file(left.0, left.1),
+            right: write_model_file(right.0, right.1),
+            notes: notes.to_string(),
+        })
+    }
+
+    /// Name, left text, right text, notes.
+    pub fn parts(&self) -> (&str, &str, &str, &str) {
+        (&self.name, &self.left, &self.right, &self.notes)
+    }
+}
+
+/// A rover name: 1–64 of lowercase letters, digits, `-` and `_`, starting alphanumeric.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RoverName(String);
+
+impl RoverName {
+    /// Check a rover name.
+    ///
+    /// # Errors
+    /// Invalid input for any other name.
+    pub fn new(name: &str) -> Result<RoverName, Problem> {
+        let ok = !name.is_empty()
+            && name.len() <= 64
+            && name
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_')
+            && name
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphanumeric());
+        if ok {
+            Ok(RoverName(name.to_string()))
+        } else {
+            Err(Problem::invalid(format!(
+                "invalid rover name {name:?}: use 1-64 lowercase letters, digits, - and _"
+            )))
+        }
+    }
+
+    /// The name.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+/// A new rover with its first arm model and stereo pairs (distinct names).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewRoverInput {
+    /// Its name.
+    pub name: RoverName,
+    /// Display name (the name when empty).
+    pub display_name: String,
+    /// Notes.
+    pub notes: String,
+    /// Arm model, version 1.
+    pub arm: ArmModelText,
+    /// Stereo pairs, version 1 each.
+    pub pairs: Vec<StereoPairText>,
+}

@@ -1,0 +1,439 @@
+//! The application layer: the use cases of the EPEC workflow, shared by every entry point
+//! (the HTTP API, and the command-line tools that work on a database file).
+//!
+//! A use case takes validated inputs ([`input`]: built once, at the entry point, and unable
+//! to hold a bad number), resolves the rover's models, calls `epec` and `geometry` for the
+//! method and `store` for persistence, and returns domain results or a [`Problem`]. It
+//! owns what the process keeps in memory: the rover and model-version caches, the parsed
+//! models, the locality models, and the spatial index of the stored correction vectors.
+//! The rule "every committed vector is in the index" is kept in one place
+//! ([`Service::commit_vectors`]).
+//!
+//! Dependencies: `service` → `epec`, `geometry`, `models`, `store`, `problem`. Nothing
+//! here knows HTTP (no axum, no status codes) or the command line; `api` and `cli` depend
+//! on this module, never the other way round.
+
+pub mod input;
+pub mod observations;
+pub mod placements;
+pub mod records;
+pub mod rovers;
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, RwLock};
+
+use nalgebra::Vector3;
+
+use crate::epec::locality::{LocalityModel, fit_locality};
+use crate::geometry::camera::CameraModel;
+use crate::geometry::camera_file::parse_model_file;
+use crate::geometry::kinematics::ArmModel;
+use crate::geometry::spatial::SpatialIndex;
+use crate::models::parse_arm_model;
+use crate::problem::{Category, Problem};
+use crate::store::{
+    ArmModelRecord, CorrectionQuery, CorrectionRecord, PlacementQueue, RoverRecord,
+    StereoPairRecord, Store, StoreError,
+};
+
+/// Verifications needed before the locality model predicts errors.
+pub const MIN_LOCALITY_SAMPLES: usize = 3;
+
+/// A fault of ours (a stored document that no longer parses, a serialization failure):
+/// logged with its cause, masked in what callers show.
+pub fn internal(cause: &dyn std::fmt::Display) -> Problem {
+    tracing::error!(error = %cause, "internal error");
+    Problem::new(
+        Category::Internal,
+        "internal",
+        "Internal error",
+        "the service failed; the cause is in its log",
+    )
+}
+
+impl From<StoreError> for Problem {
+    fn from(e: StoreError) -> Self {
+        match e {
+            StoreError::NotFound(what) => Problem::new(
+                Category::NotFound,
+                "not-found",
+                "Not found",
+                format!("{what} not found"),
+            ),
+            StoreError::Conflict(msg) => {
+                Problem::new(Category::Conflict, "conflict", "Conflict", msg)
+            }
+            other => internal(&other),
+        }
+    }
+}
+
+/// A 422 naming a reference in the input that does not exist.
+pub fn unknown(what: &str, name: &str) -> Problem {
+    Problem::new(
+        Category::InvalidInput,
+        "unknown-reference",
+        "Unknown reference",
+        format!("no {what} {name:?}"),
+    )
+    .with("name", serde_json::json!(name))
+}
+
+/// Parsed models by row id. Model rows never change, so entries never go stale.
+#[derive(Debug, Default)]
+struct ModelCache {
+    arms: RwLock<HashMap<i64, Arc<ArmModel>>>,
+    pairs: RwLock<HashMap<i64, Arc<(CameraModel, CameraModel)>>>,
+}
+
+impl ModelCache {
+    fn arm(&self, rec: &ArmModelRecord) -> Result<Arc<ArmModel>, Problem> {
+        if let Some(a) = self.arms.read().ok().and_then(|m| m.get(&rec.id).cloned()) {
+            return Ok(a);
+        }
+        let (_, model) = parse_arm_model(&rec.model_json)
+            .map_err(|e| internal(&StoreError::Corrupt(format!("arm model {}: {e}", rec.id))))?;
+        let model = Arc::new(model);
+        if let Ok(mut m) = self.arms.write() {
+            m.insert(rec.id, model.clone());
+        }
+        Ok(model)
+    }
+
+    fn pair(&self, rec: &StereoPairRecord) -> Result<Arc<(CameraModel, CameraModel)>, Problem> {
+        if let Some(p) = self.pairs.read().ok().and_then(|m| m.get(&rec.id).cloned()) {
+            return Ok(p);
+        }
+        let parse = |t: &str| {
+            parse_model_file(t)
+                .map(|f| f.model)
+                .map_err(|e| internal(&StoreError::Corrupt(format!("stereo pair {}: {e}", rec.id))))
+        };
+        let pair = Arc::new((parse(&rec.left_model)?, parse(&rec.right_model)?));
+        if let Ok(mut m) = self.pairs.write() {
+            m.insert(rec.id, pair.clone());
+        }
+        Ok(pair)
+    }
+}
+
+/// A rover with the arm-model version a use case works with, parsed.
+#[derive(Debug, Clone)]
+pub struct RoverModels {
+    /// The rover.
+    pub rover: RoverRecord,
+    /// The arm-model version.
+    pub arm_rec: ArmModelRecord,
+    /// The parsed arm.
+    pub arm: Arc<ArmModel>,
+}
+
+/// The use cases over one database.
+///
+/// Rover records never change and model versions only change through this service, so
+/// both are cached in-process (the cache is updated when a version is added). One service
+/// process owns a database file; several processes on one file would each keep their own
+/// cache and index.
+#[derive(Debug)]
+pub struct Service {
+    /// The database (public for tests and tools that inspect it directly).
+    pub store: Store,
+    placements: PlacementQueue,
+    cache: ModelCache,
+    rovers: RwLock<HashMap<String, RoverRecord>>,
+    current_arms: RwLock<HashMap<i64, ArmModelRecord>>,
+    current_pairs: RwLock<HashMap<(i64, String), StereoPairRecord>>,
+    vectors: RwLock<HashMap<i64, SpatialIndex<CorrectionRecord>>>,
+    locality: RwLock<HashMap<i64, Option<LocalityModel>>>,
+    locality_generation: AtomicU64,
+}
+
+impl Service {
+    /// The service over an opened store; starts the placement queue's task.
+    ///
+    /// # Panics
+    /// Outside a Tokio runtime.
+    pub fn new(store: Store) -> Service {
+        Service {
+            placements: PlacementQueue::start(store.clone()),
+            store,
+            cache: ModelCache::default(),
+            rovers: RwLock::default(),
+            current_arms: RwLock::default(),
+            current_pairs: RwLock::default(),
+            vectors: RwLock::default(),
+            locality: RwLock::default(),
+            locality_generation: AtomicU64::new(0),
+        }
+    }
+
+    /// Open (create and migrate) a database, seed the built-in rovers that are missing,
+    /// and index its correction vectors.
+    ///
+    /// # Errors
+    /// [`StoreError`] when the database cannot be opened, migrated, seeded or read.
+    pub async fn open(db: &Path) -> Result<Service, StoreError> {
+        let store = Store::open(db).await?;
+        let seeded = seed_builtins(&store).await?;
+        if !seeded.is_empty() {
+            tracing::info!(rovers = ?seeded, "seeded built-in rovers");
+        }
+        let service = Service::new(store);
+        let started = std::time::Instant::now();
+        let vectors = service.load_vectors().await?;
+        let elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
+        tracing::info!(vectors, elapsed_ms, "correction vectors indexed");
+        Ok(service)
+    }
+
+    /// Whether the database answers.
+    pub async fn healthy(&self) -> bool {
+        self.store.ping().await
+    }
+
+    /// The rover's locality model from its verification history (`None` below
+    /// [`MIN_LOCALITY_SAMPLES`]), fitted once and kept until the next verification.
+    async fn locality_model(&self, rover_id: i64) -> Result<Option<LocalityModel>, StoreError> {
+        if let Some(m) = self
+            .locality
+            .read()
+            .ok()
+            .and_then(|m| m.get(&rover_id).copied())
+        {
+            return Ok(m);
+        }
+        let generation = self.locality_generation.load(Ordering::Acquire);
+        let history = self.store.locality_history(rover_id).await?;
+        let model = if history.len() >= MIN_LOCALITY_SAMPLES {
+            fit_locality(&history).ok()
+        } else {
+            None
+        };
+        // A verification committed while we read: do not cache what may predate it.
+        if self.locality_generation.load(Ordering::Acquire) == generation {
+            if let Ok(mut m) = self.locality.write() {
+                m.insert(rover_id, model);
+            }
+        }
+        Ok(model)
+    }
+
+    /// Drop the cached locality model after a verification of the rover was stored.
+    fn forget_locality(&self, rover_id: i64) {
+        self.locality_generation.fetch_add(1, Ordering::AcqRel);
+        if let Ok(mut m) = self.locality.write() {
+            m.remove(&rover_id);
+        }
+    }
+
+    /// Load every stored correction vector into the in-memory spatial index. The database
+    /// (and its R*Tree) stays the record; the index serves the hot lookups without a
+    /// database round trip each.
+    async fn load_vectors(&self) -> Result<usize, StoreError> {
+        let mut total = 0;
+        for rover in self.store.list_rovers().await? {
+            let mut after_id = None;
+            loop {
+                let (page, next) = self
+                    .store
+                    .corrections(&CorrectionQuery {
+                        rover_id: rover.id,
+                        after_id,
+                        limit: 1000,
+                        ..CorrectionQuery::default()
+                    })
+                    .await?;
+                total += page.len();
+                self.commit_vectors(page);
+                match next {
+                    Some(n) => after_id = Some(n),
+                    None => break,
+                }
+            }
+        }
+        Ok(total)
+    }
+
+    /// Index vectors that are committed to the database (ids already present are
+    /// ignored). Every path that commits a vector calls this with what its transaction
+    /// returned, before anything else that could fail.
+    fn commit_vectors(&self, records: impl IntoIterator<Item = CorrectionRecord>) {
+        if let Ok(mut m) = self.vectors.write() {
+            for r in records {
+                let p = Vector3::from(r.location_m);
+                m.entry(r.rover_id).or_default().insert(r.id, p, r);
+            }
+        }
+    }
+
+    /// The `k` accepted vectors of an arm-model version nearest `point` within
+    /// `radius_m`, nearest first, equal distances to the latest sol then the latest id.
+    fn nearest_vectors(
+        &self,
+        rover_id: i64,
+        arm_model_id: i64,
+        point: &[f64; 3],
+        radius_m: f64,
+        k: usize,
+    ) -> Vec<(CorrectionRecord, f64)> {
+        let Ok(m) = self.vectors.read() else {
+            return Vec::new();
+        };
+        let Some(index) = m.get(&rover_id) else {
+            return Vec::new();
+        };
+        index
+            .nearest(
+                &Vector3::from(*point),
+                radius_m,
+                k,
+                |c| c.accepted && c.arm_model_id == arm_model_id,
+                |a, b| b.sol.cmp(&a.sol).then(b.id.cmp(&a.id)),
+            )
+            .into_iter()
+            .map(|(c, d)| (c.clone(), d))
+            .collect()
+    }
+
+    /// Vectors within `radius_m` of `point` passing `keep`, by id.
+    fn vectors_near(
+        &self,
+        rover_id: i64,
+        point: &[f64; 3],
+        radius_m: f64,
+        keep: impl Fn(&CorrectionRecord) -> bool,
+    ) -> Vec<(CorrectionRecord, f64)> {
+        let Ok(m) = self.vectors.read() else {
+            return Vec::new();
+        };
+        let Some(index) = m.get(&rover_id) else {
+            return Vec::new();
+        };
+        let mut out: Vec<(CorrectionRecord, f64)> = index
+            .within(&Vector3::from(*point), radius_m, keep)
+            .into_iter()
+            .map(|(c, d)| (c.clone(), d))
+            .collect();
+        out.sort_by_key(|(c, _)| c.id);
+        out
+    }
+
+    /// A rover by name.
+    ///
+    /// # Errors
+    /// Not found for an unknown rover.
+    pub async fn rover(&self, name: &str) -> Result<RoverRecord, Problem> {
+        if let Some(r) = self.rovers.read().ok().and_then(|m| m.get(name).cloned()) {
+            return Ok(r);
+        }
+        let r = self.store.rover(name).await?;
+        if let Ok(mut m) = self.rovers.write() {
+            m.insert(name.to_string(), r.clone());
+        }
+        Ok(r)
+    }
+
+    /// The current arm-model version of a rover.
+    async fn current_arm(&self, rover_id: i64) -> Result<ArmModelRecord, StoreError> {
+        if let Some(r) = self
+            .current_arms
+            .read()
+            .ok()
+            .and_then(|m| m.get(&rover_id).cloned())
+        {
+            return Ok(r);
+        }
+        let r = self.store.current_arm_model(rover_id).await?;
+        self.set_current_arm(&r);
+        Ok(r)
+    }
+
+    fn set_current_arm(&self, rec: &ArmModelRecord) {
+        if let Ok(mut m) = self.current_arms.write() {
+            m.insert(rec.rover_id, rec.clone());
+        }
+    }
+
+    /// The current version of a named stereo pair.
+    async fn current_pair(
+        &self,
+        rover_id: i64,
+        name: &str,
+    ) -> Result<StereoPairRecord, StoreError> {
+        let key = (rover_id, name.to_string());
+        if let Some(r) = self
+            .current_pairs
+            .read()
+            .ok()
+            .and_then(|m| m.get(&key).cloned())
+        {
+            return Ok(r);
+        }
+        let r = self.store.current_stereo_pair(rover_id, name).await?;
+        self.set_current_pair(&r);
+        Ok(r)
+    }
+
+    fn set_current_pair(&self, rec: &StereoPairRecord) {
+        if let Ok(mut m) = self.current_pairs.write() {
+            m.insert((rec.rover_id, rec.name.clone()), rec.clone());
+        }
+    }
+
+    /// A rover with its current arm model, parsed.
+    ///
+    /// # Errors
+    /// Not found for an unknown rover; internal when the stored model does not parse.
+    pub async fn current_models(&self, rover_name: &str) -> Result<RoverModels, Problem> {
+        let rover = self.rover(rover_name).await?;
+        let arm_rec = self.current_arm(rover.id).await?;
+        let arm = self.cache.arm(&arm_rec)?;
+        Ok(RoverModels {
+            rover,
+            arm_rec,
+            arm,
+        })
+    }
+
+    /// The current version of a rover's named stereo pair, with its cameras.
+    async fn pair_models(
+        &self,
+        rover_id: i64,
+        name: &str,
+    ) -> Result<(StereoPairRecord, Arc<(CameraModel, CameraModel)>), Problem> {
+        let rec = match self.current_pair(rover_id, name).await {
+            Ok(r) => r,
+            Err(StoreError::NotFound(_)) => return Err(unknown("stereo pair", name)),
+            Err(e) => return Err(e.into()),
+        };
+        let cams = self.cache.pair(&rec)?;
+        Ok((rec, cams))
+    }
+}
+
+/// Seed the built-in rovers that are missing. Returns the names seeded.
+///
+/// # Errors
+/// [`StoreError`] from the inserts.
+pub async fn seed_builtins(store: &Store) -> Result<Vec<String>, StoreError> {
+    let mut seeded = Vec::new();
+    for b in crate::models::builtin_rovers() {
+        match store.rover(b.id).await {
+            Ok(_) => continue,
+            Err(StoreError::NotFound(_)) => {}
+            Err(e) => return Err(e),
+        }
+        let pairs: Vec<(&str, &str, &str, &str)> = b
+            .pairs
+            .iter()
+            .map(|p| (p.name, p.left_text, p.right_text, b.notes))
+            .collect();
+        store
+            .create_rover(b.id, b.name, b.notes, b.arm_text, &pairs)
+            .await?;
+        seeded.push(b.id.to_string());
+    }
+    Ok(seeded)
+}

@@ -1,0 +1,341 @@
+//! Recording fiducial observations (single and batch), reading them back, and the
+//! correction history they build.
+
+use nalgebra::Vector3;
+
+use super::input::{CorrectionFilter, ObservationInput};
+use super::records::FlagDto;
+use super::{RoverModels, Service, internal, unknown};
+use crate::epec::observation::{Flag, Observation, QualitySettings, observe};
+use crate::epec::outlier::{DEFAULT_MIN_MAD_M, DEFAULT_OUTLIER_THRESHOLD, outlier_test};
+use crate::problem::Problem;
+use crate::store::{CorrectionQuery, CorrectionRecord, NewObservation, StereoPairRecord};
+
+/// Neighbours within this distance take part in the outlier test, metres.
+pub const OUTLIER_RADIUS_M: f64 = 0.10;
+
+/// At most this many of the nearest neighbours take part (a robust median needs a few
+/// dozen, not every vector of a dense store).
+pub const OUTLIER_NEIGHBOURS: usize = 25;
+
+/// Largest batch of observations, to bound one transaction.
+pub const MAX_BATCH: usize = 1000;
+
+/// An observation as computed, before it is stored.
+pub(super) struct Computed {
+    pub observation: Observation,
+    pub new: NewObservation,
+    pub flags: Vec<FlagDto>,
+    pub pair: StereoPairRecord,
+}
+
+/// A stored observation with what was computed from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedObservation {
+    /// Observation id.
+    pub id: i64,
+    /// Its correction vector's id.
+    pub correction_id: i64,
+    /// Rover name.
+    pub rover: String,
+    /// What was stored.
+    pub data: NewObservation,
+    /// Quality flags.
+    pub flags: Vec<FlagDto>,
+    /// Arm-model version used.
+    pub arm_model_version: i64,
+    /// Stereo-pair name and version used.
+    pub stereo_pair: (String, i64),
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+fn flag_dto(f: &Flag) -> FlagDto {
+    FlagDto {
+        code: f.code().into(),
+        message: f.message(),
+        rejects: f.rejects(),
+    }
+}
+
+impl Service {
+    /// Compute an observation with `models` and test it against its stored neighbours
+    /// (and `extra_neighbours`, the accepted `(anchor, vector)`s of earlier items of the
+    /// same batch).
+    pub(super) async fn compute(
+        &self,
+        models: &RoverModels,
+        input: &ObservationInput,
+        purpose: &'static str,
+        extra_neighbours: &[(Vector3<f64>, Vector3<f64>)],
+    ) -> Result<Computed, Problem> {
+        let arm = &models.arm;
+        let q = input.joints.as_slice();
+        if q.len() != arm.joints().len() {
+            return Err(Problem::invalid(format!(
+                "joints_rad needs {} joint angles, got {}",
+                arm.joints().len(),
+                q.len()
+            )));
+        }
+        if arm.tool(&input.fiducial).is_err() {
+            return Err(unknown("fiducial", &input.fiducial));
+        }
+        let (pair, cams) = self
+            .pair_models(models.rover.id, &input.stereo_pair)
+            .await?;
+        // A fiducial cannot be seen off the image: such pixels are a mistake, not a doubt.
+        for (eye, cam, p, name) in [
+            ("left", &cams.0, &input.left_pixel, "left_pixel"),
+            ("right", &cams.1, &input.right_pixel, "right_pixel"),
+        ] {
+            let v = p.vector();
+            if !cam.contains(&v) {
+                let dims = cam.dimensions_px().unwrap_or([0, 0]);
+                return Err(Problem::invalid(format!(
+                    "{name} ({}, {}) is outside the {eye} image ({} x {} px)",
+                    v.x, v.y, dims[0], dims[1]
+                ))
+                .with("field", serde_json::json!(name)));
+            }
+        }
+        let obs_input = crate::epec::observation::ObservationInput {
+            joints_rad: q.to_vec(),
+            fiducial: input.fiducial.clone(),
+            left_pixel: input.left_pixel.vector(),
+            right_pixel: input.right_pixel.vector(),
+        };
+        let mut observation = observe(
+            arm,
+            &cams.0,
+            &cams.1,
+            &obs_input,
+            &QualitySettings::default(),
+        )
+        .map_err(Problem::from)?;
+        if observation.accepted() {
+            let p = observation.stereo_position_m;
+            let stored = self.nearest_vectors(
+                models.rover.id,
+                models.arm_rec.id,
+                &p.into(),
+                OUTLIER_RADIUS_M,
+                OUTLIER_NEIGHBOURS,
+            );
+            let mut neighbours: Vec<Vector3<f64>> = stored
+                .iter()
+                .map(|(c, _)| Vector3::from(c.correction_m))
+                .collect();
+            neighbours.extend(
+                extra_neighbours
+                    .iter()
+                    .filter(|(at, _)| (at - p).norm() <= OUTLIER_RADIUS_M)
+                    .map(|(_, c)| *c),
+            );
+            let test = outlier_test(
+                &observation.correction_m,
+                &neighbours,
+                DEFAULT_OUTLIER_THRESHOLD,
+                DEFAULT_MIN_MAD_M,
+            );
+            if let (true, Some(score)) = (test.is_outlier, test.score) {
+                observation.flags.push(Flag::Outlier { score });
+            }
+        }
+        let flags: Vec<FlagDto> = observation.flags.iter().map(flag_dto).collect();
+        let new = NewObservation {
+            rover_id: models.rover.id,
+            sol: input.sol.get(),
+            purpose,
+            fiducial: input.fiducial.clone(),
+            joints_json: serde_json::to_string(q).map_err(|e| internal(&e))?,
+            arm_model_id: models.arm_rec.id,
+            stereo_pair_id: pair.id,
+            left_px: input.left_pixel.raw(),
+            right_px: input.right_pixel.raw(),
+            kinematic_m: observation.kinematic_position_m.into(),
+            stereo_m: observation.stereo_position_m.into(),
+            ray_gap_m: observation.ray_gap_m,
+            convergence_angle_rad: observation.convergence_angle_rad,
+            range_m: observation.range_m,
+            reprojection_px: observation.reprojection_residual_px,
+            predicted_sigma_m: observation.predicted_sigma_m,
+            flags_json: serde_json::to_string(&flags).map_err(|e| internal(&e))?,
+            accepted: observation.accepted(),
+        };
+        Ok(Computed {
+            observation,
+            new,
+            flags,
+            pair,
+        })
+    }
+
+    /// The correction record of a committed observation.
+    pub(super) fn committed_vector(
+        models: &RoverModels,
+        c: &Computed,
+        observation_id: i64,
+        correction_id: i64,
+        created_at: &str,
+    ) -> CorrectionRecord {
+        c.new.correction_record(
+            observation_id,
+            correction_id,
+            created_at,
+            models.arm_rec.version,
+            (&c.pair.name, c.pair.version),
+        )
+    }
+
+    async fn store_computed(
+        &self,
+        models: &RoverModels,
+        computed: Vec<Computed>,
+    ) -> Result<Vec<RecordedObservation>, Problem> {
+        let news: Vec<NewObservation> = computed.iter().map(|c| c.new.clone()).collect();
+        let ids = self.store.insert_observations(&news).await?;
+        self.commit_vectors(ids.iter().zip(&computed).map(|((oid, cid, created), c)| {
+            Self::committed_vector(models, c, *oid, *cid, created)
+        }));
+        Ok(ids
+            .into_iter()
+            .zip(computed)
+            .map(|((id, correction_id, created_at), c)| RecordedObservation {
+                id,
+                correction_id,
+                rover: models.rover.name.clone(),
+                data: c.new,
+                flags: c.flags,
+                arm_model_version: models.arm_rec.version,
+                stereo_pair: (c.pair.name, c.pair.version),
+                created_at,
+            })
+            .collect())
+    }
+
+    /// Record a fiducial observation: computes `p_kin`, `p_vis`, the correction and its
+    /// quality, tests it against its neighbours, and stores both.
+    ///
+    /// # Errors
+    /// Not found for an unknown rover; invalid input for a wrong joint count, an unknown
+    /// fiducial or stereo pair, or pixels off the image; impossible when the stereo rays
+    /// cannot be triangulated.
+    pub async fn record_observation(
+        &self,
+        rover: &str,
+        input: &ObservationInput,
+    ) -> Result<RecordedObservation, Problem> {
+        let models = self.current_models(rover).await?;
+        let computed = self.compute(&models, input, "observation", &[]).await?;
+        self.store_computed(&models, vec![computed])
+            .await?
+            .pop()
+            .ok_or_else(|| internal(&"no observation stored"))
+    }
+
+    /// Record a sol's observations at once: all are stored, or none (the first invalid
+    /// one is named in the problem's `location`, `observations[i]`). Each is tested against
+    /// the stored vectors and the accepted ones before it in the batch.
+    ///
+    /// # Errors
+    /// As [`Service::record_observation`], and invalid input for an empty batch or one
+    /// over [`MAX_BATCH`].
+    pub async fn record_batch(
+        &self,
+        rover: &str,
+        inputs: &[ObservationInput],
+    ) -> Result<Vec<RecordedObservation>, Problem> {
+        if inputs.is_empty() || inputs.len() > MAX_BATCH {
+            return Err(Problem::invalid(format!(
+                "a batch holds 1 to {MAX_BATCH} observations"
+            )));
+        }
+        let models = self.current_models(rover).await?;
+        let mut computed = Vec::with_capacity(inputs.len());
+        let mut earlier: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+        for (i, o) in inputs.iter().enumerate() {
+            let c = self
+                .compute(&models, o, "observation", &earlier)
+                .await
+                .map_err(|e| e.at(&format!("observations[{i}]")))?;
+            if c.new.accepted {
+                earlier.push((c.observation.stereo_position_m, c.observation.correction_m));
+            }
+            computed.push(c);
+        }
+        self.store_computed(&models, computed).await
+    }
+
+    /// One stored observation.
+    ///
+    /// # Errors
+    /// Not found for an unknown id.
+    pub async fn observation(&self, id: i64) -> Result<RecordedObservation, Problem> {
+        let rec = self.store.observation(id).await?;
+        let rover = self.store.rover_by_id(rec.data.rover_id).await?;
+        let arm = self.store.arm_model(rec.data.arm_model_id).await?;
+        let pair = self.store.stereo_pair(rec.data.stereo_pair_id).await?;
+        let flags: Vec<FlagDto> =
+            serde_json::from_str(&rec.data.flags_json).map_err(|e| internal(&e))?;
+        Ok(RecordedObservation {
+            id: rec.id,
+            correction_id: rec.correction_id,
+            rover: rover.name,
+            data: rec.data,
+            flags,
+            arm_model_version: arm.version,
+            stereo_pair: (pair.name, pair.version),
+            created_at: rec.created_at,
+        })
+    }
+
+    /// Correction history of a rover, by id: near a point (from the in-memory index, with
+    /// each vector's distance), or all, filtered by sol and acceptance; a page and the
+    /// cursor of the next one.
+    ///
+    /// # Errors
+    /// Not found for an unknown rover.
+    pub async fn corrections(
+        &self,
+        rover: &str,
+        filter: &CorrectionFilter,
+    ) -> Result<(Vec<CorrectionRecord>, Option<i64>), Problem> {
+        let rover = self.rover(rover).await?;
+        let sol_min = filter.sol_min.map(|s| s.get());
+        let sol_max = filter.sol_max.map(|s| s.get());
+        match filter.near {
+            // Near a point, the in-memory index answers (the same filters as the SQL below).
+            Some((p, r)) => {
+                let mut found: Vec<CorrectionRecord> = self
+                    .vectors_near(rover.id, &p, r, |c| {
+                        (!filter.accepted_only || c.accepted)
+                            && sol_min.is_none_or(|s| c.sol >= s)
+                            && sol_max.is_none_or(|s| c.sol <= s)
+                            && filter.after_id.is_none_or(|a| c.id > a)
+                    })
+                    .into_iter()
+                    .map(|(c, _)| c)
+                    .collect();
+                let next = (found.len() as i64 > filter.limit).then(|| {
+                    found.truncate(filter.limit as usize);
+                    found.last().map(|c| c.id)
+                });
+                Ok((found, next.flatten()))
+            }
+            None => Ok(self
+                .store
+                .corrections(&CorrectionQuery {
+                    rover_id: rover.id,
+                    near: None,
+                    arm_model_id: None,
+                    accepted_only: filter.accepted_only,
+                    sol_min,
+                    sol_max,
+                    after_id: filter.after_id,
+                    limit: filter.limit,
+                })
+                .await?),
+        }
+    }
+}

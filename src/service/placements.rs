@@ -1,0 +1,536 @@
+//! Placements: plan (sol 2), review, uplink, verify (sol 3), iterate.
+
+use nalgebra::Vector3;
+
+use super::input::{PlacementInput, TargetSpec, TransitionInput, VerificationInput};
+use super::observations::RecordedObservation;
+use super::records::{
+    CorrectionDto, PlanDoc, SourceDto, TargetPose, TriangulatedTarget, WarningDto,
+};
+use super::{Service, internal};
+use crate::epec::apply::{Policy, StoredCorrection};
+use crate::epec::plan::{PlanError, PlanRequest, Warning, look_and_move, plan_placement};
+use crate::geometry::kinematics::{IkSettings, IkTarget};
+use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
+use crate::problem::{Category, Problem};
+use crate::store::{
+    EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
+};
+
+/// Default accuracy a placement must reach, metres (MER placements are verified to about
+/// a millimetre).
+pub const DEFAULT_TOLERANCE_M: f64 = 0.001;
+
+/// A pixel-designated target whose rays miss by more than this gets a warning, metres.
+const TARGET_RAY_GAP_WARN_M: f64 = 0.002;
+
+/// A placement with everything people review about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlacementView {
+    /// The stored row.
+    pub rec: PlacementRecord,
+    /// Rover name.
+    pub rover: String,
+    /// Arm-model version of the plan.
+    pub arm_model_version: i64,
+    /// The plan as computed.
+    pub plan: PlanDoc,
+    /// Status changes, oldest first.
+    pub history: Vec<EventRecord>,
+    /// Verifications, oldest first.
+    pub verifications: Vec<VerificationRecord>,
+}
+
+/// What a verification found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerificationOutcome {
+    /// The verification row.
+    pub rec: VerificationRecord,
+    /// Distance from where the cameras see the tool to the target, metres.
+    pub final_error_m: f64,
+    /// `verified` or `needs_iteration`.
+    pub status: &'static str,
+    /// Tolerance applied, metres.
+    pub tolerance_m: f64,
+    /// Where the cameras see the tool, `FK(tool) − c`.
+    pub vision_tool_position_m: Vector3<f64>,
+    /// The verification's observation, as stored.
+    pub observation: RecordedObservation,
+    /// The next iteration, proposed for review, after a miss.
+    pub next_placement: Option<PlacementView>,
+    /// Warnings for reviewers.
+    pub warnings: Vec<WarningDto>,
+}
+
+fn warning_dto(w: &Warning) -> WarningDto {
+    WarningDto {
+        code: w.code.to_string(),
+        message: w.message.clone(),
+    }
+}
+
+fn plan_error(e: PlanError) -> Problem {
+    let location = match e {
+        PlanError::Target(_) => "target",
+        PlanError::Corrected(_) => "corrected_target",
+    };
+    Problem::from(e.ik().clone()).at(location)
+}
+
+/// The stored form of an IK target.
+pub fn target_doc(t: &IkTarget) -> TargetPose {
+    TargetPose {
+        position_m: t.position_m.into(),
+        azimuth_rad: t.azimuth_rad,
+        elevation_rad: t.elevation_rad,
+    }
+}
+
+/// An IK target from a stored plan (checked finite: a stored document is data too).
+fn stored_target(t: &TargetPose, name: &str) -> Result<IkTarget, Problem> {
+    super::input::ik_target(&t.position_m, t.azimuth_rad, t.elevation_rad, name)
+}
+
+fn conflict(detail: String) -> Problem {
+    Problem::new(Category::Conflict, "conflict", "Conflict", detail)
+}
+
+impl Service {
+    /// A placement with its history and verifications.
+    ///
+    /// # Errors
+    /// Not found for an unknown id.
+    pub async fn placement(&self, id: i64) -> Result<PlacementView, Problem> {
+        let rec = self.store.placement(id).await?;
+        self.view(rec).await
+    }
+
+    async fn view(&self, rec: PlacementRecord) -> Result<PlacementView, Problem> {
+        let rover = self.store.rover_by_id(rec.rover_id).await?;
+        let arm = self.store.arm_model(rec.arm_model_id).await?;
+        let plan: PlanDoc = serde_json::from_str(&rec.plan_json).map_err(|e| internal(&e))?;
+        let history = self.store.placement_events(rec.id).await?;
+        let verifications = self.store.placement_verifications(rec.id).await?;
+        Ok(PlacementView {
+            rover: rover.name,
+            arm_model_version: arm.version,
+            plan,
+            history,
+            verifications,
+            rec,
+        })
+    }
+
+    /// Check that a placement exists (entry points ask before they read a body, so that an
+    /// unknown placement is a 404 whatever was sent).
+    ///
+    /// # Errors
+    /// Not found for an unknown id.
+    pub async fn placement_exists(&self, id: i64) -> Result<(), Problem> {
+        self.store
+            .placement(id)
+            .await
+            .map(|_| ())
+            .map_err(Problem::from)
+    }
+
+    /// Plan a corrected placement for review: the target (triangulated when given as
+    /// pixels), the stored vectors that correct it, the locality model's predicted error,
+    /// IK for the uncorrected and the corrected target, warnings, and the stored plan.
+    ///
+    /// # Errors
+    /// Not found for an unknown rover; invalid input for an unknown tool or stereo pair or
+    /// pixels off the image; impossible when a target is unreachable; conflict when the
+    /// superseded plan cannot be replaced.
+    pub async fn plan(&self, rover: &str, input: PlacementInput) -> Result<PlacementView, Problem> {
+        let models = self.current_models(rover).await?;
+        if models.arm.tool(&input.tool).is_err() {
+            return Err(super::unknown("tool", &input.tool));
+        }
+        let tolerance_m = input.tolerance_m.m();
+        if tolerance_m == 0.0 {
+            return Err(Problem::invalid("tolerance_m must be positive"));
+        }
+        let mut extra_warnings = Vec::new();
+        let (ik_target, target_pixels, stereo_pair_id) = match &input.target {
+            TargetSpec::Pose(t) => (*t, None, None),
+            TargetSpec::Pixels {
+                sent,
+                left,
+                right,
+                azimuth_rad,
+                elevation_rad,
+            } => {
+                let (pair, cams) = self.pair_models(models.rover.id, &sent.stereo_pair).await?;
+                let (lp, rp) = (left.vector(), right.vector());
+                let tri =
+                    triangulate_pixels(&cams.0, &cams.1, &lp, &rp, &StereoSettings::default())
+                        .map_err(|e| Problem::from(e).at("target"))?;
+                if tri.ray_gap_m > TARGET_RAY_GAP_WARN_M {
+                    extra_warnings.push(WarningDto {
+                        code: "target_ray_gap_large".into(),
+                        message: format!(
+                            "the target's stereo rays miss by {:.6} m: check the designated pixels",
+                            tri.ray_gap_m
+                        ),
+                    });
+                }
+                for (eye, cam, p) in [("left", &cams.0, lp), ("right", &cams.1, rp)] {
+                    if !cam.contains(&p) {
+                        return Err(Problem::invalid(format!(
+                            "the target's {eye} pixel is outside the image"
+                        )));
+                    }
+                }
+                let t = IkTarget {
+                    position_m: tri.point_m,
+                    azimuth_rad: *azimuth_rad,
+                    elevation_rad: *elevation_rad,
+                };
+                (
+                    t,
+                    Some(TriangulatedTarget {
+                        pixels: sent.clone(),
+                        stereo_pair_version: pair.version,
+                        ray_gap_m: tri.ray_gap_m,
+                    }),
+                    Some(pair.id),
+                )
+            }
+        };
+        let policy = input.policy;
+        let k = match policy {
+            Policy::Idw { k, .. } => k,
+            _ => 1,
+        };
+        let candidates: Vec<StoredCorrection> = match policy.max_distance_m() {
+            None => Vec::new(),
+            Some(radius) => self
+                .nearest_vectors(
+                    models.rover.id,
+                    models.arm_rec.id,
+                    &ik_target.position_m.into(),
+                    radius,
+                    k,
+                )
+                .into_iter()
+                .map(|(c, _)| StoredCorrection {
+                    id: c.id,
+                    sol: c.sol,
+                    location_m: Vector3::from(c.location_m),
+                    correction_m: Vector3::from(c.correction_m),
+                    accepted: c.accepted,
+                })
+                .collect(),
+        };
+        let locality = self.locality_model(models.rover.id).await?;
+        let plan = plan_placement(&PlanRequest {
+            arm: &models.arm,
+            tool: &input.tool,
+            target: ik_target,
+            candidates: &candidates,
+            policy,
+            locality,
+            sol: input.sol.get(),
+            ik: IkSettings::default(),
+            tolerance_m,
+        })
+        .map_err(plan_error)?;
+        let mut warnings: Vec<WarningDto> = plan.warnings.iter().map(warning_dto).collect();
+        warnings.extend(extra_warnings);
+        let doc = PlanDoc {
+            target: target_doc(&plan.target),
+            target_pixels,
+            corrected_target: target_doc(&plan.corrected_target),
+            correction: CorrectionDto {
+                vector_m: plan.correction.vector_m.into(),
+                policy: policy.name().into(),
+                max_distance_m: policy.max_distance_m(),
+                sources: plan
+                    .correction
+                    .sources
+                    .iter()
+                    .map(|s| SourceDto {
+                        correction_id: s.correction_id,
+                        distance_m: s.distance_m,
+                        sol: s.sol,
+                        weight: s.weight,
+                    })
+                    .collect(),
+                nearest_distance_m: plan.correction.nearest_accepted_distance_m,
+            },
+            joints_rad: plan.joints_rad,
+            uncorrected_joints_rad: plan.uncorrected_joints_rad,
+            joint_change_rad: plan.joint_change_rad,
+            branch: plan.branch,
+            position_residual_m: plan.position_residual_m,
+            pointing_residual_rad: plan.pointing_residual_rad,
+            predicted_error_m: plan.predicted_error_m,
+            tolerance_m,
+            warnings,
+        };
+        let new = NewPlacement {
+            rover_id: models.rover.id,
+            sol: input.sol.get(),
+            tool: input.tool.clone(),
+            arm_model_id: models.arm_rec.id,
+            stereo_pair_id,
+            iteration: 1,
+            previous_placement_id: None,
+            plan_json: serde_json::to_string(&doc).map_err(|e| internal(&e))?,
+            actor: input.actor.name().to_string(),
+            comment: input.comment.clone(),
+        };
+        let (actor, comment) = (new.actor.clone(), new.comment.clone());
+        let rec = match input.supersedes {
+            None => self.placements.insert(new).await?,
+            Some(old) => self.store.create_placement(&new, Some(old)).await?,
+        };
+        // Everything the answer holds is known here: build it without reading it back.
+        let history = vec![EventRecord {
+            id: 0,
+            placement_id: rec.id,
+            from_status: None,
+            to_status: rec.status.clone(),
+            actor,
+            sol: rec.sol,
+            comment,
+            at: rec.created_at.clone(),
+        }];
+        Ok(PlacementView {
+            rover: models.rover.name.clone(),
+            arm_model_version: models.arm_rec.version,
+            plan: doc,
+            history,
+            verifications: Vec::new(),
+            rec,
+        })
+    }
+
+    /// A review step: move a placement from one of `from` to `to`, attributed to the
+    /// actor with its sol and comment.
+    ///
+    /// # Errors
+    /// Not found for an unknown id; invalid input for a sol before the plan's; conflict
+    /// when the placement is not in one of `from`.
+    pub async fn transition(
+        &self,
+        id: i64,
+        input: &TransitionInput,
+        from: &[&str],
+        to: &str,
+    ) -> Result<PlacementView, Problem> {
+        let decision_sol = input.sol.get();
+        let current = self.store.placement(id).await?;
+        if decision_sol < current.sol {
+            return Err(Problem::invalid(format!(
+                "sol {decision_sol} is before the plan's sol {}",
+                current.sol
+            )));
+        }
+        let rec = self
+            .store
+            .transition(
+                id,
+                &Transition {
+                    from,
+                    to,
+                    actor: input.actor.name(),
+                    sol: decision_sol,
+                    comment: &input.comment,
+                },
+            )
+            .await?;
+        self.view(rec).await
+    }
+
+    /// Verify an uplinked placement from the fiducial seen after the move. Within the
+    /// tolerance it is `verified`; otherwise `needs_iteration` with the next iteration
+    /// proposed for review.
+    ///
+    /// # Errors
+    /// Not found for an unknown id; conflict unless the placement is uplinked; invalid
+    /// input as for an observation; impossible when the verification images fail the
+    /// quality checks (nothing is stored then).
+    pub async fn verify(
+        &self,
+        id: i64,
+        input: &VerificationInput,
+    ) -> Result<VerificationOutcome, Problem> {
+        let rec = self.store.placement(id).await?;
+        if rec.status != "uplinked" {
+            return Err(conflict(format!(
+                "placement {id} is {}; only an uplinked placement can be verified",
+                rec.status
+            )));
+        }
+        let tolerance_m = input.tolerance_m.m();
+        let plan: PlanDoc = serde_json::from_str(&rec.plan_json).map_err(|e| internal(&e))?;
+        let obs_sol = input.observation.sol.get();
+        if obs_sol < rec.sol {
+            return Err(Problem::invalid(format!(
+                "sol {obs_sol} is before the plan's sol {}",
+                rec.sol
+            )));
+        }
+        // Verify with the arm model the plan was made with, whatever has been registered since.
+        let arm_rec = self.store.arm_model(rec.arm_model_id).await?;
+        let arm = self.cache.arm(&arm_rec)?;
+        let rover = self.store.rover_by_id(rec.rover_id).await?;
+        let models = super::RoverModels {
+            rover,
+            arm_rec: arm_rec.clone(),
+            arm: arm.clone(),
+        };
+        let computed = self
+            .compute(&models, &input.observation, "verification", &[])
+            .await?;
+        if !computed.new.accepted {
+            let codes: Vec<String> = computed
+                .flags
+                .iter()
+                .filter(|f| f.rejects)
+                .map(|f| f.code.clone())
+                .collect();
+            return Err(Problem::new(
+                Category::Impossible,
+                "verification-observation-rejected",
+                "Verification observation rejected",
+                format!("the verification images fail the quality checks ({}); nothing was stored, the placement stays uplinked", codes.join(", ")),
+            )
+            .with("flags", serde_json::to_value(&computed.flags).unwrap_or_default()));
+        }
+        let joints = input.observation.joints.as_slice();
+        let target_t = stored_target(&plan.target, "plan.target")?;
+        let commanded = stored_target(&plan.corrected_target, "plan.corrected_target")?;
+        let step = look_and_move(
+            &arm,
+            &rec.tool,
+            joints,
+            &computed.observation.correction_m,
+            &target_t,
+            &commanded,
+            tolerance_m,
+        )
+        .map_err(Problem::from)?;
+        let mut warnings = Vec::new();
+        let next = match &step.next_commanded {
+            None => None,
+            Some(next_t) => {
+                match arm.inverse(&rec.tool, next_t, Some(joints), &IkSettings::default()) {
+                    Ok(sol_next) => {
+                        let vector: Vector3<f64> = next_t.position_m - target_t.position_m;
+                        let doc = PlanDoc {
+                            target: plan.target,
+                            target_pixels: plan.target_pixels.clone(),
+                            corrected_target: target_doc(next_t),
+                            correction: CorrectionDto {
+                                vector_m: vector.into(),
+                                policy: "iteration".into(),
+                                max_distance_m: None,
+                                sources: Vec::new(),
+                                nearest_distance_m: None,
+                            },
+                            joint_change_rad: sol_next
+                                .joints_rad
+                                .iter()
+                                .zip(&plan.uncorrected_joints_rad)
+                                .map(|(a, b)| a - b)
+                                .collect(),
+                            joints_rad: sol_next.joints_rad,
+                            uncorrected_joints_rad: plan.uncorrected_joints_rad.clone(),
+                            branch: sol_next.branch.label(),
+                            position_residual_m: sol_next.position_residual_m,
+                            pointing_residual_rad: sol_next.pointing_residual_rad,
+                            predicted_error_m: None,
+                            tolerance_m: plan.tolerance_m,
+                            warnings: vec![WarningDto {
+                                code: "iteration".into(),
+                                message: format!(
+                                    "iteration {} after placement {id} missed by {:.6} m on sol {}: the command moves by the miss seen in the verification images",
+                                    rec.iteration + 1,
+                                    step.final_error_m,
+                                    obs_sol
+                                ),
+                            }],
+                        };
+                        Some(NewPlacement {
+                            rover_id: rec.rover_id,
+                            sol: obs_sol,
+                            tool: rec.tool.clone(),
+                            arm_model_id: rec.arm_model_id,
+                            stereo_pair_id: Some(computed.pair.id),
+                            iteration: rec.iteration + 1,
+                            previous_placement_id: Some(id),
+                            plan_json: serde_json::to_string(&doc).map_err(|e| internal(&e))?,
+                            actor: input.actor.name().to_string(),
+                            comment: format!(
+                                "next iteration proposed by the verification of placement {id}"
+                            ),
+                        })
+                    }
+                    Err(e) => {
+                        warnings.push(WarningDto {
+                            code: "next_iteration_unsolvable".into(),
+                            message: format!("no next iteration could be planned: {e}"),
+                        });
+                        None
+                    }
+                }
+            }
+        };
+        let status = if step.verified {
+            "verified"
+        } else {
+            "needs_iteration"
+        };
+        let (vrec, correction_id, observed_at) = self
+            .store
+            .insert_verification(&NewVerification {
+                placement_id: id,
+                observation: computed.new.clone(),
+                final_error_m: step.final_error_m,
+                tolerance_m,
+                source_distance_m: plan.correction.sources.first().map(|s| s.distance_m),
+                status,
+                next,
+                actor: input.actor.name().to_string(),
+                comment: input.comment.clone(),
+            })
+            .await?;
+        // Committed: index the vector from what the transaction returned, before any
+        // further read that could fail.
+        self.commit_vectors([Self::committed_vector(
+            &models,
+            &computed,
+            vrec.observation_id,
+            correction_id,
+            &observed_at,
+        )]);
+        self.forget_locality(rec.rover_id);
+        let observation = RecordedObservation {
+            id: vrec.observation_id,
+            correction_id,
+            rover: models.rover.name.clone(),
+            data: computed.new,
+            flags: computed.flags,
+            arm_model_version: arm_rec.version,
+            stereo_pair: (computed.pair.name, computed.pair.version),
+            created_at: observed_at,
+        };
+        let next_placement = match vrec.next_placement_id {
+            Some(nid) => Some(self.placement(nid).await?),
+            None => None,
+        };
+        Ok(VerificationOutcome {
+            final_error_m: step.final_error_m,
+            status,
+            tolerance_m,
+            vision_tool_position_m: step.vision_tool_position_m,
+            observation,
+            next_placement,
+            warnings,
+            rec: vrec,
+        })
+    }
+}
