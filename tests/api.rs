@@ -927,6 +927,86 @@ async fn a_transition_without_a_comment_is_refused_and_changes_nothing() {
     s.shutdown().await;
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_cli_history_answers_what_the_api_answers_from_the_same_use_case() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
+    let anchor = v3(&obs["stereo_position_m"]);
+    let mut moved = Q0;
+    moved[0] += 0.02;
+    let body = observation_body(699, &moved, Vector3::from(TABLE3_C));
+    let (st, _) = s.post("/v1/rovers/mer-b/observations", &body).await;
+    assert_eq!(st, StatusCode::CREATED);
+    let near = format!("{},{},{}", anchor.x, anchor.y, anchor.z);
+    let queries = [
+        (
+            format!("near={near}&radius_m=0.1&sol_min=600"),
+            vec![
+                "--near",
+                near.as_str(),
+                "--radius-m",
+                "0.1",
+                "--sol-min",
+                "600",
+            ],
+        ),
+        ("limit=1".to_string(), vec!["--limit", "1"]),
+    ];
+    let mut answers = Vec::new();
+    for (q, _) in &queries {
+        let (st, page) = s.get(&format!("/v1/rovers/mer-b/corrections?{q}")).await;
+        assert_eq!(st, StatusCode::OK, "{page}");
+        answers.push(page);
+    }
+    s.shutdown().await;
+    for ((_, args), api) in queries.iter().zip(&answers) {
+        let db_arg = db.display().to_string();
+        let mut argv = vec!["history", "--db", db_arg.as_str(), "--rover", "mer-b"];
+        argv.extend(args.iter().copied());
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_epec"))
+            .args(&argv)
+            .output()
+            .expect("run epec history");
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let cli: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        assert_eq!(&cli, api, "epec {argv:?}");
+        assert!(!cli["items"].as_array().expect("items").is_empty());
+    }
+    // Bad arguments are refused like bad query parameters, and a missing file is not created.
+    let missing = db.with_file_name("nothing-here.db");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_epec"))
+        .args([
+            "history",
+            "--db",
+            &missing.display().to_string(),
+            "--rover",
+            "mer-b",
+        ])
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!missing.exists());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_epec"))
+        .args([
+            "history",
+            "--db",
+            &db.display().to_string(),
+            "--rover",
+            "mer-b",
+            "--limit",
+            "0",
+        ])
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(2));
+}
+
 /// Every `http://` or `https://` address in a text.
 fn absolute_urls(text: &str) -> Vec<String> {
     let mut out = Vec::new();

@@ -184,41 +184,19 @@ pub fn corrections_filter(q: &CorrectionsQuery) -> Result<CorrectionFilter, ApiE
     let near = match (&q.near, q.radius_m) {
         (Some(text), Some(r)) => {
             let p = parse_list(text, 3, "near")?;
-            if !(r.is_finite() && (0.0..=10.0).contains(&r)) {
-                return Err(invalid(format!(
-                    "radius_m must be between 0 and 10, got {r}"
-                )));
-            }
             Some(([p[0], p[1], p[2]], r))
         }
         (None, None) => None,
         _ => return Err(invalid("near and radius_m go together".into())),
     };
-    let limit = q.limit.unwrap_or(100);
-    if !(1..=1000).contains(&limit) {
-        return Err(invalid(format!(
-            "limit must be between 1 and 1000, got {limit}"
-        )));
-    }
-    let after_id = match &q.cursor {
-        None => None,
-        Some(c) => Some(
-            c.parse::<i64>()
-                .map_err(|_| invalid(format!("cursor {c:?} is not one this service issued")))?,
-        ),
-    };
-    let sol_bound = |name: &str, s: Option<i64>| -> Result<Option<Sol>, ApiError> {
-        s.map(|s| Sol::new(s).map_err(|e| ApiError::from(e).at(name)))
-            .transpose()
-    };
-    Ok(CorrectionFilter {
+    Ok(CorrectionFilter::new(
         near,
-        accepted_only: q.accepted_only.unwrap_or(false),
-        sol_min: sol_bound("sol_min", q.sol_min)?,
-        sol_max: sol_bound("sol_max", q.sol_max)?,
-        after_id,
-        limit,
-    })
+        q.accepted_only.unwrap_or(false),
+        q.sol_min,
+        q.sol_max,
+        q.cursor.as_deref(),
+        q.limit,
+    )?)
 }
 
 /// An arm-model document from its JSON.

@@ -8,6 +8,7 @@
 mod arm;
 mod camera;
 mod healthcheck;
+mod history;
 mod pose;
 mod simulate;
 mod stereo;
@@ -24,6 +25,7 @@ use crate::problem::{Category, Problem};
 pub use arm::ArmCommand;
 pub use camera::CameraCommand;
 pub use healthcheck::HealthcheckArgs;
+pub use history::HistoryArgs;
 pub use pose::PoseCommand;
 pub use simulate::SimulateArgs;
 pub use stereo::StereoCommand;
@@ -58,6 +60,9 @@ pub enum Command {
     Serve(ServeArgs),
     /// Print the OpenAPI document (the committed openapi.yaml is this output).
     Openapi,
+    /// Correction history of a rover from a database file (the same query and JSON as
+    /// `GET /v1/rovers/{rover}/corrections`).
+    History(HistoryArgs),
     /// Ask a running service for its health (exit 0 healthy, 1 not): for container
     /// health checks on machines without curl.
     Healthcheck(HealthcheckArgs),
@@ -138,6 +143,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Simulate(a) => simulate::run_simulate(a),
         Command::Serve(a) => run_serve(a),
         Command::Healthcheck(a) => healthcheck::run(&a),
+        Command::History(a) => history::run(a),
         Command::Openapi => {
             print!("{}", crate::api::openapi_yaml());
             Ok(Output::Done)

@@ -258,6 +258,12 @@ pub struct VerificationInput {
     pub comment: String,
 }
 
+/// Largest page of correction history.
+pub const MAX_PAGE: i64 = 1000;
+
+/// Largest `near` radius, metres (beyond the arm's reach of any rover).
+pub const MAX_NEAR_RADIUS_M: f64 = 10.0;
+
 /// A correction-history query.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CorrectionFilter {
@@ -384,4 +390,54 @@ pub struct NewRoverInput {
     pub arm: ArmModelText,
     /// Stereo pairs, version 1 each.
     pub pairs: Vec<StereoPairText>,
+}
+
+impl CorrectionFilter {
+    /// Check a history query: a finite point with a radius in `[0, MAX_NEAR_RADIUS_M]`,
+    /// sols in range, a page size in `1..=MAX_PAGE` (default 100), and a cursor that is an
+    /// id this service issued.
+    ///
+    /// # Errors
+    /// Invalid input naming the parameter.
+    pub fn new(
+        near: Option<([f64; 3], f64)>,
+        accepted_only: bool,
+        sol_min: Option<i64>,
+        sol_max: Option<i64>,
+        cursor: Option<&str>,
+        limit: Option<i64>,
+    ) -> Result<CorrectionFilter, Problem> {
+        if let Some((p, r)) = near {
+            for (i, x) in p.iter().enumerate() {
+                finite(*x, &format!("near[{i}]"))?;
+            }
+            if !(r.is_finite() && (0.0..=MAX_NEAR_RADIUS_M).contains(&r)) {
+                return Err(Problem::invalid(format!(
+                    "radius_m must be between 0 and {MAX_NEAR_RADIUS_M}, got {r}"
+                )));
+            }
+        }
+        let limit = limit.unwrap_or(100);
+        if !(1..=MAX_PAGE).contains(&limit) {
+            return Err(Problem::invalid(format!(
+                "limit must be between 1 and {MAX_PAGE}, got {limit}"
+            )));
+        }
+        let after_id = match cursor {
+            None => None,
+            Some(c) => Some(c.parse::<i64>().map_err(|_| {
+                Problem::invalid(format!("cursor {c:?} is not one this service issued"))
+            })?),
+        };
+        let bound =
+            |name: &str, s: Option<i64>| s.map(|s| Sol::new(s).map_err(|e| e.at(name))).transpose();
+        Ok(CorrectionFilter {
+            near,
+            accepted_only,
+            sol_min: bound("sol_min", sol_min)?,
+            sol_max: bound("sol_max", sol_max)?,
+            after_id,
+            limit,
+        })
+    }
 }
