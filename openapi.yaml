@@ -1159,7 +1159,7 @@ components:
       properties:
         all:
           type: boolean
-          description: List every solution.
+          description: 'List every solution (`{"solutions": [...]}`), nearest the seed (or zero) first.'
         arm_model:
           type:
           - object
@@ -1177,7 +1177,9 @@ components:
           items:
             type: number
             format: double
-          description: Keep this joint vector's branch and return the nearest solution.
+          description: |-
+            Keep this joint vector's branch and return the nearest solution (each angle at most
+            100 rad in magnitude). With `all`, order the solutions by distance from it instead.
         target:
           $ref: '#/components/schemas/TargetPose'
           description: Target.
@@ -1965,7 +1967,9 @@ components:
           - number
           - 'null'
           format: double
-          description: Pixel σ for the covariance (default 0.5).
+          description: Pixel σ for the covariance (default 0.5), in (0, 100].
+          maximum: 100
+          exclusiveMinimum: 0
       additionalProperties: false
     TriangulateResponse:
       type: object
@@ -2132,6 +2136,7 @@ components:
       - vision_tool_position_m
       - observation
       - warnings
+      - joint_tracking_rad
       properties:
         final_error_m:
           type: number
@@ -2141,6 +2146,15 @@ components:
           type: integer
           format: int64
           description: Verification id.
+        joint_tracking_rad:
+          type: array
+          items:
+            type: number
+            format: double
+          description: |-
+            Reported minus uplinked joints, radians, each the short way round. A verification
+            whose joints differ from the plan's by more than the service's tracking tolerance
+            (default 0.01 rad) is refused with `joints-off-plan` and stores nothing.
         next_placement:
           oneOf:
           - type: 'null'

@@ -19,6 +19,8 @@
 # Needs wrk and nginx (apt-get installs them when missing) and oha (built once with
 # `cargo install --locked` into target/load-tools). Traffic goes to 127.0.0.1 only.
 # EPEC_LOAD_DB=path keeps the seeded database there and reuses it on the next run.
+# EPEC_LOAD_BIN=path serves with another build of epec (to compare two versions on one
+# database in one session; see benches/README.md).
 set -euo pipefail
 PORT=${EPEC_LOAD_PORT:-18765}
 N=${EPEC_LOAD_VECTORS:-100000}
@@ -45,7 +47,9 @@ trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; [ 
 db=${EPEC_LOAD_DB:-$work/load.db}
 fresh=1
 [ -f "$db" ] && fresh=0
-./target/release/epec serve --db "$db" --bind "127.0.0.1:$PORT" 2>"$work/server.log" &
+EPEC_BIN=${EPEC_LOAD_BIN:-./target/release/epec}
+echo "server: $EPEC_BIN ($("$EPEC_BIN" --version))"
+"$EPEC_BIN" serve --db "$db" --bind "127.0.0.1:$PORT" 2>"$work/server.log" &
 server=$!
 for _ in $(seq 600); do curl -sf "http://127.0.0.1:$PORT/healthz" >/dev/null && break; sleep 0.1; done
 base="http://127.0.0.1:$PORT"

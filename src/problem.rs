@@ -112,6 +112,26 @@ impl Problem {
     }
 }
 
+/// Check that every number of a computed `quantity` is finite before it is answered or
+/// stored: inputs near the edge of f64's range can overflow in the middle of a
+/// computation, and JSON would carry the result as `null`.
+///
+/// # Errors
+/// An impossible-computation problem (`non-finite-result`) naming the quantity.
+pub fn finite_result(values: impl IntoIterator<Item = f64>, quantity: &str) -> Result<(), Problem> {
+    if values.into_iter().all(f64::is_finite) {
+        Ok(())
+    } else {
+        Err(Problem::new(
+            Category::Impossible,
+            "non-finite-result",
+            "Computed value is not finite",
+            format!("the computed {quantity} is not finite (it overflowed): check the magnitudes of the inputs"),
+        )
+        .with("quantity", json!(quantity)))
+    }
+}
+
 /// A finite number as JSON, or `null`.
 pub fn num(x: f64) -> Value {
     if x.is_finite() { json!(x) } else { Value::Null }

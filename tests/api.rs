@@ -1007,6 +1007,151 @@ async fn the_cli_history_answers_what_the_api_answers_from_the_same_use_case() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_verification_at_other_joints_than_the_plan_is_refused_and_stores_nothing() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
+    let c = Vector3::from(TABLE3_C);
+    let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.01, -0.02, 0.0);
+    let (plan, id) = s.uplinked(&placement_body(699, target), 699).await;
+    let q = floats(&plan["joints_rad"]);
+    let (_, before) = s.get("/v1/rovers/mer-b/corrections").await;
+    let stored = before["items"].as_array().expect("items").len();
+    // Joint 2 off by 0.05 rad: beyond the default 0.01 rad tracking tolerance.
+    let mut off = q.clone();
+    off[2] += 0.05;
+    let (st, p) = s
+        .post(
+            &format!("/v1/placements/{id}/verification"),
+            &observation_body(701, &off, c),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(p["type"], "urn:epec:problem:joints-off-plan");
+    assert_eq!(p["joint"], 2);
+    assert!((p["difference_rad"].as_f64().expect("diff") - 0.05).abs() < 1e-12);
+    let (_, after) = s.get("/v1/rovers/mer-b/corrections").await;
+    assert_eq!(after["items"].as_array().expect("items").len(), stored);
+    let (_, still) = s.get(&format!("/v1/placements/{id}")).await;
+    assert_eq!(still["status"], "uplinked");
+    // A full turn is the same joint: the difference is taken the short way round.
+    let mut turned = q.clone();
+    turned[0] += std::f64::consts::TAU + 0.004;
+    let (st, ver) = s
+        .post(
+            &format!("/v1/placements/{id}/verification"),
+            &observation_body(701, &turned, c),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CREATED, "{ver}");
+    let tracking = floats(&ver["joint_tracking_rad"]);
+    assert!((tracking[0] - 0.004).abs() < 1e-9, "{tracking:?}");
+    assert!(tracking[1..].iter().all(|d| d.abs() < 1e-12));
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn zero_tolerance_is_refused_by_plans_and_verifications_alike() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
+    let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.01, 0.0, 0.0);
+    let mut body = placement_body(699, target);
+    body["tolerance_m"] = json!(0.0);
+    let (st, _) = s.post("/v1/rovers/mer-b/placements", &body).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    let (plan, id) = s.uplinked(&placement_body(699, target), 699).await;
+    let mut ver = observation_body(701, &floats(&plan["joints_rad"]), Vector3::from(TABLE3_C));
+    ver["tolerance_m"] = json!(0.0);
+    let (st, p) = s
+        .post(&format!("/v1/placements/{id}/verification"), &ver)
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert!(p["detail"].as_str().expect("detail").contains("positive"));
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn overflow_and_wild_seeds_are_422s_not_nulls_in_a_200() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let text = epec::models::builtin::MER_B_HAZCAM_LEFT;
+    let (st, p) = s
+        .post(
+            "/v1/geometry/project",
+            &json!({"camera": text, "point_m": [1e308, 0.0, 0.0]}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    let (l, r) = hazcams();
+    let pt = Vector3::new(1.1, 0.05, 0.4);
+    let (lp, rp) = (
+        l.project_point(&pt).expect("l"),
+        r.project_point(&pt).expect("r"),
+    );
+    let (st, p) = s
+        .post(
+            "/v1/geometry/triangulate",
+            &json!({"left": text, "right": epec::models::builtin::MER_B_HAZCAM_RIGHT,
+                    "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y], "sigma_px": 1e200}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    // An arm model whose links overflow every FK result is refused.
+    let mut arm: Value = serde_json::from_str(epec::models::builtin::MER_B_ARM).expect("arm");
+    arm["joints"][0]["a_m"] = json!(1e308);
+    let (st, p) = s
+        .post("/v1/rovers/mer-b/arm-models", &json!({"arm_model": arm}))
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    let (st, p) = s
+        .post(
+            "/v1/geometry/fk",
+            &json!({"arm_model": arm, "tool": "mi", "joints_rad": Q0}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    // Seeds: finite and bounded, checked with and without `all`.
+    let (st, fk) = s
+        .post(
+            "/v1/geometry/fk",
+            &json!({"rover": "mer-b", "tool": "mi", "joints_rad": Q0}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    let target = json!({"position_m": fk["position_m"], "azimuth_rad": fk["azimuth_rad"],
+                        "elevation_rad": fk["elevation_rad"]});
+    for seed in [1e16, 1e10, 101.0] {
+        for all in [false, true] {
+            let (st, p) = s
+                .post(
+                    "/v1/geometry/ik",
+                    &json!({"rover": "mer-b", "tool": "mi", "target": target, "all": all,
+                            "seed_joints_rad": [seed, 0.0, 0.0, 0.0, 0.0]}),
+                )
+                .await;
+            assert_eq!(
+                st,
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "seed {seed} all {all}: {p}"
+            );
+        }
+    }
+    // A large but sane seed (16 turns minus a bit) still gives a solution within tolerance.
+    let (st, ik) = s
+        .post(
+            "/v1/geometry/ik",
+            &json!({"rover": "mer-b", "tool": "mi", "target": target,
+                    "seed_joints_rad": [Q0[0] + 15.0 * std::f64::consts::TAU, Q0[1], Q0[2], Q0[3], Q0[4]]}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK, "{ik}");
+    assert!(ik["position_residual_m"].as_f64().expect("res") <= 1e-9);
+    assert!(ik["pointing_residual_rad"].as_f64().expect("res") <= 1e-9);
+    s.shutdown().await;
+}
+
 /// Every `http://` or `https://` address in a text.
 fn absolute_urls(text: &str) -> Vec<String> {
     let mut out = Vec::new();

@@ -17,8 +17,8 @@ use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::IkTarget;
 use crate::problem::{Problem, parse_list};
 use crate::service::input::{
-    Actor, ArmModelText, CorrectionFilter, JointAngles, Length, NewRoverInput, ObservationInput,
-    Pixel, PlacementInput, RoverName, Sol, StereoPairText, TargetSpec, TransitionInput,
+    Actor, ArmModelText, CorrectionFilter, JointAngles, NewRoverInput, ObservationInput, Pixel,
+    PlacementInput, RoverName, Sol, StereoPairText, TargetSpec, Tolerance, TransitionInput,
     VerificationInput, ik_target,
 };
 use crate::service::placements::DEFAULT_TOLERANCE_M;
@@ -122,7 +122,7 @@ pub fn placement(req: &PlacementRequest, headers: &HeaderMap) -> Result<Placemen
         req.k,
     )
     .map_err(|e| invalid(e.to_string()))?;
-    let tolerance_m = Length::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
+    let tolerance_m = Tolerance::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
     let target = match &req.target {
         TargetInput::Pose(p) => TargetSpec::Pose(target(p, "target")?),
         TargetInput::Pixels(px) => TargetSpec::Pixels {
@@ -163,7 +163,7 @@ pub fn verification(
     headers: &HeaderMap,
 ) -> Result<VerificationInput, ApiError> {
     let actor = actor(req.actor.as_deref(), headers)?;
-    let tolerance_m = Length::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
+    let tolerance_m = Tolerance::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
     Ok(VerificationInput {
         observation: observation_parts(
             req.sol,

@@ -513,6 +513,10 @@ pub struct VerificationResponse {
     pub next_placement: Option<Box<PlacementResponse>>,
     /// Warnings.
     pub warnings: Vec<WarningDto>,
+    /// Reported minus uplinked joints, radians, each the short way round. A verification
+    /// whose joints differ from the plan's by more than the service's tracking tolerance
+    /// (default 0.01 rad) is refused with `joints-off-plan` and stores nothing.
+    pub joint_tracking_rad: Vec<f64>,
 }
 
 /// `POST /v1/geometry/project`.
@@ -571,8 +575,9 @@ pub struct TriangulateRequest {
     pub left_pixel: [f64; 2],
     /// Right pixel.
     pub right_pixel: [f64; 2],
-    /// Pixel σ for the covariance (default 0.5).
+    /// Pixel σ for the covariance (default 0.5), in (0, 100].
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub sigma_px: Option<f64>,
     /// Minimum convergence angle, radians (default 0.005).
     #[serde(default)]
@@ -639,10 +644,11 @@ pub struct IkRequest {
     pub tool: String,
     /// Target.
     pub target: TargetPose,
-    /// Keep this joint vector's branch and return the nearest solution.
+    /// Keep this joint vector's branch and return the nearest solution (each angle at most
+    /// 100 rad in magnitude). With `all`, order the solutions by distance from it instead.
     #[serde(default)]
     pub seed_joints_rad: Option<Vec<f64>>,
-    /// List every solution.
+    /// List every solution (`{"solutions": [...]}`), nearest the seed (or zero) first.
     #[serde(default)]
     pub all: bool,
 }

@@ -17,7 +17,10 @@ use crate::geometry::stereo::{
     DEFAULT_MIN_CONVERGENCE_RAD, StereoSettings, position_covariance, triangulate_pixels,
 };
 use crate::models::ArmModelDoc;
-use crate::problem::Problem;
+use crate::problem::{Problem, finite_result};
+
+/// Largest pixel σ accepted for a covariance, pixels.
+pub const MAX_SIGMA_PX: f64 = 100.0;
 
 fn rows3(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
     [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]])
@@ -63,6 +66,9 @@ pub async fn project(
         .project(&vec3(&req.point_m, "point_m")?)
         .map_err(Problem::from)?;
     let j = p.jacobian_px_per_m;
+    finite_result(p.pixel.iter().copied(), "pixel")?;
+    finite_result([p.range_m], "range_m")?;
+    finite_result(j.iter().copied(), "jacobian_px_per_m")?;
     Ok(Json(ProjectResponse {
         pixel: [p.pixel.x, p.pixel.y],
         range_m: p.range_m,
@@ -83,6 +89,8 @@ pub async fn unproject(
     let (cam, _) = camera(&req.camera, "camera")?;
     let px = pixel(&req.pixel, "pixel")?;
     let ray = cam.unproject(&px).map_err(Problem::from)?;
+    finite_result(ray.origin_m.iter().copied(), "origin_m")?;
+    finite_result(ray.direction.iter().copied(), "direction")?;
     Ok(Json(UnprojectResponse {
         origin_m: ray.origin_m.into(),
         direction: ray.direction.into_inner().into(),
@@ -105,9 +113,28 @@ pub async fn triangulate(
             .min_convergence_rad
             .unwrap_or(DEFAULT_MIN_CONVERGENCE_RAD),
     };
+    let sigma_px = req.sigma_px.unwrap_or(0.5);
+    // A pixel σ beyond a hundred pixels is no measurement; far beyond it the covariance
+    // overflows.
+    if !(sigma_px.is_finite() && sigma_px > 0.0 && sigma_px <= MAX_SIGMA_PX) {
+        return Err(Problem::invalid(format!(
+            "sigma_px must be in (0, {MAX_SIGMA_PX}] px, got {sigma_px}"
+        ))
+        .into());
+    }
     let t = triangulate_pixels(&l, &r, &lp, &rp, &settings).map_err(Problem::from)?;
-    let cov = position_covariance(&l, &r, &lp, &rp, req.sigma_px.unwrap_or(0.5), &settings)
-        .map_err(Problem::from)?;
+    let cov = position_covariance(&l, &r, &lp, &rp, sigma_px, &settings).map_err(Problem::from)?;
+    finite_result(t.point_m.iter().copied(), "point_m")?;
+    finite_result(
+        [
+            t.ray_gap_m,
+            t.convergence_angle_rad,
+            t.range_left_m,
+            t.range_right_m,
+        ],
+        "stereo quality figures",
+    )?;
+    finite_result(cov.iter().copied(), "covariance_m2")?;
     Ok(Json(TriangulateResponse {
         point_m: t.point_m.into(),
         ray_gap_m: t.ray_gap_m,
@@ -127,6 +154,9 @@ pub async fn fk(
     let arm = arm_for(&state, req.rover.as_deref(), req.arm_model.as_ref()).await?;
     let q = joints(&req.joints_rad, arm.joints().len(), "joints_rad")?;
     let pose = arm.forward(&req.tool, &q).map_err(Problem::from)?;
+    finite_result(pose.position_m.iter().copied(), "position_m")?;
+    finite_result(pose.rotation.iter().copied(), "rotation")?;
+    finite_result([pose.azimuth_rad, pose.elevation_rad], "pointing")?;
     Ok(Json(FkResponse {
         position_m: pose.position_m.into(),
         rotation: rows3(&pose.rotation),
@@ -146,9 +176,15 @@ pub async fn ik(
     let arm = arm_for(&state, req.rover.as_deref(), req.arm_model.as_ref()).await?;
     let t = target(&req.target, "target")?;
     let settings = IkSettings::default();
+    // The seed is checked whether or not every solution is asked for (with `all` it
+    // orders them and gives each its joint change).
+    let seed = match &req.seed_joints_rad {
+        Some(s) => Some(joints(s, arm.joints().len(), "seed_joints_rad")?),
+        None => None,
+    };
     if req.all {
         let sols = arm
-            .inverse_all(&req.tool, &t, &settings)
+            .inverse_all_near(&req.tool, &t, seed.as_deref(), &settings)
             .map_err(Problem::from)?;
         let body = IkAllResponse {
             solutions: sols.into_iter().map(solution_dto).collect(),
@@ -157,10 +193,6 @@ pub async fn ik(
             .map(Json)
             .map_err(|e| ApiError::internal(&e));
     }
-    let seed = match &req.seed_joints_rad {
-        Some(s) => Some(joints(s, arm.joints().len(), "seed_joints_rad")?),
-        None => None,
-    };
     let sol = arm
         .inverse(&req.tool, &t, seed.as_deref(), &settings)
         .map_err(Problem::from)?;

@@ -28,7 +28,7 @@ use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::problem::{Category, Problem};
-use crate::service::Service;
+use crate::service::{Service, ServiceSettings};
 use crate::store::StoreError;
 use error::ApiError;
 
@@ -186,6 +186,8 @@ pub struct ServeConfig {
     pub db: PathBuf,
     /// Address to listen on.
     pub bind: SocketAddr,
+    /// Settings of the use cases.
+    pub settings: ServiceSettings,
 }
 
 /// Open the store, seed it, and build the state (the application layer over it).
@@ -193,7 +195,18 @@ pub struct ServeConfig {
 /// # Errors
 /// [`StoreError`] when the database cannot be opened, migrated or seeded.
 pub async fn open_state(db: &Path) -> Result<SharedState, StoreError> {
-    Ok(Arc::new(Service::open(db).await?))
+    open_state_with(db, ServiceSettings::default()).await
+}
+
+/// [`open_state`] with explicit settings.
+///
+/// # Errors
+/// As [`open_state`].
+pub async fn open_state_with(
+    db: &Path,
+    settings: ServiceSettings,
+) -> Result<SharedState, StoreError> {
+    Ok(Arc::new(Service::open_with(db, settings).await?))
 }
 
 /// Run the service until SIGINT or SIGTERM, then finish in-flight requests and close the
@@ -202,7 +215,7 @@ pub async fn open_state(db: &Path) -> Result<SharedState, StoreError> {
 /// # Errors
 /// A message when the database or the listener cannot be set up.
 pub async fn serve(config: ServeConfig) -> Result<(), String> {
-    let state = open_state(&config.db)
+    let state = open_state_with(&config.db, config.settings)
         .await
         .map_err(|e| format!("cannot open {}: {e}", config.db.display()))?;
     let listener = tokio::net::TcpListener::bind(config.bind)

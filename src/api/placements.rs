@@ -162,6 +162,7 @@ pub async fn verify(
             observation: observation_response(out.observation)?,
             next_placement: out.next_placement.map(|p| Box::new(placement_response(p))),
             warnings: out.warnings,
+            joint_tracking_rad: out.joint_tracking_rad,
         }),
     ))
 }

@@ -77,6 +77,10 @@ pub struct ServeArgs {
     /// Address to listen on.
     #[arg(long, env = "EPEC_BIND", default_value = "127.0.0.1:8080")]
     pub bind: std::net::SocketAddr,
+    /// Largest difference per joint between a verification's joints and the uplinked
+    /// plan's, radians.
+    #[arg(long, env = "EPEC_TRACKING_TOLERANCE_RAD", default_value_t = crate::service::DEFAULT_TRACKING_TOLERANCE_RAD)]
+    pub tracking_tolerance_rad: f64,
 }
 
 fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
@@ -89,6 +93,10 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .try_init();
+    let settings = crate::service::ServiceSettings {
+        tracking_tolerance_rad: args.tracking_tolerance_rad,
+    }
+    .validated()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -97,6 +105,7 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
         .block_on(crate::api::serve(crate::api::ServeConfig {
             db: args.db,
             bind: args.bind,
+            settings,
         }))
         .map_err(|e| {
             Problem::new(

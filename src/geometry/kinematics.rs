@@ -82,6 +82,14 @@ pub enum KinematicsError {
     /// A joint angle or target value was NaN or infinite.
     #[error("non-finite value in {0}")]
     NonFinite(&'static str),
+    /// A joint angle is beyond [`MAX_JOINT_ANGLE_RAD`] in magnitude.
+    #[error("joint {joint} is {value_rad} rad, beyond ±{MAX_JOINT_ANGLE_RAD} rad")]
+    JointAngleTooLarge {
+        /// 0-based joint index.
+        joint: usize,
+        /// The angle.
+        value_rad: f64,
+    },
     /// A joint angle is outside its limits.
     #[error("joint {joint} ({name}) is {value_rad} rad, outside its limits [{min_rad}, {max_rad}]")]
     OutsideLimits {
@@ -97,6 +105,24 @@ pub enum KinematicsError {
         max_rad: f64,
     },
 }
+
+/// Largest joint angle accepted as input (FK joints, IK seeds), radians: 16 turns. A MER
+/// IDD joint turns less than one revolution, so a larger value is a unit or data error;
+/// and far beyond it an angle loses the precision the IK tolerances need (a seed of 1e16
+/// rad has an f64 spacing of 2 rad), which once let a seeded solve answer joints that
+/// miss the target by 0.15 m.
+pub const MAX_JOINT_ANGLE_RAD: f64 = 100.0;
+
+/// Largest DH length (`a`, `d`) and tool offset accepted, metres. Planetary arms are about
+/// a metre long; ten metres admits any manipulator a rover carries, while a value like
+/// 1e308 (which once made every FK result infinite, stored as null) is refused.
+pub const MAX_LINK_M: f64 = 10.0;
+
+/// Largest base offset from the rover-frame origin, metres.
+pub const MAX_OFFSET_M: f64 = 100.0;
+
+/// Largest DH angle (`α`, θ offset) accepted, radians: one turn either way.
+pub const MAX_MODEL_ANGLE_RAD: f64 = std::f64::consts::TAU;
 
 /// A validated serial arm.
 #[derive(Debug, Clone, PartialEq)]
@@ -168,6 +194,20 @@ impl ArmModel {
             {
                 return bad(format!("joint {i} has a non-finite DH parameter"));
             }
+            if j.a_m.abs() > MAX_LINK_M || j.d_m.abs() > MAX_LINK_M {
+                return bad(format!(
+                    "joint {i}: a_m and d_m must be within ±{MAX_LINK_M} m, got {} and {}",
+                    j.a_m, j.d_m
+                ));
+            }
+            if j.alpha_rad.abs() > MAX_MODEL_ANGLE_RAD
+                || j.theta_offset_rad.abs() > MAX_MODEL_ANGLE_RAD
+            {
+                return bad(format!(
+                    "joint {i}: alpha_rad and theta_offset_rad must be within ±2π, got {} and {}",
+                    j.alpha_rad, j.theta_offset_rad
+                ));
+            }
             if let Some([lo, hi]) = j.limits_rad {
                 if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                     return bad(format!(
@@ -179,6 +219,11 @@ impl ArmModel {
         if !pose_is_finite(&rover_from_base) {
             return bad("rover_from_base is not finite".into());
         }
+        if rover_from_base.translation.vector.amax() > MAX_OFFSET_M {
+            return bad(format!(
+                "rover_from_base's translation must be within ±{MAX_OFFSET_M} m"
+            ));
+        }
         if tools.is_empty() {
             return bad("an arm needs at least one tool frame".into());
         }
@@ -188,6 +233,12 @@ impl ArmModel {
             }
             if !pose_is_finite(&t.turret_from_tool) {
                 return bad(format!("tool {:?} has a non-finite transform", t.name));
+            }
+            if t.turret_from_tool.translation.vector.amax() > MAX_LINK_M {
+                return bad(format!(
+                    "tool {:?} must be within {MAX_LINK_M} m of the turret",
+                    t.name
+                ));
             }
         }
         let alpha_cs = joints
@@ -237,6 +288,13 @@ impl ArmModel {
         }
         if !q.iter().all(|x| x.is_finite()) {
             return Err(KinematicsError::NonFinite("joint angles"));
+        }
+        if let Some((joint, &value_rad)) = q
+            .iter()
+            .enumerate()
+            .find(|(_, x)| x.abs() > MAX_JOINT_ANGLE_RAD)
+        {
+            return Err(KinematicsError::JointAngleTooLarge { joint, value_rad });
         }
         Ok(())
     }
@@ -1087,6 +1145,24 @@ impl ArmModel {
     /// So a Newton polish from the seed that converges, stays within the limits and lands
     /// in the seed's own (well-defined) branch has found the unique answer, and the full
     /// enumeration can be skipped. Anything else falls through to it.
+    /// A solution as answered, after its residuals are evaluated once more at exactly the
+    /// joints answered (after any change of turn): every path reports success only within
+    /// both tolerances.
+    fn checked(&self, problem: &Problem<'_>, sol: IkSolution) -> Result<IkSolution, IkError> {
+        let within = sol.position_residual_m <= problem.settings.position_tolerance_m
+            && sol.pointing_residual_rad <= problem.settings.pointing_tolerance_rad
+            && sol.joints_rad.iter().all(|q| q.is_finite());
+        if within {
+            Ok(sol)
+        } else {
+            Err(IkError::Unreachable {
+                position_residual_m: sol.position_residual_m,
+                pointing_residual_rad: sol.pointing_residual_rad,
+                best_joints_rad: sol.joints_rad,
+            })
+        }
+    }
+
     fn seeded_fast_path(&self, problem: &Problem<'_>, seed: &[f64; 5]) -> Option<IkSolution> {
         if !is_idd_family(self, problem.tool) {
             return None;
@@ -1148,10 +1224,18 @@ impl ArmModel {
             return Err(Self::no_solution(best, rejected));
         }
         within.sort_by(|a, b| distance(a, &reference).total_cmp(&distance(b, &reference)));
-        Ok(within
-            .into_iter()
-            .map(|q| self.to_solution(&problem, q, seed.as_ref()))
-            .collect())
+        let mut out = Vec::with_capacity(within.len());
+        let mut last_miss = None;
+        for q in within {
+            match self.checked(&problem, self.to_solution(&problem, q, seed.as_ref())) {
+                Ok(sol) => out.push(sol),
+                Err(e) => last_miss = Some(e),
+            }
+        }
+        match (out.is_empty(), last_miss) {
+            (true, Some(e)) => Err(e),
+            _ => Ok(out),
+        }
     }
 
     /// Solve IK for one target.
@@ -1184,7 +1268,7 @@ impl ArmModel {
         let reference = seed.unwrap_or([0.0; 5]);
         if let Some(s) = &seed {
             if let Some(sol) = self.seeded_fast_path(&problem, s) {
-                return Ok(sol);
+                return self.checked(&problem, sol);
             }
         }
         let (mut within, best, rejected) = self.solve_all(&problem, &reference);
@@ -1229,7 +1313,7 @@ impl ArmModel {
             .into_iter()
             .min_by(|a, b| distance(a, &reference).total_cmp(&distance(b, &reference)))
             .unwrap_or(reference);
-        Ok(self.to_solution(&problem, chosen, seed.as_ref()))
+        self.checked(&problem, self.to_solution(&problem, chosen, seed.as_ref()))
     }
 }
 

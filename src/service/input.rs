@@ -102,22 +102,24 @@ impl JointAngles {
     }
 }
 
-/// A finite, non-negative length, metres.
+/// A placement accuracy, metres: finite and positive. Plans and verifications share this
+/// one rule: a zero tolerance can never be met by a measured position, so it would only
+/// turn every verification into an iteration.
 #[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
-pub struct Length(f64);
+pub struct Tolerance(f64);
 
-impl Length {
-    /// Check a length, taking `default` when absent.
+impl Tolerance {
+    /// Check a tolerance, taking `default` when absent.
     ///
     /// # Errors
-    /// Invalid input for a negative or non-finite value.
-    pub fn or(x: Option<f64>, default: f64, name: &str) -> Result<Length, Problem> {
+    /// Invalid input for zero, a negative or a non-finite value.
+    pub fn or(x: Option<f64>, default: f64, name: &str) -> Result<Tolerance, Problem> {
         let v = x.unwrap_or(default);
-        if v.is_finite() && v >= 0.0 {
-            Ok(Length(v))
+        if v.is_finite() && v > 0.0 {
+            Ok(Tolerance(v))
         } else {
             Err(Problem::invalid(format!(
-                "{name} must be finite and non-negative, got {v}"
+                "{name} must be finite and positive, got {v}"
             )))
         }
     }
@@ -224,8 +226,8 @@ pub struct PlacementInput {
     pub tool: String,
     /// How the correction is chosen.
     pub policy: Policy,
-    /// Accuracy the placement must reach (positive).
-    pub tolerance_m: Length,
+    /// Accuracy the placement must reach.
+    pub tolerance_m: Tolerance,
     /// The target.
     pub target: TargetSpec,
     /// A comment for the history.
@@ -253,7 +255,7 @@ pub struct VerificationInput {
     /// Who verifies.
     pub actor: Actor,
     /// Accuracy the placement had to reach.
-    pub tolerance_m: Length,
+    pub tolerance_m: Tolerance,
     /// A comment for the history.
     pub comment: String,
 }

@@ -38,6 +38,24 @@ use crate::store::{
     StereoPairRecord, Store, StoreError,
 };
 
+/// Read a lock whose holder panicked as the data it protects. The caches and the index are
+/// only ever added to, whole entries at a time, so what a panicking writer left is still
+/// true; reading it as empty would hide committed vectors from every lookup.
+fn read<T>(lock: &RwLock<T>) -> std::sync::RwLockReadGuard<'_, T> {
+    lock.read().unwrap_or_else(|poisoned| {
+        tracing::error!("a lock was poisoned by a panic; using its data");
+        poisoned.into_inner()
+    })
+}
+
+/// Write a lock, as [`read`] does.
+fn write<T>(lock: &RwLock<T>) -> std::sync::RwLockWriteGuard<'_, T> {
+    lock.write().unwrap_or_else(|poisoned| {
+        tracing::error!("a lock was poisoned by a panic; using its data");
+        poisoned.into_inner()
+    })
+}
+
 /// Verifications needed before the locality model predicts errors.
 pub const MIN_LOCALITY_SAMPLES: usize = 3;
 
@@ -90,20 +108,18 @@ struct ModelCache {
 
 impl ModelCache {
     fn arm(&self, rec: &ArmModelRecord) -> Result<Arc<ArmModel>, Problem> {
-        if let Some(a) = self.arms.read().ok().and_then(|m| m.get(&rec.id).cloned()) {
+        if let Some(a) = read(&self.arms).get(&rec.id).cloned() {
             return Ok(a);
         }
         let (_, model) = parse_arm_model(&rec.model_json)
             .map_err(|e| internal(&StoreError::Corrupt(format!("arm model {}: {e}", rec.id))))?;
         let model = Arc::new(model);
-        if let Ok(mut m) = self.arms.write() {
-            m.insert(rec.id, model.clone());
-        }
+        write(&self.arms).insert(rec.id, model.clone());
         Ok(model)
     }
 
     fn pair(&self, rec: &StereoPairRecord) -> Result<Arc<(CameraModel, CameraModel)>, Problem> {
-        if let Some(p) = self.pairs.read().ok().and_then(|m| m.get(&rec.id).cloned()) {
+        if let Some(p) = read(&self.pairs).get(&rec.id).cloned() {
             return Ok(p);
         }
         let parse = |t: &str| {
@@ -112,9 +128,7 @@ impl ModelCache {
                 .map_err(|e| internal(&StoreError::Corrupt(format!("stereo pair {}: {e}", rec.id))))
         };
         let pair = Arc::new((parse(&rec.left_model)?, parse(&rec.right_model)?));
-        if let Ok(mut m) = self.pairs.write() {
-            m.insert(rec.id, pair.clone());
-        }
+        write(&self.pairs).insert(rec.id, pair.clone());
         Ok(pair)
     }
 }
@@ -130,6 +144,45 @@ pub struct RoverModels {
     pub arm: Arc<ArmModel>,
 }
 
+/// Default largest difference, per joint, between the joints a verification reports and
+/// the uplinked plan's, radians. The IDD's joint servos settle to a few milliradians of
+/// their command; 0.01 rad is several times that, and at the arm's ~0.8 m reach it is
+/// about 8 mm at the tool, the size of the corrections themselves, so a larger difference
+/// means the arm did not execute this plan and its images cannot verify it.
+pub const DEFAULT_TRACKING_TOLERANCE_RAD: f64 = 0.01;
+
+/// Settings of the use cases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServiceSettings {
+    /// See [`DEFAULT_TRACKING_TOLERANCE_RAD`].
+    pub tracking_tolerance_rad: f64,
+}
+
+impl Default for ServiceSettings {
+    fn default() -> Self {
+        ServiceSettings {
+            tracking_tolerance_rad: DEFAULT_TRACKING_TOLERANCE_RAD,
+        }
+    }
+}
+
+impl ServiceSettings {
+    /// Check the settings.
+    ///
+    /// # Errors
+    /// Invalid input for a tracking tolerance that is not finite and in (0, π].
+    pub fn validated(self) -> Result<ServiceSettings, Problem> {
+        let t = self.tracking_tolerance_rad;
+        if t.is_finite() && t > 0.0 && t <= std::f64::consts::PI {
+            Ok(self)
+        } else {
+            Err(Problem::invalid(format!(
+                "the tracking tolerance must be in (0, pi] rad, got {t}"
+            )))
+        }
+    }
+}
+
 /// The use cases over one database.
 ///
 /// Rover records never change and model versions only change through this service, so
@@ -140,6 +193,7 @@ pub struct RoverModels {
 pub struct Service {
     /// The database (public for tests and tools that inspect it directly).
     pub store: Store,
+    settings: ServiceSettings,
     placements: PlacementQueue,
     cache: ModelCache,
     rovers: RwLock<HashMap<String, RoverRecord>>,
@@ -156,7 +210,16 @@ impl Service {
     /// # Panics
     /// Outside a Tokio runtime.
     pub fn new(store: Store) -> Service {
+        Service::with_settings(store, ServiceSettings::default())
+    }
+
+    /// The service with explicit settings (checked by [`ServiceSettings::validated`]).
+    ///
+    /// # Panics
+    /// Outside a Tokio runtime.
+    pub fn with_settings(store: Store, settings: ServiceSettings) -> Service {
         Service {
+            settings,
             placements: PlacementQueue::start(store.clone()),
             store,
             cache: ModelCache::default(),
@@ -175,12 +238,20 @@ impl Service {
     /// # Errors
     /// [`StoreError`] when the database cannot be opened, migrated, seeded or read.
     pub async fn open(db: &Path) -> Result<Service, StoreError> {
+        Service::open_with(db, ServiceSettings::default()).await
+    }
+
+    /// [`Service::open`] with explicit settings.
+    ///
+    /// # Errors
+    /// As [`Service::open`].
+    pub async fn open_with(db: &Path, settings: ServiceSettings) -> Result<Service, StoreError> {
         let store = Store::open(db).await?;
         let seeded = seed_builtins(&store).await?;
         if !seeded.is_empty() {
             tracing::info!(rovers = ?seeded, "seeded built-in rovers");
         }
-        let service = Service::new(store);
+        let service = Service::with_settings(store, settings);
         let started = std::time::Instant::now();
         let vectors = service.load_vectors().await?;
         let elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
@@ -196,12 +267,7 @@ impl Service {
     /// The rover's locality model from its verification history (`None` below
     /// [`MIN_LOCALITY_SAMPLES`]), fitted once and kept until the next verification.
     async fn locality_model(&self, rover_id: i64) -> Result<Option<LocalityModel>, StoreError> {
-        if let Some(m) = self
-            .locality
-            .read()
-            .ok()
-            .and_then(|m| m.get(&rover_id).copied())
-        {
+        if let Some(m) = read(&self.locality).get(&rover_id).copied() {
             return Ok(m);
         }
         let generation = self.locality_generation.load(Ordering::Acquire);
@@ -213,9 +279,7 @@ impl Service {
         };
         // A verification committed while we read: do not cache what may predate it.
         if self.locality_generation.load(Ordering::Acquire) == generation {
-            if let Ok(mut m) = self.locality.write() {
-                m.insert(rover_id, model);
-            }
+            write(&self.locality).insert(rover_id, model);
         }
         Ok(model)
     }
@@ -223,9 +287,7 @@ impl Service {
     /// Drop the cached locality model after a verification of the rover was stored.
     fn forget_locality(&self, rover_id: i64) {
         self.locality_generation.fetch_add(1, Ordering::AcqRel);
-        if let Ok(mut m) = self.locality.write() {
-            m.remove(&rover_id);
-        }
+        write(&self.locality).remove(&rover_id);
     }
 
     /// Load every stored correction vector into the in-memory spatial index. The database
@@ -260,11 +322,10 @@ impl Service {
     /// ignored). Every path that commits a vector calls this with what its transaction
     /// returned, before anything else that could fail.
     fn commit_vectors(&self, records: impl IntoIterator<Item = CorrectionRecord>) {
-        if let Ok(mut m) = self.vectors.write() {
-            for r in records {
-                let p = Vector3::from(r.location_m);
-                m.entry(r.rover_id).or_default().insert(r.id, p, r);
-            }
+        let mut m = write(&self.vectors);
+        for r in records {
+            let p = Vector3::from(r.location_m);
+            m.entry(r.rover_id).or_default().insert(r.id, p, r);
         }
     }
 
@@ -278,9 +339,7 @@ impl Service {
         radius_m: f64,
         k: usize,
     ) -> Vec<(CorrectionRecord, f64)> {
-        let Ok(m) = self.vectors.read() else {
-            return Vec::new();
-        };
+        let m = read(&self.vectors);
         let Some(index) = m.get(&rover_id) else {
             return Vec::new();
         };
@@ -305,9 +364,7 @@ impl Service {
         radius_m: f64,
         keep: impl Fn(&CorrectionRecord) -> bool,
     ) -> Vec<(CorrectionRecord, f64)> {
-        let Ok(m) = self.vectors.read() else {
-            return Vec::new();
-        };
+        let m = read(&self.vectors);
         let Some(index) = m.get(&rover_id) else {
             return Vec::new();
         };
@@ -325,24 +382,17 @@ impl Service {
     /// # Errors
     /// Not found for an unknown rover.
     pub async fn rover(&self, name: &str) -> Result<RoverRecord, Problem> {
-        if let Some(r) = self.rovers.read().ok().and_then(|m| m.get(name).cloned()) {
+        if let Some(r) = read(&self.rovers).get(name).cloned() {
             return Ok(r);
         }
         let r = self.store.rover(name).await?;
-        if let Ok(mut m) = self.rovers.write() {
-            m.insert(name.to_string(), r.clone());
-        }
+        write(&self.rovers).insert(name.to_string(), r.clone());
         Ok(r)
     }
 
     /// The current arm-model version of a rover.
     async fn current_arm(&self, rover_id: i64) -> Result<ArmModelRecord, StoreError> {
-        if let Some(r) = self
-            .current_arms
-            .read()
-            .ok()
-            .and_then(|m| m.get(&rover_id).cloned())
-        {
+        if let Some(r) = read(&self.current_arms).get(&rover_id).cloned() {
             return Ok(r);
         }
         let r = self.store.current_arm_model(rover_id).await?;
@@ -351,9 +401,7 @@ impl Service {
     }
 
     fn set_current_arm(&self, rec: &ArmModelRecord) {
-        if let Ok(mut m) = self.current_arms.write() {
-            m.insert(rec.rover_id, rec.clone());
-        }
+        write(&self.current_arms).insert(rec.rover_id, rec.clone());
     }
 
     /// The current version of a named stereo pair.
@@ -363,12 +411,7 @@ impl Service {
         name: &str,
     ) -> Result<StereoPairRecord, StoreError> {
         let key = (rover_id, name.to_string());
-        if let Some(r) = self
-            .current_pairs
-            .read()
-            .ok()
-            .and_then(|m| m.get(&key).cloned())
-        {
+        if let Some(r) = read(&self.current_pairs).get(&key).cloned() {
             return Ok(r);
         }
         let r = self.store.current_stereo_pair(rover_id, name).await?;
@@ -377,9 +420,7 @@ impl Service {
     }
 
     fn set_current_pair(&self, rec: &StereoPairRecord) {
-        if let Ok(mut m) = self.current_pairs.write() {
-            m.insert((rec.rover_id, rec.name.clone()), rec.clone());
-        }
+        write(&self.current_pairs).insert((rec.rover_id, rec.name.clone()), rec.clone());
     }
 
     /// A rover with its current arm model, parsed.

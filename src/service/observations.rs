@@ -1,6 +1,9 @@
 //! Recording fiducial observations (single and batch), reading them back, and the
 //! correction history they build.
 
+use std::collections::HashMap;
+use std::sync::Arc;
+
 use nalgebra::Vector3;
 
 use super::input::{CorrectionFilter, ObservationInput};
@@ -8,7 +11,8 @@ use super::records::FlagDto;
 use super::{RoverModels, Service, internal, unknown};
 use crate::epec::observation::{Flag, Observation, QualitySettings, observe};
 use crate::epec::outlier::{DEFAULT_MIN_MAD_M, DEFAULT_OUTLIER_THRESHOLD, outlier_test};
-use crate::problem::Problem;
+use crate::geometry::camera::CameraModel;
+use crate::problem::{Problem, finite_result};
 use crate::store::{CorrectionQuery, CorrectionRecord, NewObservation, StereoPairRecord};
 
 /// Neighbours within this distance take part in the outlier test, metres.
@@ -50,6 +54,16 @@ pub struct RecordedObservation {
     pub created_at: String,
 }
 
+/// Run CPU-heavy work where it does not stall the async workers: on a multi-threaded
+/// runtime (the service) the worker hands its other tasks over while `work` runs; on a
+/// current-thread runtime (a command-line tool) there are no other tasks to stall.
+fn off_the_async_workers<T>(work: impl FnOnce() -> T) -> T {
+    match tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()) {
+        Ok(tokio::runtime::RuntimeFlavor::MultiThread) => tokio::task::block_in_place(work),
+        _ => work(),
+    }
+}
+
 fn flag_dto(f: &Flag) -> FlagDto {
     FlagDto {
         code: f.code().into(),
@@ -69,6 +83,21 @@ impl Service {
         purpose: &'static str,
         extra_neighbours: &[(Vector3<f64>, Vector3<f64>)],
     ) -> Result<Computed, Problem> {
+        let pair = self
+            .pair_models(models.rover.id, &input.stereo_pair)
+            .await?;
+        self.compute_with(models, &pair, input, purpose, extra_neighbours)
+    }
+
+    /// The CPU part of [`Service::compute`], with the stereo pair resolved.
+    fn compute_with(
+        &self,
+        models: &RoverModels,
+        (pair, cams): &(StereoPairRecord, Arc<(CameraModel, CameraModel)>),
+        input: &ObservationInput,
+        purpose: &'static str,
+        extra_neighbours: &[(Vector3<f64>, Vector3<f64>)],
+    ) -> Result<Computed, Problem> {
         let arm = &models.arm;
         let q = input.joints.as_slice();
         if q.len() != arm.joints().len() {
@@ -81,9 +110,6 @@ impl Service {
         if arm.tool(&input.fiducial).is_err() {
             return Err(unknown("fiducial", &input.fiducial));
         }
-        let (pair, cams) = self
-            .pair_models(models.rover.id, &input.stereo_pair)
-            .await?;
         // A fiducial cannot be seen off the image: such pixels are a mistake, not a doubt.
         for (eye, cam, p, name) in [
             ("left", &cams.0, &input.left_pixel, "left_pixel"),
@@ -113,6 +139,20 @@ impl Service {
             &QualitySettings::default(),
         )
         .map_err(Problem::from)?;
+        let o = &observation;
+        for (values, quantity) in [
+            (o.kinematic_position_m.as_slice(), "kinematic_position_m"),
+            (o.stereo_position_m.as_slice(), "stereo_position_m"),
+            (o.correction_m.as_slice(), "correction_m"),
+            (
+                &[o.ray_gap_m, o.convergence_angle_rad, o.predicted_sigma_m][..],
+                "stereo quality figures",
+            ),
+            (&o.range_m[..], "range_m"),
+            (&o.reprojection_residual_px[..], "reprojection_residual_px"),
+        ] {
+            finite_result(values.iter().copied(), quantity)?;
+        }
         if observation.accepted() {
             let p = observation.stereo_position_m;
             let stored = self.nearest_vectors(
@@ -167,7 +207,7 @@ impl Service {
             observation,
             new,
             flags,
-            pair,
+            pair: pair.clone(),
         })
     }
 
@@ -252,18 +292,32 @@ impl Service {
             )));
         }
         let models = self.current_models(rover).await?;
-        let mut computed = Vec::with_capacity(inputs.len());
-        let mut earlier: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+        let mut pairs = HashMap::new();
         for (i, o) in inputs.iter().enumerate() {
-            let c = self
-                .compute(&models, o, "observation", &earlier)
-                .await
-                .map_err(|e| e.at(&format!("observations[{i}]")))?;
-            if c.new.accepted {
-                earlier.push((c.observation.stereo_position_m, c.observation.correction_m));
+            if !pairs.contains_key(&o.stereo_pair) {
+                let pair = self
+                    .pair_models(models.rover.id, &o.stereo_pair)
+                    .await
+                    .map_err(|e| e.at(&format!("observations[{i}]")))?;
+                pairs.insert(o.stereo_pair.clone(), pair);
             }
-            computed.push(c);
         }
+        // Up to a thousand triangulations with covariances: not on an async worker.
+        let computed = off_the_async_workers(|| {
+            let mut computed = Vec::with_capacity(inputs.len());
+            let mut earlier: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+            for (i, o) in inputs.iter().enumerate() {
+                let pair = &pairs[&o.stereo_pair];
+                let c = self
+                    .compute_with(&models, pair, o, "observation", &earlier)
+                    .map_err(|e| e.at(&format!("observations[{i}]")))?;
+                if c.new.accepted {
+                    earlier.push((c.observation.stereo_position_m, c.observation.correction_m));
+                }
+                computed.push(c);
+            }
+            Ok::<_, Problem>(computed)
+        })?;
         self.store_computed(&models, computed).await
     }
 

@@ -12,7 +12,7 @@ use crate::epec::apply::{Policy, StoredCorrection};
 use crate::epec::plan::{PlanError, PlanRequest, Warning, look_and_move, plan_placement};
 use crate::geometry::kinematics::{IkSettings, IkTarget};
 use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
-use crate::problem::{Category, Problem};
+use crate::problem::{Category, Problem, finite_result};
 use crate::store::{
     EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
 };
@@ -60,6 +60,8 @@ pub struct VerificationOutcome {
     pub next_placement: Option<PlacementView>,
     /// Warnings for reviewers.
     pub warnings: Vec<WarningDto>,
+    /// Reported minus commanded joints, radians (within the tracking tolerance).
+    pub joint_tracking_rad: Vec<f64>,
 }
 
 fn warning_dto(w: &Warning) -> WarningDto {
@@ -96,6 +98,40 @@ fn conflict(detail: String) -> Problem {
 }
 
 impl Service {
+    /// Reported minus commanded joints, each the short way round, checked against the
+    /// tracking tolerance: a verification at other joints than the uplinked plan's would
+    /// verify a different placement and put a false point into the locality history.
+    fn tracking(&self, reported: &[f64], commanded: &[f64]) -> Result<Vec<f64>, Problem> {
+        if reported.len() != commanded.len() {
+            return Err(Problem::invalid(format!(
+                "joints_rad needs {} joint angles, got {}",
+                commanded.len(),
+                reported.len()
+            )));
+        }
+        let tol = self.settings.tracking_tolerance_rad;
+        let diffs: Vec<f64> = reported
+            .iter()
+            .zip(commanded)
+            .map(|(r, c)| crate::geometry::kinematics::wrap_angle(r - c))
+            .collect();
+        if let Some((i, d)) = diffs.iter().enumerate().find(|(_, d)| d.abs() > tol) {
+            return Err(Problem::new(
+                Category::InvalidInput,
+                "joints-off-plan",
+                "Joints differ from the uplinked plan",
+                format!(
+                    "joints_rad[{i}] differs from the uplinked plan's by {d:.6} rad, beyond the tracking tolerance of {tol} rad: these images do not show this placement; nothing was stored"
+                ),
+            )
+            .with("field", serde_json::json!(format!("joints_rad[{i}]")))
+            .with("joint", serde_json::json!(i))
+            .with("difference_rad", serde_json::json!(d))
+            .with("tracking_tolerance_rad", serde_json::json!(tol)));
+        }
+        Ok(diffs)
+    }
+
     /// A placement with its history and verifications.
     ///
     /// # Errors
@@ -148,9 +184,6 @@ impl Service {
             return Err(super::unknown("tool", &input.tool));
         }
         let tolerance_m = input.tolerance_m.m();
-        if tolerance_m == 0.0 {
-            return Err(Problem::invalid("tolerance_m must be positive"));
-        }
         let mut extra_warnings = Vec::new();
         let (ik_target, target_pixels, stereo_pair_id) = match &input.target {
             TargetSpec::Pose(t) => (*t, None, None),
@@ -236,6 +269,27 @@ impl Service {
             tolerance_m,
         })
         .map_err(plan_error)?;
+        let p = &plan;
+        for (values, quantity) in [
+            (
+                p.corrected_target.position_m.as_slice(),
+                "corrected_target.position_m",
+            ),
+            (p.correction.vector_m.as_slice(), "correction.vector_m"),
+            (p.joints_rad.as_slice(), "joints_rad"),
+            (
+                p.uncorrected_joints_rad.as_slice(),
+                "uncorrected_joints_rad",
+            ),
+            (p.joint_change_rad.as_slice(), "joint_change_rad"),
+            (
+                &[p.position_residual_m, p.pointing_residual_rad][..],
+                "IK residuals",
+            ),
+        ] {
+            finite_result(values.iter().copied(), quantity)?;
+        }
+        finite_result(p.predicted_error_m, "predicted_error_m")?;
         let mut warnings: Vec<WarningDto> = plan.warnings.iter().map(warning_dto).collect();
         warnings.extend(extra_warnings);
         let doc = PlanDoc {
@@ -373,6 +427,8 @@ impl Service {
                 rec.sol
             )));
         }
+        let joints = input.observation.joints.as_slice();
+        let joint_tracking_rad = self.tracking(joints, &plan.joints_rad)?;
         // Verify with the arm model the plan was made with, whatever has been registered since.
         let arm_rec = self.store.arm_model(rec.arm_model_id).await?;
         let arm = self.cache.arm(&arm_rec)?;
@@ -400,7 +456,6 @@ impl Service {
             )
             .with("flags", serde_json::to_value(&computed.flags).unwrap_or_default()));
         }
-        let joints = input.observation.joints.as_slice();
         let target_t = stored_target(&plan.target, "plan.target")?;
         let commanded = stored_target(&plan.corrected_target, "plan.corrected_target")?;
         let step = look_and_move(
@@ -413,6 +468,11 @@ impl Service {
             tolerance_m,
         )
         .map_err(Problem::from)?;
+        finite_result([step.final_error_m], "final_error_m")?;
+        finite_result(
+            step.vision_tool_position_m.iter().copied(),
+            "vision_tool_position_m",
+        )?;
         let mut warnings = Vec::new();
         let next = match &step.next_commanded {
             None => None,
@@ -496,6 +556,7 @@ impl Service {
                 next,
                 actor: input.actor.name().to_string(),
                 comment: input.comment.clone(),
+                joint_tracking_rad: joint_tracking_rad.clone(),
             })
             .await?;
         // Committed: index the vector from what the transaction returned, before any
@@ -530,6 +591,7 @@ impl Service {
             observation,
             next_placement,
             warnings,
+            joint_tracking_rad,
             rec: vrec,
         })
     }

@@ -107,6 +107,9 @@ pub struct VerificationRecord {
     pub next_placement_id: Option<i64>,
     /// RFC 3339.
     pub created_at: String,
+    /// Reported minus commanded joints as JSON, radians (none for rows from before it
+    /// was recorded).
+    pub joint_tracking_json: Option<String>,
 }
 
 /// A requested status change.
@@ -145,6 +148,8 @@ pub struct NewVerification {
     pub actor: String,
     /// Why.
     pub comment: String,
+    /// Reported minus commanded joints, radians.
+    pub joint_tracking_rad: Vec<f64>,
 }
 
 async fn insert_event(
@@ -266,7 +271,13 @@ impl Store {
         &self,
         batch: &[&NewPlacement],
     ) -> Result<Vec<PlacementRecord>, StoreError> {
-        insert_placements(&self.write, batch).await
+        // The insert and its read-back are one transaction: when the read-back fails, the
+        // rows roll back with it, so the queue's plan-by-plan retry cannot store a plan
+        // twice.
+        let mut tx = self.write.begin().await?;
+        let rows = insert_placements(&mut *tx, batch).await?;
+        tx.commit().await?;
+        Ok(rows)
     }
 
     /// Store a proposed plan; with `supersedes`, mark that plan superseded in the same
@@ -407,8 +418,8 @@ impl Store {
             None => None,
         };
         let rec = sqlx::query_as::<_, VerificationRecord>(
-            "INSERT INTO verifications (placement_id, observation_id, sol, final_error_m, tolerance_m, source_distance_m, status, next_placement_id, created_at)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING *",
+            "INSERT INTO verifications (placement_id, observation_id, sol, final_error_m, tolerance_m, source_distance_m, status, next_placement_id, created_at, joint_tracking_json)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING *",
         )
         .bind(v.placement_id)
         .bind(observation_id)
@@ -419,6 +430,7 @@ impl Store {
         .bind(v.status)
         .bind(next_id)
         .bind(now())
+        .bind(serde_json::to_string(&v.joint_tracking_rad).map_err(|e| StoreError::Corrupt(e.to_string()))?)
         .fetch_one(&mut *tx)
         .await?;
         tx.commit().await?;
