@@ -26,6 +26,25 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ProblemDoc'
+  /readyz:
+    get:
+      tags:
+      - service
+      summary: 'Readiness: the database answers a real query (the rovers it holds).'
+      operationId: ready
+      responses:
+        '200':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Ready'
+        '503':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
   /v1/geometry/fk:
     post:
       tags:
@@ -1721,6 +1740,20 @@ components:
           type: number
           format: double
           description: Distance along A, metres.
+    Ready:
+      type: object
+      description: '`GET /readyz`.'
+      required:
+      - status
+      - rovers
+      properties:
+        rovers:
+          type: integer
+          format: int64
+          description: Rovers in the database (read with a real query).
+        status:
+          type: string
+          description: '`ready`.'
     RoverDetail:
       type: object
       description: '`GET /v1/rovers/{rover}`.'

@@ -601,7 +601,15 @@ async fn every_error_class_is_a_problem_and_stores_nothing() {
         .expect("request");
     assert_eq!(bad_json.status(), StatusCode::BAD_REQUEST);
     let big = json!({"sol": 1, "fiducial": "x".repeat(2 << 20)});
-    assert_eq!(post_obs(big).await.0, StatusCode::PAYLOAD_TOO_LARGE);
+    // On its own client: the server closes a connection whose body it refused unread, and
+    // a pooled client could hand that closed connection to the next request.
+    let too_large = reqwest::Client::new()
+        .post(format!("{}/v1/rovers/mer-b/observations", s.base))
+        .json(&big)
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(too_large.status(), StatusCode::PAYLOAD_TOO_LARGE);
     let no_type = s
         .client
         .post(format!("{}/v1/rovers/mer-b/observations", s.base))

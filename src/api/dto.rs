@@ -675,6 +675,15 @@ pub struct IkAllResponse {
     pub solutions: Vec<IkSolutionDto>,
 }
 
+/// `GET /readyz`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Ready {
+    /// `ready`.
+    pub status: String,
+    /// Rovers in the database (read with a real query).
+    pub rovers: i64,
+}
+
 /// `GET /healthz`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Health {

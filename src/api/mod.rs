@@ -46,7 +46,7 @@ pub type SharedState = Arc<AppState>;
 #[openapi(
     info(title = "epec", description = "EPEC ground-operations planning for planetary rover arms: correction vectors from fiducial observations, corrected placements with a review workflow, and the geometry tools behind them. Units are in every field name; errors are RFC 9457 problem+json."),
     paths(
-        health,
+        health, ready,
         rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
         observations::create_observation, observations::create_observation_batch, observations::get_observation, observations::list_corrections,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
@@ -98,6 +98,28 @@ async fn health(
                 "the database does not answer",
             ),
         ))
+    }
+}
+
+/// Readiness: the database answers a real query (the rovers it holds).
+#[utoipa::path(get, path = "/readyz", tag = "service", responses((status = 200, body = dto::Ready), (status = 503, body = ProblemDoc)))]
+async fn ready(
+    axum::extract::State(state): axum::extract::State<SharedState>,
+) -> Result<axum::Json<dto::Ready>, ApiError> {
+    match state.ready().await {
+        Ok(rovers) => Ok(axum::Json(dto::Ready {
+            status: "ready".into(),
+            rovers,
+        })),
+        Err(p) => Err(ApiError::with_status(
+            StatusCode::SERVICE_UNAVAILABLE,
+            Problem::new(
+                Category::Internal,
+                "not-ready",
+                "Not ready",
+                format!("the database does not answer: {}", p.detail),
+            ),
+        )),
     }
 }
 
@@ -163,6 +185,7 @@ pub fn app(state: SharedState) -> Router {
         .route("/geometry/ik", post(geometry::ik));
     Router::new()
         .route("/healthz", get(health))
+        .route("/readyz", get(ready))
         .route("/openapi.yaml", get(openapi_handler))
         .nest("/v1", v1)
         .merge(
@@ -213,15 +236,37 @@ pub async fn open_state_with(
 /// database.
 ///
 /// # Errors
-/// A message when the database or the listener cannot be set up.
-pub async fn serve(config: ServeConfig) -> Result<(), String> {
+/// `database-in-use` (naming the holder's PID) when another process serves the same
+/// file; `serve-failed` when the database or the listener cannot be set up.
+pub async fn serve(config: ServeConfig) -> Result<(), Problem> {
+    let failed = |detail: String| {
+        Problem::new(
+            Category::Internal,
+            "serve-failed",
+            "The service could not run",
+            detail,
+        )
+    };
+    // One owner per database: a second server would keep its own caches and index and
+    // silently disagree with this one. Held until the process ends.
+    let _lock = crate::store::DbLock::acquire(&config.db).map_err(|e| match e {
+        crate::store::LockError::Held { holder_pid, .. } => Problem::new(
+            Category::Conflict,
+            "database-in-use",
+            "The database is served by another process",
+            e.to_string(),
+        )
+        .with("holder_pid", serde_json::json!(holder_pid))
+        .with("db", serde_json::json!(config.db.display().to_string())),
+        other => failed(other.to_string()),
+    })?;
     let state = open_state_with(&config.db, config.settings)
         .await
-        .map_err(|e| format!("cannot open {}: {e}", config.db.display()))?;
+        .map_err(|e| failed(format!("cannot open {}: {e}", config.db.display())))?;
     let listener = tokio::net::TcpListener::bind(config.bind)
         .await
-        .map_err(|e| format!("cannot listen on {}: {e}", config.bind))?;
-    let addr = listener.local_addr().map_err(|e| e.to_string())?;
+        .map_err(|e| failed(format!("cannot listen on {}: {e}", config.bind)))?;
+    let addr = listener.local_addr().map_err(|e| failed(e.to_string()))?;
     tracing::info!(%addr, db = %config.db.display(), "epec listening");
     eprintln!(
         "epec listening on http://{addr} (database {}; API docs at http://{addr}/docs)",
@@ -237,7 +282,7 @@ pub async fn serve(config: ServeConfig) -> Result<(), String> {
     axum::serve(listener, app(state))
         .with_graceful_shutdown(shutdown_signal())
         .await
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| failed(e.to_string()))?;
     store.close().await;
     tracing::info!("epec stopped");
     Ok(())

@@ -6,6 +6,7 @@
 //! start with a minus sign (`--point -1,0.5,0.2`).
 
 mod arm;
+mod backup;
 mod camera;
 mod healthcheck;
 mod history;
@@ -23,6 +24,7 @@ pub use crate::problem::parse_list;
 use crate::problem::{Category, Problem};
 
 pub use arm::ArmCommand;
+pub use backup::BackupArgs;
 pub use camera::CameraCommand;
 pub use healthcheck::HealthcheckArgs;
 pub use history::HistoryArgs;
@@ -63,6 +65,8 @@ pub enum Command {
     /// Correction history of a rover from a database file (the same query and JSON as
     /// `GET /v1/rovers/{rover}/corrections`).
     History(HistoryArgs),
+    /// A consistent copy of a database file (safe while the service runs), checked.
+    Backup(BackupArgs),
     /// Ask a running service for its health (exit 0 healthy, 1 not): for container
     /// health checks on machines without curl.
     Healthcheck(HealthcheckArgs),
@@ -81,6 +85,10 @@ pub struct ServeArgs {
     /// plan's, radians.
     #[arg(long, env = "EPEC_TRACKING_TOLERANCE_RAD", default_value_t = crate::service::DEFAULT_TRACKING_TOLERANCE_RAD)]
     pub tracking_tolerance_rad: f64,
+    /// When a write is acknowledged: `full` (synced to disk at every commit, survives a
+    /// power cut) or `normal` (synced at checkpoints; for scratch databases).
+    #[arg(long, env = "EPEC_SYNCHRONOUS", default_value = "full")]
+    pub synchronous: crate::store::Durability,
 }
 
 fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
@@ -95,26 +103,18 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
         .try_init();
     let settings = crate::service::ServiceSettings {
         tracking_tolerance_rad: args.tracking_tolerance_rad,
+        durability: args.synchronous,
     }
     .validated()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
         .map_err(|e| Problem::new(Category::Internal, "runtime", "Cannot start", e.to_string()))?;
-    runtime
-        .block_on(crate::api::serve(crate::api::ServeConfig {
-            db: args.db,
-            bind: args.bind,
-            settings,
-        }))
-        .map_err(|e| {
-            Problem::new(
-                Category::Internal,
-                "serve-failed",
-                "The service could not run",
-                e,
-            )
-        })?;
+    runtime.block_on(crate::api::serve(crate::api::ServeConfig {
+        db: args.db,
+        bind: args.bind,
+        settings,
+    }))?;
     Ok(Output::Done)
 }
 
@@ -153,6 +153,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Serve(a) => run_serve(a),
         Command::Healthcheck(a) => healthcheck::run(&a),
         Command::History(a) => history::run(a),
+        Command::Backup(a) => backup::run(&a),
         Command::Openapi => {
             print!("{}", crate::api::openapi_yaml());
             Ok(Output::Done)

@@ -239,13 +239,13 @@ pub fn observe(
     for (eye, cam, px) in [("left", left, lp), ("right", right, rp)] {
         if !cam.contains(px) {
             flags.push(Flag::OutsideImage { eye });
-        } else if let Some(d) = cam.border_distance_px(px) {
-            if d < settings.edge_margin_px {
-                flags.push(Flag::NearImageEdge {
-                    eye,
-                    distance_px: d,
-                });
-            }
+        } else if let Some(d) = cam.border_distance_px(px)
+            && d < settings.edge_margin_px
+        {
+            flags.push(Flag::NearImageEdge {
+                eye,
+                distance_px: d,
+            });
         }
     }
     let norm = correction_m.norm();

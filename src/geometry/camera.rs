@@ -268,12 +268,12 @@ impl CameraModel {
                 )));
             }
         }
-        if let Some([w, ht]) = dimensions_px {
-            if w == 0 || ht == 0 {
-                return Err(CameraError::Degenerate(
-                    "image dimensions must be positive".into(),
-                ));
-            }
+        if let Some([w, ht]) = dimensions_px
+            && (w == 0 || ht == 0)
+        {
+            return Err(CameraError::Degenerate(
+                "image dimensions must be positive".into(),
+            ));
         }
         let model = CameraModel {
             kind,

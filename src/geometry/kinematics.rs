@@ -208,12 +208,12 @@ impl ArmModel {
                     j.alpha_rad, j.theta_offset_rad
                 ));
             }
-            if let Some([lo, hi]) = j.limits_rad {
-                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return bad(format!(
-                        "joint {i} limits must be finite with min < max, got [{lo}, {hi}]"
-                    ));
-                }
+            if let Some([lo, hi]) = j.limits_rad
+                && !(lo.is_finite() && hi.is_finite() && lo < hi)
+            {
+                return bad(format!(
+                    "joint {i} limits must be finite with min < max, got [{lo}, {hi}]"
+                ));
             }
         }
         if !pose_is_finite(&rover_from_base) {
@@ -307,16 +307,16 @@ impl ArmModel {
     pub fn check_limits(&self, q: &[f64]) -> Result<(), KinematicsError> {
         self.check_joints(q)?;
         for (i, (j, &x)) in self.joints.iter().zip(q).enumerate() {
-            if let Some([lo, hi]) = j.limits_rad {
-                if x < lo || x > hi {
-                    return Err(KinematicsError::OutsideLimits {
-                        joint: i,
-                        name: j.name.clone(),
-                        value_rad: x,
-                        min_rad: lo,
-                        max_rad: hi,
-                    });
-                }
+            if let Some([lo, hi]) = j.limits_rad
+                && (x < lo || x > hi)
+            {
+                return Err(KinematicsError::OutsideLimits {
+                    joint: i,
+                    name: j.name.clone(),
+                    value_rad: x,
+                    min_rad: lo,
+                    max_rad: hi,
+                });
             }
         }
         Ok(())
@@ -1266,20 +1266,20 @@ impl ArmModel {
             }
         };
         let reference = seed.unwrap_or([0.0; 5]);
-        if let Some(s) = &seed {
-            if let Some(sol) = self.seeded_fast_path(&problem, s) {
-                return self.checked(&problem, sol);
-            }
+        if let Some(s) = &seed
+            && let Some(sol) = self.seeded_fast_path(&problem, s)
+        {
+            return self.checked(&problem, sol);
         }
         let (mut within, best, rejected) = self.solve_all(&problem, &reference);
         if let Some(s) = &seed {
             // At a singularity the solutions form a continuum and the enumeration holds one
             // arbitrary member of it; the polish from the seed finds the one next to it.
             let attempt = problem.polish(*s);
-            if attempt.converged {
-                if let Some(q) = fit_turns(self, &attempt.q, s) {
-                    within.push(q);
-                }
+            if attempt.converged
+                && let Some(q) = fit_turns(self, &attempt.q, s)
+            {
+                within.push(q);
             }
         }
         if within.is_empty() {

@@ -34,8 +34,8 @@ use crate::geometry::spatial::SpatialIndex;
 use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
 use crate::store::{
-    ArmModelRecord, CorrectionQuery, CorrectionRecord, PlacementQueue, RoverRecord,
-    StereoPairRecord, Store, StoreError,
+    ArmModelRecord, BackupReport, CorrectionQuery, CorrectionRecord, Durability, PlacementQueue,
+    RoverRecord, StereoPairRecord, Store, StoreError,
 };
 
 /// Read a lock whose holder panicked as the data it protects. The caches and the index are
@@ -156,12 +156,15 @@ pub const DEFAULT_TRACKING_TOLERANCE_RAD: f64 = 0.01;
 pub struct ServiceSettings {
     /// See [`DEFAULT_TRACKING_TOLERANCE_RAD`].
     pub tracking_tolerance_rad: f64,
+    /// When commits are acknowledged (default: synced to disk, `FULL`).
+    pub durability: Durability,
 }
 
 impl Default for ServiceSettings {
     fn default() -> Self {
         ServiceSettings {
             tracking_tolerance_rad: DEFAULT_TRACKING_TOLERANCE_RAD,
+            durability: Durability::Full,
         }
     }
 }
@@ -246,7 +249,7 @@ impl Service {
     /// # Errors
     /// As [`Service::open`].
     pub async fn open_with(db: &Path, settings: ServiceSettings) -> Result<Service, StoreError> {
-        let store = Store::open(db).await?;
+        let store = Store::open_with(db, settings.durability).await?;
         let seeded = seed_builtins(&store).await?;
         if !seeded.is_empty() {
             tracing::info!(rovers = ?seeded, "seeded built-in rovers");
@@ -262,6 +265,14 @@ impl Service {
     /// Whether the database answers.
     pub async fn healthy(&self) -> bool {
         self.store.ping().await
+    }
+
+    /// Readiness: the number of rovers, read with a real query.
+    ///
+    /// # Errors
+    /// From the database.
+    pub async fn ready(&self) -> Result<i64, Problem> {
+        Ok(self.store.count_rovers().await?)
     }
 
     /// The rover's locality model from its verification history (`None` below
@@ -452,6 +463,27 @@ impl Service {
         let cams = self.cache.pair(&rec)?;
         Ok((rec, cams))
     }
+}
+
+/// Copy a database while a service may be writing to it, and check the copy.
+///
+/// # Errors
+/// Invalid input when `db` is not a file; conflict when `out` exists; internal when the
+/// copy fails its integrity check.
+pub async fn backup(db: &Path, out: &Path) -> Result<BackupReport, Problem> {
+    if !db.is_file() {
+        return Err(Problem::invalid(format!("no database at {}", db.display())));
+    }
+    let report = crate::store::backup(db, out).await?;
+    if report.integrity != "ok" {
+        return Err(Problem::new(
+            Category::Internal,
+            "backup-corrupt",
+            "The copy failed its integrity check",
+            format!("{}: {}", out.display(), report.integrity),
+        ));
+    }
+    Ok(report)
 }
 
 /// Seed the built-in rovers that are missing. Returns the names seeded.

@@ -10,6 +10,7 @@
 //! interpret them.
 
 mod corrections;
+mod files;
 mod observations;
 mod placements;
 mod queue;
@@ -24,6 +25,7 @@ use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, S
 use thiserror::Error;
 
 pub use corrections::{CELL_SIZE_M, CorrectionQuery, CorrectionRecord, cell_key};
+pub use files::{BackupReport, DbLock, LockError, backup, lock_path};
 pub use observations::{NewObservation, ObservationRecord};
 pub use placements::{
     EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
@@ -73,6 +75,31 @@ pub fn now() -> String {
     humantime::format_rfc3339_millis(std::time::SystemTime::now()).to_string()
 }
 
+/// When a commit is acknowledged relative to the disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Durability {
+    /// `synchronous=FULL`: the WAL is synced at every commit, so a commit that returned
+    /// survives a power cut. The default.
+    #[default]
+    Full,
+    /// `synchronous=NORMAL`: synced at checkpoints only; a power cut (not a process
+    /// crash) can lose the last acknowledged commits. For scratch databases and
+    /// benchmarks.
+    Normal,
+}
+
+impl std::str::FromStr for Durability {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "full" => Ok(Durability::Full),
+            "normal" => Ok(Durability::Normal),
+            other => Err(format!("synchronous must be full or normal, got {other:?}")),
+        }
+    }
+}
+
 /// The database: a read pool, and a single-connection write pool so that writers queue
 /// here instead of sleeping in SQLite's busy handler.
 #[derive(Debug, Clone)]
@@ -87,11 +114,23 @@ impl Store {
     /// # Errors
     /// [`StoreError`] when the file cannot be opened or migrated.
     pub async fn open(path: &Path) -> Result<Store, StoreError> {
+        Store::open_with(path, Durability::Full).await
+    }
+
+    /// [`Store::open`] with an explicit durability.
+    ///
+    /// # Errors
+    /// As [`Store::open`].
+    pub async fn open_with(path: &Path, durability: Durability) -> Result<Store, StoreError> {
+        let synchronous = match durability {
+            Durability::Full => SqliteSynchronous::Full,
+            Durability::Normal => SqliteSynchronous::Normal,
+        };
         let options = SqliteConnectOptions::from_str("sqlite:")?
             .filename(path)
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
-            .synchronous(SqliteSynchronous::Normal)
+            .synchronous(synchronous)
             .busy_timeout(Duration::from_secs(5))
             .foreign_keys(true)
             // After a checkpoint resets the WAL, shrink the file back to this size: a
@@ -120,6 +159,16 @@ impl Store {
     pub async fn close(&self) {
         self.pool.close().await;
         self.write.close().await;
+    }
+
+    /// Rovers in the database: a real query through the read pool, for readiness.
+    ///
+    /// # Errors
+    /// From the database.
+    pub async fn count_rovers(&self) -> Result<i64, StoreError> {
+        Ok(sqlx::query_scalar("SELECT count(*) FROM rovers")
+            .fetch_one(&self.pool)
+            .await?)
     }
 
     /// True when the database answers.

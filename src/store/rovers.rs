@@ -211,12 +211,12 @@ impl Store {
         .bind(rover_id)
         .fetch_one(&mut *tx)
         .await?;
-        if let Some(expected) = expected_current_version {
-            if expected != current {
-                return Err(StoreError::Conflict(format!(
-                    "the current arm model is version {current}, not {expected}"
-                )));
-            }
+        if let Some(expected) = expected_current_version
+            && expected != current
+        {
+            return Err(StoreError::Conflict(format!(
+                "the current arm model is version {current}, not {expected}"
+            )));
         }
         let rec = insert_arm(&mut tx, rover_id, current + 1, json).await?;
         tx.commit().await?;
@@ -290,13 +290,13 @@ impl Store {
         .bind(pair.0)
         .fetch_one(&mut *tx)
         .await?;
-        if let Some(expected) = expected_current_version {
-            if expected != current {
-                return Err(StoreError::Conflict(format!(
-                    "the current version of stereo pair {:?} is {current}, not {expected}",
-                    pair.0
-                )));
-            }
+        if let Some(expected) = expected_current_version
+            && expected != current
+        {
+            return Err(StoreError::Conflict(format!(
+                "the current version of stereo pair {:?} is {current}, not {expected}",
+                pair.0
+            )));
         }
         let rec = insert_pair(&mut tx, rover_id, current + 1, pair).await?;
         tx.commit().await?;

@@ -1,0 +1,85 @@
+//! A real `epec serve` process for integration tests: its own database file, a free
+//! loopback port, and its stderr drained so it never blocks.
+
+#![allow(dead_code, reason = "each test crate uses the helpers it needs")]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+pub const BIN: &str = env!("CARGO_BIN_EXE_epec");
+
+pub struct Serve {
+    pub child: Child,
+    pub addr: String,
+    pub db: PathBuf,
+    _dir: Option<tempfile::TempDir>,
+}
+
+impl Serve {
+    /// A server on a fresh database in a temporary folder.
+    pub fn start() -> Serve {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let db = dir.path().join("epec.db");
+        let mut s = Serve::start_on(&db, &[]).expect("serve starts");
+        s._dir = Some(dir);
+        s
+    }
+
+    /// A server on `db` with extra arguments; `Err` with its stderr when it exits before
+    /// it listens.
+    pub fn start_on(db: &Path, extra: &[&str]) -> Result<Serve, String> {
+        let mut child = Command::new(BIN)
+            .args(["serve", "--bind", "127.0.0.1:0", "--db"])
+            .arg(db)
+            .args(extra)
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn serve");
+        let stderr = child.stderr.take().expect("stderr");
+        let mut lines = BufReader::new(stderr).lines();
+        let mut seen = String::new();
+        let addr = loop {
+            match lines.next() {
+                Some(Ok(line)) => {
+                    if let Some(rest) = line.split("listening on http://").nth(1) {
+                        break rest.split_whitespace().next().expect("addr").to_string();
+                    }
+                    seen.push_str(&line);
+                    seen.push('\n');
+                }
+                _ => {
+                    let _ = child.wait();
+                    return Err(seen);
+                }
+            }
+        };
+        std::thread::spawn(move || for _ in lines {});
+        Ok(Serve {
+            child,
+            addr,
+            db: db.to_path_buf(),
+            _dir: None,
+        })
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("http://{}{path}", self.addr)
+    }
+
+    /// SIGKILL: no shutdown, no flush, as a power cut would stop the process.
+    pub fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Serve {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
