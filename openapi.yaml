@@ -26,6 +26,21 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ProblemDoc'
+  /metrics:
+    get:
+      tags:
+      - service
+      summary: |-
+        Prometheus text exposition of the process's metrics: requests and latency histograms
+        by route, method and status; database write latency; group-commit sizes; stored vectors.
+      operationId: metrics_handler
+      responses:
+        '200':
+          description: ''
+          content:
+            text/plain:
+              schema:
+                type: string
   /readyz:
     get:
       tags:

@@ -9,6 +9,7 @@
 pub mod cli;
 pub mod epec;
 pub mod geometry;
+pub mod metrics;
 pub mod models;
 pub mod problem;
 pub mod report;

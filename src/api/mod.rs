@@ -10,6 +10,7 @@ pub mod convert;
 pub mod dto;
 pub mod error;
 mod geometry;
+pub mod middleware;
 mod observations;
 mod placements;
 mod rovers;
@@ -23,7 +24,6 @@ use axum::extract::DefaultBodyLimit;
 use axum::http::{StatusCode, header};
 use axum::response::IntoResponse;
 use axum::routing::{get, post};
-use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
@@ -31,6 +31,7 @@ use crate::problem::{Category, Problem};
 use crate::service::{Service, ServiceSettings};
 use crate::store::StoreError;
 use error::ApiError;
+pub use middleware::Limits;
 
 /// Largest request body accepted, bytes.
 pub const BODY_LIMIT_BYTES: usize = 1 << 20;
@@ -46,7 +47,7 @@ pub type SharedState = Arc<AppState>;
 #[openapi(
     info(title = "epec", description = "EPEC ground-operations planning for planetary rover arms: correction vectors from fiducial observations, corrected placements with a review workflow, and the geometry tools behind them. Units are in every field name; errors are RFC 9457 problem+json."),
     paths(
-        health, ready,
+        health, ready, metrics_handler,
         rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
         observations::create_observation, observations::create_observation_batch, observations::get_observation, observations::list_corrections,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
@@ -123,6 +124,18 @@ async fn ready(
     }
 }
 
+/// Prometheus text exposition of the process's metrics: requests and latency histograms
+/// by route, method and status; database write latency; group-commit sizes; stored vectors.
+#[utoipa::path(get, path = "/metrics", tag = "service", responses((status = 200, content_type = "text/plain", body = String)))]
+async fn metrics_handler(
+    axum::extract::State(state): axum::extract::State<SharedState>,
+) -> impl IntoResponse {
+    (
+        [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
+        crate::metrics::global().render(state.stored_vectors()),
+    )
+}
+
 async fn openapi_handler() -> impl IntoResponse {
     ([(header::CONTENT_TYPE, "application/yaml")], openapi_yaml())
 }
@@ -143,8 +156,13 @@ async fn method_not_allowed() -> ApiError {
     )
 }
 
-/// The router, for tests and for [`serve`].
+/// The router with the default [`Limits`], for tests.
 pub fn app(state: SharedState) -> Router {
+    app_with(state, Limits::default())
+}
+
+/// The router, for [`serve`].
+pub fn app_with(state: SharedState, limits: Limits) -> Router {
     let v1 = Router::new()
         .route(
             "/rovers",
@@ -186,6 +204,7 @@ pub fn app(state: SharedState) -> Router {
     Router::new()
         .route("/healthz", get(health))
         .route("/readyz", get(ready))
+        .route("/metrics", get(metrics_handler))
         .route("/openapi.yaml", get(openapi_handler))
         .nest("/v1", v1)
         .merge(
@@ -197,8 +216,11 @@ pub fn app(state: SharedState) -> Router {
         )
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
-        .layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES))
-        .layer(TraceLayer::new_for_http())
+        .layer(DefaultBodyLimit::max(limits.body_limit_bytes))
+        .layer(axum::middleware::from_fn_with_state(
+            Arc::new(middleware::Shared::new(limits)),
+            middleware::around,
+        ))
         .with_state(state)
 }
 
@@ -211,6 +233,8 @@ pub struct ServeConfig {
     pub bind: SocketAddr,
     /// Settings of the use cases.
     pub settings: ServiceSettings,
+    /// Request limits.
+    pub limits: Limits,
 }
 
 /// Open the store, seed it, and build the state (the application layer over it).
@@ -279,7 +303,7 @@ pub async fn serve(config: ServeConfig) -> Result<(), Problem> {
             tracing::debug!(error = %e, "TCP_NODELAY not set");
         }
     });
-    axum::serve(listener, app(state))
+    axum::serve(listener, app_with(state, config.limits))
         .with_graceful_shutdown(shutdown_signal())
         .await
         .map_err(|e| failed(e.to_string()))?;

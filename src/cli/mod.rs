@@ -89,18 +89,52 @@ pub struct ServeArgs {
     /// power cut) or `normal` (synced at checkpoints; for scratch databases).
     #[arg(long, env = "EPEC_SYNCHRONOUS", default_value = "full")]
     pub synchronous: crate::store::Durability,
+    /// Largest request body, bytes.
+    #[arg(long, env = "EPEC_BODY_LIMIT_BYTES", default_value_t = crate::api::BODY_LIMIT_BYTES)]
+    pub body_limit_bytes: usize,
+    /// Longest a request may take, seconds (then 503 `request-timeout`).
+    #[arg(long, env = "EPEC_REQUEST_TIMEOUT_S", default_value_t = 30.0)]
+    pub request_timeout_s: f64,
+    /// Requests handled at once (more wait for a slot, within the timeout).
+    #[arg(long, env = "EPEC_CONCURRENCY", default_value_t = 256)]
+    pub concurrency: usize,
+    /// Log lines as `text` or `json` (one JSON object a line, with the request id).
+    #[arg(long, env = "EPEC_LOG_FORMAT", default_value = "text", value_parser = ["text", "json"])]
+    pub log_format: String,
 }
 
 fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-                tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn")
-            }),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .try_init();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    let _ = if args.log_format == "json" {
+        builder.json().flatten_event(true).try_init()
+    } else {
+        builder
+            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+            .try_init()
+    };
+    if !(args.request_timeout_s.is_finite()
+        && args.request_timeout_s > 0.0
+        && args.request_timeout_s <= 3600.0)
+    {
+        return Err(Problem::invalid(format!(
+            "--request-timeout-s must be in (0, 3600], got {}",
+            args.request_timeout_s
+        )));
+    }
+    if args.concurrency == 0 || args.body_limit_bytes < 1024 {
+        return Err(Problem::invalid(
+            "--concurrency must be positive and --body-limit-bytes at least 1024",
+        ));
+    }
+    let limits = crate::api::Limits {
+        body_limit_bytes: args.body_limit_bytes,
+        request_timeout: std::time::Duration::from_secs_f64(args.request_timeout_s),
+        concurrency: args.concurrency,
+    };
     let settings = crate::service::ServiceSettings {
         tracking_tolerance_rad: args.tracking_tolerance_rad,
         durability: args.synchronous,
@@ -114,6 +148,7 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
         db: args.db,
         bind: args.bind,
         settings,
+        limits,
     }))?;
     Ok(Output::Done)
 }

@@ -267,6 +267,11 @@ impl Service {
         self.store.ping().await
     }
 
+    /// Correction vectors in the in-memory index (every committed vector).
+    pub fn stored_vectors(&self) -> usize {
+        read(&self.vectors).values().map(SpatialIndex::len).sum()
+    }
+
     /// Readiness: the number of rovers, read with a real query.
     ///
     /// # Errors

@@ -266,12 +266,14 @@ impl Store {
         &self,
         items: &[NewObservation],
     ) -> Result<Vec<(i64, i64, String)>, StoreError> {
+        let started = std::time::Instant::now();
         let mut tx = self.write.begin().await?;
         let mut out = Vec::with_capacity(items.len());
         for o in items {
             out.push(insert_observation(&mut tx, o).await?);
         }
         tx.commit().await?;
+        crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok(out)
     }
 

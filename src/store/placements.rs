@@ -380,9 +380,11 @@ impl Store {
         id: i64,
         t: &Transition<'_>,
     ) -> Result<PlacementRecord, StoreError> {
+        let started = std::time::Instant::now();
         let mut tx = self.write.begin().await?;
         transition_in(&mut tx, id, t).await?;
         tx.commit().await?;
+        crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         self.placement(id).await
     }
 
@@ -397,6 +399,7 @@ impl Store {
         &self,
         v: &NewVerification,
     ) -> Result<(VerificationRecord, i64, String), StoreError> {
+        let started = std::time::Instant::now();
         let mut tx = self.write.begin().await?;
         let placement_sol = v.observation.sol;
         transition_in(
@@ -434,6 +437,7 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         tx.commit().await?;
+        crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok((rec, correction_id, observed_at))
     }
 

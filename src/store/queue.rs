@@ -57,7 +57,13 @@ async fn commit_loop(store: Store, mut rx: mpsc::Receiver<(NewPlacement, Reply)>
     let mut group = Vec::with_capacity(MAX_GROUP);
     while rx.recv_many(&mut group, MAX_GROUP).await > 0 {
         let plans: Vec<&NewPlacement> = group.iter().map(|(p, _)| p).collect();
-        match store.create_placements(&plans).await {
+        let started = std::time::Instant::now();
+        let result = store.create_placements(&plans).await;
+        crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
+        if result.is_ok() {
+            crate::metrics::global().record_group(plans.len());
+        }
+        match result {
             Ok(records) => {
                 for ((_, reply), rec) in group.drain(..).zip(records) {
                     // A caller that went away no longer needs its answer.

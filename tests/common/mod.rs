@@ -6,6 +6,7 @@
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
 
 pub const BIN: &str = env!("CARGO_BIN_EXE_epec");
 
@@ -13,6 +14,8 @@ pub struct Serve {
     pub child: Child,
     pub addr: String,
     pub db: PathBuf,
+    /// Every stderr line after the listening line.
+    pub stderr: Arc<Mutex<Vec<String>>>,
     _dir: Option<tempfile::TempDir>,
 }
 
@@ -29,11 +32,16 @@ impl Serve {
     /// A server on `db` with extra arguments; `Err` with its stderr when it exits before
     /// it listens.
     pub fn start_on(db: &Path, extra: &[&str]) -> Result<Serve, String> {
+        Serve::start_with(db, extra, "warn")
+    }
+
+    /// [`Serve::start_on`] with a log filter.
+    pub fn start_with(db: &Path, extra: &[&str], rust_log: &str) -> Result<Serve, String> {
         let mut child = Command::new(BIN)
             .args(["serve", "--bind", "127.0.0.1:0", "--db"])
             .arg(db)
             .args(extra)
-            .env("RUST_LOG", "warn")
+            .env("RUST_LOG", rust_log)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -57,11 +65,18 @@ impl Serve {
                 }
             }
         };
-        std::thread::spawn(move || for _ in lines {});
+        let stderr: Arc<Mutex<Vec<String>>> = Arc::default();
+        let sink = stderr.clone();
+        std::thread::spawn(move || {
+            for line in lines.map_while(Result::ok) {
+                sink.lock().expect("lock").push(line);
+            }
+        });
         Ok(Serve {
             child,
             addr,
             db: db.to_path_buf(),
+            stderr,
             _dir: None,
         })
     }

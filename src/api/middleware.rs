@@ -1,0 +1,147 @@
+//! What wraps every request: a request id (taken from `X-Request-Id` when the caller sent
+//! a usable one, made otherwise, and always returned), the concurrency limit, the request
+//! timeout, one log line, and the request metrics (`crate::metrics`).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use axum::extract::{MatchedPath, Request, State};
+use axum::http::{HeaderValue, StatusCode};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use tokio::sync::Semaphore;
+use tracing::Instrument;
+
+use super::error::ApiError;
+use crate::problem::{Category, Problem};
+
+/// The request-id header.
+pub const REQUEST_ID: &str = "x-request-id";
+
+/// Limits on requests, all configurable on `serve`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Largest request body, bytes.
+    pub body_limit_bytes: usize,
+    /// Longest a request may take, including its wait for a concurrency slot.
+    pub request_timeout: Duration,
+    /// Requests handled at once; more wait for a slot.
+    pub concurrency: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            body_limit_bytes: super::BODY_LIMIT_BYTES,
+            request_timeout: Duration::from_secs(30),
+            concurrency: 256,
+        }
+    }
+}
+
+/// What the middleware shares.
+#[derive(Debug)]
+pub struct Shared {
+    pub(super) limits: Limits,
+    pub(super) slots: Semaphore,
+    prefix: String,
+    counter: AtomicU64,
+}
+
+impl Shared {
+    /// Middleware state for `limits`.
+    pub fn new(limits: Limits) -> Shared {
+        // A per-process prefix keeps ids unique across restarts of the service.
+        let prefix = format!("{:08x}", rand::random::<u32>());
+        Shared {
+            slots: Semaphore::new(limits.concurrency.max(1)),
+            limits,
+            prefix,
+            counter: AtomicU64::new(0),
+        }
+    }
+
+    fn next_id(&self) -> String {
+        let n = self.counter.fetch_add(1, Ordering::Relaxed) + 1;
+        format!("{}-{n}", self.prefix)
+    }
+}
+
+/// A caller's request id is kept when it is 1–64 visible ASCII characters.
+fn usable(id: &str) -> bool {
+    !id.is_empty() && id.len() <= 64 && id.bytes().all(|b| b.is_ascii_graphic())
+}
+
+fn timed_out(limit: Duration) -> Response {
+    ApiError::with_status(
+        StatusCode::SERVICE_UNAVAILABLE,
+        Problem::new(
+            Category::Internal,
+            "request-timeout",
+            "Request timed out",
+            format!(
+                "the request took longer than the service's limit of {} s; a write may still have been carried out, so check (GET) before repeating it",
+                limit.as_secs_f64()
+            ),
+        ),
+    )
+    .into_response()
+}
+
+/// The middleware.
+pub async fn around(State(shared): State<Arc<Shared>>, req: Request, next: Next) -> Response {
+    let started = Instant::now();
+    let id = req
+        .headers()
+        .get(REQUEST_ID)
+        .and_then(|v| v.to_str().ok())
+        .filter(|v| usable(v))
+        .map(str::to_string)
+        .unwrap_or_else(|| shared.next_id());
+    let method = req.method().clone();
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|p| p.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".to_string());
+    let path = req.uri().path().to_string();
+    let span = tracing::info_span!("request", request_id = %id, %method, %route);
+    let limit = shared.limits.request_timeout;
+    let work = async {
+        let _slot = shared.slots.acquire().await;
+        next.run(req).await
+    };
+    let mut response = match tokio::time::timeout(limit, work.instrument(span.clone())).await {
+        Ok(r) => r,
+        Err(_) => timed_out(limit),
+    };
+    let status = response.status();
+    let seconds = started.elapsed().as_secs_f64();
+    crate::metrics::global().record_request(&route, method.as_str(), status.as_u16(), seconds);
+    span.in_scope(|| {
+        tracing::info!(
+            status = status.as_u16(),
+            path = %path,
+            latency_ms = seconds * 1e3,
+            "request"
+        );
+    });
+    if let Ok(v) = HeaderValue::from_str(&id) {
+        response.headers_mut().insert(REQUEST_ID, v);
+    }
+    response
+}
+
+#[cfg(test)]
+mod tests {
+    use super::usable;
+
+    #[test]
+    fn request_ids_from_callers_are_kept_only_when_printable_and_short() {
+        assert!(usable("ops-script-42"));
+        assert!(!usable(""));
+        assert!(!usable("has space"));
+        assert!(!usable(&"x".repeat(65)));
+    }
+}

@@ -1,0 +1,208 @@
+//! What an operations team watches and tunes, against real `epec serve` processes:
+//! request ids, the Prometheus metrics, JSON logs, and the request limits.
+
+mod common;
+
+use std::time::Duration;
+
+use common::Serve;
+use serde_json::{Value, json};
+
+fn observation(sol: i64) -> Value {
+    json!({"sol": sol, "fiducial": "turret", "joints_rad": [0.05, 0.45, 1.05, 0.05, 0.0],
+           "stereo_pair": "front_hazcam", "left_pixel": [503.759, 572.667],
+           "right_pixel": [440.874, 572.425]})
+}
+
+fn fresh_db() -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("epec.db");
+    (dir, db)
+}
+
+fn request_id(r: &reqwest::Response) -> String {
+    r.headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        .expect("x-request-id on every answer")
+        .to_string()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_answer_carries_a_request_id_and_a_usable_caller_id_is_kept() {
+    let server = Serve::start();
+    let client = reqwest::Client::new();
+    let a = client.get(server.url("/healthz")).send().await.expect("a");
+    let b = client
+        .get(server.url("/v1/nothing"))
+        .send()
+        .await
+        .expect("b");
+    assert_eq!(b.status(), 404);
+    let (ia, ib) = (request_id(&a), request_id(&b));
+    assert_ne!(ia, ib, "ids are unique");
+    let kept = client
+        .get(server.url("/healthz"))
+        .header("x-request-id", "ops-script-42")
+        .send()
+        .await
+        .expect("kept");
+    assert_eq!(request_id(&kept), "ops-script-42");
+    let replaced = client
+        .get(server.url("/healthz"))
+        .header("x-request-id", "has space")
+        .send()
+        .await
+        .expect("replaced");
+    assert_ne!(request_id(&replaced), "has space");
+}
+
+/// The value of one metric line with exactly these labels.
+fn metric(text: &str, name_and_labels: &str) -> Option<f64> {
+    text.lines()
+        .find_map(|l| l.strip_prefix(name_and_labels)?.strip_prefix(' '))
+        .and_then(|v| v.trim().parse().ok())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn metrics_count_requests_by_route_and_status_and_show_the_stored_vectors() {
+    let server = Serve::start();
+    let client = reqwest::Client::new();
+    for _ in 0..3 {
+        client
+            .get(server.url("/healthz"))
+            .send()
+            .await
+            .expect("healthz");
+    }
+    let r = client
+        .post(server.url("/v1/rovers/mer-b/observations"))
+        .header("x-epec-actor", "ops")
+        .json(&observation(698))
+        .send()
+        .await
+        .expect("observation");
+    assert_eq!(r.status(), 201);
+    let r = client
+        .get(server.url("/v1/rovers/nope"))
+        .send()
+        .await
+        .expect("404");
+    assert_eq!(r.status(), 404);
+    let r = client
+        .get(server.url("/metrics"))
+        .send()
+        .await
+        .expect("metrics");
+    assert_eq!(r.status(), 200);
+    assert!(
+        r.headers()["content-type"]
+            .to_str()
+            .expect("type")
+            .starts_with("text/plain")
+    );
+    let text = r.text().await.expect("text");
+    let healthz = r#"epec_http_requests_total{route="/healthz",method="GET",status="200"}"#;
+    assert_eq!(metric(&text, healthz), Some(3.0), "{text}");
+    let posted = r#"epec_http_requests_total{route="/v1/rovers/{rover}/observations",method="POST",status="201"}"#;
+    assert_eq!(metric(&text, posted), Some(1.0), "{text}");
+    let missing =
+        r#"epec_http_requests_total{route="/v1/rovers/{rover}",method="GET",status="404"}"#;
+    assert_eq!(metric(&text, missing), Some(1.0), "{text}");
+    assert_eq!(metric(&text, "epec_stored_vectors"), Some(1.0));
+    assert!(metric(&text, "epec_db_write_duration_seconds_count").expect("db writes") >= 1.0);
+    // Histogram buckets are cumulative and end at the count.
+    let prefix = r#"epec_http_request_duration_seconds_bucket{route="/healthz",method="GET",status="200",le="#;
+    let buckets: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with(prefix))
+        .map(|l| {
+            l.rsplit(' ')
+                .next()
+                .expect("value")
+                .parse()
+                .expect("number")
+        })
+        .collect();
+    assert!(buckets.len() >= 10, "{text}");
+    assert!(buckets.windows(2).all(|w| w[0] <= w[1]));
+    assert_eq!(buckets.last().copied(), Some(3.0));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn json_logs_carry_the_request_id() {
+    let (_dir, db) = fresh_db();
+    let server = Serve::start_with(&db, &["--log-format", "json"], "info").expect("serve");
+    let client = reqwest::Client::new();
+    let r = client
+        .get(server.url("/healthz"))
+        .header("x-request-id", "trace-me-1")
+        .send()
+        .await
+        .expect("healthz");
+    assert_eq!(r.status(), 200);
+    let mut found = None;
+    for _ in 0..50 {
+        found = server
+            .stderr
+            .lock()
+            .expect("lock")
+            .iter()
+            .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+            .find(|v| v.to_string().contains("\"request_id\":\"trace-me-1\""));
+        if found.is_some() {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let line = found.expect("a JSON log line with the request id");
+    assert_eq!(line["status"], 200, "{line}");
+    assert_eq!(line["path"], "/healthz", "{line}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn body_size_timeout_and_concurrency_are_configurable() {
+    let client = reqwest::Client::new();
+    let (_d1, db1) = fresh_db();
+    let small = Serve::start_on(&db1, &["--body-limit-bytes", "2048"]).expect("serve");
+    let mut big = observation(698);
+    big["fiducial"] = json!("x".repeat(4096));
+    let r = reqwest::Client::new()
+        .post(small.url("/v1/rovers/mer-b/observations"))
+        .json(&big)
+        .send()
+        .await
+        .expect("413");
+    assert_eq!(r.status(), 413);
+    drop(small);
+    // A batch of 200 triangulations and a transaction takes longer than a millisecond.
+    let (_d2, db2) = fresh_db();
+    let hasty = Serve::start_on(&db2, &["--request-timeout-s", "0.001"]).expect("serve");
+    let batch = json!({"observations": (0..200).map(observation).collect::<Vec<_>>()});
+    let r = client
+        .post(hasty.url("/v1/rovers/mer-b/observations/batch"))
+        .json(&batch)
+        .send()
+        .await
+        .expect("503");
+    assert_eq!(r.status(), 503);
+    let p: Value = r.json().await.expect("problem");
+    assert_eq!(p["type"], "urn:epec:problem:request-timeout");
+    drop(hasty);
+    // One slot: concurrent requests wait for it and all succeed.
+    let (_d3, db3) = fresh_db();
+    let single = Serve::start_on(&db3, &["--concurrency", "1"]).expect("serve");
+    let url = single.url("/healthz");
+    let calls: Vec<_> = (0..20)
+        .map(|_| {
+            let (client, url) = (client.clone(), url.clone());
+            tokio::spawn(async move { client.get(url).send().await.expect("get").status() })
+        })
+        .collect();
+    for c in calls {
+        assert_eq!(c.await.expect("task"), 200);
+    }
+    // Bad settings are refused at start.
+    let (_d4, db4) = fresh_db();
+    assert!(Serve::start_on(&db4, &["--concurrency", "0"]).is_err());
+}
