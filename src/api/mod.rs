@@ -10,6 +10,7 @@ pub mod convert;
 pub mod dto;
 pub mod error;
 mod geometry;
+pub mod idempotency;
 pub mod middleware;
 mod observations;
 mod placements;
@@ -217,6 +218,10 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(limits.body_limit_bytes))
+        .layer(axum::middleware::from_fn_with_state(
+            (state.clone(), limits.body_limit_bytes),
+            idempotency::layer,
+        ))
         .layer(axum::middleware::from_fn_with_state(
             Arc::new(middleware::Shared::new(limits)),
             middleware::around,

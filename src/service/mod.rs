@@ -267,6 +267,56 @@ impl Service {
         self.store.ping().await
     }
 
+    /// Claim an idempotency key for a request (its method, path and body). Keys are
+    /// global until requests carry a principal.
+    ///
+    /// # Errors
+    /// From the store.
+    pub async fn claim_idempotent(
+        &self,
+        key: &str,
+        method: &str,
+        path: &str,
+        body: &[u8],
+    ) -> Result<crate::store::Claim, Problem> {
+        use sha2::Digest;
+        let digest = sha2::Sha256::digest(body);
+        let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+        Ok(self.store.claim_idempotent(key, method, path, &hex).await?)
+    }
+
+    /// Store the answer of a claimed request.
+    ///
+    /// # Errors
+    /// From the store.
+    pub async fn complete_idempotent(
+        &self,
+        key: &str,
+        method: &str,
+        path: &str,
+        status: u16,
+        content_type: Option<&str>,
+        body: &[u8],
+    ) -> Result<(), Problem> {
+        Ok(self
+            .store
+            .complete_idempotent(key, method, path, status, content_type, body)
+            .await?)
+    }
+
+    /// Free a claimed key whose request failed on our side, so a retry is carried out.
+    ///
+    /// # Errors
+    /// From the store.
+    pub async fn release_idempotent(
+        &self,
+        key: &str,
+        method: &str,
+        path: &str,
+    ) -> Result<(), Problem> {
+        Ok(self.store.release_idempotent(key, method, path).await?)
+    }
+
     /// Correction vectors in the in-memory index (every committed vector).
     pub fn stored_vectors(&self) -> usize {
         read(&self.vectors).values().map(SpatialIndex::len).sum()

@@ -11,6 +11,7 @@
 
 mod corrections;
 mod files;
+mod idempotency;
 mod observations;
 mod placements;
 mod queue;
@@ -26,6 +27,7 @@ use thiserror::Error;
 
 pub use corrections::{CELL_SIZE_M, CorrectionQuery, CorrectionRecord, cell_key};
 pub use files::{BackupReport, DbLock, LockError, backup, lock_path};
+pub use idempotency::{Claim, IDEMPOTENCY_TTL_S};
 pub use observations::{NewObservation, ObservationRecord};
 pub use placements::{
     EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
