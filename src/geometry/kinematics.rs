@@ -1145,6 +1145,18 @@ impl ArmModel {
     /// So a Newton polish from the seed that converges, stays within the limits and lands
     /// in the seed's own (well-defined) branch has found the unique answer, and the full
     /// enumeration can be skipped. Anything else falls through to it.
+    /// A checked seed as a joint array (the problem has checked that the arm has five
+    /// joints).
+    fn seed_joints(&self, seed: Option<&[f64]>) -> Result<Option<[f64; 5]>, IkError> {
+        match seed {
+            None => Ok(None),
+            Some(s) => {
+                self.check_joints(s)?;
+                Ok(Some([s[0], s[1], s[2], s[3], s[4]]))
+            }
+        }
+    }
+
     /// A solution as answered, after its residuals are evaluated once more at exactly the
     /// joints answered (after any change of turn): every path reports success only within
     /// both tolerances.
@@ -1211,13 +1223,7 @@ impl ArmModel {
         settings: &IkSettings,
     ) -> Result<Vec<IkSolution>, IkError> {
         let problem = self.problem(tool, target, settings)?;
-        let seed: Option<[f64; 5]> = match seed {
-            None => None,
-            Some(s) => {
-                self.check_joints(s)?;
-                Some([s[0], s[1], s[2], s[3], s[4]])
-            }
-        };
+        let seed = self.seed_joints(seed)?;
         let reference = seed.unwrap_or([0.0; 5]);
         let (mut within, best, rejected) = self.solve_all(&problem, &reference);
         if within.is_empty() {
@@ -1258,13 +1264,7 @@ impl ArmModel {
         settings: &IkSettings,
     ) -> Result<IkSolution, IkError> {
         let problem = self.problem(tool, target, settings)?;
-        let seed: Option<[f64; 5]> = match seed {
-            None => None,
-            Some(s) => {
-                self.check_joints(s)?;
-                Some([s[0], s[1], s[2], s[3], s[4]])
-            }
-        };
+        let seed = self.seed_joints(seed)?;
         let reference = seed.unwrap_or([0.0; 5]);
         if let Some(s) = &seed
             && let Some(sol) = self.seeded_fast_path(&problem, s)
