@@ -1359,3 +1359,140 @@ fn a_residual_that_came_back_one_ulp_off_is_exact() {
     let back: f64 = serde_json::from_str(&serde_json::to_string(&x).expect("write")).expect("read");
     assert_eq!(back.to_bits(), x.to_bits());
 }
+
+/// Replace the value at a random place of `v` (or drop or add a member) with something a
+/// careless or hostile client might send.
+fn mutate(v: &mut Value, rng: &mut rand_chacha::ChaCha8Rng) {
+    use rand::Rng;
+    let wild = |rng: &mut rand_chacha::ChaCha8Rng| -> Value {
+        match rng.random_range(0..14) {
+            0 => json!(1e308),
+            1 => json!(-1e308),
+            2 => json!(0),
+            3 => json!(-1),
+            4 => json!(5e-324),
+            5 => json!(u64::MAX),
+            6 => json!(i64::MIN),
+            7 => json!("x"),
+            8 => Value::Null,
+            9 => json!(true),
+            10 => json!([]),
+            11 => json!([1, 2, 3, 4, 5, 6, 7]),
+            12 => json!({}),
+            _ => json!(rng.random_range(-1e6..1e6)),
+        }
+    };
+    match v {
+        Value::Object(m) if !m.is_empty() => {
+            let keys: Vec<String> = m.keys().cloned().collect();
+            let k = &keys[rng.random_range(0..keys.len())];
+            match rng.random_range(0..6) {
+                0 => {
+                    m.remove(k);
+                }
+                1 => {
+                    m.insert("unexpected_field".into(), json!(1));
+                }
+                2 | 3 => *m.get_mut(k).expect("key") = wild(rng),
+                _ => mutate(m.get_mut(k).expect("key"), rng),
+            }
+        }
+        Value::Array(a) if !a.is_empty() => {
+            let i = rng.random_range(0..a.len());
+            if rng.random_bool(0.5) {
+                a[i] = wild(rng);
+            } else {
+                mutate(&mut a[i], rng);
+            }
+        }
+        other => *other = wild(rng),
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mutated_requests_never_get_a_5xx_and_every_refusal_is_a_problem() {
+    use rand::SeedableRng;
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
+    let c = Vector3::from(TABLE3_C);
+    let target = v3(&obs["stereo_position_m"]) + Vector3::new(0.01, -0.02, 0.0);
+    let (plan, id) = s.uplinked(&placement_body(699, target), 699).await;
+    let q = floats(&plan["joints_rad"]);
+    let proposed = s.table3_plan().await["id"].as_i64().expect("id");
+    let text = epec::models::builtin::MER_B_HAZCAM_LEFT;
+    let (l, r) = hazcams();
+    let p = Vector3::new(1.1, 0.05, 0.4);
+    let (lp, rp) = (
+        l.project_point(&p).expect("l"),
+        r.project_point(&p).expect("r"),
+    );
+    let arm: Value = serde_json::from_str(epec::models::builtin::MER_B_ARM).expect("arm");
+    let cases: Vec<(String, Value)> = vec![
+        (
+            "/v1/rovers/mer-b/observations".into(),
+            observation_body(698, &Q0, c),
+        ),
+        (
+            "/v1/rovers/mer-b/observations/batch".into(),
+            json!({"observations": [observation_body(698, &Q0, c)]}),
+        ),
+        (
+            "/v1/rovers/mer-b/placements".into(),
+            placement_body(699, target),
+        ),
+        (
+            format!("/v1/placements/{proposed}/approve"),
+            transition(699, "ok"),
+        ),
+        (
+            format!("/v1/placements/{id}/verification"),
+            observation_body(701, &q, c),
+        ),
+        (
+            "/v1/rovers/mer-b/arm-models".into(),
+            json!({"arm_model": arm}),
+        ),
+        (
+            "/v1/geometry/project".into(),
+            json!({"camera": text, "point_m": [p.x, p.y, p.z]}),
+        ),
+        (
+            "/v1/geometry/triangulate".into(),
+            json!({"left": text, "right": epec::models::builtin::MER_B_HAZCAM_RIGHT,
+                   "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]}),
+        ),
+        (
+            "/v1/geometry/fk".into(),
+            json!({"rover": "mer-b", "tool": "mi", "joints_rad": Q0}),
+        ),
+        (
+            "/v1/geometry/ik".into(),
+            json!({"rover": "mer-b", "tool": "mi", "all": true, "seed_joints_rad": Q0,
+                   "target": {"position_m": [1.0, -0.1, 0.2], "azimuth_rad": 0.0, "elevation_rad": std::f64::consts::FRAC_PI_2}}),
+        ),
+    ];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20261213);
+    let mut refused = vec![0; cases.len()];
+    for round in 0..60 {
+        for (i, (path, body)) in cases.iter().enumerate() {
+            let mut b = body.clone();
+            for _ in 0..=(round % 3) {
+                mutate(&mut b, &mut rng);
+            }
+            // `post` asserts that every non-2xx is a problem+json with its status.
+            let (st, v) = s.post(path, &b).await;
+            assert!(!st.is_server_error(), "{path} {b}: {st} {v}");
+            if !st.is_success() {
+                refused[i] += 1;
+            }
+        }
+    }
+    // Every request has required members, and a sixth of the top-level mutations drop
+    // one: a request never refused in 60 tries was not exercised.
+    assert!(
+        refused.iter().all(|n| *n > 0),
+        "refusals per request: {refused:?}"
+    );
+    s.shutdown().await;
+}

@@ -296,3 +296,48 @@ fn hazcam_refuses_points_where_its_distortion_folds_back() {
         assert!(ray.direction.dot(&v.o).acos() < theta_max);
     }
 }
+
+mod file_parser_fuzz {
+    //! The camera-file parser on arbitrary and damaged input: it never panics, and every
+    //! error names a line that exists (or 0, for the file as a whole).
+
+    use epec::geometry::camera_file::parse_model_file;
+    use proptest::prelude::*;
+
+    const HAZCAM: &str = epec::models::builtin::MER_B_HAZCAM_LEFT;
+
+    fn check(text: &str) {
+        if let Err(e) = parse_model_file(text) {
+            assert!(
+                e.line <= text.lines().count(),
+                "error names line {} of a {}-line file: {e}",
+                e.line,
+                text.lines().count()
+            );
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        #[test]
+        fn arbitrary_text_never_panics(text in "\\PC{0,400}") {
+            check(&text);
+        }
+
+        #[test]
+        fn damaged_real_files_never_panic_and_name_an_existing_line(
+            cut in 0usize..2000,
+            at in 0usize..2000,
+            junk in "[ -~]{0,12}",
+        ) {
+            // Truncate the real hazcam file, or splice printable junk into it.
+            let bytes = HAZCAM.len();
+            let cut_at = HAZCAM.char_indices().map(|(i, _)| i).nth(cut % bytes).unwrap_or(bytes);
+            check(&HAZCAM[..cut_at]);
+            let splice = HAZCAM.char_indices().map(|(i, _)| i).nth(at % bytes).unwrap_or(bytes);
+            let damaged = format!("{}{junk}{}", &HAZCAM[..splice], &HAZCAM[splice..]);
+            check(&damaged);
+        }
+    }
+}
