@@ -10,7 +10,21 @@
 set -euo pipefail
 repo=$(pwd)
 work=$(mktemp -d)
-trap 'pkill -f "$work/clone/target/release/epec serve" 2>/dev/null || true; rm -rf "$work"' EXIT
+server=
+# cargo (behind rustup's proxy) does not pass signals on to the program it runs: stop the
+# epec process whose working folder is the clone, then cargo.
+stop() {
+  for pid in $(pgrep -f "target/release/epec serve" || true); do
+    [ "$(readlink "/proc/$pid/cwd")" = "$work/clone" ] && kill "$pid"
+  done
+  [ -n "$server" ] && { kill "$server" 2>/dev/null; wait "$server" 2>/dev/null; }
+  rm -rf "$work"
+}
+trap stop EXIT
+if curl -s -o /dev/null http://127.0.0.1:8080/; then
+  echo "port 8080 is in use: stop what listens there first" >&2
+  exit 1
+fi
 cargo fetch --locked --quiet
 mkdir -p "$work/cargo-home"
 cp -r "${CARGO_HOME:-$HOME/.cargo}/registry" "$work/cargo-home/"
@@ -19,7 +33,15 @@ t0=$(date +%s.%N)
 git clone --quiet "$repo" "$work/clone"
 cd "$work/clone"
 cargo run --release -- serve > "$work/serve.log" 2>&1 &
-until curl -sf http://127.0.0.1:8080/healthz > /dev/null; do sleep 0.5; done
+server=$!
+until curl -sf http://127.0.0.1:8080/healthz > /dev/null; do
+  if ! kill -0 "$server" 2>/dev/null; then
+    echo "serve ended before it answered:" >&2
+    tail -5 "$work/serve.log" >&2
+    exit 1
+  fi
+  sleep 0.5
+done
 t1=$(date +%s.%N)
 cargo test --release --locked > "$work/test.log" 2>&1
 t2=$(date +%s.%N)
