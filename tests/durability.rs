@@ -9,22 +9,9 @@ use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use common::{BIN, Serve};
+use common::{BIN, Serve, observation, plan};
 use serde_json::{Value, json};
 use sqlx::ConnectOptions;
-
-/// The README's sol-698 observation (pixels of a fiducial at Table 3's offset).
-fn observation(sol: i64) -> Value {
-    json!({"sol": sol, "fiducial": "turret", "joints_rad": [0.05, 0.45, 1.05, 0.05, 0.0],
-           "stereo_pair": "front_hazcam", "left_pixel": [503.759, 572.667],
-           "right_pixel": [440.874, 572.425]})
-}
-
-fn plan(comment: &str) -> Value {
-    json!({"sol": 699, "tool": "apxs",
-           "target": {"position_m": [1.023, -0.017, 0.345], "azimuth_rad": 0.0, "elevation_rad": std::f64::consts::FRAC_PI_2},
-           "policy": "nearest", "max_distance_m": 0.1, "comment": comment})
-}
 
 async fn post(client: &reqwest::Client, url: &str, body: &Value) -> Result<(u16, Value), String> {
     let r = client

@@ -2,15 +2,8 @@
 
 mod common;
 
-use common::Serve;
+use common::{Serve, plan};
 use serde_json::{Value, json};
-
-fn plan(comment: &str) -> Value {
-    json!({"sol": 699, "tool": "apxs",
-           "target": {"position_m": [1.023, -0.017, 0.345], "azimuth_rad": 0.0,
-                      "elevation_rad": std::f64::consts::FRAC_PI_2},
-           "policy": "nearest", "max_distance_m": 0.1, "comment": comment})
-}
 
 async fn post(
     client: &reqwest::Client,

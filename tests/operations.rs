@@ -5,14 +5,8 @@ mod common;
 
 use std::time::Duration;
 
-use common::Serve;
+use common::{Serve, observation};
 use serde_json::{Value, json};
-
-fn observation(sol: i64) -> Value {
-    json!({"sol": sol, "fiducial": "turret", "joints_rad": [0.05, 0.45, 1.05, 0.05, 0.0],
-           "stereo_pair": "front_hazcam", "left_pixel": [503.759, 572.667],
-           "right_pixel": [440.874, 572.425]})
-}
 
 fn fresh_db() -> (tempfile::TempDir, std::path::PathBuf) {
     let dir = tempfile::tempdir().expect("tempdir");

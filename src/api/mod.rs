@@ -13,6 +13,7 @@ mod geometry;
 pub mod idempotency;
 pub mod middleware;
 mod observations;
+pub use observations::correction_page;
 mod placements;
 mod rovers;
 

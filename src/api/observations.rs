@@ -116,7 +116,21 @@ pub async fn list_corrections(
     state.rover(&rover).await?;
     let filter = corrections_filter(&q)?;
     let (items, next) = state.corrections(&rover, &filter).await?;
-    let near = filter.near.map(|(p, _)| Vector3::from(p));
+    Ok(Json(correction_page(
+        items,
+        next,
+        filter.near.map(|(p, _)| p),
+    )))
+}
+
+/// The wire form of a page of correction history; `near` gives each item its distance.
+/// The CLI's `epec history` prints the same.
+pub fn correction_page(
+    items: Vec<crate::store::CorrectionRecord>,
+    next: Option<i64>,
+    near: Option<[f64; 3]>,
+) -> CorrectionPage {
+    let near = near.map(Vector3::from);
     let items = items
         .into_iter()
         .map(|c| CorrectionItem {
@@ -137,8 +151,8 @@ pub async fn list_corrections(
             created_at: c.created_at,
         })
         .collect();
-    Ok(Json(CorrectionPage {
+    CorrectionPage {
         items,
         next_cursor: next.map(|n| n.to_string()),
-    }))
+    }
 }

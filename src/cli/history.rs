@@ -1,11 +1,9 @@
 //! `epec history`: the correction history of a rover from a database file, through the
-//! same use case as `GET /v1/rovers/{rover}/corrections`, with the same JSON.
+//! same use case as `GET /v1/rovers/{rover}/corrections`, mapped to the same wire type.
 
 use std::path::PathBuf;
 
 use clap::Args;
-use nalgebra::Vector3;
-use serde_json::{Value, json};
 
 use super::{Output, parse_list};
 use crate::problem::{Category, Problem};
@@ -87,28 +85,8 @@ pub fn run(args: HistoryArgs) -> Result<Output, Problem> {
         page
     })?;
     let (items, next) = page;
-    let centre = filter.near.map(|(p, _)| Vector3::from(p));
-    let items: Vec<Value> = items
-        .into_iter()
-        .map(|c| {
-            json!({
-                "id": c.id,
-                "sol": c.sol,
-                "location_m": c.location_m,
-                "correction_m": c.correction_m,
-                "correction_norm_m": c.norm_m,
-                "accepted": c.accepted,
-                "observation_id": c.observation_id,
-                "arm_model_version": c.arm_model_version,
-                "stereo_pair": {"name": c.stereo_pair_name, "version": c.stereo_pair_version},
-                "cell_key": c.cell_key,
-                "created_at": c.created_at,
-                "distance_m": centre.map(|p| (Vector3::from(c.location_m) - p).norm()),
-            })
-        })
-        .collect();
-    Ok(Output::Json(json!({
-        "items": items,
-        "next_cursor": next.map(|n| n.to_string()),
-    })))
+    let doc = crate::api::correction_page(items, next, filter.near.map(|(p, _)| p));
+    serde_json::to_value(doc)
+        .map(Output::Json)
+        .map_err(|e| internal(e.to_string()))
 }

@@ -10,6 +10,22 @@ use std::sync::{Arc, Mutex};
 
 pub const BIN: &str = env!("CARGO_BIN_EXE_epec");
 
+/// The README's sol-698 observation (the pixels of a fiducial at Table 3's offset), on
+/// any sol.
+pub fn observation(sol: i64) -> serde_json::Value {
+    serde_json::json!({"sol": sol, "fiducial": "turret", "joints_rad": [0.05, 0.45, 1.05, 0.05, 0.0],
+           "stereo_pair": "front_hazcam", "left_pixel": [503.759, 572.667],
+           "right_pixel": [440.874, 572.425]})
+}
+
+/// The README's APXS plan, with a comment that tells plans apart.
+pub fn plan(comment: &str) -> serde_json::Value {
+    serde_json::json!({"sol": 699, "tool": "apxs",
+           "target": {"position_m": [1.023, -0.017, 0.345], "azimuth_rad": 0.0,
+                      "elevation_rad": std::f64::consts::FRAC_PI_2},
+           "policy": "nearest", "max_distance_m": 0.1, "comment": comment})
+}
+
 pub struct Serve {
     pub child: Child,
     pub addr: String,
