@@ -60,6 +60,73 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ProblemDoc'
+  /v1/audit:
+    get:
+      tags:
+      - tokens
+      summary: |-
+        The audit trail: every mutation and every refused attempt, oldest first, filtered and
+        paged.
+      operationId: audit
+      parameters:
+      - name: principal
+        in: query
+        description: Token name.
+        required: false
+        schema:
+          type: string
+      - name: action
+        in: query
+        description: Action, e.g. `placement.approve`.
+        required: false
+        schema:
+          type: string
+      - name: resource
+        in: query
+        description: Resource, e.g. `/v1/placements/12`.
+        required: false
+        schema:
+          type: string
+      - name: since
+        in: query
+        description: Earliest time, RFC 3339 UTC, inclusive.
+        required: false
+        schema:
+          type: string
+      - name: until
+        in: query
+        description: Latest time, RFC 3339 UTC, exclusive.
+        required: false
+        schema:
+          type: string
+      - name: limit
+        in: query
+        description: Page size, 1–1000 (default 100).
+        required: false
+        schema:
+          type: integer
+          format: int64
+          maximum: 1000
+          minimum: 1
+      - name: cursor
+        in: query
+        description: '`next_cursor` of the previous page.'
+        required: false
+        schema:
+          type: string
+      responses:
+        '200':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/AuditPage'
+        '422':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
   /v1/geometry/fk:
     post:
       tags:
@@ -796,6 +863,107 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ProblemDoc'
+  /v1/tokens:
+    get:
+      tags:
+      - tokens
+      summary: Every token (revoked ones too), without secrets.
+      operationId: list_tokens
+      responses:
+        '200':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TokenList'
+    post:
+      tags:
+      - tokens
+      summary: Make a token; its secret is in this answer only.
+      operationId: create_token
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/TokenRequest'
+        required: true
+      responses:
+        '201':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/IssuedTokenDto'
+        '409':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+        '422':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+  /v1/tokens/{name}:
+    get:
+      tags:
+      - tokens
+      summary: One token by name, without its secret.
+      operationId: get_token
+      parameters:
+      - name: name
+        in: path
+        description: Token name
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TokenInfoDto'
+        '404':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+  /v1/tokens/{name}/revoke:
+    post:
+      tags:
+      - tokens
+      summary: Revoke a token (within a second every request with it is refused).
+      operationId: revoke_token
+      parameters:
+      - name: name
+        in: path
+        description: Token name
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TokenInfoDto'
+        '404':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+        '409':
+          description: ''
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
 components:
   schemas:
     ArmModelRequest:
@@ -832,6 +1000,81 @@ components:
           type: integer
           format: int64
           description: Version number.
+    AuditEntry:
+      type: object
+      description: One audit row.
+      required:
+      - id
+      - at
+      - roles
+      - action
+      - method
+      - path
+      - resource
+      - request_id
+      - outcome
+      - status
+      properties:
+        action:
+          type: string
+          description: What was attempted.
+        at:
+          type: string
+          description: RFC 3339, when answered.
+        detail:
+          type:
+          - string
+          - 'null'
+          description: Problem type slug of a refusal or failure.
+        id:
+          type: integer
+          format: int64
+          description: Row id (increasing).
+        method:
+          type: string
+          description: HTTP method.
+        outcome:
+          type: string
+          description: '`ok`, `replayed`, `refused` or `failed`.'
+        path:
+          type: string
+          description: Request path.
+        principal:
+          type:
+          - string
+          - 'null'
+          description: Token name; null when the request had no valid token.
+        request_id:
+          type: string
+          description: Request id (`X-Request-Id`).
+        resource:
+          type: string
+          description: What it was done to.
+        roles:
+          type: array
+          items:
+            type: string
+          description: The token's roles.
+        status:
+          type: integer
+          format: int64
+          description: HTTP status answered.
+    AuditPage:
+      type: object
+      description: '`GET /v1/audit`.'
+      required:
+      - items
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/AuditEntry'
+          description: Oldest first.
+        next_cursor:
+          type:
+          - string
+          - 'null'
+          description: Cursor of the next page, if there may be one.
     CameraInput:
       oneOf:
       - type: string
@@ -1255,6 +1498,29 @@ components:
           type: number
           format: double
           description: Position residual, metres.
+    IssuedTokenDto:
+      type: object
+      description: 'A token just made: `token` is shown this once and stored only as a hash.'
+      required:
+      - name
+      - roles
+      - token
+      - created_at
+      properties:
+        created_at:
+          type: string
+          description: RFC 3339.
+        name:
+          type: string
+          description: Name.
+        roles:
+          type: array
+          items:
+            type: string
+          description: Roles.
+        token:
+          type: string
+          description: The bearer token.
     ObservationBatchRequest:
       type: object
       description: A batch of observations, stored all or nothing.
@@ -1957,6 +2223,64 @@ components:
             format: double
           description: Tool point in the rover frame, metres.
       additionalProperties: false
+    TokenInfoDto:
+      type: object
+      description: A token as listed (never its secret).
+      required:
+      - name
+      - roles
+      - created_at
+      properties:
+        created_at:
+          type: string
+          description: RFC 3339.
+        name:
+          type: string
+          description: Name.
+        revoked_at:
+          type:
+          - string
+          - 'null'
+          description: RFC 3339, when revoked.
+        roles:
+          type: array
+          items:
+            type: string
+          description: Roles.
+    TokenList:
+      type: object
+      description: '`GET /v1/tokens`.'
+      required:
+      - items
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/TokenInfoDto'
+          description: Every token, by name.
+    TokenRequest:
+      type: object
+      description: '`POST /v1/tokens`.'
+      required:
+      - name
+      - roles
+      properties:
+        name:
+          type: string
+          description: |-
+            Unique name, the actor of everything done with the token: 1–64 letters, digits,
+            `.`, `_`, `@`, `-`.
+          maxLength: 64
+          minLength: 1
+          pattern: ^[A-Za-z0-9._@-]{1,64}$
+        roles:
+          type: array
+          items:
+            type: string
+          description: 'Its roles: viewer, planner, reviewer, operator, admin.'
+          maxItems: 5
+          minItems: 1
+      additionalProperties: false
     TransitionRequest:
       type: object
       description: '`POST /v1/placements/{id}/approve | reject | uplink`.'
@@ -2305,4 +2629,5 @@ tags:
 - name: observations
 - name: placements
 - name: geometry
+- name: tokens
 - name: service

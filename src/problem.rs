@@ -30,6 +30,13 @@ pub enum Category {
     Conflict,
     /// The request body is too large (HTTP 413).
     TooLarge,
+    /// No valid credentials (HTTP 401).
+    Unauthenticated,
+    /// The credentials do not permit this (HTTP 403): a missing role, another actor
+    /// named, the two-person rule.
+    Forbidden,
+    /// Too many requests from one token (HTTP 429).
+    RateLimited,
     /// A fault of ours (CLI exit 1, HTTP 500).
     Internal,
 }

@@ -10,9 +10,13 @@ use reqwest::StatusCode;
 use serde_json::{Value, json};
 use tokio::sync::oneshot;
 
+mod common;
+
+use common::{Api, PRINCIPALS};
+
 struct Server {
     base: String,
-    client: reqwest::Client,
+    client: Api,
     stop: Option<oneshot::Sender<()>>,
     task: Option<tokio::task::JoinHandle<()>>,
 }
@@ -20,6 +24,22 @@ struct Server {
 impl Server {
     async fn start(db: &Path) -> Server {
         let state = epec::api::open_state(db).await.expect("open store");
+        // The test tokens, made on the first start and kept beside the file for the
+        // next server on it.
+        let side = common::tokens_file(db);
+        let tokens: std::collections::HashMap<String, String> = match std::fs::read(&side) {
+            Ok(text) => serde_json::from_slice(&text).expect("tokens file"),
+            Err(_) => {
+                let mut tokens = std::collections::HashMap::new();
+                for (name, role) in PRINCIPALS {
+                    let roles = epec::service::auth::Roles::parse(&[role]).expect("role");
+                    let t = state.create_token(name, &roles).await.expect("token");
+                    tokens.insert(name.to_string(), t.token);
+                }
+                std::fs::write(&side, serde_json::to_vec(&tokens).expect("json")).expect("write");
+                tokens
+            }
+        };
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
             .await
             .expect("bind");
@@ -37,7 +57,7 @@ impl Server {
         });
         Server {
             base: format!("http://{addr}"),
-            client: reqwest::Client::new(),
+            client: Api::new(std::sync::Arc::new(tokens)),
             stop: Some(stop),
             task: Some(task),
         }
@@ -100,7 +120,6 @@ impl Server {
         let r = self
             .client
             .post(format!("{}{path}", self.base))
-            .header("x-epec-actor", "test-operator")
             .json(body)
             .send()
             .await
@@ -288,7 +307,8 @@ async fn the_three_sol_workflow_corrects_approves_uplinks_and_verifies() {
     assert!(
         history
             .iter()
-            .all(|e| e["actor"] == "test-operator" && e["at"].is_string())
+            .zip(["planner", "reviewer", "operator"])
+            .all(|(e, who)| e["actor"] == who && e["at"].is_string())
     );
     assert_eq!(history[1]["comment"], "reviewed: clear of the rock edge");
 
@@ -573,8 +593,7 @@ async fn every_error_class_is_a_problem_and_stores_nothing() {
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(p["type"], "urn:epec:problem:ik-unreachable");
     assert!(p["position_residual_m"].as_f64().expect("residual") > 1.0);
-    let anonymous = s
-        .client
+    let anonymous = reqwest::Client::new()
         .post(format!("{}/v1/rovers/mer-b/placements", s.base))
         .json(&placement_body(699, Vector3::new(1.0, 0.0, 0.3)))
         .send()
@@ -582,9 +601,14 @@ async fn every_error_class_is_a_problem_and_stores_nothing() {
         .expect("request");
     assert_eq!(
         anonymous.status(),
-        StatusCode::UNPROCESSABLE_ENTITY,
-        "every step is attributed"
+        StatusCode::UNAUTHORIZED,
+        "every step is attributed to a token"
     );
+    let mut someone_else = placement_body(699, Vector3::new(1.0, 0.0, 0.3));
+    someone_else["actor"] = json!("j.smith");
+    let (st, p) = s.post("/v1/rovers/mer-b/placements", &someone_else).await;
+    assert_eq!(st, StatusCode::FORBIDDEN, "{p}");
+    assert_eq!(p["type"], "urn:epec:problem:actor-mismatch");
     assert_eq!(
         s.get("/v1/placements/1").await.0,
         StatusCode::NOT_FOUND,
@@ -603,7 +627,7 @@ async fn every_error_class_is_a_problem_and_stores_nothing() {
     let big = json!({"sol": 1, "fiducial": "x".repeat(2 << 20)});
     // On its own client: the server closes a connection whose body it refused unread, and
     // a pooled client could hand that closed connection to the next request.
-    let too_large = reqwest::Client::new()
+    let too_large = Api::new(s.client.tokens.clone())
         .post(format!("{}/v1/rovers/mer-b/observations", s.base))
         .json(&big)
         .send()
@@ -1298,11 +1322,11 @@ async fn concurrent_plans_are_committed_together_and_each_caller_gets_its_own() 
         if i == 17 {
             body["tool"] = json!("drill");
         }
+        body["comment"] = json!(format!("op{i}"));
         let (client, base) = (s.client.clone(), s.base.clone());
         calls.spawn(async move {
             let r = client
                 .post(format!("{base}/v1/rovers/mer-b/placements"))
-                .header("x-epec-actor", format!("op{i}"))
                 .json(&body)
                 .send()
                 .await
@@ -1323,7 +1347,8 @@ async fn concurrent_plans_are_committed_together_and_each_caller_gets_its_own() 
             (v3(&plan["target"]["position_m"]) - want).norm() < 1e-12,
             "plan {i}"
         );
-        assert_eq!(plan["history"][0]["actor"], format!("op{i}"));
+        assert_eq!(plan["history"][0]["actor"], "planner");
+        assert_eq!(plan["history"][0]["comment"], format!("op{i}"));
         let id = plan["id"].as_i64().expect("id");
         assert!(ids.insert(id));
         // What was stored under the id is what this caller was told.

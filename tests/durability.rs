@@ -9,14 +9,13 @@ use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use common::{BIN, Serve, observation, plan};
+use common::{Api, BIN, Serve, ensure_tokens, observation, plan};
 use serde_json::{Value, json};
 use sqlx::ConnectOptions;
 
-async fn post(client: &reqwest::Client, url: &str, body: &Value) -> Result<(u16, Value), String> {
+async fn post(client: &Api, url: &str, body: &Value) -> Result<(u16, Value), String> {
     let r = client
         .post(url)
-        .header("x-epec-actor", "durability-test")
         .json(body)
         .send()
         .await
@@ -26,7 +25,7 @@ async fn post(client: &reqwest::Client, url: &str, body: &Value) -> Result<(u16,
     Ok((status, v))
 }
 
-async fn get(client: &reqwest::Client, url: &str) -> (u16, Value) {
+async fn get(client: &Api, url: &str) -> (u16, Value) {
     let r = client.get(url).send().await.expect("request");
     let status = r.status().as_u16();
     (status, r.json().await.unwrap_or(Value::Null))
@@ -74,9 +73,9 @@ fn a_second_server_on_one_file_exits_at_once_naming_the_holder() {
     let keep = tempfile::tempdir_in(dir).expect("keep the folder");
     let db_copy = keep.path().join("same.db");
     std::fs::copy(&db, &db_copy).expect("copy");
-    let a = Serve::start_on(&db_copy, &[]).expect("first on the copy");
+    let a = Serve::start_bare(&db_copy, &[], "warn").expect("first on the copy");
     a.kill();
-    let b = Serve::start_on(&db_copy, &[]).expect("after SIGKILL the file is free again");
+    let b = Serve::start_bare(&db_copy, &[], "warn").expect("after SIGKILL the file is free again");
     drop(b);
     drop(first);
 }
@@ -85,7 +84,7 @@ fn a_second_server_on_one_file_exits_at_once_naming_the_holder() {
 async fn every_acknowledged_write_survives_sigkill_exactly_once() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = dir.path().join("epec.db");
-    let client = reqwest::Client::new();
+    let client = Api::new(ensure_tokens(&db));
     // What the server acknowledged: observations by id (with their sol), plans by id (with
     // their unique comment), approvals by plan id.
     let observations: Arc<Mutex<HashMap<i64, i64>>> = Arc::default();
@@ -191,7 +190,7 @@ async fn every_acknowledged_write_survives_sigkill_exactly_once() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_backup_taken_while_serving_restores_and_serves() {
     let server = Serve::start();
-    let client = reqwest::Client::new();
+    let client = server.api();
     let (st, ready) = get(&client, &server.url("/readyz")).await;
     assert_eq!((st, ready["status"].as_str()), (200, Some("ready")));
     assert_eq!(ready["rovers"], 2, "the two built-in rovers");
@@ -222,7 +221,9 @@ async fn a_backup_taken_while_serving_restores_and_serves() {
     let (st, _) = post(&client, &url, &observation(699)).await.expect("post");
     assert_eq!(st, 201);
     assert_eq!(run(&out).status.code(), Some(2));
-    // Restore: serve the copy; it holds what was there when it was taken.
+    // Restore: serve the copy; it holds what was there when it was taken (its tokens
+    // too, so the test's tokens work on it).
+    std::fs::copy(common::tokens_file(&server.db), common::tokens_file(&out)).expect("copy");
     let restored = Serve::start_on(&out, &[]).expect("serve the copy");
     let (st, back) = get(&client, &restored.url("/v1/observations/1")).await;
     assert_eq!(st, 200);

@@ -2,16 +2,26 @@
 
 mod common;
 
-use common::{Serve, plan};
+use common::{Api, Serve, observation, plan};
 use serde_json::{Value, json};
 
 async fn post(
-    client: &reqwest::Client,
+    client: &Api,
     url: &str,
     key: Option<&str>,
     body: &Value,
 ) -> (u16, Option<String>, Value) {
-    let mut r = client.post(url).header("x-epec-actor", "ops");
+    post_as(client, common::who("POST", url), url, key, body).await
+}
+
+async fn post_as(
+    client: &Api,
+    name: &str,
+    url: &str,
+    key: Option<&str>,
+    body: &Value,
+) -> (u16, Option<String>, Value) {
+    let mut r = client.post_as(name, url);
     if let Some(k) = key {
         r = r.header("idempotency-key", k);
     }
@@ -25,7 +35,7 @@ async fn post(
     (status, replayed, r.json().await.unwrap_or(Value::Null))
 }
 
-async fn plan_count(client: &reqwest::Client, server: &Serve) -> usize {
+async fn plan_count(client: &Api, server: &Serve) -> usize {
     // Plans are numbered from 1; count the ones that exist.
     let mut n = 0;
     while client
@@ -46,7 +56,7 @@ async fn a_retried_plan_is_one_plan_and_a_reused_key_is_refused() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = dir.path().join("epec.db");
     let server = Serve::start_on(&db, &[]).expect("serve");
-    let client = reqwest::Client::new();
+    let client = server.api();
     let url = server.url("/v1/rovers/mer-b/placements");
     let (st, replayed, first) = post(&client, &url, Some("plan-sol699-a"), &plan("a")).await;
     assert_eq!((st, replayed), (201, None), "{first}");
@@ -59,16 +69,21 @@ async fn a_retried_plan_is_one_plan_and_a_reused_key_is_refused() {
     assert_eq!(st, 409);
     assert_eq!(p["type"], "urn:epec:problem:idempotency-key-reused");
     // The same key on another resource is refused too.
-    let approve = server.url("/v1/placements/1/approve");
+    let observations = server.url("/v1/rovers/mer-b/observations");
     let (st, _, _) = post(
         &client,
-        &approve,
+        &observations,
         Some("plan-sol699-a"),
-        &json!({"sol": 699, "comment": ""}),
+        &observation(699),
     )
     .await;
     assert_eq!(st, 409);
-    assert_eq!(plan_count(&client, &server).await, 1);
+    // Keys are each token's own: another planner's "plan-sol699-a" is a new request.
+    let (st, replayed, other) =
+        post_as(&client, "planner2", &url, Some("plan-sol699-a"), &plan("a")).await;
+    assert_eq!((st, replayed), (201, None), "{other}");
+    assert_ne!(other["id"], first["id"]);
+    assert_eq!(plan_count(&client, &server).await, 2);
     // A refused request is answered the same way again (its 422 is the record).
     let mut bad = plan("c");
     bad["tolerance_m"] = json!(0.0);
@@ -79,7 +94,7 @@ async fn a_retried_plan_is_one_plan_and_a_reused_key_is_refused() {
     // Without a key, a repeat is a new plan, as before.
     post(&client, &url, None, &plan("d")).await;
     post(&client, &url, None, &plan("d")).await;
-    assert_eq!(plan_count(&client, &server).await, 3);
+    assert_eq!(plan_count(&client, &server).await, 4);
     // The record survives a restart.
     server.kill();
     let server = Serve::start_on(&db, &[]).expect("serve again");
@@ -87,13 +102,13 @@ async fn a_retried_plan_is_one_plan_and_a_reused_key_is_refused() {
     let (st, replayed, after) = post(&client, &url, Some("plan-sol699-a"), &plan("a")).await;
     assert_eq!((st, replayed.as_deref()), (201, Some("true")));
     assert_eq!(after, first);
-    assert_eq!(plan_count(&client, &server).await, 3);
+    assert_eq!(plan_count(&client, &server).await, 4);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn concurrent_retries_of_one_key_store_one_plan() {
     let server = Serve::start();
-    let client = reqwest::Client::new();
+    let client = server.api();
     let url = server.url("/v1/rovers/mer-b/placements");
     let tasks: Vec<_> = (0..12)
         .map(|_| {
@@ -121,7 +136,7 @@ async fn concurrent_retries_of_one_key_store_one_plan() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_malformed_key_is_refused_before_anything_is_done() {
     let server = Serve::start();
-    let client = reqwest::Client::new();
+    let client = server.api();
     let url = server.url("/v1/rovers/mer-b/placements");
     let (st, _, _) = post(&client, &url, Some("has space"), &plan("x")).await;
     assert_eq!(st, 422);

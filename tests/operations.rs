@@ -25,10 +25,10 @@ fn request_id(r: &reqwest::Response) -> String {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_answer_carries_a_request_id_and_a_usable_caller_id_is_kept() {
     let server = Serve::start();
-    let client = reqwest::Client::new();
-    let a = client.get(server.url("/healthz")).send().await.expect("a");
+    let client = server.api();
+    let a = client.get(&server.url("/healthz")).send().await.expect("a");
     let b = client
-        .get(server.url("/v1/nothing"))
+        .get(&server.url("/v1/nothing"))
         .send()
         .await
         .expect("b");
@@ -36,14 +36,14 @@ async fn every_answer_carries_a_request_id_and_a_usable_caller_id_is_kept() {
     let (ia, ib) = (request_id(&a), request_id(&b));
     assert_ne!(ia, ib, "ids are unique");
     let kept = client
-        .get(server.url("/healthz"))
+        .get(&server.url("/healthz"))
         .header("x-request-id", "ops-script-42")
         .send()
         .await
         .expect("kept");
     assert_eq!(request_id(&kept), "ops-script-42");
     let replaced = client
-        .get(server.url("/healthz"))
+        .get(&server.url("/healthz"))
         .header("x-request-id", "has space")
         .send()
         .await
@@ -61,30 +61,29 @@ fn metric(text: &str, name_and_labels: &str) -> Option<f64> {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn metrics_count_requests_by_route_and_status_and_show_the_stored_vectors() {
     let server = Serve::start();
-    let client = reqwest::Client::new();
+    let client = server.api();
     for _ in 0..3 {
         client
-            .get(server.url("/healthz"))
+            .get(&server.url("/healthz"))
             .send()
             .await
             .expect("healthz");
     }
     let r = client
-        .post(server.url("/v1/rovers/mer-b/observations"))
-        .header("x-epec-actor", "ops")
+        .post(&server.url("/v1/rovers/mer-b/observations"))
         .json(&observation(698))
         .send()
         .await
         .expect("observation");
     assert_eq!(r.status(), 201);
     let r = client
-        .get(server.url("/v1/rovers/nope"))
+        .get(&server.url("/v1/rovers/nope"))
         .send()
         .await
         .expect("404");
     assert_eq!(r.status(), 404);
     let r = client
-        .get(server.url("/metrics"))
+        .get(&server.url("/metrics"))
         .send()
         .await
         .expect("metrics");
@@ -127,9 +126,9 @@ async fn metrics_count_requests_by_route_and_status_and_show_the_stored_vectors(
 async fn json_logs_carry_the_request_id() {
     let (_dir, db) = fresh_db();
     let server = Serve::start_with(&db, &["--log-format", "json"], "info").expect("serve");
-    let client = reqwest::Client::new();
+    let client = server.api();
     let r = client
-        .get(server.url("/healthz"))
+        .get(&server.url("/healthz"))
         .header("x-request-id", "trace-me-1")
         .send()
         .await
@@ -161,8 +160,9 @@ async fn body_size_timeout_and_concurrency_are_configurable() {
     let small = Serve::start_on(&db1, &["--body-limit-bytes", "2048"]).expect("serve");
     let mut big = observation(698);
     big["fiducial"] = json!("x".repeat(4096));
-    let r = reqwest::Client::new()
-        .post(small.url("/v1/rovers/mer-b/observations"))
+    let r = small
+        .api()
+        .post(&small.url("/v1/rovers/mer-b/observations"))
         .json(&big)
         .send()
         .await
@@ -173,8 +173,9 @@ async fn body_size_timeout_and_concurrency_are_configurable() {
     let (_d2, db2) = fresh_db();
     let hasty = Serve::start_on(&db2, &["--request-timeout-s", "0.001"]).expect("serve");
     let batch = json!({"observations": (0..200).map(observation).collect::<Vec<_>>()});
-    let r = client
-        .post(hasty.url("/v1/rovers/mer-b/observations/batch"))
+    let r = hasty
+        .api()
+        .post(&hasty.url("/v1/rovers/mer-b/observations/batch"))
         .json(&batch)
         .send()
         .await

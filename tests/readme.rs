@@ -122,6 +122,30 @@ fn bash(prefix: &[String], cmd: &str, cwd: &Path) -> std::process::Output {
         .expect("run bash")
 }
 
+/// Run an assignment line once and return the variables it set, quoted for the shell.
+fn assigned(prefix: &[String], cmd: &str, cwd: &Path) -> Vec<String> {
+    let names: Vec<&str> = cmd
+        .split(';')
+        .filter_map(|p| p.trim().split_once('=').map(|(n, _)| n))
+        .collect();
+    let show: String = names
+        .iter()
+        .map(|n| format!("printf '%s=%q\\n' {n} \"${{{n}}}\"\n"))
+        .collect();
+    let out = bash(prefix, &format!("set -e\n{cmd}\n{show}"), cwd);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{cmd}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .expect("text")
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
 #[test]
 fn every_command_of_the_readme_cli_section_runs_as_written() {
     let blocks = section_blocks("Command-line tools");
@@ -228,7 +252,11 @@ fn the_curl_walkthrough_runs_against_a_live_server_and_answers_what_the_readme_s
             "sh" => {
                 for cmd in commands(text) {
                     if is_assignment(&cmd) {
-                        prefix.push(cmd);
+                        // Run once (a token is made once), against the test server's
+                        // file; keep the values it set.
+                        let cmd =
+                            cmd.replace("--db epec.db", &format!("--db '{}'", server.db.display()));
+                        prefix.extend(assigned(&prefix, &cmd, &cwd));
                         // The README's port is the default; the test server has its own.
                         prefix.push(format!("API=http://{}", server.addr));
                         continue;
@@ -298,10 +326,11 @@ fn healthcheck_exits_0_for_a_live_server_and_1_otherwise() {
         (v["status"].as_u64(), v["body"]["status"].as_str()),
         (Some(200), Some("ok"))
     );
+    // Any other page needs a token: not healthy.
     let missing = check(&format!("http://{}/no-such-page", server.addr));
     assert_eq!(missing.status.code(), Some(1));
     let p: Value = serde_json::from_slice(&missing.stderr).expect("problem");
-    assert_eq!(p["status"], 404);
+    assert_eq!(p["status"], 401);
     drop(server);
     let down = check(&url);
     assert_eq!(down.status.code(), Some(1), "nothing listens any more");

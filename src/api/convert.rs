@@ -2,9 +2,9 @@
 //! number is checked here, once, where a bad value becomes a 422 problem that names the
 //! field. The use cases never check these values again.
 
-use axum::http::HeaderMap;
 use nalgebra::{Vector2, Vector3};
 
+use super::auth::Caller;
 use super::dto::{
     CameraInput, CameraJson, CorrectionsQuery, CreateRoverRequest, ObservationRequest,
     PlacementRequest, StereoPairInput, TargetInput, TargetPose, TransitionRequest,
@@ -17,7 +17,7 @@ use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::IkTarget;
 use crate::problem::{Problem, parse_list};
 use crate::service::input::{
-    Actor, ArmModelText, CorrectionFilter, JointAngles, NewRoverInput, ObservationInput, Pixel,
+    ArmModelText, CorrectionFilter, JointAngles, NewRoverInput, ObservationInput, Pixel,
     PlacementInput, RoverName, Sol, StereoPairText, TargetSpec, Tolerance, TransitionInput,
     VerificationInput, ik_target,
 };
@@ -25,7 +25,8 @@ use crate::service::placements::DEFAULT_TOLERANCE_M;
 
 pub use crate::service::placements::target_doc as target_dto;
 
-/// The header that can carry the actor of a request.
+/// The header that can name the actor of a request (only the token's own name is
+/// accepted).
 pub const ACTOR_HEADER: &str = "x-epec-actor";
 
 fn invalid(detail: String) -> ApiError {
@@ -71,16 +72,6 @@ pub fn target(t: &TargetPose, name: &str) -> Result<IkTarget, ApiError> {
     )?)
 }
 
-/// The actor of a request: the body's `actor`, else the `X-Epec-Actor` header. Required:
-/// every step of the review workflow is attributed.
-pub fn actor(body: Option<&str>, headers: &HeaderMap) -> Result<Actor, ApiError> {
-    let from_header = headers.get(ACTOR_HEADER).and_then(|v| v.to_str().ok());
-    Ok(Actor::new(
-        body.or(from_header),
-        &format!("give \"actor\" in the body or the {ACTOR_HEADER} header"),
-    )?)
-}
-
 /// The parts of an observation (shared by observations and verifications).
 fn observation_parts(
     sol: i64,
@@ -113,9 +104,9 @@ pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiErro
 }
 
 /// A placement request.
-pub fn placement(req: &PlacementRequest, headers: &HeaderMap) -> Result<PlacementInput, ApiError> {
+pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInput, ApiError> {
     let sol = Sol::new(req.sol)?;
-    let who = actor(req.actor.as_deref(), headers)?;
+    let who = caller.actor(req.actor.as_deref())?;
     let policy = Policy::parse(
         req.policy.as_deref().unwrap_or("nearest"),
         req.max_distance_m,
@@ -146,13 +137,10 @@ pub fn placement(req: &PlacementRequest, headers: &HeaderMap) -> Result<Placemen
 }
 
 /// A review decision.
-pub fn transition(
-    req: &TransitionRequest,
-    headers: &HeaderMap,
-) -> Result<TransitionInput, ApiError> {
+pub fn transition(req: &TransitionRequest, caller: &Caller) -> Result<TransitionInput, ApiError> {
     Ok(TransitionInput {
         sol: Sol::new(req.sol)?,
-        actor: actor(req.actor.as_deref(), headers)?,
+        actor: caller.actor(req.actor.as_deref())?,
         comment: req.comment.clone(),
     })
 }
@@ -160,9 +148,9 @@ pub fn transition(
 /// A verification request.
 pub fn verification(
     req: &VerificationRequest,
-    headers: &HeaderMap,
+    caller: &Caller,
 ) -> Result<VerificationInput, ApiError> {
-    let actor = actor(req.actor.as_deref(), headers)?;
+    let actor = caller.actor(req.actor.as_deref())?;
     let tolerance_m = Tolerance::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
     Ok(VerificationInput {
         observation: observation_parts(

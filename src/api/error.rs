@@ -30,6 +30,9 @@ pub fn status_for(category: Category) -> StatusCode {
         Category::NotFound => StatusCode::NOT_FOUND,
         Category::Conflict => StatusCode::CONFLICT,
         Category::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+        Category::Unauthenticated => StatusCode::UNAUTHORIZED,
+        Category::Forbidden => StatusCode::FORBIDDEN,
+        Category::RateLimited => StatusCode::TOO_MANY_REQUESTS,
         Category::Internal => StatusCode::INTERNAL_SERVER_ERROR,
     }
 }
@@ -78,14 +81,21 @@ impl IntoResponse for ApiError {
         if let Some(obj) = body.as_object_mut() {
             obj.insert("status".into(), json!(self.status.as_u16()));
         }
-        (
+        let mut r = (
             self.status,
             [(header::CONTENT_TYPE, "application/problem+json")],
             body.to_string(),
         )
-            .into_response()
+            .into_response();
+        r.extensions_mut().insert(ProblemSlug(self.problem.slug));
+        r
     }
 }
+
+/// The problem slug of an error response, for the audit trail (a response extension,
+/// never sent).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ProblemSlug(pub &'static str);
 
 /// A JSON body whose every failure is a problem: 415 without a JSON content type, 413 over
 /// the size limit, 400 for text that is not JSON, and 422 for JSON of the wrong shape

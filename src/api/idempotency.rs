@@ -13,6 +13,7 @@ use axum::response::{IntoResponse, Response};
 use super::SharedState;
 use super::error::ApiError;
 use crate::problem::{Category, Problem};
+use crate::service::auth::Principal;
 use crate::store::Claim;
 
 /// The request header.
@@ -47,6 +48,12 @@ pub async fn layer(
             ))
             .into_response();
         }
+    };
+    // Keys are the caller's own: two tokens that happen to pick one key never see each
+    // other's answers. (Names hold no space, so the scoped key is unambiguous.)
+    let key = match req.extensions().get::<Principal>() {
+        Some(p) => format!("{} {key}", p.name),
+        None => key,
     };
     let method = req.method().to_string();
     let path = req.uri().path().to_string();

@@ -19,6 +19,10 @@ use crate::problem::{Category, Problem};
 /// The request-id header.
 pub const REQUEST_ID: &str = "x-request-id";
 
+/// The id of the request being handled (a request extension).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RequestId(pub String);
+
 /// Limits on requests, all configurable on `serve`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
@@ -28,7 +32,19 @@ pub struct Limits {
     pub request_timeout: Duration,
     /// Requests handled at once; more wait for a slot.
     pub concurrency: usize,
+    /// Requests a second one token may make, sustained (0: no limit).
+    pub rate_per_s: f64,
+    /// Requests one token may make at once above the sustained rate.
+    pub rate_burst: f64,
 }
+
+/// Default sustained requests a second per token: several times what an ops script
+/// sends (hundreds a second), well below what would starve other users of a 2-core
+/// server (about 7,000 plans a second in `benches/load.sh`).
+pub const DEFAULT_RATE_PER_S: f64 = 1000.0;
+
+/// Default burst per token: two seconds at the default rate.
+pub const DEFAULT_RATE_BURST: f64 = 2000.0;
 
 impl Default for Limits {
     fn default() -> Self {
@@ -36,6 +52,8 @@ impl Default for Limits {
             body_limit_bytes: super::BODY_LIMIT_BYTES,
             request_timeout: Duration::from_secs(30),
             concurrency: 256,
+            rate_per_s: DEFAULT_RATE_PER_S,
+            rate_burst: DEFAULT_RATE_BURST,
         }
     }
 }
@@ -106,6 +124,8 @@ pub async fn around(State(shared): State<Arc<Shared>>, req: Request, next: Next)
         .map(|p| p.as_str().to_string())
         .unwrap_or_else(|| "unmatched".to_string());
     let path = req.uri().path().to_string();
+    let mut req = req;
+    req.extensions_mut().insert(RequestId(id.clone()));
     let span = tracing::info_span!("request", request_id = %id, %method, %route);
     let limit = shared.limits.request_timeout;
     let work = async {

@@ -6,6 +6,8 @@
 //! maps the result to a response DTO. Handlers hold no workflow logic and no SQL. Every
 //! 4xx and 5xx is RFC 9457 problem+json.
 
+pub mod admin;
+pub mod auth;
 pub mod convert;
 pub mod dto;
 pub mod error;
@@ -38,6 +40,18 @@ pub use middleware::Limits;
 /// Largest request body accepted, bytes.
 pub const BODY_LIMIT_BYTES: usize = 1 << 20;
 
+/// A 201 answer with the `Location` of what was made.
+pub type Created<T> = (StatusCode, [(header::HeaderName, String); 1], axum::Json<T>);
+
+/// A 201 answer for `body`, made at `location`.
+pub fn created<T>(location: String, body: T) -> Created<T> {
+    (
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        axum::Json(body),
+    )
+}
+
 /// What the handlers share: the application layer.
 pub type AppState = Service;
 
@@ -54,9 +68,10 @@ pub type SharedState = Arc<AppState>;
         observations::create_observation, observations::create_observation_batch, observations::get_observation, observations::list_corrections,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik,
+        admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
     ),
     components(schemas(ProblemDoc)),
-    tags((name = "rovers"), (name = "observations"), (name = "placements"), (name = "geometry"), (name = "service"))
+    tags((name = "rovers"), (name = "observations"), (name = "placements"), (name = "geometry"), (name = "tokens"), (name = "service"))
 )]
 pub struct ApiDoc;
 
@@ -202,7 +217,11 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .route("/geometry/unproject", post(geometry::unproject))
         .route("/geometry/triangulate", post(geometry::triangulate))
         .route("/geometry/fk", post(geometry::fk))
-        .route("/geometry/ik", post(geometry::ik));
+        .route("/geometry/ik", post(geometry::ik))
+        .route("/tokens", get(admin::list_tokens).post(admin::create_token))
+        .route("/tokens/{name}", get(admin::get_token))
+        .route("/tokens/{name}/revoke", post(admin::revoke_token))
+        .route("/audit", get(admin::audit));
     Router::new()
         .route("/healthz", get(health))
         .route("/readyz", get(ready))
@@ -222,6 +241,10 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             (state.clone(), limits.body_limit_bytes),
             idempotency::layer,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            auth::AuthState::new(state.clone(), &limits),
+            auth::layer,
         ))
         .layer(axum::middleware::from_fn_with_state(
             Arc::new(middleware::Shared::new(limits)),
@@ -293,6 +316,19 @@ pub async fn serve(config: ServeConfig) -> Result<(), Problem> {
     let state = open_state_with(&config.db, config.settings)
         .await
         .map_err(|e| failed(format!("cannot open {}: {e}", config.db.display())))?;
+    match state.bootstrap_token().await {
+        Ok(None) => {}
+        Ok(Some(t)) => {
+            eprintln!(
+                "epec: the database had no tokens, so it now has one admin token named {:?}. \
+                 It is shown only this once and stored only as a hash; keep it, use it to make \
+                 named tokens (epec token create, or POST /v1/tokens), then revoke it:\n{}",
+                t.name, t.token
+            );
+            tracing::warn!(token = %t.name, "bootstrap admin token created");
+        }
+        Err(p) => return Err(failed(format!("cannot read the tokens: {}", p.detail))),
+    }
     let listener = tokio::net::TcpListener::bind(config.bind)
         .await
         .map_err(|e| failed(format!("cannot listen on {}: {e}", config.bind)))?;

@@ -11,7 +11,7 @@ use super::dto::{
     ObservationBatchResponse, ObservationRequest, ObservationResponse, VersionRef,
 };
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
-use super::{ProblemDoc, SharedState};
+use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::observations::RecordedObservation;
 
 /// The wire form of a stored observation.
@@ -57,11 +57,12 @@ pub async fn create_observation(
     State(state): State<SharedState>,
     ApiPath(rover): ApiPath<String>,
     body: LazyJson<ObservationRequest>,
-) -> Result<(StatusCode, Json<ObservationResponse>), ApiError> {
+) -> Result<Created<ObservationResponse>, ApiError> {
     state.rover(&rover).await?;
     let input = observation(&body.parse()?)?;
     let recorded = state.record_observation(&rover, &input).await?;
-    Ok((StatusCode::CREATED, Json(response(recorded)?)))
+    let doc = response(recorded)?;
+    Ok(created(format!("/v1/observations/{}", doc.id), doc))
 }
 
 /// Post a sol's observations at once: all are stored, or none (the first invalid one is

@@ -2,8 +2,9 @@
 
 use axum::Json;
 use axum::extract::State;
-use axum::http::{HeaderMap, StatusCode};
+use axum::http::StatusCode;
 
+use super::auth::Caller;
 use super::convert::{placement, transition as transition_input, verification};
 use super::dto::{
     EventDto, PlacementRequest, PlacementResponse, TransitionRequest, VerificationRequest,
@@ -11,7 +12,7 @@ use super::dto::{
 };
 use super::error::{ApiError, ApiPath, LazyJson};
 use super::observations::response as observation_response;
-use super::{ProblemDoc, SharedState};
+use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::placements::PlacementView;
 
 /// The wire form of a placement.
@@ -63,13 +64,14 @@ pub(super) fn placement_response(v: PlacementView) -> PlacementResponse {
 pub async fn create_placement(
     State(state): State<SharedState>,
     ApiPath(rover): ApiPath<String>,
-    headers: HeaderMap,
+    caller: Caller,
     body: LazyJson<PlacementRequest>,
-) -> Result<(StatusCode, Json<PlacementResponse>), ApiError> {
+) -> Result<Created<PlacementResponse>, ApiError> {
     state.rover(&rover).await?;
-    let input = placement(&body.parse()?, &headers)?;
+    let input = placement(&body.parse()?, &caller)?;
     let view = state.plan(&rover, input).await?;
-    Ok((StatusCode::CREATED, Json(placement_response(view))))
+    let doc = placement_response(view);
+    Ok(created(format!("/v1/placements/{}", doc.id), doc))
 }
 
 /// One placement with its history and verifications.
@@ -85,13 +87,13 @@ pub async fn get_placement(
 async fn transition(
     state: &SharedState,
     id: i64,
-    headers: &HeaderMap,
+    caller: &Caller,
     body: LazyJson<TransitionRequest>,
     from: &[&str],
     to: &str,
 ) -> Result<Json<PlacementResponse>, ApiError> {
     state.placement_exists(id).await?;
-    let input = transition_input(&body.parse()?, headers)?;
+    let input = transition_input(&body.parse()?, caller)?;
     let view = state.transition(id, &input, from, to).await?;
     Ok(Json(placement_response(view)))
 }
@@ -103,10 +105,10 @@ async fn transition(
 pub async fn approve(
     State(state): State<SharedState>,
     ApiPath(id): ApiPath<i64>,
-    headers: HeaderMap,
+    caller: Caller,
     body: LazyJson<TransitionRequest>,
 ) -> Result<Json<PlacementResponse>, ApiError> {
-    transition(&state, id, &headers, body, &["proposed"], "approved").await
+    transition(&state, id, &caller, body, &["proposed"], "approved").await
 }
 
 /// Reject a proposed or approved placement.
@@ -116,11 +118,11 @@ pub async fn approve(
 pub async fn reject(
     State(state): State<SharedState>,
     ApiPath(id): ApiPath<i64>,
-    headers: HeaderMap,
+    caller: Caller,
     body: LazyJson<TransitionRequest>,
 ) -> Result<Json<PlacementResponse>, ApiError> {
     let from = ["proposed", "approved"];
-    transition(&state, id, &headers, body, &from, "rejected").await
+    transition(&state, id, &caller, body, &from, "rejected").await
 }
 
 /// Mark an approved placement as uplinked.
@@ -130,10 +132,10 @@ pub async fn reject(
 pub async fn uplink(
     State(state): State<SharedState>,
     ApiPath(id): ApiPath<i64>,
-    headers: HeaderMap,
+    caller: Caller,
     body: LazyJson<TransitionRequest>,
 ) -> Result<Json<PlacementResponse>, ApiError> {
-    transition(&state, id, &headers, body, &["approved"], "uplinked").await
+    transition(&state, id, &caller, body, &["approved"], "uplinked").await
 }
 
 /// Verify an uplinked placement from the fiducial seen after the move. Within the
@@ -144,11 +146,11 @@ pub async fn uplink(
 pub async fn verify(
     State(state): State<SharedState>,
     ApiPath(id): ApiPath<i64>,
-    headers: HeaderMap,
+    caller: Caller,
     body: LazyJson<VerificationRequest>,
 ) -> Result<(StatusCode, Json<VerificationResponse>), ApiError> {
     state.placement_exists(id).await?;
-    let input = verification(&body.parse()?, &headers)?;
+    let input = verification(&body.parse()?, &caller)?;
     let out = state.verify(id, &input).await?;
     Ok((
         StatusCode::CREATED,

@@ -10,7 +10,7 @@ use super::dto::{
     StereoPairInput, StereoPairVersion, VersionRef,
 };
 use super::error::{ApiError, ApiJson, ApiPath, LazyJson};
-use super::{ProblemDoc, SharedState};
+use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::rovers::RoverView;
 use crate::store::{ArmModelRecord, StereoPairRecord};
 
@@ -86,10 +86,11 @@ pub async fn get_rover(
 pub async fn create_rover(
     State(state): State<SharedState>,
     ApiJson(req): ApiJson<CreateRoverRequest>,
-) -> Result<(StatusCode, Json<RoverDetail>), ApiError> {
+) -> Result<Created<RoverDetail>, ApiError> {
     let input = new_rover(&req)?;
     let view = state.create_rover(&input).await?;
-    Ok((StatusCode::CREATED, Json(detail(&view)?)))
+    let doc = detail(&view)?;
+    Ok(created(format!("/v1/rovers/{}", doc.name), doc))
 }
 
 /// Register a new arm-model version (history is kept; observations and plans record the

@@ -13,6 +13,7 @@ mod history;
 mod pose;
 mod simulate;
 mod stereo;
+mod token;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -31,6 +32,7 @@ pub use history::HistoryArgs;
 pub use pose::PoseCommand;
 pub use simulate::SimulateArgs;
 pub use stereo::StereoCommand;
+pub use token::TokenCommand;
 
 /// EPEC ground tools for planetary rover arms.
 #[derive(Debug, Parser)]
@@ -67,6 +69,10 @@ pub enum Command {
     History(HistoryArgs),
     /// A consistent copy of a database file (safe while the service runs), checked.
     Backup(BackupArgs),
+    /// Bearer tokens of a database file: create, list, revoke (also while the service
+    /// runs on it).
+    #[command(subcommand)]
+    Token(TokenCommand),
     /// Ask a running service for its health (exit 0 healthy, 1 not): for container
     /// health checks on machines without curl.
     Healthcheck(HealthcheckArgs),
@@ -98,6 +104,12 @@ pub struct ServeArgs {
     /// Requests handled at once (more wait for a slot, within the timeout).
     #[arg(long, env = "EPEC_CONCURRENCY", default_value_t = 256)]
     pub concurrency: usize,
+    /// Requests a second one token may make, sustained; 0 turns the limit off.
+    #[arg(long, env = "EPEC_RATE_LIMIT_PER_S", default_value_t = crate::api::middleware::DEFAULT_RATE_PER_S)]
+    pub rate_limit_per_s: f64,
+    /// Requests one token may make at once above the sustained rate.
+    #[arg(long, env = "EPEC_RATE_LIMIT_BURST", default_value_t = crate::api::middleware::DEFAULT_RATE_BURST)]
+    pub rate_limit_burst: f64,
     /// Log lines as `text` or `json` (one JSON object a line, with the request id).
     #[arg(long, env = "EPEC_LOG_FORMAT", default_value = "text", value_parser = ["text", "json"])]
     pub log_format: String,
@@ -125,6 +137,16 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
             args.request_timeout_s
         )));
     }
+    let rate_ok = |x: f64| x.is_finite() && x >= 0.0;
+    if !(rate_ok(args.rate_limit_per_s)
+        && rate_ok(args.rate_limit_burst)
+        && args.rate_limit_burst >= 1.0)
+    {
+        return Err(Problem::invalid(format!(
+            "--rate-limit-per-s must be finite and at least 0 (0: no limit), and --rate-limit-burst at least 1; got {} and {}",
+            args.rate_limit_per_s, args.rate_limit_burst
+        )));
+    }
     if args.concurrency == 0 || args.body_limit_bytes < 1024 {
         return Err(Problem::invalid(
             "--concurrency must be positive and --body-limit-bytes at least 1024",
@@ -134,6 +156,8 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
         body_limit_bytes: args.body_limit_bytes,
         request_timeout: std::time::Duration::from_secs_f64(args.request_timeout_s),
         concurrency: args.concurrency,
+        rate_per_s: args.rate_limit_per_s,
+        rate_burst: args.rate_limit_burst,
     };
     let settings = crate::service::ServiceSettings {
         tracking_tolerance_rad: args.tracking_tolerance_rad,
@@ -164,7 +188,13 @@ pub enum Output {
 /// Exit code for a problem category.
 pub fn exit_code(category: Category) -> u8 {
     match category {
-        Category::InvalidInput | Category::NotFound | Category::Conflict | Category::TooLarge => 2,
+        Category::InvalidInput
+        | Category::NotFound
+        | Category::Conflict
+        | Category::TooLarge
+        | Category::Unauthenticated
+        | Category::Forbidden
+        | Category::RateLimited => 2,
         Category::Impossible => 3,
         Category::Internal => 1,
     }
@@ -189,6 +219,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Healthcheck(a) => healthcheck::run(&a),
         Command::History(a) => history::run(a),
         Command::Backup(a) => backup::run(&a),
+        Command::Token(c) => token::run(c),
         Command::Openapi => {
             print!("{}", crate::api::openapi_yaml());
             Ok(Output::Done)

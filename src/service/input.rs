@@ -8,10 +8,11 @@
 
 use nalgebra::Vector2;
 
+use super::auth::Principal;
 use super::records::PixelTarget;
 use crate::epec::apply::Policy;
 use crate::geometry::kinematics::IkTarget;
-use crate::problem::Problem;
+use crate::problem::{Category, Problem};
 
 /// Largest sol accepted (MER's missions lasted about 2,200 and 5,100 sols).
 pub const MAX_SOL: i64 = 1_000_000;
@@ -150,24 +151,34 @@ pub fn ik_target(
     })
 }
 
-/// Who asks for a change: a non-empty name of at most 200 characters.
+/// Who asks for a change: the name of the token the request was made with. A request
+/// may still say who it is (an `actor` body field, an `X-Epec-Actor` header), but only
+/// its own token's name is accepted.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Actor(String);
 
 impl Actor {
-    /// Check an actor name (surrounding white space is dropped).
+    /// The actor of a request by `principal` whose body or headers named `claimed`
+    /// (surrounding white space dropped).
     ///
     /// # Errors
-    /// Invalid input for an empty or overlong name; `missing` says where it can be given.
-    pub fn new(name: Option<&str>, missing: &str) -> Result<Actor, Problem> {
-        let a = name.map(str::trim).unwrap_or("");
-        if a.is_empty() {
-            return Err(Problem::invalid(format!("actor is required: {missing}")));
+    /// Forbidden (`actor-mismatch`) when a claimed name is not the principal's.
+    pub fn of(principal: &Principal, claimed: &[Option<&str>]) -> Result<Actor, Problem> {
+        for c in claimed.iter().flatten() {
+            if c.trim() != principal.name {
+                return Err(Problem::new(
+                    Category::Forbidden,
+                    "actor-mismatch",
+                    "Actor is not the token's holder",
+                    format!(
+                        "the request names actor {c:?}, but its token is {:?}; a change is always attributed to its token's name",
+                        principal.name
+                    ),
+                )
+                .with("token_name", serde_json::json!(principal.name)));
+            }
         }
-        if a.len() > 200 {
-            return Err(Problem::invalid("actor must be at most 200 characters"));
-        }
-        Ok(Actor(a.to_string()))
+        Ok(Actor(principal.name.clone()))
     }
 
     /// The name.

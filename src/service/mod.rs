@@ -13,6 +13,7 @@
 //! here knows HTTP (no axum, no status codes) or the command line; `api` and `cli` depend
 //! on this module, never the other way round.
 
+pub mod auth;
 pub mod input;
 pub mod observations;
 pub mod placements;
@@ -34,8 +35,8 @@ use crate::geometry::spatial::SpatialIndex;
 use crate::models::parse_arm_model;
 use crate::problem::{Category, Problem};
 use crate::store::{
-    ArmModelRecord, BackupReport, CorrectionQuery, CorrectionRecord, Durability, PlacementQueue,
-    RoverRecord, StereoPairRecord, Store, StoreError,
+    ArmModelRecord, AuditQueue, BackupReport, CorrectionQuery, CorrectionRecord, Durability,
+    PlacementQueue, RoverRecord, StereoPairRecord, Store, StoreError,
 };
 
 /// Read a lock whose holder panicked as the data it protects. The caches and the index are
@@ -205,6 +206,8 @@ pub struct Service {
     vectors: RwLock<HashMap<i64, SpatialIndex<CorrectionRecord>>>,
     locality: RwLock<HashMap<i64, Option<LocalityModel>>>,
     locality_generation: AtomicU64,
+    tokens: RwLock<auth::TokenCache>,
+    audit: AuditQueue,
 }
 
 impl Service {
@@ -224,6 +227,8 @@ impl Service {
         Service {
             settings,
             placements: PlacementQueue::start(store.clone()),
+            audit: AuditQueue::start(store.clone()),
+            tokens: RwLock::default(),
             store,
             cache: ModelCache::default(),
             rovers: RwLock::default(),
@@ -267,8 +272,8 @@ impl Service {
         self.store.ping().await
     }
 
-    /// Claim an idempotency key for a request (its method, path and body). Keys are
-    /// global until requests carry a principal.
+    /// Claim an idempotency key for a request (its method, path and body). The caller
+    /// scopes keys to the principal (two tokens' keys never meet).
     ///
     /// # Errors
     /// From the store.

@@ -24,6 +24,10 @@ pub const DEFAULT_TOLERANCE_M: f64 = 0.001;
 /// A pixel-designated target whose rays miss by more than this gets a warning, metres.
 const TARGET_RAY_GAP_WARN_M: f64 = 0.002;
 
+/// The review steps the two-person rule guards: the person who proposed a plan neither
+/// approves nor uplinks it. (Rejecting one's own plan is allowed: it only withdraws it.)
+pub const TWO_PERSON_STEPS: [&str; 2] = ["approved", "uplinked"];
+
 /// A placement with everything people review about it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlacementView {
@@ -376,6 +380,18 @@ impl Service {
     ) -> Result<PlacementView, Problem> {
         let decision_sol = input.sol.get();
         let current = self.store.placement(id).await?;
+        if TWO_PERSON_STEPS.contains(&to) && current.created_by == input.actor.name() {
+            return Err(Problem::new(
+                Category::Forbidden,
+                "two-person-rule",
+                "Two-person rule",
+                format!(
+                    "placement {id} was proposed by {:?}; the person who proposed a plan may not also make it {to} (no role is exempt)",
+                    current.created_by
+                ),
+            )
+            .with("created_by", serde_json::json!(current.created_by)));
+        }
         if decision_sol < current.sol {
             return Err(Problem::invalid(format!(
                 "sol {decision_sol} is before the plan's sol {}",

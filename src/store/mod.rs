@@ -9,6 +9,7 @@
 //! Plans are stored as JSON text the API layer hands in: the store keeps them, it does not
 //! interpret them.
 
+mod auth;
 mod corrections;
 mod files;
 mod idempotency;
@@ -25,6 +26,7 @@ use sqlx::SqlitePool;
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use thiserror::Error;
 
+pub use auth::{AuditQuery, AuditRecord, NewAudit, TokenRecord};
 pub use corrections::{CELL_SIZE_M, CorrectionQuery, CorrectionRecord, cell_key};
 pub use files::{BackupReport, DbLock, LockError, backup, lock_path};
 pub use idempotency::{Claim, IDEMPOTENCY_TTL_S};
@@ -32,7 +34,7 @@ pub use observations::{NewObservation, ObservationRecord};
 pub use placements::{
     EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
 };
-pub use queue::{MAX_GROUP, PlacementQueue};
+pub use queue::{AuditQueue, MAX_GROUP, PlacementQueue};
 pub use rovers::{ArmModelRecord, RoverRecord, StereoPairRecord};
 
 /// A storage failure.

@@ -61,6 +61,9 @@ pub struct PlacementRecord {
     pub created_at: String,
     /// RFC 3339.
     pub updated_at: String,
+    /// Who proposed it (the two-person rule keeps this person from approving or
+    /// uplinking it).
+    pub created_by: String,
 }
 
 /// One status change.
@@ -173,7 +176,7 @@ async fn insert_event(
 }
 
 /// Columns of a placement read back after an insert.
-const PLACEMENT_COLUMNS: &str = "id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at";
+const PLACEMENT_COLUMNS: &str = "id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by";
 
 /// Insert proposed placements in one statement, returned in the order given; the
 /// `placement_created` trigger writes each one's creation event (actor, sol, comment, time)

@@ -8,7 +8,7 @@
 
 use tokio::sync::{mpsc, oneshot};
 
-use super::{NewPlacement, PlacementRecord, Store, StoreError};
+use super::{NewAudit, NewPlacement, PlacementRecord, Store, StoreError};
 
 /// Most plans committed together.
 pub const MAX_GROUP: usize = 64;
@@ -81,6 +81,63 @@ async fn commit_loop(store: Store, mut rx: mpsc::Receiver<(NewPlacement, Reply)>
                     let _ = reply.send(store.create_placement(&plan, None).await);
                 }
             }
+        }
+    }
+}
+
+type AuditReply = oneshot::Sender<Result<(), StoreError>>;
+
+/// Group commit of audit rows: the rows of the requests answered while one insert runs
+/// are appended together, one commit for the group, so that under `synchronous=FULL` the
+/// audit trail costs one disk sync per group rather than one per request. Each caller
+/// waits for its row to be committed.
+#[derive(Debug, Clone)]
+pub struct AuditQueue {
+    tx: mpsc::Sender<(NewAudit, AuditReply)>,
+}
+
+impl AuditQueue {
+    /// Start the committing task on the current Tokio runtime.
+    ///
+    /// # Panics
+    /// Outside a Tokio runtime.
+    pub fn start(store: Store) -> AuditQueue {
+        let (tx, rx) = mpsc::channel(QUEUE_DEPTH);
+        tokio::spawn(audit_loop(store, rx));
+        AuditQueue { tx }
+    }
+
+    /// Append one row, committed with whatever other rows are waiting.
+    ///
+    /// # Errors
+    /// From the database.
+    pub async fn append(&self, row: NewAudit) -> Result<(), StoreError> {
+        let (reply, answer) = oneshot::channel();
+        self.tx
+            .send((row, reply))
+            .await
+            .map_err(|_| StoreError::Sqlx(sqlx::Error::PoolClosed))?;
+        answer
+            .await
+            .map_err(|_| StoreError::Sqlx(sqlx::Error::WorkerCrashed))?
+    }
+}
+
+async fn audit_loop(store: Store, mut rx: mpsc::Receiver<(NewAudit, AuditReply)>) {
+    // Audit rows are small: a larger group than the plans' costs nothing.
+    const MAX_AUDIT_GROUP: usize = 256;
+    let mut group = Vec::with_capacity(MAX_AUDIT_GROUP);
+    while rx.recv_many(&mut group, MAX_AUDIT_GROUP).await > 0 {
+        let rows: Vec<&NewAudit> = group.iter().map(|(r, _)| r).collect();
+        let result = store.append_audit(&rows).await;
+        if let Err(e) = &result {
+            tracing::error!(error = %e, rows = rows.len(), "audit rows not stored");
+        }
+        for (_, reply) in group.drain(..) {
+            let _ = reply.send(match &result {
+                Ok(()) => Ok(()),
+                Err(e) => Err(StoreError::Corrupt(format!("audit append failed: {e}"))),
+            });
         }
     }
 }

@@ -3,6 +3,7 @@
 
 #![allow(dead_code, reason = "each test crate uses the helpers it needs")]
 
+use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -26,12 +27,133 @@ pub fn plan(comment: &str) -> serde_json::Value {
            "policy": "nearest", "max_distance_m": 0.1, "comment": comment})
 }
 
+/// The test principals: token name and role. Each workflow step has its own person, so
+/// the two-person rule holds: `planner` proposes, `reviewer` approves, `operator`
+/// uplinks, and `verifier` (another operator) verifies, which makes it the proposer of
+/// any next iteration that `operator` may then uplink.
+pub const PRINCIPALS: [(&str, &str); 7] = [
+    ("viewer", "viewer"),
+    ("planner", "planner"),
+    ("planner2", "planner"),
+    ("reviewer", "reviewer"),
+    ("operator", "operator"),
+    ("verifier", "operator"),
+    ("admin", "admin"),
+];
+
+/// The principal that makes a request in the tests.
+pub fn who(method: &str, url: &str) -> &'static str {
+    let path = url.split('?').next().unwrap_or(url);
+    if method == "GET" || path.contains("/geometry/") {
+        "viewer"
+    } else if path.ends_with("/approve") || path.ends_with("/reject") {
+        "reviewer"
+    } else if path.ends_with("/uplink") {
+        "operator"
+    } else if path.ends_with("/verification") {
+        "verifier"
+    } else if path.ends_with("/observations")
+        || path.ends_with("/observations/batch")
+        || path.ends_with("/placements")
+    {
+        "planner"
+    } else {
+        "admin"
+    }
+}
+
+/// Tokens by name.
+pub type Tokens = Arc<HashMap<String, String>>;
+
+/// The test tokens of `db`: made with `epec token create` the first time (the database
+/// is created then), and kept in a file beside it for later servers on the same file.
+pub fn ensure_tokens(db: &Path) -> Tokens {
+    let side = tokens_file(db);
+    if let Ok(text) = std::fs::read_to_string(&side) {
+        return Arc::new(serde_json::from_str(&text).expect("tokens file"));
+    }
+    let mut tokens = HashMap::new();
+    for (name, role) in PRINCIPALS {
+        let out = Command::new(BIN)
+            .args(["token", "create", "--name", name, "--role", role, "--db"])
+            .arg(db)
+            .env("RUST_LOG", "warn")
+            .output()
+            .expect("epec token create");
+        assert!(
+            out.status.success(),
+            "token create: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("token JSON");
+        tokens.insert(
+            name.to_string(),
+            v["token"].as_str().expect("token").to_string(),
+        );
+    }
+    std::fs::write(&side, serde_json::to_string(&tokens).expect("json")).expect("tokens file");
+    Arc::new(tokens)
+}
+
+/// Where [`ensure_tokens`] keeps a database's test tokens.
+pub fn tokens_file(db: &Path) -> PathBuf {
+    let mut p = db.as_os_str().to_owned();
+    p.push(".test-tokens.json");
+    PathBuf::from(p)
+}
+
+/// A client that sends each request with the token of [`who`] makes it.
+#[derive(Debug, Clone)]
+pub struct Api {
+    pub client: reqwest::Client,
+    pub tokens: Tokens,
+}
+
+impl Api {
+    pub fn new(tokens: Tokens) -> Api {
+        Api {
+            client: reqwest::Client::new(),
+            tokens,
+        }
+    }
+
+    /// The token named `name`.
+    pub fn token(&self, name: &str) -> &str {
+        self.tokens
+            .get(name)
+            .map(String::as_str)
+            .expect("a test token")
+    }
+
+    pub fn post(&self, url: impl AsRef<str>) -> reqwest::RequestBuilder {
+        let url = url.as_ref();
+        self.post_as(who("POST", url), url)
+    }
+
+    pub fn get(&self, url: impl AsRef<str>) -> reqwest::RequestBuilder {
+        let url = url.as_ref();
+        self.get_as(who("GET", url), url)
+    }
+
+    /// A POST as `name`.
+    pub fn post_as(&self, name: &str, url: impl AsRef<str>) -> reqwest::RequestBuilder {
+        self.client.post(url.as_ref()).bearer_auth(self.token(name))
+    }
+
+    /// A GET as `name`.
+    pub fn get_as(&self, name: &str, url: impl AsRef<str>) -> reqwest::RequestBuilder {
+        self.client.get(url.as_ref()).bearer_auth(self.token(name))
+    }
+}
+
 pub struct Serve {
     pub child: Child,
     pub addr: String,
     pub db: PathBuf,
-    /// Every stderr line after the listening line.
+    /// Every stderr line but the listening line.
     pub stderr: Arc<Mutex<Vec<String>>>,
+    /// The test tokens (none for [`Serve::start_bare`]).
+    pub tokens: Tokens,
     _dir: Option<tempfile::TempDir>,
 }
 
@@ -53,6 +175,14 @@ impl Serve {
 
     /// [`Serve::start_on`] with a log filter.
     pub fn start_with(db: &Path, extra: &[&str], rust_log: &str) -> Result<Serve, String> {
+        let tokens = ensure_tokens(db);
+        let mut s = Serve::start_bare(db, extra, rust_log)?;
+        s.tokens = tokens;
+        Ok(s)
+    }
+
+    /// A server on `db` without making test tokens first.
+    pub fn start_bare(db: &Path, extra: &[&str], rust_log: &str) -> Result<Serve, String> {
         let mut child = Command::new(BIN)
             .args(["serve", "--bind", "127.0.0.1:0", "--db"])
             .arg(db)
@@ -81,7 +211,8 @@ impl Serve {
                 }
             }
         };
-        let stderr: Arc<Mutex<Vec<String>>> = Arc::default();
+        let stderr: Arc<Mutex<Vec<String>>> =
+            Arc::new(Mutex::new(seen.lines().map(str::to_string).collect()));
         let sink = stderr.clone();
         std::thread::spawn(move || {
             for line in lines.map_while(Result::ok) {
@@ -93,8 +224,14 @@ impl Serve {
             addr,
             db: db.to_path_buf(),
             stderr,
+            tokens: Arc::default(),
             _dir: None,
         })
+    }
+
+    /// A client with the test tokens.
+    pub fn api(&self) -> Api {
+        Api::new(self.tokens.clone())
     }
 
     pub fn url(&self, path: &str) -> String {
