@@ -365,7 +365,7 @@ async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
     assert_eq!(created["request_id"], request_id);
     assert_eq!(items[1]["outcome"], "refused");
     assert_eq!(items[1]["status"], 422);
-    let (_, _, page) = audit("?action=placement.approve").await;
+    let (_, _, page) = answer(audit("?action=placement.approve")).await;
     let refused = &page["items"][0];
     assert_eq!(
         (
@@ -376,13 +376,13 @@ async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
         (Some("viewer"), Some(403), Some("forbidden"))
     );
     assert_eq!(refused["resource"], "/v1/placements/1");
-    let (_, _, page) = audit("?action=rover.create").await;
+    let (_, _, page) = answer(audit("?action=rover.create")).await;
     assert_eq!(page["items"][0]["principal"], Value::Null);
     assert_eq!(page["items"][0]["status"], 401);
-    let (_, _, page) = audit("?resource=/v1/observations/1").await;
+    let (_, _, page) = answer(audit("?resource=/v1/observations/1")).await;
     assert_eq!(page["items"].as_array().map(Vec::len), Some(1));
     // Paging: one row at a time walks every row once, in order.
-    let (_, _, all) = audit("?limit=1000").await;
+    let (_, _, all) = answer(audit("?limit=1000")).await;
     let total = all["items"].as_array().expect("items").len();
     assert!(total >= 4, "{all}");
     let mut cursor: Option<String> = None;
@@ -392,7 +392,7 @@ async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
             None => "?limit=1".to_string(),
             Some(c) => format!("?limit=1&cursor={c}"),
         };
-        let (_, _, page) = audit(&q).await;
+        let (_, _, page) = answer(audit(&q)).await;
         seen.extend(
             page["items"]
                 .as_array()
@@ -405,7 +405,7 @@ async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
             None => break,
         }
     }
-    // The walk also saw the audit reads' own rows? No: reads are not audited.
+    // Reads are not audited, so the walk sees exactly the rows of the full page.
     let ids: Vec<Value> = all["items"]
         .as_array()
         .expect("items")
@@ -414,10 +414,12 @@ async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
         .collect();
     assert_eq!(seen, ids);
     // Time filters: nothing before 2000, everything before 2100.
-    let (_, _, page) = audit("?until=2000-01-01T00:00:00Z").await;
+    let (_, _, page) = answer(audit("?until=2000-01-01T00:00:00Z")).await;
     assert_eq!(page["items"], json!([]));
-    let (_, _, page) =
-        audit("?since=2000-01-01T00:00:00Z&until=2100-01-01T00:00:00Z&limit=1000").await;
+    let (_, _, page) = answer(audit(
+        "?since=2000-01-01T00:00:00Z&until=2100-01-01T00:00:00Z&limit=1000",
+    ))
+    .await;
     assert_eq!(page["items"].as_array().map(Vec::len), Some(total));
     let (st, _, _) = answer(audit("?since=yesterday")).await;
     assert_eq!(st, 422);

@@ -26,9 +26,9 @@ fn request_id(r: &reqwest::Response) -> String {
 async fn every_answer_carries_a_request_id_and_a_usable_caller_id_is_kept() {
     let server = Serve::start();
     let client = server.api();
-    let a = client.get(&server.url("/healthz")).send().await.expect("a");
+    let a = client.get(server.url("/healthz")).send().await.expect("a");
     let b = client
-        .get(&server.url("/v1/nothing"))
+        .get(server.url("/v1/nothing"))
         .send()
         .await
         .expect("b");
@@ -36,14 +36,14 @@ async fn every_answer_carries_a_request_id_and_a_usable_caller_id_is_kept() {
     let (ia, ib) = (request_id(&a), request_id(&b));
     assert_ne!(ia, ib, "ids are unique");
     let kept = client
-        .get(&server.url("/healthz"))
+        .get(server.url("/healthz"))
         .header("x-request-id", "ops-script-42")
         .send()
         .await
         .expect("kept");
     assert_eq!(request_id(&kept), "ops-script-42");
     let replaced = client
-        .get(&server.url("/healthz"))
+        .get(server.url("/healthz"))
         .header("x-request-id", "has space")
         .send()
         .await
@@ -64,26 +64,26 @@ async fn metrics_count_requests_by_route_and_status_and_show_the_stored_vectors(
     let client = server.api();
     for _ in 0..3 {
         client
-            .get(&server.url("/healthz"))
+            .get(server.url("/healthz"))
             .send()
             .await
             .expect("healthz");
     }
     let r = client
-        .post(&server.url("/v1/rovers/mer-b/observations"))
+        .post(server.url("/v1/rovers/mer-b/observations"))
         .json(&observation(698))
         .send()
         .await
         .expect("observation");
     assert_eq!(r.status(), 201);
     let r = client
-        .get(&server.url("/v1/rovers/nope"))
+        .get(server.url("/v1/rovers/nope"))
         .send()
         .await
         .expect("404");
     assert_eq!(r.status(), 404);
     let r = client
-        .get(&server.url("/metrics"))
+        .get(server.url("/metrics"))
         .send()
         .await
         .expect("metrics");
@@ -128,7 +128,7 @@ async fn json_logs_carry_the_request_id() {
     let server = Serve::start_with(&db, &["--log-format", "json"], "info").expect("serve");
     let client = server.api();
     let r = client
-        .get(&server.url("/healthz"))
+        .get(server.url("/healthz"))
         .header("x-request-id", "trace-me-1")
         .send()
         .await
@@ -162,7 +162,7 @@ async fn body_size_timeout_and_concurrency_are_configurable() {
     big["fiducial"] = json!("x".repeat(4096));
     let r = small
         .api()
-        .post(&small.url("/v1/rovers/mer-b/observations"))
+        .post(small.url("/v1/rovers/mer-b/observations"))
         .json(&big)
         .send()
         .await
@@ -175,7 +175,7 @@ async fn body_size_timeout_and_concurrency_are_configurable() {
     let batch = json!({"observations": (0..200).map(observation).collect::<Vec<_>>()});
     let r = hasty
         .api()
-        .post(&hasty.url("/v1/rovers/mer-b/observations/batch"))
+        .post(hasty.url("/v1/rovers/mer-b/observations/batch"))
         .json(&batch)
         .send()
         .await

@@ -194,19 +194,10 @@ fn new_secret() -> String {
 }
 
 /// The live tokens as last read.
-#[derive(Debug)]
+#[derive(Debug, Default)]
 pub(super) struct TokenCache {
     read_at: Option<Instant>,
     live: Vec<([u8; 32], Principal)>,
-}
-
-impl Default for TokenCache {
-    fn default() -> Self {
-        TokenCache {
-            read_at: None,
-            live: Vec::new(),
-        }
-    }
 }
 
 impl TokenCache {
