@@ -1,1008 +1,86 @@
-openapi: 3.1.0
-info:
-  title: epec
-  description: 'EPEC ground-operations planning for planetary rover arms: correction vectors from fiducial observations, corrected placements with a review workflow, and the geometry tools behind them. Units are in every field name; errors are RFC 9457 problem+json.'
-  license:
-    name: Apache-2.0
-    identifier: Apache-2.0
-  version: 0.1.0
-paths:
-  /healthz:
-    get:
-      tags:
-      - service
-      summary: Liveness and database check.
-      operationId: health
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/Health'
-        '503':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /metrics:
-    get:
-      tags:
-      - service
-      summary: |-
-        Prometheus text exposition of the process's metrics: requests and latency histograms
-        by route, method and status; database write latency; group-commit sizes; stored vectors.
-      operationId: metrics_handler
-      responses:
-        '200':
-          description: ''
-          content:
-            text/plain:
-              schema:
-                type: string
-  /readyz:
-    get:
-      tags:
-      - service
-      summary: 'Readiness: the database answers a real query (the rovers it holds).'
-      operationId: ready
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/Ready'
-        '503':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/audit:
-    get:
-      tags:
-      - tokens
-      summary: |-
-        The audit trail: every mutation and every refused attempt, oldest first, filtered and
-        paged.
-      operationId: audit
-      parameters:
-      - name: principal
-        in: query
-        description: Token name.
-        required: false
-        schema:
-          type: string
-      - name: action
-        in: query
-        description: Action, e.g. `placement.approve`.
-        required: false
-        schema:
-          type: string
-      - name: resource
-        in: query
-        description: Resource, e.g. `/v1/placements/12`.
-        required: false
-        schema:
-          type: string
-      - name: since
-        in: query
-        description: Earliest time, RFC 3339 UTC, inclusive.
-        required: false
-        schema:
-          type: string
-      - name: until
-        in: query
-        description: Latest time, RFC 3339 UTC, exclusive.
-        required: false
-        schema:
-          type: string
-      - name: limit
-        in: query
-        description: Page size, 1–1000 (default 100).
-        required: false
-        schema:
-          type: integer
-          format: int64
-          maximum: 1000
-          minimum: 1
-      - name: cursor
-        in: query
-        description: '`next_cursor` of the previous page.'
-        required: false
-        schema:
-          type: string
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/AuditPage'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/geometry/fk:
-    post:
-      tags:
-      - geometry
-      summary: Forward kinematics of a tool.
-      operationId: fk
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/FkRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/FkResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/geometry/ik:
-    post:
-      tags:
-      - geometry
-      summary: |-
-        Inverse kinematics for `(x, y, z, azimuth, elevation)`; with a seed, the nearest
-        solution in the seed's branch; with `all`, every solution.
-      operationId: ik
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/IkRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/IkSolutionDto'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/geometry/project:
-    post:
-      tags:
-      - geometry
-      summary: Project a rover-frame point through a camera.
-      operationId: project
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/ProjectRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProjectResponse'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/geometry/triangulate:
-    post:
-      tags:
-      - geometry
-      summary: Triangulate a pixel pair, with the position covariance for a pixel σ.
-      operationId: triangulate
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/TriangulateRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/TriangulateResponse'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/geometry/unproject:
-    post:
-      tags:
-      - geometry
-      summary: Unproject a pixel to a ray.
-      operationId: unproject
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/UnprojectRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/UnprojectResponse'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/observations/{id}:
-    get:
-      tags:
-      - observations
-      summary: One observation.
-      operationId: get_observation
-      parameters:
-      - name: id
-        in: path
-        description: Observation id
-        required: true
-        schema:
-          type: integer
-          format: int64
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ObservationResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/placements/{id}:
-    get:
-      tags:
-      - placements
-      summary: One placement with its history and verifications.
-      operationId: get_placement
-      parameters:
-      - name: id
-        in: path
-        description: Placement id
-        required: true
-        schema:
-          type: integer
-          format: int64
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/PlacementResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/placements/{id}/approve:
-    post:
-      tags:
-      - placements
-      summary: Approve a proposed placement after review.
-      operationId: approve
-      parameters:
-      - name: id
-        in: path
-        description: Placement id
-        required: true
-        schema:
-          type: integer
-          format: int64
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/TransitionRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/PlacementResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/placements/{id}/reject:
-    post:
-      tags:
-      - placements
-      summary: Reject a proposed or approved placement.
-      operationId: reject
-      parameters:
-      - name: id
-        in: path
-        description: Placement id
-        required: true
-        schema:
-          type: integer
-          format: int64
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/TransitionRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/PlacementResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/placements/{id}/uplink:
-    post:
-      tags:
-      - placements
-      summary: Mark an approved placement as uplinked.
-      operationId: uplink
-      parameters:
-      - name: id
-        in: path
-        description: Placement id
-        required: true
-        schema:
-          type: integer
-          format: int64
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/TransitionRequest'
-        required: true
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/PlacementResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/placements/{id}/verification:
-    post:
-      tags:
-      - placements
-      summary: |-
-        Verify an uplinked placement from the fiducial seen after the move. Within the
-        tolerance it is `verified`; otherwise `needs_iteration` with the next iteration proposed.
-      operationId: verify
-      parameters:
-      - name: id
-        in: path
-        description: Placement id
-        required: true
-        schema:
-          type: integer
-          format: int64
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/VerificationRequest'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/VerificationResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers:
-    get:
-      tags:
-      - rovers
-      summary: List the rovers with their current model versions.
-      operationId: list_rovers
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/RoverList'
-    post:
-      tags:
-      - rovers
-      summary: Register a rover with its arm model (version 1) and stereo pairs.
-      operationId: create_rover
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/CreateRoverRequest'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/RoverDetail'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers/{rover}:
-    get:
-      tags:
-      - rovers
-      summary: One rover with its current arm model and stereo pairs.
-      operationId: get_rover
-      parameters:
-      - name: rover
-        in: path
-        description: Rover name
-        required: true
-        schema:
-          type: string
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/RoverDetail'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers/{rover}/arm-models:
-    post:
-      tags:
-      - rovers
-      summary: |-
-        Register a new arm-model version (history is kept; observations and plans record the
-        version they used).
-      operationId: add_arm_model
-      parameters:
-      - name: rover
-        in: path
-        description: Rover name
-        required: true
-        schema:
-          type: string
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/ArmModelRequest'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ArmModelVersion'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers/{rover}/corrections:
-    get:
-      tags:
-      - observations
-      summary: 'Correction history: by location (`near` + `radius_m`), sol range, paged by id.'
-      operationId: list_corrections
-      parameters:
-      - name: rover
-        in: path
-        description: Rover name
-        required: true
-        schema:
-          type: string
-      - name: near
-        in: query
-        description: '`X,Y,Z` in metres: only vectors anchored within `radius_m` of it.'
-        required: false
-        schema:
-          type: string
-      - name: radius_m
-        in: query
-        description: Radius for `near`, metres (required with it).
-        required: false
-        schema:
-          type: number
-          format: double
-      - name: sol_min
-        in: query
-        description: First sol, inclusive.
-        required: false
-        schema:
-          type: integer
-          format: int64
-      - name: sol_max
-        in: query
-        description: Last sol, inclusive.
-        required: false
-        schema:
-          type: integer
-          format: int64
-      - name: limit
-        in: query
-        description: Page size, 1–1000 (default 100).
-        required: false
-        schema:
-          type: integer
-          format: int64
-      - name: cursor
-        in: query
-        description: '`next_cursor` of the previous page.'
-        required: false
-        schema:
-          type: string
-      - name: accepted_only
-        in: query
-        description: Only vectors that may be applied.
-        required: false
-        schema:
-          type: boolean
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/CorrectionPage'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers/{rover}/observations:
-    post:
-      tags:
-      - observations
-      summary: |-
-        Post a fiducial observation: computes `p_kin`, `p_vis`, the correction and its quality,
-        tests it against its neighbours, and stores both.
-      operationId: create_observation
-      parameters:
-      - name: rover
-        in: path
-        description: Rover name
-        required: true
-        schema:
-          type: string
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/ObservationRequest'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ObservationResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers/{rover}/observations/batch:
-    post:
-      tags:
-      - observations
-      summary: |-
-        Post a sol's observations at once: all are stored, or none (the first invalid one is
-        named in the problem's `location`).
-      operationId: create_observation_batch
-      parameters:
-      - name: rover
-        in: path
-        description: Rover name
-        required: true
-        schema:
-          type: string
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/ObservationBatchRequest'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ObservationBatchResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers/{rover}/placements:
-    post:
-      tags:
-      - placements
-      summary: Plan a corrected placement for review.
-      operationId: create_placement
-      parameters:
-      - name: rover
-        in: path
-        description: Rover name
-        required: true
-        schema:
-          type: string
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/PlacementRequest'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/PlacementResponse'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/rovers/{rover}/stereo-pairs:
-    post:
-      tags:
-      - rovers
-      summary: Register a stereo pair, or a new version of one. Cameras are JPL text or JSON vectors.
-      operationId: add_stereo_pair
-      parameters:
-      - name: rover
-        in: path
-        description: Rover name
-        required: true
-        schema:
-          type: string
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/StereoPairInput'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/StereoPairVersion'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/tokens:
-    get:
-      tags:
-      - tokens
-      summary: Every token (revoked ones too), without secrets.
-      operationId: list_tokens
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/TokenList'
-    post:
-      tags:
-      - tokens
-      summary: Make a token; its secret is in this answer only.
-      operationId: create_token
-      requestBody:
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/TokenRequest'
-        required: true
-      responses:
-        '201':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/IssuedTokenDto'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '422':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/tokens/{name}:
-    get:
-      tags:
-      - tokens
-      summary: One token by name, without its secret.
-      operationId: get_token
-      parameters:
-      - name: name
-        in: path
-        description: Token name
-        required: true
-        schema:
-          type: string
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/TokenInfoDto'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-  /v1/tokens/{name}/revoke:
-    post:
-      tags:
-      - tokens
-      summary: Revoke a token (within a second every request with it is refused).
-      operationId: revoke_token
-      parameters:
-      - name: name
-        in: path
-        description: Token name
-        required: true
-        schema:
-          type: string
-      responses:
-        '200':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/TokenInfoDto'
-        '404':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
-        '409':
-          description: ''
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ProblemDoc'
 components:
   schemas:
     ArmModelRequest:
-      type: object
+      additionalProperties: false
       description: '`POST /v1/rovers/{rover}/arm-models`.'
-      required:
-      - arm_model
       properties:
         arm_model:
-          type: object
           description: An `epec-arm-model/1` document.
+          type: object
         expected_current_version:
+          description: Refuse with 409 unless the current version is this.
+          format: int64
           type:
           - integer
           - 'null'
-          format: int64
-          description: Refuse with 409 unless the current version is this.
-      additionalProperties: false
-    ArmModelVersion:
+      required:
+      - arm_model
       type: object
+    ArmModelVersion:
       description: An arm-model version.
+      properties:
+        arm_model:
+          description: The document.
+          type: object
+        created_at:
+          description: RFC 3339.
+          type: string
+        version:
+          description: Version number.
+          format: int64
+          type: integer
       required:
       - version
       - arm_model
       - created_at
-      properties:
-        arm_model:
-          type: object
-          description: The document.
-        created_at:
-          type: string
-          description: RFC 3339.
-        version:
-          type: integer
-          format: int64
-          description: Version number.
-    AuditEntry:
       type: object
+    AuditEntry:
       description: One audit row.
+      properties:
+        action:
+          description: What was attempted.
+          type: string
+        at:
+          description: RFC 3339, when answered.
+          type: string
+        detail:
+          description: Problem type slug of a refusal or failure.
+          type:
+          - string
+          - 'null'
+        id:
+          description: Row id (increasing).
+          format: int64
+          type: integer
+        method:
+          description: HTTP method.
+          type: string
+        outcome:
+          description: '`ok`, `replayed`, `refused` or `failed`.'
+          type: string
+        path:
+          description: Request path.
+          type: string
+        principal:
+          description: Token name; null when the request had no valid token.
+          type:
+          - string
+          - 'null'
+        request_id:
+          description: Request id (`X-Request-Id`).
+          type: string
+        resource:
+          description: What it was done to.
+          type: string
+        roles:
+          description: The token's roles.
+          items:
+            type: string
+          type: array
+        status:
+          description: HTTP status answered.
+          format: int64
+          type: integer
       required:
       - id
       - at
@@ -1014,195 +92,226 @@ components:
       - request_id
       - outcome
       - status
-      properties:
-        action:
-          type: string
-          description: What was attempted.
-        at:
-          type: string
-          description: RFC 3339, when answered.
-        detail:
-          type:
-          - string
-          - 'null'
-          description: Problem type slug of a refusal or failure.
-        id:
-          type: integer
-          format: int64
-          description: Row id (increasing).
-        method:
-          type: string
-          description: HTTP method.
-        outcome:
-          type: string
-          description: '`ok`, `replayed`, `refused` or `failed`.'
-        path:
-          type: string
-          description: Request path.
-        principal:
-          type:
-          - string
-          - 'null'
-          description: Token name; null when the request had no valid token.
-        request_id:
-          type: string
-          description: Request id (`X-Request-Id`).
-        resource:
-          type: string
-          description: What it was done to.
-        roles:
-          type: array
-          items:
-            type: string
-          description: The token's roles.
-        status:
-          type: integer
-          format: int64
-          description: HTTP status answered.
-    AuditPage:
       type: object
+    AuditPage:
       description: '`GET /v1/audit`.'
-      required:
-      - items
       properties:
         items:
-          type: array
+          description: Oldest first.
           items:
             $ref: '#/components/schemas/AuditEntry'
-          description: Oldest first.
+          type: array
         next_cursor:
+          description: Cursor of the next page, if there may be one.
           type:
           - string
           - 'null'
-          description: Cursor of the next page, if there may be one.
+      required:
+      - items
+      type: object
     CameraInput:
+      description: 'A camera model: JPL text (as in a `.cahvore` file) or JSON vectors.'
       oneOf:
-      - type: string
-        description: The JPL camera-model file text.
+      - description: The JPL camera-model file text.
+        type: string
       - $ref: '#/components/schemas/CameraJson'
         description: JSON vectors.
-      description: 'A camera model: JPL text (as in a `.cahvore` file) or JSON vectors.'
     CameraJson:
-      type: object
+      additionalProperties: false
       description: A camera model as JSON vectors.
+      properties:
+        a:
+          description: Unit optical axis.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        c:
+          description: Centre, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        cahvore_type:
+          description: CAHVORE type 1 (perspective), 2 (fisheye) or 3 (general).
+          format: int32
+          minimum: 0
+          type:
+          - integer
+          - 'null'
+        dimensions_px:
+          description: Image size `[width, height]`, pixels.
+          items:
+            format: int32
+            minimum: 0
+            type: integer
+          maxItems: 2
+          minItems: 2
+          type:
+          - array
+          - 'null'
+        e:
+          description: Entrance-pupil terms (CAHVORE).
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
+        h:
+          description: Horizontal vector, pixels.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        kind:
+          description: '`cahv`, `cahvor` or `cahvore`.'
+          type: string
+        linearity:
+          description: CAHVORE linearity (type 3 only; 1 for type 1, 0 for type 2).
+          format: double
+          type:
+          - number
+          - 'null'
+        o:
+          description: Unit distortion axis (CAHVOR, CAHVORE).
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
+        r:
+          description: Radial distortion (CAHVOR, CAHVORE).
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
+        v:
+          description: Vertical vector, pixels.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
       required:
       - kind
       - c
       - a
       - h
       - v
+      type: object
+    CorrectionDto:
+      description: The correction a plan applies.
       properties:
-        a:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Unit optical axis.
-        c:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Centre, metres.
-        cahvore_type:
-          type:
-          - integer
-          - 'null'
-          format: int32
-          description: CAHVORE type 1 (perspective), 2 (fisheye) or 3 (general).
-          minimum: 0
-        dimensions_px:
-          type:
-          - array
-          - 'null'
-          items:
-            type: integer
-            format: int32
-            minimum: 0
-          description: Image size `[width, height]`, pixels.
-        e:
-          type:
-          - array
-          - 'null'
-          items:
-            type: number
-            format: double
-          description: Entrance-pupil terms (CAHVORE).
-        h:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Horizontal vector, pixels.
-        kind:
-          type: string
-          description: '`cahv`, `cahvor` or `cahvore`.'
-        linearity:
+        max_distance_m:
+          description: Reuse radius, metres.
+          format: double
           type:
           - number
           - 'null'
+        nearest_distance_m:
+          description: Distance to the nearest applicable vector, metres.
           format: double
-          description: CAHVORE linearity (type 3 only; 1 for type 1, 0 for type 2).
-        o:
           type:
-          - array
+          - number
           - 'null'
+        policy:
+          description: '`nearest`, `idw`, `none`, or `iteration` for a plan that follows a verification.'
+          type: string
+        sources:
+          description: The vectors used, nearest first.
           items:
-            type: number
-            format: double
-          description: Unit distortion axis (CAHVOR, CAHVORE).
-        r:
-          type:
-          - array
-          - 'null'
-          items:
-            type: number
-            format: double
-          description: Radial distortion (CAHVOR, CAHVORE).
-        v:
+            $ref: '#/components/schemas/SourceDto'
           type: array
+        vector_m:
+          description: Added to the target position, metres.
           items:
-            type: number
             format: double
-          description: Vertical vector, pixels.
-      additionalProperties: false
-    CorrectionDto:
-      type: object
-      description: The correction a plan applies.
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
       required:
       - vector_m
       - policy
       - sources
-      properties:
-        max_distance_m:
-          type:
-          - number
-          - 'null'
-          format: double
-          description: Reuse radius, metres.
-        nearest_distance_m:
-          type:
-          - number
-          - 'null'
-          format: double
-          description: Distance to the nearest applicable vector, metres.
-        policy:
-          type: string
-          description: '`nearest`, `idw`, `none`, or `iteration` for a plan that follows a verification.'
-        sources:
-          type: array
-          items:
-            $ref: '#/components/schemas/SourceDto'
-          description: The vectors used, nearest first.
-        vector_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Added to the target position, metres.
-    CorrectionItem:
       type: object
+    CorrectionItem:
       description: A correction vector in the history.
+      properties:
+        accepted:
+          description: Whether it may be applied.
+          type: boolean
+        arm_model_version:
+          description: Arm-model version it was computed with.
+          format: int64
+          type: integer
+        cell_key:
+          description: 5 cm workspace-cell key.
+          format: int64
+          type: integer
+        correction_m:
+          description: '`p_kin − p_vis`, metres.'
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        correction_norm_m:
+          description: Its length, metres.
+          format: double
+          type: number
+        created_at:
+          description: RFC 3339.
+          type: string
+        distance_m:
+          description: Distance from `near`, metres (with `near` only).
+          format: double
+          type:
+          - number
+          - 'null'
+        id:
+          description: Correction id.
+          format: int64
+          type: integer
+        location_m:
+          description: Anchor (`p_vis`), metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        observation_id:
+          description: Source observation.
+          format: int64
+          type: integer
+        sol:
+          description: Sol of its observation.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        stereo_pair:
+          $ref: '#/components/schemas/VersionRef'
+          description: Stereo pair and version.
       required:
       - id
       - sol
@@ -1215,338 +324,358 @@ components:
       - stereo_pair
       - cell_key
       - created_at
-      properties:
-        accepted:
-          type: boolean
-          description: Whether it may be applied.
-        arm_model_version:
-          type: integer
-          format: int64
-          description: Arm-model version it was computed with.
-        cell_key:
-          type: integer
-          format: int64
-          description: 5 cm workspace-cell key.
-        correction_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: '`p_kin − p_vis`, metres.'
-        correction_norm_m:
-          type: number
-          format: double
-          description: Its length, metres.
-        created_at:
-          type: string
-          description: RFC 3339.
-        distance_m:
-          type:
-          - number
-          - 'null'
-          format: double
-          description: Distance from `near`, metres (with `near` only).
-        id:
-          type: integer
-          format: int64
-          description: Correction id.
-        location_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Anchor (`p_vis`), metres.
-        observation_id:
-          type: integer
-          format: int64
-          description: Source observation.
-        sol:
-          type: integer
-          format: int64
-          description: Sol of its observation.
-        stereo_pair:
-          $ref: '#/components/schemas/VersionRef'
-          description: Stereo pair and version.
-    CorrectionPage:
       type: object
+    CorrectionPage:
       description: A page of correction history.
-      required:
-      - items
       properties:
         items:
-          type: array
+          description: The vectors, by id.
           items:
             $ref: '#/components/schemas/CorrectionItem'
-          description: The vectors, by id.
+          type: array
         next_cursor:
+          description: Pass as `cursor` for the next page; null on the last.
           type:
           - string
           - 'null'
-          description: Pass as `cursor` for the next page; null on the last.
-    CreateRoverRequest:
+      required:
+      - items
       type: object
+    CreateRoverRequest:
+      additionalProperties: false
       description: '`POST /v1/rovers`.'
+      properties:
+        arm_model:
+          description: An `epec-arm-model/1` document.
+          type: object
+        display_name:
+          description: Human name.
+          type: string
+        name:
+          description: Unique short name (lowercase letters, digits, `-` and `_`).
+          pattern: ^[a-z0-9][a-z0-9_-]{0,63}$
+          type: string
+        notes:
+          description: Provenance notes.
+          type: string
+        stereo_pairs:
+          description: Its stereo pairs.
+          items:
+            $ref: '#/components/schemas/StereoPairInput'
+          type: array
       required:
       - name
       - arm_model
-      properties:
-        arm_model:
-          type: object
-          description: An `epec-arm-model/1` document.
-        display_name:
-          type: string
-          description: Human name.
-        name:
-          type: string
-          description: Unique short name (lowercase letters, digits, `-` and `_`).
-        notes:
-          type: string
-          description: Provenance notes.
-        stereo_pairs:
-          type: array
-          items:
-            $ref: '#/components/schemas/StereoPairInput'
-          description: Its stereo pairs.
-      additionalProperties: false
-    EventDto:
       type: object
+    EventDto:
       description: One status change.
+      properties:
+        actor:
+          description: Who.
+          type: string
+        at:
+          description: RFC 3339.
+          type: string
+        comment:
+          description: Why.
+          type: string
+        from_status:
+          description: Before (null at creation).
+          type:
+          - string
+          - 'null'
+        sol:
+          description: Sol.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        to_status:
+          description: After.
+          type: string
       required:
       - to_status
       - actor
       - sol
       - comment
       - at
-      properties:
-        actor:
-          type: string
-          description: Who.
-        at:
-          type: string
-          description: RFC 3339.
-        comment:
-          type: string
-          description: Why.
-        from_status:
-          type:
-          - string
-          - 'null'
-          description: Before (null at creation).
-        sol:
-          type: integer
-          format: int64
-          description: Sol.
-        to_status:
-          type: string
-          description: After.
-    FkRequest:
       type: object
-      description: 'The arm for `fk` and `ik`: a registered rover''s current model, or a model document.'
+    FkRequest:
+      additionalProperties: false
+      description: 'The arm for `fk` and `ik`: a registered rover''s current model, or a model document. Exactly one of `rover` and `arm_model`.'
+      oneOf:
+      - not:
+          required:
+          - arm_model
+        required:
+        - rover
+      - not:
+          required:
+          - rover
+        required:
+        - arm_model
+      properties:
+        arm_model:
+          description: Or an `epec-arm-model/1` document.
+          type: object
+        joints_rad:
+          description: Joint angles, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        rover:
+          description: Rover name (its current arm model).
+          type: string
+        tool:
+          description: Tool name.
+          type: string
       required:
       - tool
       - joints_rad
-      properties:
-        arm_model:
-          type:
-          - object
-          - 'null'
-          description: Or an `epec-arm-model/1` document.
-        joints_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Joint angles, radians.
-        rover:
-          type:
-          - string
-          - 'null'
-          description: Rover name (its current arm model).
-        tool:
-          type: string
-          description: Tool name.
-      additionalProperties: false
-    FkResponse:
       type: object
+    FkResponse:
       description: A tool pose.
+      properties:
+        azimuth_rad:
+          description: Azimuth, radians.
+          format: double
+          type: number
+        elevation_rad:
+          description: Elevation, radians.
+          format: double
+          type: number
+        position_m:
+          description: Tool point, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        rotation:
+          description: 3×3, row-major
+          items:
+            items:
+              format: double
+              type: number
+            maxItems: 3
+            minItems: 3
+            type: array
+          maxItems: 3
+          minItems: 3
+          type: array
       required:
       - position_m
       - rotation
       - azimuth_rad
       - elevation_rad
-      properties:
-        azimuth_rad:
-          type: number
-          format: double
-          description: Azimuth, radians.
-        elevation_rad:
-          type: number
-          format: double
-          description: Elevation, radians.
-        position_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Tool point, metres.
-        rotation:
-          type: array
-          items:
-            type: array
-            items:
-              type: number
-              format: double
-          description: Row-major rotation.
-    FlagDto:
       type: object
+    FlagDto:
       description: A quality flag.
+      properties:
+        code:
+          description: Stable code.
+          type: string
+        message:
+          description: A sentence with the numbers.
+          type: string
+        rejects:
+          description: True when the flag keeps the vector from being applied.
+          type: boolean
       required:
       - code
       - message
       - rejects
-      properties:
-        code:
-          type: string
-          description: Stable code.
-        message:
-          type: string
-          description: A sentence with the numbers.
-        rejects:
-          type: boolean
-          description: True when the flag keeps the vector from being applied.
-    Health:
       type: object
+    Health:
       description: '`GET /healthz`.'
+      properties:
+        status:
+          description: '`ok`.'
+          type: string
+        version:
+          description: Crate version.
+          type: string
       required:
       - status
       - version
-      properties:
-        status:
-          type: string
-          description: '`ok`.'
-        version:
-          type: string
-          description: Crate version.
-    IkRequest:
       type: object
-      description: '`POST /v1/geometry/ik`.'
+    IkAllResponse:
+      description: All IK solutions.
+      properties:
+        solutions:
+          description: Distinct solutions within limits.
+          items:
+            $ref: '#/components/schemas/IkSolutionDto'
+          type: array
       required:
-      - tool
-      - target
+      - solutions
+      type: object
+    IkRequest:
+      additionalProperties: false
+      description: '`POST /v1/geometry/ik`. Exactly one of `rover` and `arm_model`.'
+      oneOf:
+      - not:
+          required:
+          - arm_model
+        required:
+        - rover
+      - not:
+          required:
+          - rover
+        required:
+        - arm_model
       properties:
         all:
-          type: boolean
           description: 'List every solution (`{"solutions": [...]}`), nearest the seed (or zero) first.'
+          type: boolean
         arm_model:
-          type:
-          - object
-          - 'null'
           description: Or an `epec-arm-model/1` document.
+          type: object
         rover:
-          type:
-          - string
-          - 'null'
           description: Rover name (its current arm model).
+          type: string
         seed_joints_rad:
-          type:
-          - array
-          - 'null'
-          items:
-            type: number
-            format: double
           description: |-
             Keep this joint vector's branch and return the nearest solution (each angle at most
             100 rad in magnitude). With `all`, order the solutions by distance from it instead.
+          items:
+            format: double
+            type: number
+          type:
+          - array
+          - 'null'
         target:
           $ref: '#/components/schemas/TargetPose'
           description: Target.
         tool:
-          type: string
           description: Tool name.
-      additionalProperties: false
-    IkSolutionDto:
+          type: string
+      required:
+      - tool
+      - target
       type: object
+    IkSolutionDto:
       description: An IK solution.
+      properties:
+        branch:
+          description: Configuration branch.
+          type: string
+        joint_change_rad:
+          description: Solution minus seed, radians (seeded solves).
+          items:
+            format: double
+            type: number
+          type:
+          - array
+          - 'null'
+        joints_rad:
+          description: Joint angles, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        pointing_residual_rad:
+          description: Pointing residual, radians.
+          format: double
+          type: number
+        position_residual_m:
+          description: Position residual, metres.
+          format: double
+          type: number
       required:
       - joints_rad
       - position_residual_m
       - pointing_residual_rad
       - branch
-      properties:
-        branch:
-          type: string
-          description: Configuration branch.
-        joint_change_rad:
-          type:
-          - array
-          - 'null'
-          items:
-            type: number
-            format: double
-          description: Solution minus seed, radians (seeded solves).
-        joints_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Joint angles, radians.
-        pointing_residual_rad:
-          type: number
-          format: double
-          description: Pointing residual, radians.
-        position_residual_m:
-          type: number
-          format: double
-          description: Position residual, metres.
-    IssuedTokenDto:
       type: object
+    IssuedTokenDto:
       description: 'A token just made: `token` is shown this once and stored only as a hash.'
+      properties:
+        created_at:
+          description: RFC 3339.
+          type: string
+        name:
+          description: Name.
+          type: string
+        roles:
+          description: Roles.
+          items:
+            type: string
+          type: array
+        token:
+          description: The bearer token.
+          type: string
       required:
       - name
       - roles
       - token
       - created_at
-      properties:
-        created_at:
-          type: string
-          description: RFC 3339.
-        name:
-          type: string
-          description: Name.
-        roles:
-          type: array
-          items:
-            type: string
-          description: Roles.
-        token:
-          type: string
-          description: The bearer token.
-    ObservationBatchRequest:
       type: object
+    ObservationBatchRequest:
+      additionalProperties: false
       description: A batch of observations, stored all or nothing.
-      required:
-      - observations
       properties:
         observations:
-          type: array
+          description: The observations.
           items:
             $ref: '#/components/schemas/ObservationRequest'
-          description: The observations.
-      additionalProperties: false
-    ObservationBatchResponse:
-      type: object
-      description: The response of a batch.
+          maxItems: 1000
+          minItems: 1
+          type: array
       required:
-      - items
+      - observations
+      type: object
+    ObservationBatchResponse:
+      description: The response of a batch.
       properties:
         items:
-          type: array
+          description: In request order.
           items:
             $ref: '#/components/schemas/ObservationResponse'
-          description: In request order.
-    ObservationRequest:
+          type: array
+      required:
+      - items
       type: object
+    ObservationRequest:
+      additionalProperties: false
       description: A fiducial observation from one sol's stereo images.
+      properties:
+        fiducial:
+          description: Fiducial tool-frame name.
+          type: string
+        joints_rad:
+          description: Joint angles when the images were taken, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        left_pixel:
+          description: Fiducial pixel, left image `(sample, line)`.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        right_pixel:
+          description: Fiducial pixel, right image.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        sol:
+          description: Sol of the images.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        stereo_pair:
+          description: Stereo pair name.
+          type: string
       required:
       - sol
       - fiducial
@@ -1554,39 +683,129 @@ components:
       - stereo_pair
       - left_pixel
       - right_pixel
-      properties:
-        fiducial:
-          type: string
-          description: Fiducial tool-frame name.
-        joints_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Joint angles when the images were taken, radians.
-        left_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Fiducial pixel, left image `(sample, line)`.
-        right_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Fiducial pixel, right image.
-        sol:
-          type: integer
-          format: int64
-          description: Sol of the images.
-        stereo_pair:
-          type: string
-          description: Stereo pair name.
-      additionalProperties: false
-    ObservationResponse:
       type: object
+    ObservationResponse:
       description: A stored observation with what was computed from it.
+      properties:
+        accepted:
+          description: Whether the vector may be applied.
+          type: boolean
+        arm_model_version:
+          description: Arm-model version used.
+          format: int64
+          type: integer
+        convergence_angle_rad:
+          description: Angle between the rays, radians.
+          format: double
+          type: number
+        correction_id:
+          description: Id of the stored correction vector.
+          format: int64
+          type: integer
+        correction_m:
+          description: '`p_kin − p_vis`, metres.'
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        correction_norm_m:
+          description: Its length, metres.
+          format: double
+          type: number
+        created_at:
+          description: RFC 3339.
+          type: string
+        fiducial:
+          description: Fiducial.
+          type: string
+        flags:
+          description: Quality flags.
+          items:
+            $ref: '#/components/schemas/FlagDto'
+          type: array
+        id:
+          description: Observation id.
+          format: int64
+          type: integer
+        joints_rad:
+          description: Joint angles, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        kinematic_position_m:
+          description: '`p_kin`, metres.'
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        left_pixel:
+          description: Left pixel.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        predicted_sigma_m:
+          description: Predicted position σ for 0.5 px of pixel noise, metres.
+          format: double
+          type: number
+        purpose:
+          description: '`observation` or `verification`.'
+          type: string
+        range_m:
+          description: Distance along each ray, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        ray_gap_m:
+          description: Stereo ray gap, metres.
+          format: double
+          type: number
+        reprojection_residual_px:
+          description: Reprojection residual of `p_vis` in each eye, pixels.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        right_pixel:
+          description: Right pixel.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        rover:
+          description: Rover name.
+          type: string
+        sol:
+          description: Sol of the images.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        stereo_pair:
+          $ref: '#/components/schemas/VersionRef'
+          description: Stereo pair and version used.
+        stereo_position_m:
+          description: '`p_vis` (the vector''s anchor), metres.'
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
       required:
       - id
       - rover
@@ -1611,209 +830,161 @@ components:
       - accepted
       - flags
       - created_at
-      properties:
-        accepted:
-          type: boolean
-          description: Whether the vector may be applied.
-        arm_model_version:
-          type: integer
-          format: int64
-          description: Arm-model version used.
-        convergence_angle_rad:
-          type: number
-          format: double
-          description: Angle between the rays, radians.
-        correction_id:
-          type: integer
-          format: int64
-          description: Id of the stored correction vector.
-        correction_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: '`p_kin − p_vis`, metres.'
-        correction_norm_m:
-          type: number
-          format: double
-          description: Its length, metres.
-        created_at:
-          type: string
-          description: RFC 3339.
-        fiducial:
-          type: string
-          description: Fiducial.
-        flags:
-          type: array
-          items:
-            $ref: '#/components/schemas/FlagDto'
-          description: Quality flags.
-        id:
-          type: integer
-          format: int64
-          description: Observation id.
-        joints_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Joint angles, radians.
-        kinematic_position_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: '`p_kin`, metres.'
-        left_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Left pixel.
-        predicted_sigma_m:
-          type: number
-          format: double
-          description: Predicted position σ for 0.5 px of pixel noise, metres.
-        purpose:
-          type: string
-          description: '`observation` or `verification`.'
-        range_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Distance along each ray, metres.
-        ray_gap_m:
-          type: number
-          format: double
-          description: Stereo ray gap, metres.
-        reprojection_residual_px:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Reprojection residual of `p_vis` in each eye, pixels.
-        right_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Right pixel.
-        rover:
-          type: string
-          description: Rover name.
-        sol:
-          type: integer
-          format: int64
-          description: Sol of the images.
-        stereo_pair:
-          $ref: '#/components/schemas/VersionRef'
-          description: Stereo pair and version used.
-        stereo_position_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: '`p_vis` (the vector''s anchor), metres.'
-    PixelTarget:
       type: object
+    PixelTarget:
+      additionalProperties: false
       description: |-
         A target designated by its stereo pixels (triangulated with the named pair's current
         version) plus pointing.
+      properties:
+        azimuth_rad:
+          description: Azimuth of the tool z-axis, radians.
+          format: double
+          type: number
+        elevation_rad:
+          description: Elevation of the tool z-axis, radians.
+          format: double
+          type: number
+        left_pixel:
+          description: Target pixel in the left image.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        right_pixel:
+          description: Target pixel in the right image.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        stereo_pair:
+          description: Stereo pair name.
+          type: string
       required:
       - stereo_pair
       - left_pixel
       - right_pixel
       - azimuth_rad
       - elevation_rad
-      properties:
-        azimuth_rad:
-          type: number
-          format: double
-          description: Azimuth of the tool z-axis, radians.
-        elevation_rad:
-          type: number
-          format: double
-          description: Elevation of the tool z-axis, radians.
-        left_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Target pixel in the left image.
-        right_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Target pixel in the right image.
-        stereo_pair:
-          type: string
-          description: Stereo pair name.
-      additionalProperties: false
-    PlacementRequest:
       type: object
+    PlacementRequest:
+      additionalProperties: false
       description: '`POST /v1/rovers/{rover}/placements`.'
-      required:
-      - sol
-      - tool
-      - target
       properties:
         actor:
-          type:
-          - string
-          - 'null'
           description: Who proposes it (or the `X-Epec-Actor` header).
-        comment:
           type:
           - string
           - 'null'
+        comment:
           description: Why.
+          type:
+          - string
+          - 'null'
         k:
+          description: Neighbours for `idw` (default 4).
+          minimum: 0
           type:
           - integer
           - 'null'
-          description: Neighbours for `idw` (default 4).
-          minimum: 0
         max_distance_m:
+          description: Reuse radius, metres (default 0.10).
+          format: double
           type:
           - number
           - 'null'
-          format: double
-          description: Reuse radius, metres (default 0.10).
         policy:
+          description: '`nearest` (default), `idw` or `none`.'
           type:
           - string
           - 'null'
-          description: '`nearest` (default), `idw` or `none`.'
         sol:
-          type: integer
-          format: int64
           description: Sol the plan is made on.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
         supersedes:
+          description: A proposed or approved placement this one replaces.
+          format: int64
           type:
           - integer
           - 'null'
-          format: int64
-          description: A proposed or approved placement this one replaces.
         target:
           $ref: '#/components/schemas/TargetInput'
           description: The designated target.
         tolerance_m:
+          description: Accuracy the placement must reach, metres (default 0.001).
+          format: double
           type:
           - number
           - 'null'
-          format: double
-          description: Accuracy the placement must reach, metres (default 0.001).
         tool:
-          type: string
           description: Instrument to place.
-      additionalProperties: false
+          type: string
+      required:
+      - sol
+      - tool
+      - target
+      type: object
     PlacementResponse:
       allOf:
       - $ref: '#/components/schemas/PlanDoc'
         description: The plan.
-      - type: object
+      - properties:
+          arm_model_version:
+            description: Arm-model version used.
+            format: int64
+            type: integer
+          created_at:
+            description: RFC 3339.
+            type: string
+          history:
+            description: Status history, oldest first.
+            items:
+              $ref: '#/components/schemas/EventDto'
+            type: array
+          id:
+            description: Placement id.
+            format: int64
+            type: integer
+          iteration:
+            description: 1 for a first plan.
+            format: int64
+            type: integer
+          previous_placement_id:
+            description: The plan this one follows.
+            format: int64
+            type:
+            - integer
+            - 'null'
+          rover:
+            description: Rover name.
+            type: string
+          sol:
+            description: Sol planned.
+            format: int64
+            type: integer
+          status:
+            description: |-
+              `proposed`, `approved`, `uplinked`, `verified`, `needs_iteration`, `rejected` or
+              `superseded`.
+            type: string
+          tool:
+            description: Tool.
+            type: string
+          updated_at:
+            description: RFC 3339.
+            type: string
+          verifications:
+            description: Verifications, oldest first.
+            items:
+              $ref: '#/components/schemas/VerificationSummary'
+            type: array
         required:
         - id
         - rover
@@ -1826,60 +997,69 @@ components:
         - verifications
         - created_at
         - updated_at
-        properties:
-          arm_model_version:
-            type: integer
-            format: int64
-            description: Arm-model version used.
-          created_at:
-            type: string
-            description: RFC 3339.
-          history:
-            type: array
-            items:
-              $ref: '#/components/schemas/EventDto'
-            description: Status history, oldest first.
-          id:
-            type: integer
-            format: int64
-            description: Placement id.
-          iteration:
-            type: integer
-            format: int64
-            description: 1 for a first plan.
-          previous_placement_id:
-            type:
-            - integer
-            - 'null'
-            format: int64
-            description: The plan this one follows.
-          rover:
-            type: string
-            description: Rover name.
-          sol:
-            type: integer
-            format: int64
-            description: Sol planned.
-          status:
-            type: string
-            description: |-
-              `proposed`, `approved`, `uplinked`, `verified`, `needs_iteration`, `rejected` or
-              `superseded`.
-          tool:
-            type: string
-            description: Tool.
-          updated_at:
-            type: string
-            description: RFC 3339.
-          verifications:
-            type: array
-            items:
-              $ref: '#/components/schemas/VerificationSummary'
-            description: Verifications, oldest first.
+        type: object
       description: A placement.
     PlanDoc:
-      type: object
       description: The immutable part of a placement (stored as it was computed).
+      properties:
+        branch:
+          description: Configuration branch.
+          type: string
+        corrected_target:
+          $ref: '#/components/schemas/TargetPose'
+          description: The target to command.
+        correction:
+          $ref: '#/components/schemas/CorrectionDto'
+          description: The correction.
+        joint_change_rad:
+          description: Corrected minus uncorrected, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        joints_rad:
+          description: Joints for the corrected target, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        pointing_residual_rad:
+          description: IK pointing residual, radians.
+          format: double
+          type: number
+        position_residual_m:
+          description: IK position residual, metres.
+          format: double
+          type: number
+        predicted_error_m:
+          description: Predicted error of the reuse, metres (null without a locality model).
+          format: double
+          type:
+          - number
+          - 'null'
+        target:
+          $ref: '#/components/schemas/TargetPose'
+          description: The designated target.
+        target_pixels:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/TriangulatedTarget'
+            description: Present when the target was given as pixels.
+        tolerance_m:
+          description: Accuracy required, metres.
+          format: double
+          type: number
+        uncorrected_joints_rad:
+          description: Joints for the uncorrected target, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        warnings:
+          description: Warnings.
+          items:
+            $ref: '#/components/schemas/WarningDto'
+          type: array
       required:
       - target
       - corrected_target
@@ -1892,152 +1072,122 @@ components:
       - pointing_residual_rad
       - tolerance_m
       - warnings
-      properties:
-        branch:
-          type: string
-          description: Configuration branch.
-        corrected_target:
-          $ref: '#/components/schemas/TargetPose'
-          description: The target to command.
-        correction:
-          $ref: '#/components/schemas/CorrectionDto'
-          description: The correction.
-        joint_change_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Corrected minus uncorrected, radians.
-        joints_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Joints for the corrected target, radians.
-        pointing_residual_rad:
-          type: number
-          format: double
-          description: IK pointing residual, radians.
-        position_residual_m:
-          type: number
-          format: double
-          description: IK position residual, metres.
-        predicted_error_m:
-          type:
-          - number
-          - 'null'
-          format: double
-          description: Predicted error of the reuse, metres (null without a locality model).
-        target:
-          $ref: '#/components/schemas/TargetPose'
-          description: The designated target.
-        target_pixels:
-          oneOf:
-          - type: 'null'
-          - $ref: '#/components/schemas/TriangulatedTarget'
-            description: Present when the target was given as pixels.
-        tolerance_m:
-          type: number
-          format: double
-          description: Accuracy required, metres.
-        uncorrected_joints_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Joints for the uncorrected target, radians.
-        warnings:
-          type: array
-          items:
-            $ref: '#/components/schemas/WarningDto'
-          description: Warnings.
-    ProblemDoc:
       type: object
+    ProblemDoc:
       description: An RFC 9457 problem (extra members carry what was measured).
+      properties:
+        detail:
+          description: This occurrence.
+          type: string
+        status:
+          description: HTTP status.
+          format: int32
+          minimum: 0
+          type: integer
+        title:
+          description: Short summary.
+          type: string
+        type:
+          description: URI naming the problem kind, `urn:epec:problem:<slug>`.
+          type: string
       required:
       - type
       - title
       - status
       - detail
-      properties:
-        detail:
-          type: string
-          description: This occurrence.
-        status:
-          type: integer
-          format: int32
-          description: HTTP status.
-          minimum: 0
-        title:
-          type: string
-          description: Short summary.
-        type:
-          type: string
-          description: URI naming the problem kind, `urn:epec:problem:<slug>`.
-    ProjectRequest:
       type: object
+    ProjectRequest:
+      additionalProperties: false
       description: '`POST /v1/geometry/project`.'
-      required:
-      - camera
-      - point_m
       properties:
         camera:
           $ref: '#/components/schemas/CameraInput'
           description: The camera.
         point_m:
-          type: array
-          items:
-            type: number
-            format: double
           description: Rover-frame point, metres.
-      additionalProperties: false
-    ProjectResponse:
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+      required:
+      - camera
+      - point_m
       type: object
+    ProjectResponse:
       description: Projection result.
+      properties:
+        in_image:
+          description: Whether the pixel is on the image.
+          type: boolean
+        jacobian_px_per_m:
+          description: 2×3, row-major
+          items:
+            items:
+              format: double
+              type: number
+            maxItems: 3
+            minItems: 3
+            type: array
+          maxItems: 2
+          minItems: 2
+          type: array
+        pixel:
+          description: '`(sample, line)`.'
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        range_m:
+          description: Distance along A, metres.
+          format: double
+          type: number
       required:
       - pixel
       - range_m
       - jacobian_px_per_m
       - in_image
-      properties:
-        in_image:
-          type: boolean
-          description: Whether the pixel is on the image.
-        jacobian_px_per_m:
-          type: array
-          items:
-            type: array
-            items:
-              type: number
-              format: double
-          description: d(pixel)/d(point), pixels per metre.
-        pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: '`(sample, line)`.'
-        range_m:
-          type: number
-          format: double
-          description: Distance along A, metres.
-    Ready:
       type: object
+    Ready:
       description: '`GET /readyz`.'
+      properties:
+        rovers:
+          description: Rovers in the database (read with a real query).
+          format: int64
+          type: integer
+        status:
+          description: '`ready`.'
+          type: string
       required:
       - status
       - rovers
-      properties:
-        rovers:
-          type: integer
-          format: int64
-          description: Rovers in the database (read with a real query).
-        status:
-          type: string
-          description: '`ready`.'
-    RoverDetail:
       type: object
+    RoverDetail:
       description: '`GET /v1/rovers/{rover}`.'
+      properties:
+        arm_model:
+          $ref: '#/components/schemas/ArmModelVersion'
+          description: Current arm model.
+        created_at:
+          description: RFC 3339.
+          type: string
+        display_name:
+          description: Human name.
+          type: string
+        name:
+          description: Short name.
+          type: string
+        notes:
+          description: Provenance notes.
+          type: string
+        stereo_pairs:
+          description: Current stereo pairs.
+          items:
+            $ref: '#/components/schemas/StereoPairVersion'
+          type: array
       required:
       - name
       - display_name
@@ -2045,41 +1195,42 @@ components:
       - arm_model
       - stereo_pairs
       - created_at
-      properties:
-        arm_model:
-          $ref: '#/components/schemas/ArmModelVersion'
-          description: Current arm model.
-        created_at:
-          type: string
-          description: RFC 3339.
-        display_name:
-          type: string
-          description: Human name.
-        name:
-          type: string
-          description: Short name.
-        notes:
-          type: string
-          description: Provenance notes.
-        stereo_pairs:
-          type: array
-          items:
-            $ref: '#/components/schemas/StereoPairVersion'
-          description: Current stereo pairs.
-    RoverList:
       type: object
+    RoverList:
       description: '`GET /v1/rovers`.'
-      required:
-      - items
       properties:
         items:
-          type: array
+          description: The rovers.
           items:
             $ref: '#/components/schemas/RoverSummary'
-          description: The rovers.
-    RoverSummary:
+          type: array
+      required:
+      - items
       type: object
+    RoverSummary:
       description: A rover in a listing.
+      properties:
+        arm_model_version:
+          description: Current arm-model version.
+          format: int64
+          type: integer
+        created_at:
+          description: RFC 3339.
+          type: string
+        display_name:
+          description: Human name.
+          type: string
+        name:
+          description: Short name.
+          type: string
+        notes:
+          description: Provenance notes.
+          type: string
+        stereo_pairs:
+          description: Current stereo-pair versions.
+          items:
+            $ref: '#/components/schemas/VersionRef'
+          type: array
       required:
       - name
       - display_name
@@ -2087,83 +1238,83 @@ components:
       - arm_model_version
       - stereo_pairs
       - created_at
-      properties:
-        arm_model_version:
-          type: integer
-          format: int64
-          description: Current arm-model version.
-        created_at:
-          type: string
-          description: RFC 3339.
-        display_name:
-          type: string
-          description: Human name.
-        name:
-          type: string
-          description: Short name.
-        notes:
-          type: string
-          description: Provenance notes.
-        stereo_pairs:
-          type: array
-          items:
-            $ref: '#/components/schemas/VersionRef'
-          description: Current stereo-pair versions.
-    SourceDto:
       type: object
+    SourceDto:
       description: One vector that contributed to a correction.
+      properties:
+        correction_id:
+          description: Correction id.
+          format: int64
+          type: integer
+        distance_m:
+          description: Distance from the target, metres.
+          format: double
+          type: number
+        sol:
+          description: Its sol.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        weight:
+          description: Weight in the blend.
+          format: double
+          type: number
       required:
       - correction_id
       - distance_m
       - sol
       - weight
-      properties:
-        correction_id:
-          type: integer
-          format: int64
-          description: Correction id.
-        distance_m:
-          type: number
-          format: double
-          description: Distance from the target, metres.
-        sol:
-          type: integer
-          format: int64
-          description: Its sol.
-        weight:
-          type: number
-          format: double
-          description: Weight in the blend.
-    StereoPairInput:
       type: object
+    StereoPairInput:
+      additionalProperties: false
       description: A stereo pair to register (a new version when the name exists).
-      required:
-      - name
-      - left
-      - right
       properties:
         expected_current_version:
+          description: Refuse with 409 unless the pair's current version is this (0 for a new name).
+          format: int64
           type:
           - integer
           - 'null'
-          format: int64
-          description: Refuse with 409 unless the pair's current version is this (0 for a new name).
         left:
           $ref: '#/components/schemas/CameraInput'
           description: Left eye.
         name:
-          type: string
           description: Pair name, e.g. `front_hazcam`.
-        notes:
           type: string
+        notes:
           description: Provenance notes (say here when an eye is a stand-in).
+          type: string
         right:
           $ref: '#/components/schemas/CameraInput'
           description: Right eye.
-      additionalProperties: false
-    StereoPairVersion:
+      required:
+      - name
+      - left
+      - right
       type: object
+    StereoPairVersion:
       description: A stereo-pair version.
+      properties:
+        created_at:
+          description: RFC 3339.
+          type: string
+        left_model:
+          description: Left eye, JPL text.
+          type: string
+        name:
+          description: Pair name.
+          type: string
+        notes:
+          description: Provenance notes.
+          type: string
+        right_model:
+          description: Right eye, JPL text.
+          type: string
+        version:
+          description: Version number.
+          format: int64
+          type: integer
       required:
       - name
       - version
@@ -2171,278 +1322,338 @@ components:
       - right_model
       - notes
       - created_at
-      properties:
-        created_at:
-          type: string
-          description: RFC 3339.
-        left_model:
-          type: string
-          description: Left eye, JPL text.
-        name:
-          type: string
-          description: Pair name.
-        notes:
-          type: string
-          description: Provenance notes.
-        right_model:
-          type: string
-          description: Right eye, JPL text.
-        version:
-          type: integer
-          format: int64
-          description: Version number.
+      type: object
     TargetInput:
+      description: 'A placement target: a pose, or stereo pixels plus pointing.'
       oneOf:
       - $ref: '#/components/schemas/TargetPose'
         description: Position and pointing.
       - $ref: '#/components/schemas/PixelTarget'
         description: Stereo pixels and pointing.
-      description: 'A placement target: a pose, or stereo pixels plus pointing.'
     TargetPose:
-      type: object
+      additionalProperties: false
       description: |-
         A tool pose target: position plus pointing of the tool's z-axis (MER's azimuth and
         elevation; rover frame, z down, so positive elevation points down).
+      properties:
+        azimuth_rad:
+          description: Azimuth of the tool z-axis, radians.
+          format: double
+          type: number
+        elevation_rad:
+          description: Elevation of the tool z-axis, radians.
+          format: double
+          type: number
+        position_m:
+          description: Tool point in the rover frame, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
       required:
       - position_m
       - azimuth_rad
       - elevation_rad
-      properties:
-        azimuth_rad:
-          type: number
-          format: double
-          description: Azimuth of the tool z-axis, radians.
-        elevation_rad:
-          type: number
-          format: double
-          description: Elevation of the tool z-axis, radians.
-        position_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Tool point in the rover frame, metres.
-      additionalProperties: false
-    TokenInfoDto:
       type: object
+    TokenInfoDto:
       description: A token as listed (never its secret).
+      properties:
+        created_at:
+          description: RFC 3339.
+          type: string
+        name:
+          description: Name.
+          type: string
+        revoked_at:
+          description: RFC 3339, when revoked.
+          type:
+          - string
+          - 'null'
+        roles:
+          description: Roles.
+          items:
+            type: string
+          type: array
       required:
       - name
       - roles
       - created_at
-      properties:
-        created_at:
-          type: string
-          description: RFC 3339.
-        name:
-          type: string
-          description: Name.
-        revoked_at:
-          type:
-          - string
-          - 'null'
-          description: RFC 3339, when revoked.
-        roles:
-          type: array
-          items:
-            type: string
-          description: Roles.
-    TokenList:
       type: object
+    TokenList:
       description: '`GET /v1/tokens`.'
-      required:
-      - items
       properties:
         items:
-          type: array
+          description: Every token, by name.
           items:
             $ref: '#/components/schemas/TokenInfoDto'
-          description: Every token, by name.
-    TokenRequest:
-      type: object
-      description: '`POST /v1/tokens`.'
+          type: array
       required:
-      - name
-      - roles
+      - items
+      type: object
+    TokenRequest:
+      additionalProperties: false
+      description: '`POST /v1/tokens`.'
       properties:
         name:
-          type: string
           description: |-
             Unique name, the actor of everything done with the token: 1–64 letters, digits,
             `.`, `_`, `@`, `-`.
           maxLength: 64
           minLength: 1
           pattern: ^[A-Za-z0-9._@-]{1,64}$
+          type: string
         roles:
-          type: array
-          items:
-            type: string
           description: 'Its roles: viewer, planner, reviewer, operator, admin.'
+          items:
+            enum:
+            - viewer
+            - planner
+            - reviewer
+            - operator
+            - admin
+            type: string
           maxItems: 5
           minItems: 1
-      additionalProperties: false
-    TransitionRequest:
-      type: object
-      description: '`POST /v1/placements/{id}/approve | reject | uplink`.'
+          type: array
       required:
-      - sol
-      - comment
+      - name
+      - roles
+      type: object
+    TransitionRequest:
+      additionalProperties: false
+      description: '`POST /v1/placements/{id}/approve | reject | uplink`.'
       properties:
         actor:
+          description: Who (or the `X-Epec-Actor` header); required.
           type:
           - string
           - 'null'
-          description: Who (or the `X-Epec-Actor` header); required.
         comment:
-          type: string
           description: Why.
+          type: string
         sol:
-          type: integer
-          format: int64
           description: Sol of the decision.
-      additionalProperties: false
-    TriangulateRequest:
-      type: object
-      description: '`POST /v1/geometry/triangulate`.'
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
       required:
-      - left
-      - right
-      - left_pixel
-      - right_pixel
+      - sol
+      - comment
+      type: object
+    TriangulateRequest:
+      additionalProperties: false
+      description: '`POST /v1/geometry/triangulate`.'
       properties:
         left:
           $ref: '#/components/schemas/CameraInput'
           description: Left camera.
         left_pixel:
-          type: array
-          items:
-            type: number
-            format: double
           description: Left pixel.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
         min_convergence_rad:
+          description: Minimum convergence angle, radians (default 0.005).
+          format: double
           type:
           - number
           - 'null'
-          format: double
-          description: Minimum convergence angle, radians (default 0.005).
         right:
           $ref: '#/components/schemas/CameraInput'
           description: Right camera.
         right_pixel:
-          type: array
-          items:
-            type: number
-            format: double
           description: Right pixel.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
         sigma_px:
+          description: Pixel σ for the covariance (default 0.5), in (0, 100].
+          exclusiveMinimum: 0
+          format: double
+          maximum: 100
           type:
           - number
           - 'null'
-          format: double
-          description: Pixel σ for the covariance (default 0.5), in (0, 100].
-          maximum: 100
-          exclusiveMinimum: 0
-      additionalProperties: false
-    TriangulateResponse:
+      required:
+      - left
+      - right
+      - left_pixel
+      - right_pixel
       type: object
+    TriangulateResponse:
       description: A triangulated point.
+      properties:
+        convergence_angle_rad:
+          description: Angle between the rays, radians.
+          format: double
+          type: number
+        covariance_m2:
+          description: 3×3, row-major
+          items:
+            items:
+              format: double
+              type: number
+            maxItems: 3
+            minItems: 3
+            type: array
+          maxItems: 3
+          minItems: 3
+          type: array
+        point_m:
+          description: Midpoint of closest approach, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        range_m:
+          description: Distance along each ray, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        ray_gap_m:
+          description: Ray gap, metres.
+          format: double
+          type: number
       required:
       - point_m
       - ray_gap_m
       - convergence_angle_rad
       - range_m
       - covariance_m2
-      properties:
-        convergence_angle_rad:
-          type: number
-          format: double
-          description: Angle between the rays, radians.
-        covariance_m2:
-          type: array
-          items:
-            type: array
-            items:
-              type: number
-              format: double
-          description: Position covariance for `sigma_px`, m².
-        point_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Midpoint of closest approach, metres.
-        range_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Distance along each ray, metres.
-        ray_gap_m:
-          type: number
-          format: double
-          description: Ray gap, metres.
-    TriangulatedTarget:
       type: object
+    TriangulatedTarget:
       description: A target given as pixels, with its triangulation.
-      required:
-      - pixels
-      - stereo_pair_version
-      - ray_gap_m
       properties:
         pixels:
           $ref: '#/components/schemas/PixelTarget'
           description: What was sent.
         ray_gap_m:
-          type: number
-          format: double
           description: Ray gap, metres.
+          format: double
+          type: number
         stereo_pair_version:
-          type: integer
-          format: int64
           description: Stereo-pair version used.
-    UnprojectRequest:
-      type: object
-      description: '`POST /v1/geometry/unproject`.'
+          format: int64
+          type: integer
       required:
-      - camera
-      - pixel
+      - pixels
+      - stereo_pair_version
+      - ray_gap_m
+      type: object
+    UnprojectRequest:
+      additionalProperties: false
+      description: '`POST /v1/geometry/unproject`.'
       properties:
         camera:
           $ref: '#/components/schemas/CameraInput'
           description: The camera.
         pixel:
-          type: array
-          items:
-            type: number
-            format: double
           description: '`(sample, line)`.'
-      additionalProperties: false
-    UnprojectResponse:
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+      required:
+      - camera
+      - pixel
       type: object
+    UnprojectResponse:
       description: A ray.
+      properties:
+        direction:
+          description: Unit direction.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        in_image:
+          description: Whether the pixel is on the image.
+          type: boolean
+        origin_m:
+          description: Origin, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
       required:
       - origin_m
       - direction
       - in_image
-      properties:
-        direction:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Unit direction.
-        in_image:
-          type: boolean
-          description: Whether the pixel is on the image.
-        origin_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Origin, metres.
-    VerificationRequest:
       type: object
+    VerificationRequest:
+      additionalProperties: false
       description: '`POST /v1/placements/{id}/verification`: the fiducial seen after the move.'
+      properties:
+        actor:
+          description: Who (or the `X-Epec-Actor` header); required.
+          type:
+          - string
+          - 'null'
+        comment:
+          description: Comment.
+          type:
+          - string
+          - 'null'
+        fiducial:
+          description: Fiducial tool-frame name.
+          type: string
+        joints_rad:
+          description: Joint angles reported after the move, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        left_pixel:
+          description: Fiducial pixel, left image.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        right_pixel:
+          description: Fiducial pixel, right image.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        sol:
+          description: Sol of the images.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        stereo_pair:
+          description: Stereo pair name.
+          type: string
+        tolerance_m:
+          description: Verified when the final error is within this, metres (default 0.001).
+          format: double
+          type:
+          - number
+          - 'null'
       required:
       - sol
       - fiducial
@@ -2450,55 +1661,59 @@ components:
       - stereo_pair
       - left_pixel
       - right_pixel
-      properties:
-        actor:
-          type:
-          - string
-          - 'null'
-          description: Who (or the `X-Epec-Actor` header); required.
-        comment:
-          type:
-          - string
-          - 'null'
-          description: Comment.
-        fiducial:
-          type: string
-          description: Fiducial tool-frame name.
-        joints_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Joint angles reported after the move, radians.
-        left_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Fiducial pixel, left image.
-        right_pixel:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Fiducial pixel, right image.
-        sol:
-          type: integer
-          format: int64
-          description: Sol of the images.
-        stereo_pair:
-          type: string
-          description: Stereo pair name.
-        tolerance_m:
-          type:
-          - number
-          - 'null'
-          format: double
-          description: Verified when the final error is within this, metres (default 0.001).
-      additionalProperties: false
-    VerificationResponse:
       type: object
+    VerificationResponse:
       description: The outcome of a verification.
+      properties:
+        final_error_m:
+          description: '`|vision-estimated tool position − target|`, metres.'
+          format: double
+          type: number
+        id:
+          description: Verification id.
+          format: int64
+          type: integer
+        joint_tracking_rad:
+          description: |-
+            Reported minus uplinked joints, radians, each the short way round. A verification
+            whose joints differ from the plan's by more than the service's tracking tolerance
+            (default 0.01 rad) is refused with `joints-off-plan` and stores nothing.
+          items:
+            format: double
+            type: number
+          type: array
+        next_placement:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/PlacementResponse'
+            description: The next iteration, proposed, for a miss.
+        observation:
+          $ref: '#/components/schemas/ObservationResponse'
+          description: The verification's observation (its vector is stored).
+        placement_id:
+          description: Placement verified.
+          format: int64
+          type: integer
+        status:
+          description: '`verified` or `needs_iteration`.'
+          type: string
+        tolerance_m:
+          description: Tolerance used, metres.
+          format: double
+          type: number
+        vision_tool_position_m:
+          description: Where the cameras see the tool, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        warnings:
+          description: Warnings.
+          items:
+            $ref: '#/components/schemas/WarningDto'
+          type: array
       required:
       - id
       - placement_id
@@ -2509,57 +1724,41 @@ components:
       - observation
       - warnings
       - joint_tracking_rad
+      type: object
+    VerificationSummary:
+      description: A verification summary in a placement.
       properties:
         final_error_m:
-          type: number
+          description: Final error, metres.
           format: double
-          description: '`|vision-estimated tool position − target|`, metres.'
+          type: number
         id:
-          type: integer
-          format: int64
           description: Verification id.
-        joint_tracking_rad:
-          type: array
-          items:
-            type: number
-            format: double
-          description: |-
-            Reported minus uplinked joints, radians, each the short way round. A verification
-            whose joints differ from the plan's by more than the service's tracking tolerance
-            (default 0.01 rad) is refused with `joints-off-plan` and stores nothing.
-        next_placement:
-          oneOf:
-          - type: 'null'
-          - $ref: '#/components/schemas/PlacementResponse'
-            description: The next iteration, proposed, for a miss.
-        observation:
-          $ref: '#/components/schemas/ObservationResponse'
-          description: The verification's observation (its vector is stored).
-        placement_id:
-          type: integer
           format: int64
-          description: Placement verified.
+          type: integer
+        next_placement_id:
+          description: The next iteration's placement.
+          format: int64
+          type:
+          - integer
+          - 'null'
+        observation_id:
+          description: Its observation.
+          format: int64
+          type: integer
+        sol:
+          description: Sol of the images.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
         status:
-          type: string
           description: '`verified` or `needs_iteration`.'
+          type: string
         tolerance_m:
-          type: number
+          description: Tolerance, metres.
           format: double
-          description: Tolerance used, metres.
-        vision_tool_position_m:
-          type: array
-          items:
-            type: number
-            format: double
-          description: Where the cameras see the tool, metres.
-        warnings:
-          type: array
-          items:
-            $ref: '#/components/schemas/WarningDto'
-          description: Warnings.
-    VerificationSummary:
-      type: object
-      description: A verification summary in a placement.
+          type: number
       required:
       - id
       - sol
@@ -2567,63 +1766,2374 @@ components:
       - tolerance_m
       - status
       - observation_id
-      properties:
-        final_error_m:
-          type: number
-          format: double
-          description: Final error, metres.
-        id:
-          type: integer
-          format: int64
-          description: Verification id.
-        next_placement_id:
-          type:
-          - integer
-          - 'null'
-          format: int64
-          description: The next iteration's placement.
-        observation_id:
-          type: integer
-          format: int64
-          description: Its observation.
-        sol:
-          type: integer
-          format: int64
-          description: Sol of the images.
-        status:
-          type: string
-          description: '`verified` or `needs_iteration`.'
-        tolerance_m:
-          type: number
-          format: double
-          description: Tolerance, metres.
-    VersionRef:
       type: object
+    VersionRef:
       description: A model version reference.
+      properties:
+        name:
+          description: Name (stereo pairs) or `arm`.
+          type: string
+        version:
+          description: Version number.
+          format: int64
+          type: integer
       required:
       - name
       - version
-      properties:
-        name:
-          type: string
-          description: Name (stereo pairs) or `arm`.
-        version:
-          type: integer
-          format: int64
-          description: Version number.
-    WarningDto:
       type: object
+    WarningDto:
       description: A warning for reviewers.
+      properties:
+        code:
+          description: Stable code.
+          type: string
+        message:
+          description: A sentence with the numbers.
+          type: string
       required:
       - code
       - message
-      properties:
-        code:
+      type: object
+  securitySchemes:
+    bearer:
+      description: A token from `epec token create` or `POST /v1/tokens`.
+      scheme: bearer
+      type: http
+info:
+  description: 'EPEC ground-operations planning for planetary rover arms: correction vectors from fiducial observations, corrected placements with a review workflow, and the geometry tools behind them. Units are in every field name; errors are RFC 9457 problem+json.'
+  license:
+    identifier: Apache-2.0
+    name: Apache-2.0
+  title: epec
+  version: 0.1.0
+openapi: 3.1.0
+paths:
+  /healthz:
+    get:
+      operationId: health
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+          description: ''
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+      security: []
+      summary: Liveness and database check.
+      tags:
+      - service
+  /metrics:
+    get:
+      operationId: metrics_handler
+      responses:
+        '200':
+          content:
+            text/plain:
+              schema:
+                type: string
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Prometheus text exposition of the process's metrics: requests and latency histograms
+        by route, method and status; database write latency; group-commit sizes; stored vectors.
+      tags:
+      - service
+  /readyz:
+    get:
+      operationId: ready
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Ready'
+          description: ''
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+      security: []
+      summary: 'Readiness: the database answers a real query (the rovers it holds).'
+      tags:
+      - service
+  /v1/audit:
+    get:
+      operationId: audit
+      parameters:
+      - description: Token name.
+        in: query
+        name: principal
+        required: false
+        schema:
           type: string
-          description: Stable code.
-        message:
+      - description: Action, e.g. `placement.approve`.
+        in: query
+        name: action
+        required: false
+        schema:
           type: string
-          description: A sentence with the numbers.
+      - description: Resource, e.g. `/v1/placements/12`.
+        in: query
+        name: resource
+        required: false
+        schema:
+          type: string
+      - description: Earliest time, RFC 3339 UTC, inclusive.
+        in: query
+        name: since
+        required: false
+        schema:
+          type: string
+      - description: Latest time, RFC 3339 UTC, exclusive.
+        in: query
+        name: until
+        required: false
+        schema:
+          type: string
+      - description: Page size, 1–1000 (default 100).
+        in: query
+        name: limit
+        required: false
+        schema:
+          format: int64
+          maximum: 1000
+          minimum: 1
+          type: integer
+      - description: '`next_cursor` of the previous page.'
+        in: query
+        name: cursor
+        required: false
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/AuditPage'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        The audit trail: every mutation and every refused attempt, oldest first, filtered and
+        paged.
+      tags:
+      - tokens
+  /v1/geometry/fk:
+    post:
+      operationId: fk
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              joints_rad:
+              - 0.05
+              - 0.45
+              - 1.05
+              - 0.05
+              - 0.0
+              rover: mer-b
+              tool: turret
+            schema:
+              $ref: '#/components/schemas/FkRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/FkResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Forward kinematics of a tool.
+      tags:
+      - geometry
+  /v1/geometry/ik:
+    post:
+      operationId: ik
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              rover: mer-b
+              target:
+                azimuth_rad: 0.0
+                elevation_rad: 1.5707963267948966
+                position_m:
+                - 1.023
+                - -0.017
+                - 0.345
+              tool: apxs
+            schema:
+              $ref: '#/components/schemas/IkRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                oneOf:
+                - $ref: '#/components/schemas/IkSolutionDto'
+                - $ref: '#/components/schemas/IkAllResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Inverse kinematics for `(x, y, z, azimuth, elevation)`; with a seed, the nearest
+        solution in the seed's branch; with `all`, every solution.
+      tags:
+      - geometry
+  /v1/geometry/project:
+    post:
+      operationId: project
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              camera:
+                a:
+                - 1.0
+                - 0.0
+                - 0.0
+                c:
+                - 0.0
+                - 0.0
+                - 0.0
+                h:
+                - 512.0
+                - 500.0
+                - 0.0
+                kind: cahv
+                v:
+                - 512.0
+                - 0.0
+                - 500.0
+              point_m:
+              - 2.0
+              - 0.1
+              - 0.2
+            schema:
+              $ref: '#/components/schemas/ProjectRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProjectResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Project a rover-frame point through a camera.
+      tags:
+      - geometry
+  /v1/geometry/triangulate:
+    post:
+      operationId: triangulate
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/TriangulateRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TriangulateResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Triangulate a pixel pair, with the position covariance for a pixel σ.
+      tags:
+      - geometry
+  /v1/geometry/unproject:
+    post:
+      operationId: unproject
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/UnprojectRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/UnprojectResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Unproject a pixel to a ray.
+      tags:
+      - geometry
+  /v1/observations/{id}:
+    get:
+      operationId: get_observation
+      parameters:
+      - description: Observation id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ObservationResponse'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: One observation.
+      tags:
+      - observations
+  /v1/placements/{id}:
+    get:
+      operationId: get_placement
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PlacementResponse'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: One placement with its history and verifications.
+      tags:
+      - placements
+  /v1/placements/{id}/approve:
+    post:
+      operationId: approve
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              comment: reviewed
+              sol: 699
+            schema:
+              $ref: '#/components/schemas/TransitionRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PlacementResponse'
+          description: ''
+          links:
+            GetPlacement:
+              operationId: get_placement
+              parameters:
+                id: $response.body#/id
+            Uplink:
+              operationId: uplink
+              parameters:
+                id: $response.body#/id
+              requestBody:
+                comment: in the sequence
+                sol: 699
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Approve a proposed placement after review.
+      tags:
+      - placements
+  /v1/placements/{id}/reject:
+    post:
+      operationId: reject
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              comment: withdrawn
+              sol: 699
+            schema:
+              $ref: '#/components/schemas/TransitionRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PlacementResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Reject a proposed or approved placement.
+      tags:
+      - placements
+  /v1/placements/{id}/uplink:
+    post:
+      operationId: uplink
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              comment: in the sequence
+              sol: 699
+            schema:
+              $ref: '#/components/schemas/TransitionRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PlacementResponse'
+          description: ''
+          links:
+            GetPlacement:
+              operationId: get_placement
+              parameters:
+                id: $response.body#/id
+            Verify:
+              operationId: verify
+              parameters:
+                id: $response.body#/id
+              requestBody:
+                fiducial: turret
+                joints_rad:
+                - 0.085216077
+                - 1.127359316
+                - -1.026139342
+                - -1.672016328
+                - -0.000011017
+                left_pixel:
+                - 516.286
+                - 526.998
+                right_pixel:
+                - 442.047
+                - 526.966
+                sol: 701
+                stereo_pair: front_hazcam
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Mark an approved placement as uplinked.
+      tags:
+      - placements
+  /v1/placements/{id}/verification:
+    post:
+      operationId: verify
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              fiducial: turret
+              joints_rad:
+              - 0.085216077
+              - 1.127359316
+              - -1.026139342
+              - -1.672016328
+              - -0.000011017
+              left_pixel:
+              - 516.286
+              - 526.998
+              right_pixel:
+              - 442.047
+              - 526.966
+              sol: 701
+              stereo_pair: front_hazcam
+            schema:
+              $ref: '#/components/schemas/VerificationRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/VerificationResponse'
+          description: ''
+          links:
+            GetPlacement:
+              operationId: get_placement
+              parameters:
+                id: $response.body#/placement_id
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Verify an uplinked placement from the fiducial seen after the move. Within the
+        tolerance it is `verified`; otherwise `needs_iteration` with the next iteration proposed.
+      tags:
+      - placements
+  /v1/rovers:
+    get:
+      operationId: list_rovers
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RoverList'
+          description: ''
+          links:
+            CreateObservation:
+              operationId: create_observation
+              parameters:
+                rover: $response.body#/items/1/name
+              requestBody:
+                fiducial: turret
+                joints_rad:
+                - 0.05
+                - 0.45
+                - 1.05
+                - 0.05
+                - 0.0
+                left_pixel:
+                - 503.759
+                - 572.667
+                right_pixel:
+                - 440.874
+                - 572.425
+                sol: 698
+                stereo_pair: front_hazcam
+            CreatePlacement:
+              operationId: create_placement
+              parameters:
+                rover: $response.body#/items/1/name
+              requestBody:
+                comment: ''
+                max_distance_m: 0.1
+                policy: nearest
+                sol: 699
+                target:
+                  azimuth_rad: 0.0
+                  elevation_rad: 1.5707963267948966
+                  position_m:
+                  - 1.023
+                  - -0.017
+                  - 0.345
+                tool: apxs
+            GetRover:
+              operationId: get_rover
+              parameters:
+                rover: $response.body#/items/1/name
+            ListCorrections:
+              operationId: list_corrections
+              parameters:
+                rover: $response.body#/items/1/name
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: List the rovers with their current model versions.
+      tags:
+      - rovers
+    post:
+      operationId: create_rover
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CreateRoverRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RoverDetail'
+          description: ''
+          links:
+            GetRover:
+              operationId: get_rover
+              parameters:
+                rover: $response.body#/name
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Register a rover with its arm model (version 1) and stereo pairs.
+      tags:
+      - rovers
+  /v1/rovers/{rover}:
+    get:
+      operationId: get_rover
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RoverDetail'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: One rover with its current arm model and stereo pairs.
+      tags:
+      - rovers
+  /v1/rovers/{rover}/arm-models:
+    post:
+      operationId: add_arm_model
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/ArmModelRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ArmModelVersion'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Register a new arm-model version (history is kept; observations and plans record the
+        version they used).
+      tags:
+      - rovers
+  /v1/rovers/{rover}/corrections:
+    get:
+      operationId: list_corrections
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: '`X,Y,Z` in metres: only vectors anchored within `radius_m` of it.'
+        in: query
+        name: near
+        required: false
+        schema:
+          type: string
+      - description: Radius for `near`, metres (required with it).
+        in: query
+        name: radius_m
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: First sol, inclusive.
+        in: query
+        name: sol_min
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Last sol, inclusive.
+        in: query
+        name: sol_max
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Page size, 1–1000 (default 100).
+        in: query
+        name: limit
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: '`next_cursor` of the previous page.'
+        in: query
+        name: cursor
+        required: false
+        schema:
+          type: string
+      - description: Only vectors that may be applied.
+        in: query
+        name: accepted_only
+        required: false
+        schema:
+          type: boolean
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CorrectionPage'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: 'Correction history: by location (`near` + `radius_m`), sol range, paged by id.'
+      tags:
+      - observations
+  /v1/rovers/{rover}/observations:
+    post:
+      operationId: create_observation
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              fiducial: turret
+              joints_rad:
+              - 0.05
+              - 0.45
+              - 1.05
+              - 0.05
+              - 0.0
+              left_pixel:
+              - 503.759
+              - 572.667
+              right_pixel:
+              - 440.874
+              - 572.425
+              sol: 698
+              stereo_pair: front_hazcam
+            schema:
+              $ref: '#/components/schemas/ObservationRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ObservationResponse'
+          description: ''
+          links:
+            GetObservation:
+              operationId: get_observation
+              parameters:
+                id: $response.body#/id
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Post a fiducial observation: computes `p_kin`, `p_vis`, the correction and its quality,
+        tests it against its neighbours, and stores both.
+      tags:
+      - observations
+  /v1/rovers/{rover}/observations/batch:
+    post:
+      operationId: create_observation_batch
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              observations:
+              - fiducial: turret
+                joints_rad:
+                - 0.05
+                - 0.45
+                - 1.05
+                - 0.05
+                - 0.0
+                left_pixel:
+                - 503.759
+                - 572.667
+                right_pixel:
+                - 440.874
+                - 572.425
+                sol: 698
+                stereo_pair: front_hazcam
+            schema:
+              $ref: '#/components/schemas/ObservationBatchRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ObservationBatchResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Post a sol's observations at once: all are stored, or none (the first invalid one is
+        named in the problem's `location`).
+      tags:
+      - observations
+  /v1/rovers/{rover}/placements:
+    post:
+      operationId: create_placement
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              comment: ''
+              max_distance_m: 0.1
+              policy: nearest
+              sol: 699
+              target:
+                azimuth_rad: 0.0
+                elevation_rad: 1.5707963267948966
+                position_m:
+                - 1.023
+                - -0.017
+                - 0.345
+              tool: apxs
+            schema:
+              $ref: '#/components/schemas/PlacementRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PlacementResponse'
+          description: ''
+          links:
+            Approve:
+              operationId: approve
+              parameters:
+                id: $response.body#/id
+              requestBody:
+                comment: reviewed
+                sol: 699
+            GetPlacement:
+              operationId: get_placement
+              parameters:
+                id: $response.body#/id
+            Reject:
+              operationId: reject
+              parameters:
+                id: $response.body#/id
+              requestBody:
+                comment: withdrawn
+                sol: 699
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Plan a corrected placement for review.
+      tags:
+      - placements
+  /v1/rovers/{rover}/stereo-pairs:
+    post:
+      operationId: add_stereo_pair
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/StereoPairInput'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StereoPairVersion'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Register a stereo pair, or a new version of one. Cameras are JPL text or JSON vectors.
+      tags:
+      - rovers
+  /v1/tokens:
+    get:
+      operationId: list_tokens
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TokenList'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Every token (revoked ones too), without secrets.
+      tags:
+      - tokens
+    post:
+      operationId: create_token
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            example:
+              name: pat
+              roles:
+              - planner
+            schema:
+              $ref: '#/components/schemas/TokenRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/IssuedTokenDto'
+          description: ''
+          links:
+            GetToken:
+              operationId: get_token
+              parameters:
+                name: $response.body#/name
+            RevokeToken:
+              operationId: revoke_token
+              parameters:
+                name: $response.body#/name
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Make a token; its secret is in this answer only.
+      tags:
+      - tokens
+  /v1/tokens/{name}:
+    get:
+      operationId: get_token
+      parameters:
+      - description: Token name
+        in: path
+        name: name
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TokenInfoDto'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: One token by name, without its secret.
+      tags:
+      - tokens
+  /v1/tokens/{name}/revoke:
+    post:
+      operationId: revoke_token
+      parameters:
+      - description: Token name
+        in: path
+        name: name
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TokenInfoDto'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A value is out of range.
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: Revoke a token (within a second every request with it is refused).
+      tags:
+      - tokens
+security:
+- bearer: []
 tags:
 - name: rovers
 - name: observations

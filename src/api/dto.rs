@@ -34,24 +34,32 @@ pub struct CameraJson {
     #[serde(default)]
     pub linearity: Option<f64>,
     /// Centre, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub c: [f64; 3],
     /// Unit optical axis.
+    #[schema(min_items = 3, max_items = 3)]
     pub a: [f64; 3],
     /// Horizontal vector, pixels.
+    #[schema(min_items = 3, max_items = 3)]
     pub h: [f64; 3],
     /// Vertical vector, pixels.
+    #[schema(min_items = 3, max_items = 3)]
     pub v: [f64; 3],
     /// Unit distortion axis (CAHVOR, CAHVORE).
     #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
     pub o: Option<[f64; 3]>,
     /// Radial distortion (CAHVOR, CAHVORE).
     #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
     pub r: Option<[f64; 3]>,
     /// Entrance-pupil terms (CAHVORE).
     #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
     pub e: Option<[f64; 3]>,
     /// Image size `[width, height]`, pixels.
     #[serde(default)]
+    #[schema(min_items = 2, max_items = 2)]
     pub dimensions_px: Option<[u32; 2]>,
 }
 
@@ -207,8 +215,10 @@ pub struct ObservationRequest {
     /// Stereo pair name.
     pub stereo_pair: String,
     /// Fiducial pixel, left image `(sample, line)`.
+    #[schema(min_items = 2, max_items = 2)]
     pub left_pixel: [f64; 2],
     /// Fiducial pixel, right image.
+    #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
 }
 
@@ -228,6 +238,7 @@ pub struct OutlierDto {
     /// Robust z-score; null with fewer than 3 neighbours.
     pub score: Option<f64>,
     /// Median neighbour vector, metres (null without neighbours).
+    #[schema(min_items = 3, max_items = 3)]
     pub median_m: Option<[f64; 3]>,
 }
 
@@ -251,14 +262,19 @@ pub struct ObservationResponse {
     /// Stereo pair and version used.
     pub stereo_pair: VersionRef,
     /// Left pixel.
+    #[schema(min_items = 2, max_items = 2)]
     pub left_pixel: [f64; 2],
     /// Right pixel.
+    #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
     /// `p_kin`, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub kinematic_position_m: [f64; 3],
     /// `p_vis` (the vector's anchor), metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub stereo_position_m: [f64; 3],
     /// `p_kin − p_vis`, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub correction_m: [f64; 3],
     /// Its length, metres.
     pub correction_norm_m: f64,
@@ -269,8 +285,10 @@ pub struct ObservationResponse {
     /// Angle between the rays, radians.
     pub convergence_angle_rad: f64,
     /// Distance along each ray, metres.
+    #[schema(min_items = 2, max_items = 2)]
     pub range_m: [f64; 2],
     /// Reprojection residual of `p_vis` in each eye, pixels.
+    #[schema(min_items = 2, max_items = 2)]
     pub reprojection_residual_px: [f64; 2],
     /// Predicted position σ for 0.5 px of pixel noise, metres.
     pub predicted_sigma_m: f64,
@@ -320,8 +338,10 @@ pub struct CorrectionItem {
     /// Sol of its observation.
     pub sol: i64,
     /// Anchor (`p_vis`), metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub location_m: [f64; 3],
     /// `p_kin − p_vis`, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub correction_m: [f64; 3],
     /// Its length, metres.
     pub correction_norm_m: f64,
@@ -478,8 +498,10 @@ pub struct VerificationRequest {
     /// Stereo pair name.
     pub stereo_pair: String,
     /// Fiducial pixel, left image.
+    #[schema(min_items = 2, max_items = 2)]
     pub left_pixel: [f64; 2],
     /// Fiducial pixel, right image.
+    #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
     /// Verified when the final error is within this, metres (default 0.001).
     #[serde(default)]
@@ -506,6 +528,7 @@ pub struct VerificationResponse {
     /// Tolerance used, metres.
     pub tolerance_m: f64,
     /// Where the cameras see the tool, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub vision_tool_position_m: [f64; 3],
     /// The verification's observation (its vector is stored).
     pub observation: ObservationResponse,
@@ -526,6 +549,7 @@ pub struct ProjectRequest {
     /// The camera.
     pub camera: CameraInput,
     /// Rover-frame point, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub point_m: [f64; 3],
 }
 
@@ -533,10 +557,12 @@ pub struct ProjectRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ProjectResponse {
     /// `(sample, line)`.
+    #[schema(min_items = 2, max_items = 2)]
     pub pixel: [f64; 2],
     /// Distance along A, metres.
     pub range_m: f64,
     /// d(pixel)/d(point), pixels per metre.
+    #[schema(schema_with = crate::api::openapi::matrix_2x3)]
     pub jacobian_px_per_m: [[f64; 3]; 2],
     /// Whether the pixel is on the image.
     pub in_image: bool,
@@ -549,6 +575,7 @@ pub struct UnprojectRequest {
     /// The camera.
     pub camera: CameraInput,
     /// `(sample, line)`.
+    #[schema(min_items = 2, max_items = 2)]
     pub pixel: [f64; 2],
 }
 
@@ -556,8 +583,10 @@ pub struct UnprojectRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct UnprojectResponse {
     /// Origin, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub origin_m: [f64; 3],
     /// Unit direction.
+    #[schema(min_items = 3, max_items = 3)]
     pub direction: [f64; 3],
     /// Whether the pixel is on the image.
     pub in_image: bool,
@@ -572,8 +601,10 @@ pub struct TriangulateRequest {
     /// Right camera.
     pub right: CameraInput,
     /// Left pixel.
+    #[schema(min_items = 2, max_items = 2)]
     pub left_pixel: [f64; 2],
     /// Right pixel.
+    #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
     /// Pixel σ for the covariance (default 0.5), in (0, 100].
     #[serde(default)]
@@ -588,14 +619,17 @@ pub struct TriangulateRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct TriangulateResponse {
     /// Midpoint of closest approach, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub point_m: [f64; 3],
     /// Ray gap, metres.
     pub ray_gap_m: f64,
     /// Angle between the rays, radians.
     pub convergence_angle_rad: f64,
     /// Distance along each ray, metres.
+    #[schema(min_items = 2, max_items = 2)]
     pub range_m: [f64; 2],
     /// Position covariance for `sigma_px`, m².
+    #[schema(schema_with = crate::api::openapi::matrix_3x3)]
     pub covariance_m2: [[f64; 3]; 3],
 }
 
@@ -620,8 +654,10 @@ pub struct FkRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FkResponse {
     /// Tool point, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub position_m: [f64; 3],
     /// Row-major rotation.
+    #[schema(schema_with = crate::api::openapi::matrix_3x3)]
     pub rotation: [[f64; 3]; 3],
     /// Azimuth, radians.
     pub azimuth_rad: f64,

@@ -51,6 +51,7 @@ pub async fn layer(
     };
     // Keys are the caller's own: two tokens that happen to pick one key never see each
     // other's answers. (Names hold no space, so the scoped key is unambiguous.)
+    let shown = key.clone();
     let key = match req.extensions().get::<Principal>() {
         Some(p) => format!("{} {key}", p.name),
         None => key,
@@ -76,14 +77,16 @@ pub async fn layer(
             "idempotency-key-reused",
             "Idempotency key reused",
             format!(
-                "the Idempotency-Key {key:?} was used for a different request; use a new key for a new request"
+                "the Idempotency-Key {shown:?} was used for a different request; use a new key for a new request"
             ),
         ),
         Ok(Claim::InProgress) => {
             let mut r = conflict(
                 "idempotency-key-in-progress",
                 "Request in progress",
-                format!("the request with Idempotency-Key {key:?} has not finished; retry shortly"),
+                format!(
+                    "the request with Idempotency-Key {shown:?} has not finished; retry shortly"
+                ),
             );
             r.headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from_static("1"));

@@ -15,6 +15,7 @@ mod geometry;
 pub mod idempotency;
 pub mod middleware;
 mod observations;
+pub mod openapi;
 pub use observations::correction_page;
 mod placements;
 mod rovers;
@@ -70,7 +71,7 @@ pub type SharedState = Arc<AppState>;
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik,
         admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
     ),
-    components(schemas(ProblemDoc)),
+    components(schemas(ProblemDoc, dto::IkAllResponse)),
     tags((name = "rovers"), (name = "observations"), (name = "placements"), (name = "geometry"), (name = "tokens"), (name = "service"))
 )]
 pub struct ApiDoc;
@@ -89,11 +90,9 @@ pub struct ProblemDoc {
     pub detail: String,
 }
 
-/// The committed OpenAPI document as YAML.
+/// The committed OpenAPI document as YAML ([`openapi::document`]).
 pub fn openapi_yaml() -> String {
-    ApiDoc::openapi()
-        .to_yaml()
-        .unwrap_or_else(|e| format!("# cannot render the OpenAPI document: {e}\n"))
+    openapi::yaml()
 }
 
 /// Liveness and database check.
@@ -230,7 +229,7 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .nest("/v1", v1)
         .merge(
             SwaggerUi::new("/docs")
-                .url("/openapi.json", ApiDoc::openapi())
+                .external_url_unchecked("/openapi.json", openapi::document())
                 // Swagger UI's default validator badge sends the document to an outside
                 // host; a mission support area has none, and the document is ours.
                 .config(utoipa_swagger_ui::Config::default().validator_url("none")),

@@ -12,6 +12,7 @@ use utoipa::ToSchema;
 #[serde(deny_unknown_fields)]
 pub struct TargetPose {
     /// Tool point in the rover frame, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub position_m: [f64; 3],
     /// Azimuth of the tool z-axis, radians.
     pub azimuth_rad: f64,
@@ -27,8 +28,10 @@ pub struct PixelTarget {
     /// Stereo pair name.
     pub stereo_pair: String,
     /// Target pixel in the left image.
+    #[schema(min_items = 2, max_items = 2)]
     pub left_pixel: [f64; 2],
     /// Target pixel in the right image.
+    #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
     /// Azimuth of the tool z-axis, radians.
     pub azimuth_rad: f64,
@@ -64,6 +67,7 @@ pub struct SourceDto {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct CorrectionDto {
     /// Added to the target position, metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub vector_m: [f64; 3],
     /// `nearest`, `idw`, `none`, or `iteration` for a plan that follows a verification.
     pub policy: String,
