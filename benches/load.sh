@@ -49,7 +49,12 @@ fresh=1
 [ -f "$db" ] && fresh=0
 EPEC_BIN=${EPEC_LOAD_BIN:-./target/release/epec}
 echo "server: $EPEC_BIN ($("$EPEC_BIN" --version))"
-"$EPEC_BIN" serve --db "$db" --bind "127.0.0.1:$PORT" 2>"$work/server.log" &
+# One planner token for the whole load (a new name each run, so a kept database works).
+TOKEN=$("$EPEC_BIN" token create --db "$db" --name "load-$(date +%s%N)" --role planner --raw)
+export EPEC_LOAD_TOKEN=$TOKEN
+# The load comes from one token at thousands of requests a second, far beyond the
+# per-token rate limit meant for people and scripts; the limit is lifted for it.
+"$EPEC_BIN" serve --db "$db" --bind "127.0.0.1:$PORT" --rate-limit-per-s 0 2>"$work/server.log" &
 server=$!
 for _ in $(seq 600); do curl -sf "http://127.0.0.1:$PORT/healthz" >/dev/null && break; sleep 0.1; done
 base="http://127.0.0.1:$PORT"
@@ -78,14 +83,14 @@ for line in io.lines(os.getenv("EPEC_URLS")) do paths[#paths + 1] = line:match("
 local i = 0
 request = function()
   i = i % #paths + 1
-  return wrk.format("GET", paths[i])
+  return wrk.format("GET", paths[i], {["Authorization"] = "Bearer " .. os.getenv("EPEC_LOAD_TOKEN")})
 end
 LUA
 cat > "$work/placements.lua" <<'LUA'
 local bodies = {}
 for line in io.lines(os.getenv("EPEC_BODIES")) do bodies[#bodies + 1] = line end
 local i = 0
-local headers = {["Content-Type"] = "application/json", ["X-Epec-Actor"] = "load-test"}
+local headers = {["Content-Type"] = "application/json", ["Authorization"] = "Bearer " .. os.getenv("EPEC_LOAD_TOKEN")}
 request = function()
   i = i % #bodies + 1
   return wrk.format("POST", "/v1/rovers/mer-b/placements", headers, bodies[i])
@@ -146,9 +151,10 @@ measure() {
   echo "    $(wrk -t1 -c"$CONNECTIONS" -d"$DURATION" "${wrk_args[@]}" | grep '^wrk |')"
   stalls
 }
-placement_oha=(-m POST -T application/json -H "X-Epec-Actor: load-test" -Z "$work/bodies.txt" "$base/v1/rovers/mer-b/placements")
+auth=(-H "Authorization: Bearer $TOKEN")
+placement_oha=(-m POST -T application/json "${auth[@]}" -Z "$work/bodies.txt" "$base/v1/rovers/mer-b/placements")
 measure "GET /healthz" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
-measure "GET /v1/rovers/mer-b/corrections?near=...&radius_m=0.01" --urls-from-file "$work/urls.txt" -- -s "$work/corrections.lua" "$base"
+measure "GET /v1/rovers/mer-b/corrections?near=...&radius_m=0.01" "${auth[@]}" --urls-from-file "$work/urls.txt" -- -s "$work/corrections.lua" "$base"
 measure "POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert)" "${placement_oha[@]}" -- -s "$work/placements.lua" "$base"
 measure "GET /healthz (again, after the write load)" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
 measure "reference: nginx 1 worker, constant 200" "http://127.0.0.1:$NGINX_PORT/" -- -s "$work/percentiles.lua" "http://127.0.0.1:$NGINX_PORT/"

@@ -54,6 +54,8 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
     let arm = builtin_rover("mer-b").ok_or("mer-b")?.arm;
     let (l, r) = builtin_pair("mer-b", "front_hazcam").ok_or("hazcam")?;
     let client = reqwest::Client::new();
+    // A planner token (benches/load.sh makes one with `epec token create`).
+    let token = std::env::var("EPEC_LOAD_TOKEN").map_err(|_| "EPEC_LOAD_TOKEN is not set")?;
     let mut rng = Lcg(2026);
     let mut batch: Vec<Value> = Vec::with_capacity(1000);
     let (mut sent, mut batches) = (0usize, 0i64);
@@ -77,6 +79,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
         if batch.len() == 1000 || sent == count {
             let resp = client
                 .post(format!("{base}/v1/rovers/mer-b/observations/batch"))
+                .bearer_auth(&token)
                 .json(&json!({"observations": batch}))
                 .send()
                 .await?;
