@@ -249,7 +249,7 @@ async fn every_status_the_server_answers_is_documented_for_its_operation() {
             "/v1/geometry/ik",
             "/v1/geometry/ik".into(),
             Some(json!({"rover": "mer-b", "tool": "apxs", "all": true,
-            "target": {"position_m": [1.023, -0.017, 0.345], "azimuth_rad": 0.0, "elevation_rad": 1.5707963}})),
+            "target": {"position_m": [1.023, -0.017, 0.345], "azimuth_rad": 0.0, "elevation_rad": std::f64::consts::FRAC_PI_2}})),
         ),
         (
             "post",
