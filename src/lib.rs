@@ -8,6 +8,7 @@
 
 pub mod cli;
 pub mod epec;
+pub mod formats;
 pub mod geometry;
 pub mod metrics;
 pub mod models;

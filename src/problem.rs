@@ -9,6 +9,7 @@
 use serde_json::{Map, Value, json};
 
 use crate::epec::observation::ObservationError;
+use crate::formats::mer_label::LabelError;
 use crate::geometry::camera::CameraError;
 use crate::geometry::camera_file::ModelFileError;
 use crate::geometry::kinematics::{IkError, KinematicsError};
@@ -395,5 +396,23 @@ impl From<ObservationError> for Problem {
             ObservationError::Stereo(s) => Problem::from(s),
             ObservationError::InvalidSetting(_) => Problem::invalid(e.to_string()),
         }
+    }
+}
+
+impl From<LabelError> for Problem {
+    fn from(e: LabelError) -> Self {
+        let key = match &e {
+            LabelError::Key { key, .. } => Some(key.clone()),
+            LabelError::Camera { .. } => Some("GEOMETRIC_CAMERA_MODEL".to_string()),
+            LabelError::Syntax(_) => None,
+        };
+        Problem::new(
+            Category::InvalidInput,
+            "malformed-label",
+            "Malformed PDS label",
+            e.to_string(),
+        )
+        .with("line", json!(e.line()))
+        .with("key", json!(key))
     }
 }

@@ -16,7 +16,7 @@ use crate::problem::Problem;
 pub enum CameraCommand {
     /// Project a rover-frame point to a pixel.
     Project {
-        /// JPL camera-model file.
+        /// JPL camera-model file, or a PDS image label.
         #[arg(long)]
         model: PathBuf,
         /// The point, metres: X,Y,Z.
@@ -25,7 +25,7 @@ pub enum CameraCommand {
     },
     /// Unproject a pixel to a ray.
     Unproject {
-        /// JPL camera-model file.
+        /// JPL camera-model file, or a PDS image label.
         #[arg(long)]
         model: PathBuf,
         /// The pixel: SAMPLE,LINE.
@@ -34,7 +34,7 @@ pub enum CameraCommand {
     },
     /// Print the model kind, dimensions and internal parameters.
     Info {
-        /// JPL camera-model file.
+        /// JPL camera-model file, or a PDS image label.
         #[arg(long)]
         model: PathBuf,
     },
@@ -46,6 +46,16 @@ pub enum CameraCommand {
 /// An invalid-input problem for an unreadable or malformed file.
 pub fn load_model(path: &std::path::Path) -> Result<ModelFile, Problem> {
     let text = read_text(path)?;
+    if crate::formats::looks_like_label(&text) {
+        let label = super::label::load_label(path)?;
+        return Ok(ModelFile {
+            model: label.camera.model,
+            comments: vec![format!(
+                "{} ({}), sol {}, from its PDS label",
+                label.product_id, label.instrument_id, label.sol
+            )],
+        });
+    }
     parse_model_file(&text).map_err(|e| {
         let mut p = Problem::from(e);
         p.detail = format!("{}: {}", path.display(), p.detail);

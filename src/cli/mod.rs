@@ -10,6 +10,7 @@ mod backup;
 mod camera;
 mod healthcheck;
 mod history;
+mod label;
 mod pose;
 mod simulate;
 mod stereo;
@@ -29,6 +30,7 @@ pub use backup::BackupArgs;
 pub use camera::CameraCommand;
 pub use healthcheck::HealthcheckArgs;
 pub use history::HistoryArgs;
+pub use label::LabelCommand;
 pub use pose::PoseCommand;
 pub use simulate::SimulateArgs;
 pub use stereo::StereoCommand;
@@ -55,6 +57,9 @@ pub enum Command {
     /// Pose tools: average, fit.
     #[command(subcommand)]
     Pose(PoseCommand),
+    /// MER image labels (PDS3): info, check.
+    #[command(subcommand)]
+    Label(LabelCommand),
     /// Arm tools: fk, ik.
     #[command(subcommand)]
     Arm(ArmCommand),
@@ -214,6 +219,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Stereo(c) => stereo::run(c),
         Command::Pose(c) => pose::run(c),
         Command::Arm(c) => arm::run(c),
+        Command::Label(c) => label::run(c),
         Command::Simulate(a) => simulate::run_simulate(a),
         Command::Serve(a) => run_serve(a),
         Command::Healthcheck(a) => healthcheck::run(&a),
