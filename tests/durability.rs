@@ -31,6 +31,8 @@ async fn get(client: &Api, url: &str) -> (u16, Value) {
     (status, r.json().await.unwrap_or(Value::Null))
 }
 
+const UNLIMITED: &[&str] = &["--rate-limit-per-s", "0"];
+
 async fn integrity(db: &std::path::Path) -> String {
     let mut conn = sqlx::sqlite::SqliteConnectOptions::new()
         .filename(db)
@@ -93,7 +95,9 @@ async fn every_acknowledged_write_survives_sigkill_exactly_once() {
     const ROUNDS: u64 = 20;
     const WRITERS: usize = 6;
     for round in 0..ROUNDS {
-        let server = Serve::start_on(&db, &[]).expect("serve");
+        // Six writers and then a read of every acknowledged write go far beyond an ops
+        // script's rate; the per-token limit (tests/auth.rs) is off for this test.
+        let server = Serve::start_on(&db, UNLIMITED).expect("serve");
         let base = server.url("");
         let mut tasks = Vec::new();
         for w in 0..WRITERS {
@@ -139,7 +143,7 @@ async fn every_acknowledged_write_survives_sigkill_exactly_once() {
             t.await.expect("writer");
         }
     }
-    let server = Serve::start_on(&db, &[]).expect("serve after the last kill");
+    let server = Serve::start_on(&db, UNLIMITED).expect("serve after the last kill");
     let (observations, plans, approved) = (
         observations.lock().expect("lock").clone(),
         plans.lock().expect("lock").clone(),
