@@ -1145,11 +1145,17 @@ components:
           description: Distance along A, metres.
           format: double
           type: number
+        warnings:
+          description: Warnings about the camera models as given (an axis that is not unit length).
+          items:
+            $ref: '#/components/schemas/WarningDto'
+          type: array
       required:
       - pixel
       - range_m
       - jacobian_px_per_m
       - in_image
+      - warnings
       type: object
     Ready:
       description: '`GET /readyz`.'
@@ -1528,12 +1534,18 @@ components:
           description: Ray gap, metres.
           format: double
           type: number
+        warnings:
+          description: Warnings about the camera models as given (an axis that is not unit length).
+          items:
+            $ref: '#/components/schemas/WarningDto'
+          type: array
       required:
       - point_m
       - ray_gap_m
       - convergence_angle_rad
       - range_m
       - covariance_m2
+      - warnings
       type: object
     TriangulatedTarget:
       description: A target given as pixels, with its triangulation.
@@ -1595,10 +1607,16 @@ components:
           maxItems: 3
           minItems: 3
           type: array
+        warnings:
+          description: Warnings about the camera models as given (an axis that is not unit length).
+          items:
+            $ref: '#/components/schemas/WarningDto'
+          type: array
       required:
       - origin_m
       - direction
       - in_image
+      - warnings
       type: object
     VerificationRequest:
       additionalProperties: false

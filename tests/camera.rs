@@ -9,6 +9,15 @@ fn hazcam_left() -> CameraModel {
     builtin_pair("mer-b", "front_hazcam").expect("built in").0
 }
 
+/// A model with its O made unit length: the closed forms are exact inverses of the
+/// projection for it, so round trips hold at every distance. (The models as given have
+/// |O| − 1 of about 1e-6; `non_unit_axes_are_used_as_given_as_cmod_does` covers those.)
+fn unit_o(cam: CameraModel) -> CameraModel {
+    let mut v = cam.vectors();
+    v.o = v.o.normalize();
+    CameraModel::new(cam.kind(), v, cam.dimensions_px()).expect("valid")
+}
+
 fn navcam_left() -> CameraModel {
     builtin_pair("mer-b", "navcam").expect("built in").0
 }
@@ -55,7 +64,7 @@ proptest! {
 
     #[test]
     fn cahvore_pixel_round_trip_over_the_image(x in 0.0..1023.0f64, y in 0.0..1023.0f64, d in 0.05..50.0f64) {
-        let err = pixel_round_trip(&hazcam_left(), Vector2::new(x, y), d);
+        let err = pixel_round_trip(&unit_o(hazcam_left()), Vector2::new(x, y), d);
         prop_assert!(err <= 1e-6, "error {err} px");
     }
 
@@ -71,7 +80,7 @@ proptest! {
             2 => CameraKind::Cahvore { model_type: CahvoreType::General, linearity: 0.37 },
             _ => CameraKind::Cahvore { model_type: CahvoreType::General, linearity: -0.2 },
         };
-        let cam = with_kind(&hazcam_left(), kind, [0.0, r1, -0.005], [e0, e1, 0.0003]);
+        let cam = with_kind(&unit_o(hazcam_left()), kind, [0.0, r1, -0.005], [e0, e1, 0.0003]);
         let px = Vector2::new(x, y);
         match cam.unproject(&px) {
             Ok(ray) => {
@@ -90,7 +99,7 @@ proptest! {
         x in -0.5..1.5f64, y in -1.0..1.0f64, z in 0.2..3.0f64,
     ) {
         // Points in front of the hazcam, in a box 0.2–3 m along its axis.
-        for cam in [hazcam_left(), navcam_left(), navcam_cahv()] {
+        for cam in [unit_o(hazcam_left()), navcam_left(), navcam_cahv()] {
             let v = cam.vectors();
             let ip = cam.internal();
             let p = v.c + v.a * z + ip.h_prime * x * z * 0.5 + ip.v_prime * y * z * 0.5;
@@ -340,4 +349,93 @@ mod file_parser_fuzz {
             check(&damaged);
         }
     }
+}
+
+/// A model with `A` and `O` scaled away from unit length, as published models can be
+/// (InSight's IDC CAHVOR has |A| = 0.99957).
+fn stretched(base: &CameraModel, a_len: f64, o_len: f64) -> CameraModel {
+    let mut v = base.vectors();
+    v.a *= a_len / v.a.norm();
+    v.o *= o_len / v.o.norm();
+    CameraModel::new(base.kind(), v, base.dimensions_px()).expect("a non-unit axis loads")
+}
+
+/// JPL's CAHVOR projection written out here, term by term as cmod's
+/// `cmod_cahvor_3d_to_2d` computes it, with every vector as given.
+fn cmod_cahvor_project(v: &CameraVectors, p: &Vector3<f64>) -> Vector2<f64> {
+    let pc = p - v.c;
+    let omega = pc.dot(&v.o);
+    let lambda = pc - v.o * omega;
+    let tau = lambda.dot(&lambda) / (omega * omega);
+    let mu = v.r[0] + v.r[1] * tau + v.r[2] * tau * tau;
+    let pp = pc + lambda * mu;
+    let alpha = pp.dot(&v.a);
+    Vector2::new(pp.dot(&v.h) / alpha, pp.dot(&v.v) / alpha)
+}
+
+#[test]
+fn non_unit_axes_are_used_as_given_as_cmod_does() {
+    let insight_like = stretched(&navcam_left(), 0.99957, 1.0003);
+    let warnings = insight_like.unit_warnings();
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
+    assert!(warnings[0].contains("|A| = 0.999570"), "{warnings:?}");
+    // Nothing renormalized: the vectors come back as given.
+    assert!((insight_like.vectors().a.norm() - 0.99957).abs() < 1e-15);
+    assert!((insight_like.vectors().o.norm() - 1.0003).abs() < 1e-15);
+    let v = insight_like.vectors();
+    let ip = insight_like.internal();
+    for (x, y, z) in [(0.0, 0.0, 2.0), (0.3, -0.2, 3.0), (-0.4, 0.35, 1.5)] {
+        let p = v.c + v.a * z + ip.h_prime * x * z + ip.v_prime * y * z;
+        let ours = insight_like.project_point(&p).expect("visible");
+        let cmod = cmod_cahvor_project(&v, &p);
+        assert!((ours - cmod).norm() < 1e-9, "{ours} vs {cmod}");
+        // Round trip, and the Jacobian against central differences (exact for any |O|).
+        let ray = insight_like.unproject(&ours).expect("unproject");
+        let back = insight_like.project_point(&ray.at(2.0)).expect("project");
+        assert!((back - ours).norm() < 1e-8, "{back} vs {ours}");
+        let analytic = insight_like.project(&p).expect("visible").jacobian_px_per_m;
+        let numeric = central_difference_jacobian(&insight_like, &p);
+        assert!((analytic - numeric).abs().max() <= 1e-6 * numeric.abs().max());
+    }
+    // CAHVORE too (the hazcam with O stretched): round trip and Jacobian.
+    let fisheye = stretched(&hazcam_left(), 1.0, 1.0005);
+    assert_eq!(fisheye.unit_warnings().len(), 1);
+    let (v, ip) = (fisheye.vectors(), fisheye.internal());
+    for (x, y, z) in [(0.2, 0.1, 1.0), (-0.6, 0.5, 0.8)] {
+        let p = v.c + v.a * z + ip.h_prime * x * z + ip.v_prime * y * z;
+        let px = fisheye.project_point(&p).expect("visible");
+        // Exact where the ray is refined (a CAHVORE pixel's points are a curve, not a
+        // line, for a non-unit O: docs/cameras.md).
+        let at = epec::geometry::camera::REFINE_AT_M;
+        assert!(pixel_round_trip(&fisheye, px, at) < 1e-9);
+        let analytic = fisheye.project(&p).expect("visible").jacobian_px_per_m;
+        let numeric = central_difference_jacobian(&fisheye, &p);
+        assert!((analytic - numeric).abs().max() <= 1e-6 * numeric.abs().max());
+    }
+    // A unit model gives no warning; an axis of zero length is refused.
+    assert!(hazcam_left().unit_warnings().is_empty());
+    let mut z = navcam_left().vectors();
+    z.o = Vector3::zeros();
+    assert!(matches!(
+        CameraModel::new(CameraKind::Cahvor, z, None),
+        Err(CameraError::Degenerate(_))
+    ));
+}
+
+#[test]
+fn renormalizing_o_would_move_a_far_off_axis_hazcam_pixel() {
+    // The MER hazcam's O as printed (|O| − 1 ≈ 1e-6) against the same O renormalized:
+    // far off axis the two models part by tens of micropixels, which is why O is used as
+    // given. The bound is loose on purpose: it says the effect exists and is small.
+    let cam = hazcam_left();
+    let mut unit = cam.vectors();
+    unit.o = unit.o.normalize();
+    let renormalized = CameraModel::new(cam.kind(), unit, cam.dimensions_px()).expect("valid");
+    let (v, ip) = (cam.vectors(), cam.internal());
+    let p = v.c + v.a * 0.5 + ip.h_prime * 0.9 * 0.5 + ip.v_prime * 0.9 * 0.5;
+    let a = cam.project_point(&p).expect("visible");
+    let b = renormalized.project_point(&p).expect("visible");
+    let moved = (a - b).norm();
+    eprintln!("renormalizing O moves the pixel by {moved:e} px");
+    assert!(moved > 1e-6 && moved < 1e-3, "{moved}");
 }

@@ -99,10 +99,10 @@ fn path_with_epec() -> String {
 }
 
 /// A scratch folder that looks like the repository's root to the README's commands
-/// (`models/`, `examples/`), so that what they write stays out of the repository.
+/// (`models/`, `examples/`, `tests/` for its label files), so that what they write stays out of the repository.
 fn scratch_root() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().expect("tempdir");
-    for name in ["models", "examples"] {
+    for name in ["models", "examples", "tests"] {
         std::os::unix::fs::symlink(Path::new(ROOT).join(name), dir.path().join(name))
             .expect("symlink");
     }

@@ -566,6 +566,8 @@ pub struct ProjectResponse {
     pub jacobian_px_per_m: [[f64; 3]; 2],
     /// Whether the pixel is on the image.
     pub in_image: bool,
+    /// Warnings about the camera models as given (an axis that is not unit length).
+    pub warnings: Vec<WarningDto>,
 }
 
 /// `POST /v1/geometry/unproject`.
@@ -590,6 +592,8 @@ pub struct UnprojectResponse {
     pub direction: [f64; 3],
     /// Whether the pixel is on the image.
     pub in_image: bool,
+    /// Warnings about the camera models as given (an axis that is not unit length).
+    pub warnings: Vec<WarningDto>,
 }
 
 /// `POST /v1/geometry/triangulate`.
@@ -631,6 +635,8 @@ pub struct TriangulateResponse {
     /// Position covariance for `sigma_px`, m².
     #[schema(schema_with = crate::api::openapi::matrix_3x3)]
     pub covariance_m2: [[f64; 3]; 3],
+    /// Warnings about the camera models as given (an axis that is not unit length).
+    pub warnings: Vec<WarningDto>,
 }
 
 /// The arm for `fk` and `ik`: a registered rover's current model, or a model document.

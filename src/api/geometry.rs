@@ -9,6 +9,7 @@ use super::convert::{camera, joints, pixel, target, vec3};
 use super::dto::{
     FkRequest, FkResponse, IkAllResponse, IkRequest, IkSolutionDto, ProjectRequest,
     ProjectResponse, TriangulateRequest, TriangulateResponse, UnprojectRequest, UnprojectResponse,
+    WarningDto,
 };
 use super::error::{ApiError, ApiJson};
 use super::{ProblemDoc, SharedState};
@@ -45,6 +46,18 @@ async fn arm_for(
     }
 }
 
+/// The unit-length warnings of the models used, each named by its place in the request.
+fn camera_warnings(cams: &[(&str, &crate::geometry::camera::CameraModel)]) -> Vec<WarningDto> {
+    cams.iter()
+        .flat_map(|(name, cam)| {
+            cam.unit_warnings().into_iter().map(move |w| WarningDto {
+                code: "camera_axis_not_unit".into(),
+                message: format!("{name}: {w}"),
+            })
+        })
+        .collect()
+}
+
 fn solution_dto(s: IkSolution) -> IkSolutionDto {
     IkSolutionDto {
         branch: s.branch.label(),
@@ -77,6 +90,7 @@ pub async fn project(
             [j[(1, 0)], j[(1, 1)], j[(1, 2)]],
         ],
         in_image: cam.contains(&p.pixel),
+        warnings: camera_warnings(&[("camera", &cam)]),
     }))
 }
 
@@ -95,6 +109,7 @@ pub async fn unproject(
         origin_m: ray.origin_m.into(),
         direction: ray.direction.into_inner().into(),
         in_image: cam.contains(&px),
+        warnings: camera_warnings(&[("camera", &cam)]),
     }))
 }
 
@@ -141,6 +156,7 @@ pub async fn triangulate(
         convergence_angle_rad: t.convergence_angle_rad,
         range_m: [t.range_left_m, t.range_right_m],
         covariance_m2: rows3(&cov),
+        warnings: camera_warnings(&[("left", &l), ("right", &r)]),
     }))
 }
 

@@ -111,6 +111,10 @@ pub(super) fn run(cmd: CameraCommand) -> Result<Output, Problem> {
                 "v_prime": vec3_json(&ip.v_prime),
                 "theta_rad": ip.theta_rad,
                 "center_m": vec3_json(&cam.center_m()),
+                "axis_length": cam.vectors().a.norm(),
+                "distortion_axis_length": (cam.kind() != CameraKind::Cahv).then(|| cam.vectors().o.norm()),
+                "range_m_meaning": cam.range_meaning(),
+                "warnings": cam.unit_warnings(),
                 "comments": file.comments,
             })))
         }

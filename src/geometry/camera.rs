@@ -13,11 +13,12 @@
 //! and CAHVOR is CAHVORE with linearity 1 and `E = 0`. Each kind still gets its own code
 //! path because the simpler models are exact in closed form and much cheaper.
 //!
-//! The optical axis `A` is used exactly as given: the CAHV formulas are consistent for any
-//! length of `A`. The distortion axis `O` is renormalized on construction, because the
-//! CAHVOR and CAHVORE inverses assume `|O| = 1`; files carry about six significant digits,
-//! so the change is below what the file states (it moves a projection by well under
-//! 1e-4 px for the MER models).
+//! `A` and `O` are used exactly as the file gives them, as JPL's `cmod` does: every formula
+//! below is written for vectors of any length and none is renormalized. Files carry about
+//! six significant digits, so the MER models' axes are unit to about 1e-6; a published
+//! model may be further off (InSight's IDC CAHVOR has |A| = 0.99957), and such a model is
+//! used as given, with a warning ([`CameraModel::unit_warnings`]) when |A| or |O| differs
+//! from 1 by more than [`UNIT_LENGTH_TOLERANCE`].
 
 use std::f64::consts::PI;
 
@@ -26,8 +27,16 @@ use thiserror::Error;
 
 use super::is_finite3;
 
-/// How far `|A|` and `|O|` may be from 1 before a model counts as degenerate.
+/// How far `|A|` and `|O|` may be from 1 before a model is reported with a warning (it is
+/// still used as given).
 pub const UNIT_LENGTH_TOLERANCE: f64 = 1e-4;
+
+/// Where a CAHVORE ray is made exact for a non-unit `O` (see [`CameraModel::unproject`]),
+/// metres along the ray: the distance from the MER hazcams to the arm's workspace.
+pub const REFINE_AT_M: f64 = 1.0;
+
+/// The shortest `A` or `O` accepted: below it the axis has no direction.
+const MIN_AXIS_LENGTH: f64 = 1e-6;
 
 /// The smallest `|A×H| / |H|` (sine of the angle between A and H, likewise V) accepted.
 const MIN_AXIS_SINE: f64 = 1e-6;
@@ -253,13 +262,12 @@ impl CameraModel {
         }
         for (name, x) in [("A", &a), ("O", &o)] {
             let n = x.norm();
-            if (n - 1.0).abs() > UNIT_LENGTH_TOLERANCE {
+            if n < MIN_AXIS_LENGTH {
                 return Err(CameraError::Degenerate(format!(
-                    "{name} must be a unit vector, its length is {n}"
+                    "{name} has (nearly) zero length ({n}), so it gives no direction"
                 )));
             }
         }
-        o = o.normalize();
         for (name, x) in [("H", &h), ("V", &v)] {
             let n = x.norm();
             if n == 0.0 || a.cross(x).norm() / n < MIN_AXIS_SINE {
@@ -303,7 +311,41 @@ impl CameraModel {
         self.kind
     }
 
-    /// The model vectors (O as renormalized).
+    /// Warnings about the model as given: an `A` or `O` whose length differs from 1 by
+    /// more than [`UNIT_LENGTH_TOLERANCE`] (it is used as given, as `cmod` does).
+    pub fn unit_warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let axes: &[(&str, &Vector3<f64>)] = match self.kind {
+            CameraKind::Cahv => &[("A", &self.a)],
+            _ => &[("A", &self.a), ("O", &self.o)],
+        };
+        for (name, x) in axes {
+            let n = x.norm();
+            if (n - 1.0).abs() > UNIT_LENGTH_TOLERANCE {
+                out.push(format!(
+                    "|{name}| = {n:.6} differs from 1 by more than {UNIT_LENGTH_TOLERANCE}; it is used as given, as JPL's cmod does"
+                ));
+            }
+        }
+        out
+    }
+
+    /// What `range_m` of a projection means for this model's kind.
+    pub fn range_meaning(&self) -> &'static str {
+        match self.kind {
+            CameraKind::Cahv => {
+                "(P − C)·A: distance along the optical axis (times |A|); the point is visible only when it is positive"
+            }
+            CameraKind::Cahvor => {
+                "(P − C)·A: distance along the optical axis (times |A|); the point is visible only when it and (P − C)·O are positive"
+            }
+            CameraKind::Cahvore { .. } => {
+                "(P − C)·A: distance along the optical axis (times |A|); a CAHVORE lens sees beyond 90°, so it may be zero or negative for a visible point, whose bound is on the incidence angle instead"
+            }
+        }
+    }
+
+    /// The model vectors, as given.
     pub fn vectors(&self) -> CameraVectors {
         CameraVectors {
             c: self.c,
@@ -440,13 +482,61 @@ impl CameraModel {
             return Err(CameraError::NonFinite("pixel"));
         }
         let rp = cahv_ray_direction(pixel, &self.a, &self.h, &self.v);
-        match self.kind {
-            CameraKind::Cahv => Ok(Ray {
-                origin_m: self.c,
-                direction: Unit::new_unchecked(rp),
-            }),
-            CameraKind::Cahvor => self.cahvor_undistort(&rp),
-            CameraKind::Cahvore { linearity, .. } => self.cahvore_undistort(&rp, linearity),
+        let ray = match self.kind {
+            CameraKind::Cahv => {
+                return Ok(Ray {
+                    origin_m: self.c,
+                    direction: Unit::new_unchecked(rp),
+                });
+            }
+            CameraKind::Cahvor => self.cahvor_undistort(&rp)?,
+            CameraKind::Cahvore { linearity, .. } => self.cahvore_undistort(&rp, linearity)?,
+        };
+        if (self.o.norm_squared() - 1.0).abs() <= f64::EPSILON {
+            return Ok(ray);
+        }
+        self.polish(ray, pixel)
+    }
+
+    /// The closed-form inverses (cmod's) are exact for a unit `O`. For an `O` as given,
+    /// the closed form's ray misses the points that project to the pixel. For CAHVOR those
+    /// points lie on a ray from C and only its direction is off, so correcting the
+    /// direction makes the inverse exact. For CAHVORE they lie on a curve, not a line: the
+    /// direction is corrected at [`REFINE_AT_M`] (the arm's working range from the
+    /// hazcams), where the round trip is then exact; elsewhere the curve departs from the
+    /// line as 1/distance (for the MER hazcam, |O| − 1 ≈ −4e-7, up to 1.6e-4 px at 5 cm in
+    /// the image corner, measured, `docs/cameras.md`). The correction is Gauss–Newton on
+    /// the point at that distance, and the tolerance is re-checked on the answer.
+    fn polish(&self, ray: Ray, pixel: &Vector2<f64>) -> Result<Ray, CameraError> {
+        // Three orders above the closed forms' own round-trip error (about 1e-12 px).
+        const TOLERANCE_PX: f64 = 1e-9;
+        let mut p = ray.origin_m + ray.direction.into_inner() * REFINE_AT_M;
+        for _ in 0..MAX_NEWTON_ITERATIONS {
+            let proj = self.project(&p)?;
+            let r = proj.pixel - pixel;
+            if r.norm() <= TOLERANCE_PX * 0.1 {
+                break;
+            }
+            // The smallest move of the point that removes the residual to first order.
+            let j = proj.jacobian_px_per_m;
+            let Some(inv) = (j * j.transpose()).try_inverse() else {
+                break;
+            };
+            p -= j.transpose() * (inv * r);
+        }
+        let fixed = Ray {
+            origin_m: ray.origin_m,
+            direction: Unit::new_normalize(p - ray.origin_m),
+        };
+        let miss = (self.project_point(&fixed.at(REFINE_AT_M))? - pixel).norm();
+        if miss.is_finite() && miss <= TOLERANCE_PX {
+            Ok(fixed)
+        } else {
+            Err(CameraError::NoConvergence {
+                what: "ray refinement for a non-unit O",
+                iterations: MAX_NEWTON_ITERATIONS,
+                last_step: miss,
+            })
         }
     }
 
@@ -513,10 +603,12 @@ impl CameraModel {
         let tau = lambda.norm_squared() / (zeta * zeta);
         self.check_radial_monotonic(tau, tau.sqrt().atan(), 1.0)?;
         let mu = self.r[0] + self.r[1] * tau + self.r[2] * tau * tau;
-        // λ ⊥ O, so d(λ·λ)/dp = 2λᵀ.
-        let dtau = lambda.transpose() * (2.0 / (zeta * zeta)) - o.transpose() * (2.0 * tau / zeta);
-        let dmu = dtau * (self.r[1] + 2.0 * self.r[2] * tau);
+        // λ = (I − OOᵀ)p, so dλ/dp = I − OOᵀ and d(λ·λ)/dp = 2λᵀ(I − OOᵀ) (which is 2λᵀ
+        // only for a unit O).
         let perp = Matrix3::identity() - o * o.transpose();
+        let dtau = (lambda.transpose() * perp) * (2.0 / (zeta * zeta))
+            - o.transpose() * (2.0 * tau / zeta);
+        let dmu = dtau * (self.r[1] + 2.0 * self.r[2] * tau);
         let jac = Matrix3::identity() + perp * mu + lambda * dmu;
         Ok((p + lambda * mu, jac))
     }
@@ -632,13 +724,15 @@ impl CameraModel {
         let dmu_dchi = 2.0 * self.r[1] * chi + 4.0 * self.r[2] * chi2 * chi;
         let pp = o * (l / chi) + lambda * (1.0 + mu);
 
-        // Implicit differentiation of f(θ; ζ, l) = 0: ∂f/∂ζ = sinθ, ∂f/∂l = −cosθ.
+        // Implicit differentiation of f(θ; ζ, l) = 0: ∂f/∂ζ = sinθ, ∂f/∂l = −cosθ, with
+        // dζ/dp = Oᵀ and dl/dp = λ̂ᵀ(I − OOᵀ) (λ̂ᵀ for a unit O).
         let lambda_hat = lambda / l;
-        let (s, c) = theta.sin_cos();
-        let dtheta = (lambda_hat.transpose() * c - o.transpose() * s) / fprime;
-        let dchi = dtheta * dchi_dtheta;
-        let d_l_over_chi = lambda_hat.transpose() / chi - dchi * (l / chi2);
         let perp = Matrix3::identity() - o * o.transpose();
+        let dl = lambda_hat.transpose() * perp;
+        let (s, c) = theta.sin_cos();
+        let dtheta = (dl * c - o.transpose() * s) / fprime;
+        let dchi = dtheta * dchi_dtheta;
+        let d_l_over_chi = dl / chi - dchi * (l / chi2);
         let jac = o * d_l_over_chi + lambda * (dchi * dmu_dchi) + perp * (1.0 + mu);
         Ok((pp, jac))
     }
@@ -805,8 +899,9 @@ mod tests {
 
     #[test]
     fn degenerate_models_are_rejected() {
+        // A zero axis has no direction; H along A gives no image axis.
         let mut vectors = simple_cahv().vectors();
-        vectors.a = Vector3::new(2.0, 0.0, 0.0);
+        vectors.a = Vector3::zeros();
         assert!(matches!(
             CameraModel::new(CameraKind::Cahv, vectors, None),
             Err(CameraError::Degenerate(_))
@@ -817,12 +912,11 @@ mod tests {
             CameraModel::new(CameraKind::Cahv, vectors, None),
             Err(CameraError::Degenerate(_))
         ));
+        // A non-unit A is used as given, with a warning.
         let mut vectors = simple_cahv().vectors();
-        vectors.o = Vector3::new(0.0, 0.5, 0.0);
-        assert!(matches!(
-            CameraModel::new(CameraKind::Cahvor, vectors, None),
-            Err(CameraError::Degenerate(_))
-        ));
+        vectors.a = Vector3::new(2.0, 0.0, 0.0);
+        let m = CameraModel::new(CameraKind::Cahv, vectors, None).expect("used as given");
+        assert_eq!(m.unit_warnings().len(), 1);
     }
 
     #[test]

@@ -187,8 +187,18 @@ pub fn parse_model_file(text: &str) -> Result<ModelFile, ModelFileError> {
             Vector3::zeros()
         },
     };
+    // A degenerate model names the vector it is about ("H is zero or parallel to A"):
+    // the error names that vector's line, else the Model line.
+    let line_of = |msg: &str| {
+        let first = msg.split([' ', ',']).next().unwrap_or("");
+        let slot = ["C", "A", "H", "V", "O", "R", "E"]
+            .iter()
+            .position(|n| *n == first);
+        slot.and_then(|i| [c, a, h, v, o, r, e][i].map(|(_, l)| l))
+            .unwrap_or(kind_line)
+    };
     let model = CameraModel::new(kind, vectors, dims).map_err(|err| match err {
-        CameraError::Degenerate(msg) => ModelFileError::at(kind_line, msg),
+        CameraError::Degenerate(msg) => ModelFileError::at(line_of(&msg), msg),
         other => ModelFileError::at(kind_line, other.to_string()),
     })?;
     Ok(ModelFile { model, comments })
@@ -417,10 +427,21 @@ mod tests {
         assert_eq!(error_line(&nan).0, 6);
         let junk = HAZCAM.replace("E = 0.001442", "Q = 0.001442");
         assert_eq!(error_line(&junk).0, 12);
+        // A degenerate vector is named on its own line (H parallel to A: H is line 8).
+        let parallel = HAZCAM.replace(
+            "H = 351.362 452.204 353.494",
+            "H = 0.703447 -0.005161 0.710729",
+        );
+        let (line, msg) = error_line(&parallel);
+        assert_eq!(line, 8, "{msg}");
+        assert!(msg.contains("parallel"), "{msg}");
+        // A non-unit A is used as given, as cmod does (with a warning).
         let not_unit = HAZCAM.replace("A = 0.703447", "A = 0.903447");
-        let (line, msg) = error_line(&not_unit);
-        assert_eq!(line, 2);
-        assert!(msg.contains("unit"), "{msg}");
+        let m = parse_model_file(&not_unit)
+            .expect("a non-unit A loads")
+            .model;
+        assert_eq!(m.vectors().a.x, 0.903447);
+        assert_eq!(m.unit_warnings().len(), 1);
         let no_eq = HAZCAM.replace("Dimensions = 1024 1024", "Dimensions 1024 1024");
         assert_eq!(error_line(&no_eq).0, 4);
     }
