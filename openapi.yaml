@@ -110,7 +110,9 @@ components:
       - items
       type: object
     CameraInput:
-      description: 'A camera model: JPL text (as in a `.cahvore` file) or JSON vectors.'
+      description: |-
+        A camera model: JPL text (as in a `.cahvore` file), a PDS image label (its
+        `GEOMETRIC_CAMERA_MODEL` is read), or JSON vectors.
       oneOf:
       - description: The JPL camera-model file text.
         type: string
@@ -613,6 +615,46 @@ components:
       - token
       - created_at
       type: object
+    LabelObservationRequest:
+      additionalProperties: false
+      description: |-
+        `POST /v1/rovers/{rover}/observations/from-labels`: joints, sol and cameras from the two
+        images' PDS labels, the fiducial's pixels from the operator.
+      properties:
+        fiducial:
+          description: The tool frame that is the fiducial.
+          type: string
+        left_label:
+          description: The left image's PDS3 label (ODL text).
+          minLength: 1
+          type: string
+        left_pixel:
+          description: The fiducial in the left image `(sample, line)`.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        right_label:
+          description: The right image's PDS3 label.
+          minLength: 1
+          type: string
+        right_pixel:
+          description: The fiducial in the right image.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+      required:
+      - left_label
+      - right_label
+      - fiducial
+      - left_pixel
+      - right_pixel
+      type: object
     ObservationBatchRequest:
       additionalProperties: false
       description: A batch of observations, stored all or nothing.
@@ -795,6 +837,11 @@ components:
           maximum: 1000000
           minimum: 0
           type: integer
+        source_products:
+          description: The product ids of the labels it was read from (empty when typed in).
+          items:
+            type: string
+          type: array
         stereo_pair:
           $ref: '#/components/schemas/VersionRef'
           description: Stereo pair and version used.
@@ -830,6 +877,7 @@ components:
       - accepted
       - flags
       - created_at
+      - source_products
       type: object
     PixelTarget:
       additionalProperties: false
@@ -3673,6 +3721,104 @@ paths:
       summary: |-
         Post a sol's observations at once: all are stored, or none (the first invalid one is
         named in the problem's `location`).
+      tags:
+      - observations
+  /v1/rovers/{rover}/observations/from-labels:
+    post:
+      operationId: create_observation_from_labels
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/LabelObservationRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ObservationResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Post an observation as two image labels and the fiducial's pixels: the joints, sol
+        and cameras come from the labels (their cameras must be one of the rover's current
+        stereo pairs); answers as a posted observation does, with the labels' product ids.
       tags:
       - observations
   /v1/rovers/{rover}/placements:

@@ -570,7 +570,14 @@ fn arm_ik_batch_writes_one_line_per_input_in_order() {
         format!("{good}\n{{\"target\":[3,0,0,0,1]}}\n\n{{\"target\":[1,2]}}\nnot json\n{good}\n");
     let mut args = vec!["arm", "ik", "--rover", "mer-b", "--tool", "mi", "--batch"];
     let out = run(&args, Some(&input));
-    assert_eq!(out.status.code(), Some(0));
+    // Every line is answered, but three failed: exit 3 with the count on stderr.
+    assert_eq!(out.status.code(), Some(3));
+    let p: Value = serde_json::from_slice(&out.stderr).expect("a JSON problem");
+    assert_eq!(p["type"], "urn:epec:problem:batch-incomplete");
+    assert_eq!(
+        (p["failed"].as_u64(), p["lines"].as_u64()),
+        (Some(3), Some(5))
+    );
     let lines: Vec<Value> = String::from_utf8(out.stdout)
         .expect("utf-8")
         .lines()
@@ -582,6 +589,9 @@ fn arm_ik_batch_writes_one_line_per_input_in_order() {
     assert_eq!(lines[2]["error"]["type"], "urn:epec:problem:invalid-input");
     assert_eq!(lines[3]["error"]["type"], "urn:epec:problem:invalid-input");
     assert_eq!(lines[4], lines[0]);
+    // All lines good: exit 0.
+    let out = run(&args, Some(&format!("{good}\n{good}\n")));
+    assert_eq!(out.status.code(), Some(0));
     args.push("--all");
     problem(&args, Some(""), 2);
 }

@@ -434,3 +434,254 @@ fn label_info_and_camera_commands_read_a_label() {
     assert_eq!(p["type"], "urn:epec:problem:malformed-label");
     assert!(p["line"].as_u64().is_some(), "{p}");
 }
+
+mod common;
+
+/// A right-eye label made from the sol-4004 left label for the test: the same header,
+/// joints and sol, the eye and instrument renamed, a product id of its own, and the
+/// camera model of the service's right hazcam printed to six significant digits as
+/// labels print them. (No right-eye label of that sol is in the repository; the built-in
+/// right hazcam is itself a stand-in, `models/mer-b/front_hazcam_right.cahvore`.)
+fn right_label_of_sol_4004() -> String {
+    text(SOL_4004)
+        .replace(
+            "FRAME_ID                         = LEFT",
+            "FRAME_ID                         = RIGHT",
+        )
+        .replace(
+            "INSTRUMENT_ID                    = FRONT_HAZCAM_LEFT",
+            "INSTRUMENT_ID                    = FRONT_HAZCAM_RIGHT",
+        )
+        .replace(
+            "PRODUCT_ID                       = 1F483644096EFFCMX8P1214L0M1",
+            "PRODUCT_ID                       = 1F483644096EFFCMX8P1214R0M1",
+        )
+        .replace(
+            "MODEL_COMPONENT_1               = (0.609331,-0.041064,-0.233849)",
+            "MODEL_COMPONENT_1               = (0.609860,0.0589344,-0.233646)",
+        )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_observation_from_two_labels_is_the_observation_typed_by_hand() {
+    let server = common::Serve::start();
+    let api = server.api();
+    let left = label(SOL_4004);
+    let q = left.idd.as_ref().expect("arm").encoders_rad;
+    // At these joints the arm is raised above the hazcams' view, so the fiducial's pixels
+    // are made for a point 0.9 m in front of the left camera: the stored vector is then
+    // p_kin − that point (implausibly long, so stored as not accepted, which does not
+    // matter here: the two ways in must agree).
+    let (lcam, rcam) = epec::models::builtin::builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let arm = epec::models::builtin_rover("mer-b").expect("rover").arm;
+    let v = lcam.vectors();
+    let truth = v.c + v.a * 0.9 + lcam.internal().h_prime * 0.05;
+    let p_kin = arm.forward("apxs", &q).expect("fk").position_m;
+    let lp = lcam.project_point(&truth).expect("left sees it");
+    let rp = rcam.project_point(&truth).expect("right sees it");
+    let body = serde_json::json!({
+        "left_label": text(SOL_4004), "right_label": right_label_of_sol_4004(),
+        "fiducial": "apxs", "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]});
+    let url = server.url("/v1/rovers/mer-b/observations/from-labels");
+    let r = api.post(&url).json(&body).send().await.expect("post");
+    let status = r.status();
+    let from_labels: Value = r.json().await.expect("json");
+    assert_eq!(status, 201, "{from_labels}");
+    assert_eq!(
+        from_labels["source_products"],
+        serde_json::json!([SOL_4004, "1F483644096EFFCMX8P1214R0M1"])
+    );
+    assert_eq!(from_labels["sol"], 4004);
+    assert_eq!(from_labels["stereo_pair"]["name"], "front_hazcam");
+    // The same observation typed in: the same vector, to the bit.
+    let typed = serde_json::json!({"sol": 4004, "fiducial": "apxs", "joints_rad": q,
+        "stereo_pair": "front_hazcam", "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]});
+    let r = api
+        .post(server.url("/v1/rovers/mer-b/observations"))
+        .json(&typed)
+        .send()
+        .await
+        .expect("post");
+    assert_eq!(r.status(), 201);
+    let by_hand: Value = r.json().await.expect("json");
+    for field in [
+        "correction_m",
+        "kinematic_position_m",
+        "stereo_position_m",
+        "joints_rad",
+    ] {
+        assert_eq!(from_labels[field], by_hand[field], "{field}");
+    }
+    assert_eq!(by_hand["source_products"], serde_json::json!([]));
+    // And it is p_kin − the point the pixels show, to the triangulation's precision
+    // (noise-free pixels of exact models: well below a micrometre).
+    let c = &from_labels["correction_m"];
+    let c = Vector3::new(
+        c[0].as_f64().expect("x"),
+        c[1].as_f64().expect("y"),
+        c[2].as_f64().expect("z"),
+    );
+    assert!(
+        (c - (p_kin - truth)).norm() < 1e-6,
+        "{c} against {}",
+        p_kin - truth
+    );
+    // Labels that do not fit are 422s saying what, and store nothing.
+    let refuse = |left: String, right: String, slug: &'static str| {
+        let body = serde_json::json!({"left_label": left, "right_label": right,
+            "fiducial": "apxs", "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]});
+        let (api, url) = (api.clone(), url.clone());
+        async move {
+            let r = api.post(&url).json(&body).send().await.expect("post");
+            assert_eq!(r.status(), 422, "{slug}");
+            let p: Value = r.json().await.expect("problem");
+            assert_eq!(p["type"], format!("urn:epec:problem:{slug}"), "{p}");
+            p
+        }
+    };
+    let right = right_label_of_sol_4004();
+    let p = refuse(
+        text(SOL_4004),
+        right.replace(
+            "(0.703447,-0.005161,0.710729)",
+            "(0.703447,-0.005161,0.711729)",
+        ),
+        "label-camera-mismatch",
+    )
+    .await;
+    assert!(
+        p["detail"].as_str().is_some_and(|d| d.contains("right A")),
+        "{p}"
+    );
+    refuse(
+        text(SOL_4004),
+        right.replace("= MER1", "= MER2"),
+        "label-rover-mismatch",
+    )
+    .await;
+    refuse(
+        text(SOL_4004),
+        right.replace("= 4004", "= 4005"),
+        "label-sol-mismatch",
+    )
+    .await;
+    refuse(
+        text(SOL_4004),
+        right.replace("0.499998 <rad>", "0.51 <rad>"),
+        "label-joints-mismatch",
+    )
+    .await;
+    refuse(text(SOL_4004), text(SOL_4004), "label-eye-mismatch").await;
+    let p = refuse(
+        text(SOL_4004).replace("(0.609331,", "(0.609331"),
+        right.clone(),
+        "malformed-label",
+    )
+    .await;
+    assert_eq!(p["location"], "left_label", "{p}");
+    let r = api
+        .get(server.url("/v1/rovers/mer-b/corrections"))
+        .send()
+        .await
+        .expect("get");
+    let page: Value = r.json().await.expect("json");
+    assert_eq!(
+        page["items"].as_array().map(Vec::len),
+        Some(2),
+        "only the two good ones"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stereo_pair_version_can_come_from_two_labels() {
+    let server = common::Serve::start();
+    let api = server.api();
+    let body = serde_json::json!({"name": "front_hazcam", "left": text(SOL_4004),
+        "right": right_label_of_sol_4004(), "notes": "from the sol 4004 labels",
+        "expected_current_version": 1});
+    let r = api
+        .post(server.url("/v1/rovers/mer-b/stereo-pairs"))
+        .json(&body)
+        .send()
+        .await
+        .expect("post");
+    let status = r.status();
+    let v: Value = r.json().await.expect("json");
+    assert_eq!(status, 201, "{v}");
+    assert_eq!(v["version"], 2);
+    // The stored model text is a JPL model file with the label named in a comment, and it
+    // parses back to the label's model.
+    let left = v["left_model"].as_str().expect("text");
+    assert!(left.contains(SOL_4004), "{left}");
+    let back = epec::geometry::camera_file::parse_model_file(left)
+        .expect("parses")
+        .model;
+    assert_eq!(back.vectors(), label(SOL_4004).camera.model.vectors());
+}
+
+/// Pixels of a point 0.9 m in front of the left hazcam (plus 5 cm along H'), through the
+/// built-in front hazcam pair.
+fn pixels_in_view() -> (Vector2<f64>, Vector2<f64>) {
+    let (lcam, rcam) = epec::models::builtin::builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let v = lcam.vectors();
+    let truth = v.c + v.a * 0.9 + lcam.internal().h_prime * 0.05;
+    (
+        lcam.project_point(&truth).expect("left"),
+        rcam.project_point(&truth).expect("right"),
+    )
+}
+
+#[test]
+fn epec_label_observe_stores_the_same_observation_and_respects_a_running_server() {
+    let dir = tempfile::tempdir().expect("dir");
+    let db = dir.path().join("epec.db");
+    let right = dir.path().join("right.lbl");
+    std::fs::write(&right, right_label_of_sol_4004()).expect("write");
+    let (lp, rp) = pixels_in_view();
+    let observe = |db: &Path| {
+        Command::new(BIN)
+            .args([
+                "label",
+                "observe",
+                "--rover",
+                "mer-b",
+                "--fiducial",
+                "apxs",
+                "--db",
+            ])
+            .arg(db)
+            .arg("--left-label")
+            .arg(path(SOL_4004))
+            .arg("--right-label")
+            .arg(&right)
+            .args(["--left-pixel", &format!("{},{}", lp.x, lp.y)])
+            .args(["--right-pixel", &format!("{},{}", rp.x, rp.y)])
+            .env("RUST_LOG", "warn")
+            .output()
+            .expect("run")
+    };
+    let out = observe(&db);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["id"], 1);
+    assert_eq!(v["sol"], 4004);
+    assert_eq!(v["source_products"][0], SOL_4004);
+    // While a service owns the file the CLI refuses, naming the API to use.
+    let server = common::Serve::start_bare(&db, &[], "warn").expect("serve");
+    let out = observe(&db);
+    assert_eq!(out.status.code(), Some(2));
+    let p: Value = serde_json::from_slice(&out.stderr).expect("problem");
+    assert_eq!(p["type"], "urn:epec:problem:database-in-use");
+    assert!(
+        p["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("from-labels")),
+        "{p}"
+    );
+    drop(server);
+}

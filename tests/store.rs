@@ -56,6 +56,7 @@ fn obs(
         predicted_sigma_m: 0.001,
         flags_json: "[]".into(),
         accepted,
+        source_products_json: None,
     }
 }
 

@@ -100,6 +100,9 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
         "/v1/rovers/{rover}/observations/batch" if post => {
             change("observation.create_batch", Planner)
         }
+        "/v1/rovers/{rover}/observations/from-labels" if post => {
+            change("observation.create_from_labels", Planner)
+        }
         "/v1/observations/{id}" if get => read("observation.read"),
         "/v1/rovers/{rover}/corrections" if get => read("correction.list"),
         "/v1/rovers/{rover}/placements" if post => change("placement.create", Planner),

@@ -88,6 +88,7 @@ fn observation_parts(
         right_pixel: Pixel::new(right_pixel, "right_pixel")?,
         fiducial: fiducial.to_string(),
         stereo_pair: stereo_pair.to_string(),
+        source_products: Vec::new(),
     })
 }
 
@@ -101,6 +102,24 @@ pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiErro
         &req.left_pixel,
         &req.right_pixel,
     )
+}
+
+/// A label observation: both labels parsed (a bad one is a 422 naming it, its line and
+/// key), the pixels checked.
+pub fn label_observation(
+    req: &super::dto::LabelObservationRequest,
+) -> Result<crate::service::labels::LabelObservationInput, ApiError> {
+    let parse = |text: &str, name: &str| {
+        crate::formats::mer_label::MerLabel::parse(text)
+            .map_err(|e| ApiError::from(Problem::from(e)).at(name))
+    };
+    Ok(crate::service::labels::LabelObservationInput {
+        left: parse(&req.left_label, "left_label")?,
+        right: parse(&req.right_label, "right_label")?,
+        fiducial: req.fiducial.clone(),
+        left_pixel: Pixel::new(&req.left_pixel, "left_pixel")?,
+        right_pixel: Pixel::new(&req.right_pixel, "right_pixel")?,
+    })
 }
 
 /// A placement request.
@@ -229,6 +248,23 @@ pub fn new_rover(req: &CreateRoverRequest) -> Result<NewRoverInput, ApiError> {
 /// A camera model from JSON vectors or JPL text, with the comments to keep.
 pub fn camera(input: &CameraInput, name: &str) -> Result<(CameraModel, Vec<String>), ApiError> {
     match input {
+        // A PDS image label is read for its GEOMETRIC_CAMERA_MODEL.
+        CameraInput::Text(text) if crate::formats::looks_like_label(text) => {
+            let label = crate::formats::mer_label::MerLabel::parse(text)
+                .map_err(|e| ApiError::from(Problem::from(e)).at(name))?;
+            let source = format!(
+                "From the PDS label of {} ({}, sol {}, calibration {}).",
+                label.product_id,
+                label.instrument_id,
+                label.sol,
+                label
+                    .camera
+                    .calibration_source_id
+                    .as_deref()
+                    .unwrap_or("not given")
+            );
+            Ok((label.camera.model, vec![source]))
+        }
         CameraInput::Text(text) => {
             let file =
                 parse_model_file(text).map_err(|e| ApiError::from(Problem::from(e)).at(name))?;

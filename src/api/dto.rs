@@ -63,7 +63,8 @@ pub struct CameraJson {
     pub dimensions_px: Option<[u32; 2]>,
 }
 
-/// A camera model: JPL text (as in a `.cahvore` file) or JSON vectors.
+/// A camera model: JPL text (as in a `.cahvore` file), a PDS image label (its
+/// `GEOMETRIC_CAMERA_MODEL` is read), or JSON vectors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum CameraInput {
@@ -298,6 +299,8 @@ pub struct ObservationResponse {
     pub flags: Vec<FlagDto>,
     /// RFC 3339.
     pub created_at: String,
+    /// The product ids of the labels it was read from (empty when typed in).
+    pub source_products: Vec<String>,
 }
 
 /// The response of a batch.
@@ -841,4 +844,25 @@ pub struct AuditPage {
     pub items: Vec<AuditEntry>,
     /// Cursor of the next page, if there may be one.
     pub next_cursor: Option<String>,
+}
+
+/// `POST /v1/rovers/{rover}/observations/from-labels`: joints, sol and cameras from the two
+/// images' PDS labels, the fiducial's pixels from the operator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LabelObservationRequest {
+    /// The left image's PDS3 label (ODL text).
+    #[schema(min_length = 1)]
+    pub left_label: String,
+    /// The right image's PDS3 label.
+    #[schema(min_length = 1)]
+    pub right_label: String,
+    /// The tool frame that is the fiducial.
+    pub fiducial: String,
+    /// The fiducial in the left image `(sample, line)`.
+    #[schema(min_items = 2, max_items = 2)]
+    pub left_pixel: [f64; 2],
+    /// The fiducial in the right image.
+    #[schema(min_items = 2, max_items = 2)]
+    pub right_pixel: [f64; 2],
 }

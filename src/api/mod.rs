@@ -16,7 +16,7 @@ pub mod idempotency;
 pub mod middleware;
 mod observations;
 pub mod openapi;
-pub use observations::correction_page;
+pub use observations::{correction_page, response as observation_response};
 mod placements;
 mod rovers;
 
@@ -66,7 +66,7 @@ pub type SharedState = Arc<AppState>;
     paths(
         health, ready, metrics_handler,
         rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
-        observations::create_observation, observations::create_observation_batch, observations::get_observation, observations::list_corrections,
+        observations::create_observation, observations::create_observation_batch, observations::create_observation_from_labels, observations::get_observation, observations::list_corrections,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik,
         admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
@@ -197,6 +197,10 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .route(
             "/rovers/{rover}/observations/batch",
             post(observations::create_observation_batch),
+        )
+        .route(
+            "/rovers/{rover}/observations/from-labels",
+            post(observations::create_observation_from_labels),
         )
         .route("/observations/{id}", get(observations::get_observation))
         .route(

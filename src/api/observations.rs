@@ -5,17 +5,18 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use nalgebra::Vector3;
 
-use super::convert::{corrections_filter, observation};
+use super::convert::{corrections_filter, label_observation, observation};
 use super::dto::{
-    CorrectionItem, CorrectionPage, CorrectionsQuery, ObservationBatchRequest,
-    ObservationBatchResponse, ObservationRequest, ObservationResponse, VersionRef,
+    CorrectionItem, CorrectionPage, CorrectionsQuery, LabelObservationRequest,
+    ObservationBatchRequest, ObservationBatchResponse, ObservationRequest, ObservationResponse,
+    VersionRef,
 };
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::observations::RecordedObservation;
 
 /// The wire form of a stored observation.
-pub(super) fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError> {
+pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError> {
     let (c, norm) = o.data.correction();
     Ok(ObservationResponse {
         id: o.id,
@@ -43,6 +44,10 @@ pub(super) fn response(o: RecordedObservation) -> Result<ObservationResponse, Ap
         reprojection_residual_px: o.data.reprojection_px,
         predicted_sigma_m: o.data.predicted_sigma_m,
         accepted: o.data.accepted,
+        source_products: match &o.data.source_products_json {
+            Some(j) => serde_json::from_str(j).map_err(|e| ApiError::internal(&e))?,
+            None => Vec::new(),
+        },
         flags: o.flags,
         created_at: o.created_at,
     })
@@ -61,6 +66,24 @@ pub async fn create_observation(
     state.rover(&rover).await?;
     let input = observation(&body.parse()?)?;
     let recorded = state.record_observation(&rover, &input).await?;
+    let doc = response(recorded)?;
+    Ok(created(format!("/v1/observations/{}", doc.id), doc))
+}
+
+/// Post an observation as two image labels and the fiducial's pixels: the joints, sol
+/// and cameras come from the labels (their cameras must be one of the rover's current
+/// stereo pairs); answers as a posted observation does, with the labels' product ids.
+#[utoipa::path(post, path = "/v1/rovers/{rover}/observations/from-labels", tag = "observations", request_body = LabelObservationRequest,
+    params(("rover" = String, Path, description = "Rover name")),
+    responses((status = 201, body = ObservationResponse), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
+pub async fn create_observation_from_labels(
+    State(state): State<SharedState>,
+    ApiPath(rover): ApiPath<String>,
+    body: LazyJson<LabelObservationRequest>,
+) -> Result<Created<ObservationResponse>, ApiError> {
+    state.rover(&rover).await?;
+    let input = label_observation(&body.parse()?)?;
+    let recorded = state.record_from_labels(&rover, &input).await?;
     let doc = response(recorded)?;
     Ok(created(format!("/v1/observations/{}", doc.id), doc))
 }

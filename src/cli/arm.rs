@@ -199,6 +199,7 @@ pub(super) fn run(cmd: ArmCommand) -> Result<Output, Problem> {
             if batch {
                 let stdin = std::io::stdin().lock();
                 let mut out = BufWriter::new(std::io::stdout().lock());
+                let (mut total, mut failed) = (0usize, 0usize);
                 for line in stdin.lines() {
                     let line = line.map_err(|e| {
                         Problem::invalid(format!("cannot read standard input: {e}"))
@@ -206,9 +207,13 @@ pub(super) fn run(cmd: ArmCommand) -> Result<Output, Problem> {
                     if line.trim().is_empty() {
                         continue;
                     }
+                    total += 1;
                     let v = match batch_line(&arm, &tool, &settings, &line) {
                         Ok(v) => v,
-                        Err(p) => json!({"error": p.to_json()}),
+                        Err(p) => {
+                            failed += 1;
+                            json!({"error": p.to_json()})
+                        }
                     };
                     writeln!(out, "{v}").map_err(|e| {
                         Problem::new(Category::Internal, "io", "Output failed", e.to_string())
@@ -217,6 +222,19 @@ pub(super) fn run(cmd: ArmCommand) -> Result<Output, Problem> {
                 out.flush().map_err(|e| {
                     Problem::new(Category::Internal, "io", "Output failed", e.to_string())
                 })?;
+                if failed > 0 {
+                    // Every line was answered; the exit code says not all succeeded.
+                    return Err(Problem::new(
+                        Category::Impossible,
+                        "batch-incomplete",
+                        "Some batch lines failed",
+                        format!(
+                            "{failed} of {total} lines failed; each has its problem on its own output line"
+                        ),
+                    )
+                    .with("failed", json!(failed))
+                    .with("lines", json!(total)));
+                }
                 return Ok(Output::Done);
             }
             let t = parse_list(target.as_deref().unwrap_or(""), 5, "--target")?;

@@ -27,6 +27,78 @@ pub enum LabelCommand {
         /// The label file.
         file: PathBuf,
     },
+    /// Store an observation from the two images' labels and the fiducial's pixels in a
+    /// database file (as `POST /v1/rovers/{rover}/observations/from-labels`; refused while
+    /// a service owns the file: post to it instead).
+    Observe(ObserveArgs),
+}
+
+/// Arguments of `epec label observe`.
+#[derive(Debug, clap::Args)]
+pub struct ObserveArgs {
+    /// The service's SQLite database file.
+    #[arg(long, env = "EPEC_DB")]
+    pub db: PathBuf,
+    /// Rover name.
+    #[arg(long)]
+    pub rover: String,
+    /// The left image's label.
+    #[arg(long)]
+    pub left_label: PathBuf,
+    /// The right image's label.
+    #[arg(long)]
+    pub right_label: PathBuf,
+    /// The tool frame that is the fiducial.
+    #[arg(long)]
+    pub fiducial: String,
+    /// The fiducial in the left image: SAMPLE,LINE.
+    #[arg(long, allow_hyphen_values = true)]
+    pub left_pixel: String,
+    /// The fiducial in the right image: SAMPLE,LINE.
+    #[arg(long, allow_hyphen_values = true)]
+    pub right_pixel: String,
+}
+
+fn observe(a: ObserveArgs) -> Result<Output, Problem> {
+    use crate::service::input::Pixel;
+    let px = |text: &str, name: &str| -> Result<Pixel, Problem> {
+        let v = super::parse_list(text, 2, name)?;
+        Pixel::new(&[v[0], v[1]], name)
+    };
+    let input = crate::service::labels::LabelObservationInput {
+        left: load_label(&a.left_label)?,
+        right: load_label(&a.right_label)?,
+        fiducial: a.fiducial.clone(),
+        left_pixel: px(&a.left_pixel, "--left-pixel")?,
+        right_pixel: px(&a.right_pixel, "--right-pixel")?,
+    };
+    // The service keeps an index of every stored vector: a vector written beside a
+    // running service would be missing from it. Own the file for the write.
+    let _lock = crate::store::DbLock::acquire(&a.db).map_err(|e| {
+        Problem::new(
+            Category::Conflict,
+            "database-in-use",
+            "The database is served by another process",
+            format!("{e}; post the labels to the service (POST /v1/rovers/{}/observations/from-labels) instead", a.rover),
+        )
+    })?;
+    let failed = |d: String| Problem::new(Category::Internal, "database", "Database failure", d);
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| failed(e.to_string()))?;
+    let recorded = runtime.block_on(async {
+        let service = crate::service::Service::open(&a.db)
+            .await
+            .map_err(|e| failed(format!("cannot open {}: {e}", a.db.display())))?;
+        let out = service.record_from_labels(&a.rover, &input).await;
+        service.store.close().await;
+        out
+    })?;
+    let doc = crate::api::observation_response(recorded).map_err(|e| e.problem)?;
+    serde_json::to_value(doc)
+        .map(Output::Json)
+        .map_err(|e| failed(e.to_string()))
 }
 
 /// Read and parse a label file.
@@ -104,6 +176,7 @@ fn impossible(slug: &'static str, detail: String) -> Problem {
 pub(super) fn run(cmd: LabelCommand) -> Result<Output, Problem> {
     match cmd {
         LabelCommand::Info { file } => Ok(Output::Json(label_json(&load_label(&file)?))),
+        LabelCommand::Observe(a) => observe(a),
         LabelCommand::Check { file } => {
             let l = load_label(&file)?;
             let (rover, _) = rover_of_host(&l.host_id).ok_or_else(|| {

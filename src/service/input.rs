@@ -203,6 +203,8 @@ pub struct ObservationInput {
     pub left_pixel: Pixel,
     /// The fiducial in the right image.
     pub right_pixel: Pixel,
+    /// The product ids of the images' labels, when it was read from them.
+    pub source_products: Vec<String>,
 }
 
 /// Where a placement should go.

@@ -15,6 +15,7 @@
 
 pub mod auth;
 pub mod input;
+pub mod labels;
 pub mod observations;
 pub mod placements;
 pub mod records;

@@ -202,6 +202,11 @@ impl Service {
             predicted_sigma_m: observation.predicted_sigma_m,
             flags_json: serde_json::to_string(&flags).map_err(|e| internal(&e))?,
             accepted: observation.accepted(),
+            source_products_json: if input.source_products.is_empty() {
+                None
+            } else {
+                Some(serde_json::to_string(&input.source_products).map_err(|e| internal(&e))?)
+            },
         };
         Ok(Computed {
             observation,

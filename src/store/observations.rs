@@ -45,6 +45,8 @@ pub struct NewObservation {
     pub flags_json: String,
     /// Whether the vector may be applied.
     pub accepted: bool,
+    /// The product ids of the labels it was read from, as JSON (none when typed in).
+    pub source_products_json: Option<String>,
 }
 
 impl NewObservation {
@@ -133,6 +135,7 @@ struct ObservationRow {
     accepted: i64,
     created_at: String,
     correction_id: i64,
+    source_products_json: Option<String>,
 }
 
 impl TryFrom<ObservationRow> for ObservationRecord {
@@ -169,6 +172,7 @@ impl TryFrom<ObservationRow> for ObservationRecord {
                 predicted_sigma_m: r.predicted_sigma_m,
                 flags_json: r.flags_json,
                 accepted: r.accepted != 0,
+                source_products_json: r.source_products_json,
             },
             created_at: r.created_at,
             correction_id: r.correction_id,
@@ -187,8 +191,8 @@ pub(super) async fn insert_observation(
         "INSERT INTO observations (rover_id, sol, purpose, fiducial, joints_json, arm_model_id, stereo_pair_id,
             left_x_px, left_y_px, right_x_px, right_y_px, kin_x_m, kin_y_m, kin_z_m, vis_x_m, vis_y_m, vis_z_m,
             ray_gap_m, convergence_angle_rad, range_left_m, range_right_m, reprojection_left_px, reprojection_right_px,
-            predicted_sigma_m, flags_json, accepted, created_at)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            predicted_sigma_m, flags_json, accepted, created_at, source_products_json)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(o.sol)
@@ -217,6 +221,7 @@ pub(super) async fn insert_observation(
     .bind(&o.flags_json)
     .bind(i64::from(o.accepted))
     .bind(&created_at)
+    .bind(&o.source_products_json)
     .fetch_one(&mut **tx)
     .await?;
     let (c, norm) = o.correction();

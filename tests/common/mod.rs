@@ -54,6 +54,7 @@ pub fn who(method: &str, url: &str) -> &'static str {
         "verifier"
     } else if path.ends_with("/observations")
         || path.ends_with("/observations/batch")
+        || path.ends_with("/observations/from-labels")
         || path.ends_with("/placements")
     {
         "planner"
