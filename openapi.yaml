@@ -947,6 +947,11 @@ components:
           - 'null'
         policy:
           description: '`nearest` (default), `idw` or `none`.'
+          enum:
+          - nearest
+          - idw
+          - none
+          - null
           type:
           - string
           - 'null'

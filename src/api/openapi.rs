@@ -316,6 +316,13 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
     {
         roles["items"] = json!({"type": "string", "enum": ["viewer", "planner", "reviewer", "operator", "admin"]});
     }
+    if let Some(policy) = schemas
+        .get_mut("PlacementRequest")
+        .and_then(|s| s.pointer_mut("/properties/policy"))
+    {
+        // The reuse policies `Policy::parse` knows (null: the default, `nearest`).
+        policy["enum"] = json!(["nearest", "idw", "none", null]);
+    }
     if let Some(name) = schemas
         .get_mut("CreateRoverRequest")
         .and_then(|s| s.pointer_mut("/properties/name"))
