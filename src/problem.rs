@@ -416,3 +416,12 @@ impl From<LabelError> for Problem {
         .with("key", json!(key))
     }
 }
+
+impl From<crate::formats::CameraTextError> for Problem {
+    fn from(e: crate::formats::CameraTextError) -> Self {
+        match e {
+            crate::formats::CameraTextError::File(e) => e.into(),
+            crate::formats::CameraTextError::Label(e) => e.into(),
+        }
+    }
+}

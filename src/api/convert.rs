@@ -13,7 +13,6 @@ use super::dto::{
 use super::error::ApiError;
 use crate::epec::apply::Policy;
 use crate::geometry::camera::{CahvoreType, CameraKind, CameraModel, CameraVectors};
-use crate::geometry::camera_file::parse_model_file;
 use crate::geometry::kinematics::IkTarget;
 use crate::problem::{Problem, parse_list};
 use crate::service::input::{
@@ -248,26 +247,10 @@ pub fn new_rover(req: &CreateRoverRequest) -> Result<NewRoverInput, ApiError> {
 /// A camera model from JSON vectors or JPL text, with the comments to keep.
 pub fn camera(input: &CameraInput, name: &str) -> Result<(CameraModel, Vec<String>), ApiError> {
     match input {
-        // A PDS image label is read for its GEOMETRIC_CAMERA_MODEL.
-        CameraInput::Text(text) if crate::formats::looks_like_label(text) => {
-            let label = crate::formats::mer_label::MerLabel::parse(text)
-                .map_err(|e| ApiError::from(Problem::from(e)).at(name))?;
-            let source = format!(
-                "From the PDS label of {} ({}, sol {}, calibration {}).",
-                label.product_id,
-                label.instrument_id,
-                label.sol,
-                label
-                    .camera
-                    .calibration_source_id
-                    .as_deref()
-                    .unwrap_or("not given")
-            );
-            Ok((label.camera.model, vec![source]))
-        }
+        // A model file, or a PDS image label read for its GEOMETRIC_CAMERA_MODEL.
         CameraInput::Text(text) => {
-            let file =
-                parse_model_file(text).map_err(|e| ApiError::from(Problem::from(e)).at(name))?;
+            let file = crate::formats::camera_from_text(text)
+                .map_err(|e| ApiError::from(Problem::from(e)).at(name))?;
             Ok((file.model, file.comments))
         }
         CameraInput::Json(j) => Ok((camera_json(j).map_err(|e| e.at(name))?, Vec::new())),

@@ -186,10 +186,6 @@ fn path_parameter(operation: &str) -> &'static str {
     }
 }
 
-fn is_public(path: &str) -> bool {
-    super::auth::is_public(path)
-}
-
 fn add_response(responses: &mut Map<String, Value>, status: &str, description: &str) {
     responses
         .entry(status.to_string())
@@ -221,7 +217,7 @@ fn complete_operation(path: &str, method: &str, op: &mut Map<String, Value>) {
             content.insert(PROBLEM.to_string(), schema);
         }
     }
-    if is_public(path) {
+    if super::auth::is_public(path) {
         op.insert("security".into(), json!([]));
         return;
     }

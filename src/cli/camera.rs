@@ -8,7 +8,7 @@ use serde_json::json;
 
 use super::{Output, parse_list, read_text, vec3_json};
 use crate::geometry::camera::CameraKind;
-use crate::geometry::camera_file::{ModelFile, parse_model_file};
+use crate::geometry::camera_file::ModelFile;
 use crate::problem::Problem;
 
 /// Camera-model commands.
@@ -46,17 +46,7 @@ pub enum CameraCommand {
 /// An invalid-input problem for an unreadable or malformed file.
 pub fn load_model(path: &std::path::Path) -> Result<ModelFile, Problem> {
     let text = read_text(path)?;
-    if crate::formats::looks_like_label(&text) {
-        let label = super::label::load_label(path)?;
-        return Ok(ModelFile {
-            model: label.camera.model,
-            comments: vec![format!(
-                "{} ({}), sol {}, from its PDS label",
-                label.product_id, label.instrument_id, label.sol
-            )],
-        });
-    }
-    parse_model_file(&text).map_err(|e| {
+    crate::formats::camera_from_text(&text).map_err(|e| {
         let mut p = Problem::from(e);
         p.detail = format!("{}: {}", path.display(), p.detail);
         p

@@ -7,7 +7,6 @@ use clap::Args;
 
 use super::{Output, parse_list};
 use crate::problem::{Category, Problem};
-use crate::service::Service;
 use crate::service::input::CorrectionFilter;
 
 /// Arguments of `epec history`.
@@ -72,17 +71,8 @@ pub fn run(args: HistoryArgs) -> Result<Output, Problem> {
             args.db.display()
         )));
     }
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| internal(e.to_string()))?;
-    let page = runtime.block_on(async {
-        let service = Service::open(&args.db)
-            .await
-            .map_err(|e| internal(format!("cannot open {}: {e}", args.db.display())))?;
-        let page = service.corrections(&args.rover, &filter).await;
-        service.store.close().await;
-        page
+    let page = super::with_service(&args.db, async |service| {
+        service.corrections(&args.rover, &filter).await
     })?;
     let (items, next) = page;
     let doc = crate::api::correction_page(items, next, filter.near.map(|(p, _)| p));

@@ -82,23 +82,13 @@ fn observe(a: ObserveArgs) -> Result<Output, Problem> {
             format!("{e}; post the labels to the service (POST /v1/rovers/{}/observations/from-labels) instead", a.rover),
         )
     })?;
-    let failed = |d: String| Problem::new(Category::Internal, "database", "Database failure", d);
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| failed(e.to_string()))?;
-    let recorded = runtime.block_on(async {
-        let service = crate::service::Service::open(&a.db)
-            .await
-            .map_err(|e| failed(format!("cannot open {}: {e}", a.db.display())))?;
-        let out = service.record_from_labels(&a.rover, &input).await;
-        service.store.close().await;
-        out
+    let recorded = super::with_service(&a.db, async |service| {
+        service.record_from_labels(&a.rover, &input).await
     })?;
     let doc = crate::api::observation_response(recorded).map_err(|e| e.problem)?;
     serde_json::to_value(doc)
         .map(Output::Json)
-        .map_err(|e| failed(e.to_string()))
+        .map_err(|e| crate::service::internal(&e))
 }
 
 /// Read and parse a label file.

@@ -273,6 +273,30 @@ pub fn usage_error(e: clap::Error) -> ExitCode {
     }
 }
 
+/// Open the service over a database file (created and migrated if missing), run `work`
+/// on it in a one-thread runtime, and close the file.
+///
+/// # Errors
+/// Internal when the runtime or the database cannot be set up; else what `work` answers.
+pub fn with_service<T>(
+    db: &std::path::Path,
+    work: impl AsyncFnOnce(&crate::service::Service) -> Result<T, Problem>,
+) -> Result<T, Problem> {
+    let failed = |d: String| Problem::new(Category::Internal, "database", "Database failure", d);
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| failed(e.to_string()))?;
+    runtime.block_on(async {
+        let service = crate::service::Service::open(db)
+            .await
+            .map_err(|e| failed(format!("cannot open {}: {e}", db.display())))?;
+        let out = work(&service).await;
+        service.store.close().await;
+        out
+    })
+}
+
 /// Read a whole file as text.
 ///
 /// # Errors

@@ -2,14 +2,13 @@
 //! service runs on it (a running service sees a change within a second).
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 use serde_json::json;
 
-use super::Output;
+use super::{Output, with_service};
 use crate::problem::{Category, Problem};
-use crate::service::Service;
 use crate::service::auth::Roles;
 
 /// The token subcommands.
@@ -58,25 +57,6 @@ pub struct RevokeArgs {
     /// The token's name.
     #[arg(long)]
     pub name: String,
-}
-
-fn with_service<T>(
-    db: &Path,
-    work: impl AsyncFnOnce(&Service) -> Result<T, Problem>,
-) -> Result<T, Problem> {
-    let failed = |d: String| Problem::new(Category::Internal, "database", "Database failure", d);
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| failed(e.to_string()))?;
-    runtime.block_on(async {
-        let service = Service::open(db)
-            .await
-            .map_err(|e| failed(format!("cannot open {}: {e}", db.display())))?;
-        let out = work(&service).await;
-        service.store.close().await;
-        out
-    })
 }
 
 /// Run a token command.

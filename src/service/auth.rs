@@ -189,8 +189,7 @@ fn sha256(token: &str) -> [u8; 32] {
 
 fn new_secret() -> String {
     let bytes: [u8; 32] = rand::random();
-    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
-    format!("epec_{hex}")
+    format!("epec_{}", super::hex(&bytes))
 }
 
 /// The live tokens as last read.

@@ -58,6 +58,11 @@ fn write<T>(lock: &RwLock<T>) -> std::sync::RwLockWriteGuard<'_, T> {
     })
 }
 
+/// Bytes as lowercase hex digits.
+pub(crate) fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// Verifications needed before the locality model predicts errors.
 pub const MIN_LOCALITY_SAMPLES: usize = 3;
 
@@ -287,8 +292,10 @@ impl Service {
     ) -> Result<crate::store::Claim, Problem> {
         use sha2::Digest;
         let digest = sha2::Sha256::digest(body);
-        let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
-        Ok(self.store.claim_idempotent(key, method, path, &hex).await?)
+        Ok(self
+            .store
+            .claim_idempotent(key, method, path, &hex(&digest))
+            .await?)
     }
 
     /// Store the answer of a claimed request.
