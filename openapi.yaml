@@ -221,8 +221,24 @@ components:
     CorrectionDto:
       description: The correction a plan applies.
       properties:
+        gravity_rover:
+          description: The rover's gravity direction the plan was made for (null when not given).
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
         max_distance_m:
           description: Reuse radius, metres.
+          format: double
+          type:
+          - number
+          - 'null'
+        max_gravity_angle_rad:
+          description: 'The attitude filter applied, radians (null: none).'
           format: double
           type:
           - number
@@ -288,6 +304,18 @@ components:
           format: double
           type:
           - number
+          - 'null'
+        gravity_rover:
+          description: |-
+            Gravity direction in the rover frame when its images were taken (null when not
+            given).
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
           - 'null'
         id:
           description: Correction id.
@@ -687,6 +715,19 @@ components:
         fiducial:
           description: Fiducial tool-frame name.
           type: string
+        gravity_rover:
+          description: |-
+            The gravity direction in the rover frame when the images were taken (a unit
+            vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
+            tilt, so placements can prefer vectors measured at a similar attitude.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
         joints_rad:
           description: Joint angles when the images were taken, radians.
           items:
@@ -718,6 +759,19 @@ components:
         stereo_pair:
           description: Stereo pair name.
           type: string
+        temperatures_c:
+          additionalProperties:
+            format: double
+            type: number
+          description: |-
+            Joint temperatures when the images were taken, °C by name (at most 32; −273.15
+            to 200 °C).
+          maxProperties: 32
+          propertyNames:
+            type: string
+          type:
+          - object
+          - 'null'
       required:
       - sol
       - fiducial
@@ -767,6 +821,16 @@ components:
           items:
             $ref: '#/components/schemas/FlagDto'
           type: array
+        gravity_rover:
+          description: The gravity direction in the rover frame at image time (null when not given).
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
         id:
           description: Observation id.
           format: int64
@@ -853,6 +917,14 @@ components:
           maxItems: 3
           minItems: 3
           type: array
+        temperatures_c:
+          additionalProperties:
+            format: double
+            type: number
+          description: Joint temperatures at image time, °C by name (empty when not given).
+          propertyNames:
+            type: string
+          type: object
       required:
       - id
       - rover
@@ -878,6 +950,7 @@ components:
       - flags
       - created_at
       - source_products
+      - temperatures_c
       type: object
     PixelTarget:
       additionalProperties: false
@@ -933,6 +1006,18 @@ components:
           type:
           - string
           - 'null'
+        gravity_rover:
+          description: |-
+            The rover's gravity direction in the rover frame now (a unit vector): each
+            source's angle from it is reported.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
         k:
           description: Neighbours for `idw` (default 4).
           minimum: 0
@@ -942,6 +1027,17 @@ components:
         max_distance_m:
           description: Reuse radius, metres (default 0.10).
           format: double
+          type:
+          - number
+          - 'null'
+        max_gravity_angle_rad:
+          description: |-
+            Use only vectors whose gravity direction is within this angle of `gravity_rover`,
+            radians (0 to π; needs `gravity_rover`; vectors of unknown attitude are passed
+            over).
+          format: double
+          maximum: 3.141592653589793
+          minimum: 0
           type:
           - number
           - 'null'
@@ -1309,6 +1405,14 @@ components:
           description: Distance from the target, metres.
           format: double
           type: number
+        gravity_angle_rad:
+          description: |-
+            Angle between its gravity direction and the plan's `gravity_rover`, radians (null
+            when either is unknown).
+          format: double
+          type:
+          - number
+          - 'null'
         sol:
           description: Its sol.
           format: int64
@@ -1688,6 +1792,19 @@ components:
         fiducial:
           description: Fiducial tool-frame name.
           type: string
+        gravity_rover:
+          description: |-
+            The gravity direction in the rover frame when the images were taken (a unit
+            vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
+            tilt, so placements can prefer vectors measured at a similar attitude.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
         joints_rad:
           description: Joint angles reported after the move, radians.
           items:
@@ -1719,6 +1836,19 @@ components:
         stereo_pair:
           description: Stereo pair name.
           type: string
+        temperatures_c:
+          additionalProperties:
+            format: double
+            type: number
+          description: |-
+            Joint temperatures when the images were taken, °C by name (at most 32; −273.15
+            to 200 °C).
+          maxProperties: 32
+          propertyNames:
+            type: string
+          type:
+          - object
+          - 'null'
         tolerance_m:
           description: Verified when the final error is within this, metres (default 0.001).
           format: double

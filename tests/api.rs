@@ -1521,3 +1521,177 @@ async fn mutated_requests_never_get_a_5xx_and_every_refusal_is_a_problem() {
     );
     s.shutdown().await;
 }
+
+/// Plan at `target` with the attitude filter fields given.
+fn attitude_plan(target: Vector3<f64>, policy: &str, extra: Value) -> Value {
+    let mut body = placement_body(700, target);
+    body["policy"] = json!(policy);
+    if policy == "idw" {
+        body["k"] = json!(4);
+    }
+    for (k, v) in extra.as_object().expect("object") {
+        body[k] = v.clone();
+    }
+    body
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn placements_can_ask_for_vectors_measured_at_a_similar_attitude() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let level = [0.0, 0.0, 1.0];
+    // Tilted by exactly 0.2 rad about the rover's y axis.
+    let tilted = [0.2f64.sin(), 0.0, 0.2f64.cos()];
+    let c = Vector3::from(TABLE3_C);
+    // A: at Q0 (the target itself), tilted; B: the azimuth 0.02 rad over (about 2 cm
+    // away at this reach), level, with joint temperatures; C: 0.02 rad the other way,
+    // attitude unknown. Their corrections differ so that the plans show which was used.
+    let q_b = [Q0[0] + 0.02, Q0[1], Q0[2], Q0[3], Q0[4]];
+    let q_c = [Q0[0] - 0.02, Q0[1], Q0[2], Q0[3], Q0[4]];
+    let mut a = observation_body(698, &Q0, c);
+    a["gravity_rover"] = json!(tilted);
+    let mut b = observation_body(698, &q_b, c * 1.1);
+    b["gravity_rover"] = json!(level);
+    b["temperatures_c"] = json!({"AZIMUTH JOINT 1": -31.5, "TURRET JOINT 5": -12.25});
+    let cc = observation_body(698, &q_c, c * 0.9);
+    let mut stored = Vec::new();
+    for body in [&a, &b, &cc] {
+        let (st, obs) = s.post("/v1/rovers/mer-b/observations", body).await;
+        assert_eq!(st, StatusCode::CREATED, "{obs}");
+        assert_eq!(obs["accepted"], true, "{obs}");
+        stored.push(obs);
+    }
+    assert_eq!(stored[0]["gravity_rover"], json!(tilted));
+    assert_eq!(stored[0]["temperatures_c"], json!({}));
+    assert_eq!(stored[1]["temperatures_c"], b["temperatures_c"]);
+    assert_eq!(stored[2]["gravity_rover"], Value::Null);
+    let (st, again) = s
+        .get(&format!("/v1/observations/{}", stored[1]["id"]))
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(again, stored[1], "read back as answered");
+    let (_, page) = s.get("/v1/rovers/mer-b/corrections").await;
+    let gravity: Vec<&Value> = page["items"]
+        .as_array()
+        .expect("items")
+        .iter()
+        .map(|i| &i["gravity_rover"])
+        .collect();
+    assert_eq!(gravity, [&json!(tilted), &json!(level), &Value::Null]);
+
+    let id = |i: usize| stored[i]["correction_id"].as_i64().expect("id");
+    let target = v3(&stored[0]["stereo_position_m"]);
+    let d_b = (v3(&stored[1]["stereo_position_m"]) - target).norm();
+    assert!(
+        d_b > 0.01 && d_b < 0.1,
+        "B is near but not at the target: {d_b}"
+    );
+    let plan = |policy: &'static str, extra: Value| {
+        let body = attitude_plan(target, policy, extra);
+        let s = &s;
+        async move {
+            let (st, p) = s.post("/v1/rovers/mer-b/placements", &body).await;
+            (st, p)
+        }
+    };
+
+    // Without a filter the nearest is A, and its angle from level is reported: 0.2 rad
+    // (atan2 of the cross and dot products of unit vectors, exact to a few ulps).
+    let (st, p) = plan("nearest", json!({"gravity_rover": level})).await;
+    assert_eq!(st, StatusCode::CREATED, "{p}");
+    let src = &p["correction"]["sources"];
+    assert_eq!(src[0]["correction_id"], id(0), "{p}");
+    let angle = src[0]["gravity_angle_rad"].as_f64().expect("angle");
+    assert!((angle - 0.2).abs() < 1e-15, "{angle}");
+    assert_eq!(p["correction"]["gravity_rover"], json!(level));
+    assert_eq!(p["correction"]["max_gravity_angle_rad"], Value::Null);
+
+    // With 0.1 rad, A (0.2 rad) and C (unknown) are passed over: B is used, at 0 rad, and
+    // a warning names the nearer vector that was skipped.
+    let (st, p) = plan(
+        "nearest",
+        json!({"gravity_rover": level, "max_gravity_angle_rad": 0.1}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{p}");
+    let src = &p["correction"]["sources"];
+    assert_eq!(src.as_array().map(Vec::len), Some(1), "{p}");
+    assert_eq!(src[0]["correction_id"], id(1));
+    assert_eq!(src[0]["gravity_angle_rad"], 0.0);
+    assert!((src[0]["distance_m"].as_f64().expect("d") - d_b).abs() < 1e-12);
+    assert!((v3(&p["correction"]["vector_m"]) - c * 1.1).norm() < 1e-9);
+    let warned = p["warnings"]
+        .as_array()
+        .expect("warnings")
+        .iter()
+        .find(|w| w["code"] == "attitude_filter_passed_over")
+        .unwrap_or_else(|| panic!("no attitude warning: {p}"));
+    assert!(
+        warned["message"]
+            .as_str()
+            .is_some_and(|m| m.contains(&format!("correction {}", id(0)))),
+        "{warned}"
+    );
+    let (_, back) = s.get(&format!("/v1/placements/{}", p["id"])).await;
+    assert_eq!(back["correction"], p["correction"], "the plan keeps it");
+
+    // IDW blends only what passes: from the tilted attitude with 0.25 rad, A (0) and B
+    // (0.2) pass, C does not.
+    let (st, p) = plan(
+        "idw",
+        json!({"gravity_rover": tilted, "max_gravity_angle_rad": 0.25}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{p}");
+    let mut used: Vec<i64> = p["correction"]["sources"]
+        .as_array()
+        .expect("sources")
+        .iter()
+        .map(|x| x["correction_id"].as_i64().expect("id"))
+        .collect();
+    used.sort_unstable();
+    assert_eq!(used, [id(0), id(1)], "{p}");
+
+    // Refusals are 422s naming the field, and store nothing (the next plan takes the
+    // next id).
+    let last_id = p["id"].as_i64().expect("id");
+    for (extra, field) in [
+        (json!({"max_gravity_angle_rad": 0.1}), "gravity_rover"),
+        (
+            json!({"gravity_rover": level, "max_gravity_angle_rad": 4.0}),
+            "max_gravity_angle_rad",
+        ),
+        (
+            json!({"gravity_rover": level, "max_gravity_angle_rad": -0.1}),
+            "max_gravity_angle_rad",
+        ),
+        (json!({"gravity_rover": [0.0, 0.0, 3.71]}), "gravity_rover"),
+        (json!({"gravity_rover": [0.0, 0.0, 0.0]}), "gravity_rover"),
+    ] {
+        let (st, p) = plan("nearest", extra.clone()).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{extra}: {p}");
+        assert_eq!(p["field"], field, "{extra}: {p}");
+    }
+    let (st, p) = plan("nearest", json!({})).await;
+    assert_eq!(st, StatusCode::CREATED, "{p}");
+    assert_eq!(p["id"], last_id + 1, "the refused plans stored nothing");
+    assert_eq!(
+        p["correction"]["sources"][0]["gravity_angle_rad"],
+        Value::Null
+    );
+    for (key, value) in [
+        ("gravity_rover", json!([0.0, 0.0, -3.71])),
+        ("gravity_rover", json!([0.0, 1.0])),
+        ("temperatures_c", json!({"TURRET JOINT 5": 261.0})),
+        ("temperatures_c", json!({"": -20.0})),
+        ("temperatures_c", json!({"TURRET JOINT 5": "cold"})),
+    ] {
+        let mut body = observation_body(698, &Q0, c);
+        body[key] = value.clone();
+        let (st, p) = s.post("/v1/rovers/mer-b/observations", &body).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{key} = {value}: {p}");
+    }
+    let (_, page) = s.get("/v1/rovers/mer-b/corrections").await;
+    assert_eq!(page["items"].as_array().map(Vec::len), Some(3));
+    s.shutdown().await;
+}

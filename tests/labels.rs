@@ -493,6 +493,16 @@ async fn an_observation_from_two_labels_is_the_observation_typed_by_hand() {
     );
     assert_eq!(from_labels["sol"], 4004);
     assert_eq!(from_labels["stereo_pair"]["name"], "front_hazcam");
+    // The attitude and joint temperatures as printed in the label (typed by hand); the
+    // azimuth joint's 1e+30 is the label's "no reading" and is left out.
+    assert_eq!(
+        from_labels["gravity_rover"],
+        serde_json::json!([0.140262, 0.0243029, 0.989816])
+    );
+    assert_eq!(
+        from_labels["temperatures_c"],
+        serde_json::json!({"TURRET JOINT 5": 11.9669})
+    );
     // The same observation typed in: the same vector, to the bit.
     let typed = serde_json::json!({"sol": 4004, "fiducial": "apxs", "joints_rad": q,
         "stereo_pair": "front_hazcam", "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]});
@@ -513,6 +523,8 @@ async fn an_observation_from_two_labels_is_the_observation_typed_by_hand() {
         assert_eq!(from_labels[field], by_hand[field], "{field}");
     }
     assert_eq!(by_hand["source_products"], serde_json::json!([]));
+    assert_eq!(by_hand["gravity_rover"], Value::Null);
+    assert_eq!(by_hand["temperatures_c"], serde_json::json!({}));
     // And it is p_kin − the point the pixels show, to the triangulation's precision
     // (noise-free pixels of exact models: well below a micrometre).
     let c = &from_labels["correction_m"];
@@ -572,6 +584,15 @@ async fn an_observation_from_two_labels_is_the_observation_typed_by_hand() {
     )
     .await;
     refuse(text(SOL_4004), text(SOL_4004), "label-eye-mismatch").await;
+    refuse(
+        text(SOL_4004),
+        right.replace(
+            "(0.140262,0.0243029,0.989816)",
+            "(0.150262,0.0243029,0.989816)",
+        ),
+        "label-gravity-mismatch",
+    )
+    .await;
     let p = refuse(
         text(SOL_4004).replace("(0.609331,", "(0.609331"),
         right.clone(),

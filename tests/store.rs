@@ -57,6 +57,8 @@ fn obs(
         flags_json: "[]".into(),
         accepted,
         source_products_json: None,
+        gravity_rover: None,
+        temperatures_c_json: None,
     }
 }
 
@@ -290,9 +292,16 @@ async fn stored_coordinates_come_back_bit_for_bit() {
             f64::EPSILON * rng.next(),
             -1.0 / 3.0,
         ];
-        items.push(obs(rover, arm, pair, i64::from(i), at, c, true));
+        let mut o = obs(rover, arm, pair, i64::from(i), at, c, true);
+        // Every other vector carries an attitude (any finite values: the store does not
+        // judge them), the rest none, so that a null reads back as null and not as 0.
+        if i % 2 == 0 {
+            o.gravity_rover = Some([rng.next() - 0.5, -rng.next() * 1e-7, 1.0 / 3.0]);
+            o.temperatures_c_json = Some(format!("{{\"JOINT 1\":{}}}", -40.0 - f64::from(i)));
+        }
+        items.push(o);
     }
-    s.insert_observations(&items).await.expect("stored");
+    let ids = s.insert_observations(&items).await.expect("stored");
     let (back, _) = s
         .corrections(&CorrectionQuery {
             rover_id: rover,
@@ -310,8 +319,16 @@ async fn stored_coordinates_come_back_bit_for_bit() {
             o.kinematic_m[2] - o.stereo_m[2],
         ];
         assert_eq!(b.correction_m.map(f64::to_bits), c.map(f64::to_bits));
+        assert_eq!(
+            b.gravity_rover.map(|g| g.map(f64::to_bits)),
+            o.gravity_rover.map(|g| g.map(f64::to_bits))
+        );
         let one = s.correction(b.id).await.expect("by id");
         assert_eq!(&one, b);
+    }
+    for ((id, _, _), o) in ids.iter().zip(&items).step_by(37) {
+        let rec = s.observation(*id).await.expect("observation");
+        assert_eq!(&rec.data, o);
     }
     let near = s
         .nearest_corrections(rover, arm, &items[5].stereo_m, 0.01, 3)

@@ -16,9 +16,9 @@ use crate::geometry::camera::{CahvoreType, CameraKind, CameraModel, CameraVector
 use crate::geometry::kinematics::IkTarget;
 use crate::problem::{Problem, parse_list};
 use crate::service::input::{
-    ArmModelText, CorrectionFilter, JointAngles, NewRoverInput, ObservationInput, Pixel,
-    PlacementInput, RoverName, Sol, StereoPairText, TargetSpec, Tolerance, TransitionInput,
-    VerificationInput, ik_target,
+    ArmModelText, CorrectionFilter, Gravity, JointAngles, NewRoverInput, ObservationInput, Pixel,
+    PlacementInput, RoverName, Sol, StereoPairText, TargetSpec, Temperatures, Tolerance,
+    TransitionInput, VerificationInput, attitude_filter, ik_target,
 };
 use crate::service::placements::DEFAULT_TOLERANCE_M;
 
@@ -72,6 +72,7 @@ pub fn target(t: &TargetPose, name: &str) -> Result<IkTarget, ApiError> {
 }
 
 /// The parts of an observation (shared by observations and verifications).
+#[allow(clippy::too_many_arguments)]
 fn observation_parts(
     sol: i64,
     fiducial: &str,
@@ -79,8 +80,17 @@ fn observation_parts(
     stereo_pair: &str,
     left_pixel: &[f64; 2],
     right_pixel: &[f64; 2],
+    gravity_rover: Option<&[f64; 3]>,
+    temperatures_c: Option<&std::collections::BTreeMap<String, f64>>,
 ) -> Result<ObservationInput, ApiError> {
     Ok(ObservationInput {
+        gravity_rover: gravity_rover
+            .map(|g| Gravity::new(g, "gravity_rover"))
+            .transpose()?,
+        temperatures_c: match temperatures_c {
+            Some(t) => Temperatures::new(t, "temperatures_c")?,
+            None => Temperatures::default(),
+        },
         sol: Sol::new(sol)?,
         joints: JointAngles::new(joints_rad, "joints_rad")?,
         left_pixel: Pixel::new(left_pixel, "left_pixel")?,
@@ -100,6 +110,8 @@ pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiErro
         &req.stereo_pair,
         &req.left_pixel,
         &req.right_pixel,
+        req.gravity_rover.as_ref(),
+        req.temperatures_c.as_ref(),
     )
 }
 
@@ -142,7 +154,11 @@ pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInp
             sent: px.clone(),
         },
     };
+    let (gravity_rover, max_gravity_angle_rad) =
+        attitude_filter(req.gravity_rover.as_ref(), req.max_gravity_angle_rad)?;
     Ok(PlacementInput {
+        gravity_rover,
+        max_gravity_angle_rad,
         sol,
         actor: who,
         tool: req.tool.clone(),
@@ -178,6 +194,8 @@ pub fn verification(
             &req.stereo_pair,
             &req.left_pixel,
             &req.right_pixel,
+            req.gravity_rover.as_ref(),
+            req.temperatures_c.as_ref(),
         )?,
         actor,
         tolerance_m,

@@ -221,6 +221,16 @@ pub struct ObservationRequest {
     /// Fiducial pixel, right image.
     #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
+    /// The gravity direction in the rover frame when the images were taken (a unit
+    /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
+    /// tilt, so placements can prefer vectors measured at a similar attitude.
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub gravity_rover: Option<[f64; 3]>,
+    /// Joint temperatures when the images were taken, °C by name (at most 32; −273.15
+    /// to 200 °C).
+    #[serde(default)]
+    pub temperatures_c: Option<std::collections::BTreeMap<String, f64>>,
 }
 
 /// A batch of observations, stored all or nothing.
@@ -301,6 +311,11 @@ pub struct ObservationResponse {
     pub created_at: String,
     /// The product ids of the labels it was read from (empty when typed in).
     pub source_products: Vec<String>,
+    /// The gravity direction in the rover frame at image time (null when not given).
+    #[schema(min_items = 3, max_items = 3)]
+    pub gravity_rover: Option<[f64; 3]>,
+    /// Joint temperatures at image time, °C by name (empty when not given).
+    pub temperatures_c: std::collections::BTreeMap<String, f64>,
 }
 
 /// The response of a batch.
@@ -360,6 +375,10 @@ pub struct CorrectionItem {
     pub cell_key: i64,
     /// Distance from `near`, metres (with `near` only).
     pub distance_m: Option<f64>,
+    /// Gravity direction in the rover frame when its images were taken (null when not
+    /// given).
+    #[schema(min_items = 3, max_items = 3)]
+    pub gravity_rover: Option<[f64; 3]>,
     /// RFC 3339.
     pub created_at: String,
 }
@@ -404,6 +423,16 @@ pub struct PlacementRequest {
     /// A proposed or approved placement this one replaces.
     #[serde(default)]
     pub supersedes: Option<i64>,
+    /// The rover's gravity direction in the rover frame now (a unit vector): each
+    /// source's angle from it is reported.
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub gravity_rover: Option<[f64; 3]>,
+    /// Use only vectors whose gravity direction is within this angle of `gravity_rover`,
+    /// radians (0 to π; needs `gravity_rover`; vectors of unknown attitude are passed
+    /// over).
+    #[serde(default)]
+    pub max_gravity_angle_rad: Option<f64>,
 }
 
 /// One status change.
@@ -506,6 +535,16 @@ pub struct VerificationRequest {
     /// Fiducial pixel, right image.
     #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
+    /// The gravity direction in the rover frame when the images were taken (a unit
+    /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
+    /// tilt, so placements can prefer vectors measured at a similar attitude.
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub gravity_rover: Option<[f64; 3]>,
+    /// Joint temperatures when the images were taken, °C by name (at most 32; −273.15
+    /// to 200 °C).
+    #[serde(default)]
+    pub temperatures_c: Option<std::collections::BTreeMap<String, f64>>,
     /// Verified when the final error is within this, metres (default 0.001).
     #[serde(default)]
     pub tolerance_m: Option<f64>,

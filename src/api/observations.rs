@@ -48,6 +48,11 @@ pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError>
             Some(j) => serde_json::from_str(j).map_err(|e| ApiError::internal(&e))?,
             None => Vec::new(),
         },
+        gravity_rover: o.data.gravity_rover,
+        temperatures_c: match &o.data.temperatures_c_json {
+            Some(j) => serde_json::from_str(j).map_err(|e| ApiError::internal(&e))?,
+            None => std::collections::BTreeMap::new(),
+        },
         flags: o.flags,
         created_at: o.created_at,
     })
@@ -172,6 +177,7 @@ pub fn correction_page(
                 version: c.stereo_pair_version,
             },
             cell_key: c.cell_key,
+            gravity_rover: c.gravity_rover,
             created_at: c.created_at,
         })
         .collect();

@@ -299,6 +299,21 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
             sol["maximum"] = json!(MAX_SOL);
         }
     }
+    if let Some(angle) = schemas
+        .get_mut("PlacementRequest")
+        .and_then(|s| s.pointer_mut("/properties/max_gravity_angle_rad"))
+    {
+        angle["minimum"] = json!(0);
+        angle["maximum"] = json!(std::f64::consts::PI);
+    }
+    for name in ["ObservationRequest", "VerificationRequest"] {
+        if let Some(t) = schemas
+            .get_mut(name)
+            .and_then(|s| s.pointer_mut("/properties/temperatures_c"))
+        {
+            t["maxProperties"] = json!(crate::service::input::MAX_TEMPERATURES);
+        }
+    }
     if let Some(obs) = schemas
         .get_mut("ObservationBatchRequest")
         .and_then(|s| s.pointer_mut("/properties/observations"))

@@ -187,6 +187,139 @@ impl Actor {
     }
 }
 
+/// |g| may differ from 1 by this much. Labels print six significant digits, so a unit
+/// vector reads within about 1e-5 of unit length; 1e-3 leaves room for that rounding and
+/// still refuses an acceleration sent in m/s² (3.71 on Mars) or an unnormalized vector.
+pub const GRAVITY_UNIT_TOLERANCE: f64 = 1e-3;
+
+/// The gravity direction in the rover frame: finite, of unit length within
+/// [`GRAVITY_UNIT_TOLERANCE`]. Kept as sent; angles use it normalized.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gravity([f64; 3]);
+
+impl Gravity {
+    /// Check a gravity direction.
+    ///
+    /// # Errors
+    /// Invalid input naming `name` for a non-finite component or a length off 1.
+    pub fn new(v: &[f64; 3], name: &str) -> Result<Gravity, Problem> {
+        for (i, x) in v.iter().enumerate() {
+            finite(*x, &format!("{name}[{i}]"))?;
+        }
+        let n = nalgebra::Vector3::from(*v).norm();
+        if (n - 1.0).abs() > GRAVITY_UNIT_TOLERANCE {
+            return Err(Problem::invalid(format!(
+                "{name} must be a unit vector (the gravity direction in the rover frame, length within {GRAVITY_UNIT_TOLERANCE} of 1), got length {n}"
+            ))
+            .with("field", serde_json::json!(name)));
+        }
+        Ok(Gravity(*v))
+    }
+
+    /// As sent.
+    pub fn raw(&self) -> [f64; 3] {
+        self.0
+    }
+
+    /// The angle to another gravity direction (either length), radians, from `atan2` of
+    /// the cross and dot products (accurate for small angles, where `acos` is not).
+    pub fn angle_to_rad(&self, other: &[f64; 3]) -> f64 {
+        let a = nalgebra::Vector3::from(self.0);
+        let b = nalgebra::Vector3::from(*other);
+        a.cross(&b).norm().atan2(a.dot(&b))
+    }
+}
+
+/// A placement's attitude filter: the rover's gravity direction now and the largest angle
+/// a source's may differ from it. The angle needs the direction and lies in 0 to π.
+///
+/// # Errors
+/// Invalid input naming the field.
+pub fn attitude_filter(
+    gravity_rover: Option<&[f64; 3]>,
+    max_gravity_angle_rad: Option<f64>,
+) -> Result<(Option<Gravity>, Option<f64>), Problem> {
+    let g = gravity_rover
+        .map(|g| Gravity::new(g, "gravity_rover"))
+        .transpose()?;
+    let max = match max_gravity_angle_rad {
+        None => None,
+        Some(a) => {
+            let a = finite(a, "max_gravity_angle_rad")?;
+            if !(0.0..=std::f64::consts::PI).contains(&a) {
+                return Err(Problem::invalid(format!(
+                    "max_gravity_angle_rad must be between 0 and π, got {a}"
+                ))
+                .with("field", serde_json::json!("max_gravity_angle_rad")));
+            }
+            if g.is_none() {
+                return Err(Problem::invalid(
+                    "max_gravity_angle_rad needs gravity_rover, the rover's gravity direction now, to compare the vectors' with".to_string(),
+                )
+                .with("field", serde_json::json!("gravity_rover")));
+            }
+            Some(a)
+        }
+    };
+    Ok((g, max))
+}
+
+/// Most joint temperatures one observation may carry.
+pub const MAX_TEMPERATURES: usize = 32;
+
+/// Longest temperature name, characters.
+pub const MAX_TEMPERATURE_NAME: usize = 64;
+
+/// Coldest and warmest temperature accepted, °C: absolute zero, and a value no arm
+/// hardware reaches; beyond either the number is in another unit (kelvin or °F).
+pub const TEMPERATURE_RANGE_C: (f64, f64) = (-273.15, 200.0);
+
+/// Joint temperatures by name, °C: at most [`MAX_TEMPERATURES`] named readings, each
+/// finite and within [`TEMPERATURE_RANGE_C`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Temperatures(std::collections::BTreeMap<String, f64>);
+
+impl Temperatures {
+    /// Check temperatures.
+    ///
+    /// # Errors
+    /// Invalid input naming the reading.
+    pub fn new(
+        t: &std::collections::BTreeMap<String, f64>,
+        name: &str,
+    ) -> Result<Temperatures, Problem> {
+        if t.len() > MAX_TEMPERATURES {
+            return Err(Problem::invalid(format!(
+                "{name} holds {} readings; at most {MAX_TEMPERATURES} are accepted",
+                t.len()
+            )));
+        }
+        let (lo, hi) = TEMPERATURE_RANGE_C;
+        for (k, v) in t {
+            if k.is_empty()
+                || k.chars().count() > MAX_TEMPERATURE_NAME
+                || k.chars().any(char::is_control)
+            {
+                return Err(Problem::invalid(format!(
+                    "{name} names must be 1 to {MAX_TEMPERATURE_NAME} characters without control characters, got {k:?}"
+                )));
+            }
+            let x = finite(*v, &format!("{name}[{k:?}]"))?;
+            if !(lo..=hi).contains(&x) {
+                return Err(Problem::invalid(format!(
+                    "{name}[{k:?}] = {x} °C is outside {lo} to {hi} °C (is it in kelvin or °F?)"
+                )));
+            }
+        }
+        Ok(Temperatures(t.clone()))
+    }
+
+    /// The readings.
+    pub fn readings(&self) -> &std::collections::BTreeMap<String, f64> {
+        &self.0
+    }
+}
+
 /// A fiducial observation: the joints the arm sat at and the fiducial's pixels in one
 /// stereo pair's images.
 #[derive(Debug, Clone, PartialEq)]
@@ -205,6 +338,10 @@ pub struct ObservationInput {
     pub right_pixel: Pixel,
     /// The product ids of the images' labels, when it was read from them.
     pub source_products: Vec<String>,
+    /// The gravity direction in the rover frame at image time, when known.
+    pub gravity_rover: Option<Gravity>,
+    /// Joint temperatures at image time (empty when not given).
+    pub temperatures_c: Temperatures,
 }
 
 /// Where a placement should go.
@@ -247,6 +384,11 @@ pub struct PlacementInput {
     pub comment: String,
     /// A proposed or approved placement this one replaces.
     pub supersedes: Option<i64>,
+    /// The rover's gravity direction now, to compare with each source's.
+    pub gravity_rover: Option<Gravity>,
+    /// Use only vectors measured with gravity within this angle of `gravity_rover`,
+    /// radians (0 to π; needs `gravity_rover`).
+    pub max_gravity_angle_rad: Option<f64>,
 }
 
 /// A review decision on a placement.
@@ -454,5 +596,66 @@ impl CorrectionFilter {
             after_id,
             limit,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gravity_angles_are_exact_at_small_and_large_angles_and_any_length() {
+        // Closed form: the angle between (0, 0, 1) and (sin t, 0, cos t) is t. acos of the
+        // dot product would lose half the digits near 0 (acos(1 - t²/2) for t = 1e-9
+        // rounds to 0 or 1.5e-8); atan2 keeps them.
+        let level = Gravity::new(&[0.0, 0.0, 1.0], "g").expect("unit");
+        for t in [1e-9, 1e-4, 0.2, 1.5, 3.0] {
+            let g = [f64::sin(t), 0.0, f64::cos(t)];
+            let got = level.angle_to_rad(&g);
+            assert!(
+                (got - t).abs() <= 4.0 * f64::EPSILON * t.max(1.0),
+                "{t}: {got}"
+            );
+            // The other vector's length does not matter.
+            let long = g.map(|x| x * 1.0004);
+            assert!((level.angle_to_rad(&long) - t).abs() <= 4.0 * f64::EPSILON * t.max(1.0));
+        }
+        // Labels print six digits: a printed unit vector is accepted, m/s² is not.
+        assert!(Gravity::new(&[0.140262, 0.0243029, 0.989816], "g").is_ok());
+        assert!(Gravity::new(&[0.0, 0.0, 3.71], "g").is_err());
+        assert!(Gravity::new(&[f64::NAN, 0.0, 1.0], "g").is_err());
+    }
+
+    #[test]
+    fn the_attitude_filter_needs_a_direction_and_an_angle_in_range() {
+        let level = [0.0, 0.0, 1.0];
+        assert!(attitude_filter(None, None).is_ok_and(|(g, a)| g.is_none() && a.is_none()));
+        assert!(attitude_filter(Some(&level), Some(0.0)).is_ok());
+        assert!(attitude_filter(Some(&level), Some(std::f64::consts::PI)).is_ok());
+        assert!(attitude_filter(None, Some(0.1)).is_err());
+        for bad in [-1e-12, 3.2, f64::INFINITY, f64::NAN] {
+            assert!(attitude_filter(Some(&level), Some(bad)).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn temperatures_refuse_other_units_and_bad_names() {
+        let ok: std::collections::BTreeMap<String, f64> =
+            [("TURRET JOINT 5".to_string(), 11.9669)].into();
+        assert!(Temperatures::new(&ok, "t").is_ok());
+        for (name, value) in [
+            ("TURRET JOINT 5", 285.0), // kelvin
+            ("TURRET JOINT 5", -300.0),
+            ("", 1.0),
+            ("JOINT\n1", 1.0),
+            ("TURRET JOINT 5", f64::NAN),
+        ] {
+            let t = [(name.to_string(), value)].into();
+            assert!(Temperatures::new(&t, "t").is_err(), "{name:?} = {value}");
+        }
+        let many: std::collections::BTreeMap<String, f64> = (0..=MAX_TEMPERATURES)
+            .map(|i| (format!("J{i}"), 0.0))
+            .collect();
+        assert!(Temperatures::new(&many, "t").is_err());
     }
 }

@@ -1,10 +1,12 @@
 //! Observations from the images' own PDS labels: joints, sol and cameras come from the
 //! two labels, the fiducial's pixels from the operator.
 
+use std::collections::BTreeMap;
+
 use nalgebra::Vector3;
 
 use super::Service;
-use super::input::{JointAngles, ObservationInput, Pixel, Sol};
+use super::input::{Gravity, JointAngles, ObservationInput, Pixel, Sol, Temperatures};
 use super::observations::RecordedObservation;
 use crate::formats::mer_label::{MerLabel, rover_of_host};
 use crate::geometry::camera::CameraModel;
@@ -20,6 +22,11 @@ pub const CAMERA_MATCH_RELATIVE: f64 = 1e-5;
 /// printed alike, so any difference beyond print rounding (1e-6 rad at six digits) means
 /// the labels are not a pair.
 pub const JOINT_MATCH_RAD: f64 = 1e-6;
+
+/// The gravity vectors of two labels of one stereo pair come from one attitude sample
+/// too; components print with six significant digits (at most 5e-7 of rounding for a
+/// component below 1), so 1e-5 is print rounding with a wide margin.
+pub const GRAVITY_MATCH: f64 = 1e-5;
 
 /// A label observation: the two labels, the fiducial and its pixels.
 #[derive(Debug, Clone, PartialEq)]
@@ -159,7 +166,32 @@ impl Service {
             };
             return Err(label_problem("label-camera-mismatch", detail));
         };
+        let gravity_rover = match (li.gravity_rover, ri.gravity_rover) {
+            (Some(a), Some(b)) => {
+                if let Some(k) = (0..3).find(|&k| (a[k] - b[k]).abs() > GRAVITY_MATCH) {
+                    return Err(label_problem(
+                        "label-gravity-mismatch",
+                        format!(
+                            "gravity component {k} is {} in the left label and {} in the right",
+                            a[k], b[k]
+                        ),
+                    ));
+                }
+                Some(Gravity::new(&a, "the left label's gravity vector")?)
+            }
+            (a, b) => a
+                .or(b)
+                .map(|g| Gravity::new(&g, "the labels' gravity vector"))
+                .transpose()?,
+        };
+        let readings: BTreeMap<String, f64> = li
+            .temperatures_c
+            .iter()
+            .filter_map(|(name, t)| t.map(|t| (name.clone(), t)))
+            .collect();
         let observation = ObservationInput {
+            gravity_rover,
+            temperatures_c: Temperatures::new(&readings, "the left label's joint temperatures")?,
             sol: Sol::new(l.sol)?,
             fiducial: input.fiducial.clone(),
             joints: JointAngles::new(&li.encoders_rad, "the labels' joint encoders")?,

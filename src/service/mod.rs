@@ -418,6 +418,19 @@ impl Service {
         radius_m: f64,
         k: usize,
     ) -> Vec<(CorrectionRecord, f64)> {
+        self.nearest_vectors_where(rover_id, arm_model_id, point, radius_m, k, |_| true)
+    }
+
+    /// As [`Service::nearest_vectors`], among the vectors that also pass `keep`.
+    fn nearest_vectors_where(
+        &self,
+        rover_id: i64,
+        arm_model_id: i64,
+        point: &[f64; 3],
+        radius_m: f64,
+        k: usize,
+        keep: impl Fn(&CorrectionRecord) -> bool,
+    ) -> Vec<(CorrectionRecord, f64)> {
         let m = read(&self.vectors);
         let Some(index) = m.get(&rover_id) else {
             return Vec::new();
@@ -427,7 +440,7 @@ impl Service {
                 &Vector3::from(*point),
                 radius_m,
                 k,
-                |c| c.accepted && c.arm_model_id == arm_model_id,
+                |c| c.accepted && c.arm_model_id == arm_model_id && keep(c),
                 |a, b| b.sol.cmp(&a.sol).then(b.id.cmp(&a.id)),
             )
             .into_iter()

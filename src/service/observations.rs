@@ -207,6 +207,15 @@ impl Service {
             } else {
                 Some(serde_json::to_string(&input.source_products).map_err(|e| internal(&e))?)
             },
+            gravity_rover: input.gravity_rover.map(|g| g.raw()),
+            temperatures_c_json: if input.temperatures_c.readings().is_empty() {
+                None
+            } else {
+                Some(
+                    serde_json::to_string(input.temperatures_c.readings())
+                        .map_err(|e| internal(&e))?,
+                )
+            },
         };
         Ok(Computed {
             observation,

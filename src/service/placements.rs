@@ -14,7 +14,8 @@ use crate::geometry::kinematics::{IkSettings, IkTarget};
 use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
 use crate::problem::{Category, Problem, finite_result};
 use crate::store::{
-    EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
+    CorrectionRecord, EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition,
+    VerificationRecord,
 };
 
 /// Default accuracy a placement must reach, metres (MER placements are verified to about
@@ -240,26 +241,70 @@ impl Service {
             Policy::Idw { k, .. } => k,
             _ => 1,
         };
-        let candidates: Vec<StoredCorrection> = match policy.max_distance_m() {
+        // Each vector's gravity angle from the rover's now, where both are known.
+        let angle_of = |c: &CorrectionRecord| match (&input.gravity_rover, &c.gravity_rover) {
+            (Some(now), Some(then)) => Some(now.angle_to_rad(then)),
+            _ => None,
+        };
+        // With an attitude filter, a vector of unknown or too different attitude is
+        // passed over (as if it were not there).
+        let similar = |c: &CorrectionRecord| match input.max_gravity_angle_rad {
+            None => true,
+            Some(max) => angle_of(c).is_some_and(|a| a <= max),
+        };
+        let found: Vec<CorrectionRecord> = match policy.max_distance_m() {
             None => Vec::new(),
             Some(radius) => self
-                .nearest_vectors(
+                .nearest_vectors_where(
                     models.rover.id,
                     models.arm_rec.id,
                     &ik_target.position_m.into(),
                     radius,
                     k,
+                    similar,
                 )
                 .into_iter()
-                .map(|(c, _)| StoredCorrection {
-                    id: c.id,
-                    sol: c.sol,
-                    location_m: Vector3::from(c.location_m),
-                    correction_m: Vector3::from(c.correction_m),
-                    accepted: c.accepted,
-                })
+                .map(|(c, _)| c)
                 .collect(),
         };
+        if let (Some(max), Some(radius)) = (input.max_gravity_angle_rad, policy.max_distance_m()) {
+            let nearest_any = self.nearest_vectors(
+                models.rover.id,
+                models.arm_rec.id,
+                &ik_target.position_m.into(),
+                radius,
+                1,
+            );
+            if let Some((c, d)) = nearest_any.first()
+                && !similar(c)
+            {
+                let attitude = match angle_of(c) {
+                    Some(a) => format!("its gravity direction is {a:.6} rad from the rover's now"),
+                    None => "its attitude is unknown".to_string(),
+                };
+                extra_warnings.push(WarningDto {
+                    code: "attitude_filter_passed_over".into(),
+                    message: format!(
+                        "the nearest vector (correction {}, {d:.4} m from the target) was passed over by max_gravity_angle_rad = {max}: {attitude}",
+                        c.id
+                    ),
+                });
+            }
+        }
+        let gravity_angles: std::collections::HashMap<i64, f64> = found
+            .iter()
+            .filter_map(|c| angle_of(c).map(|a| (c.id, a)))
+            .collect();
+        let candidates: Vec<StoredCorrection> = found
+            .into_iter()
+            .map(|c| StoredCorrection {
+                id: c.id,
+                sol: c.sol,
+                location_m: Vector3::from(c.location_m),
+                correction_m: Vector3::from(c.correction_m),
+                accepted: c.accepted,
+            })
+            .collect();
         let locality = self.locality_model(models.rover.id).await?;
         let plan = plan_placement(&PlanRequest {
             arm: &models.arm,
@@ -313,9 +358,12 @@ impl Service {
                         distance_m: s.distance_m,
                         sol: s.sol,
                         weight: s.weight,
+                        gravity_angle_rad: gravity_angles.get(&s.correction_id).copied(),
                     })
                     .collect(),
                 nearest_distance_m: plan.correction.nearest_accepted_distance_m,
+                gravity_rover: input.gravity_rover.map(|g| g.raw()),
+                max_gravity_angle_rad: input.max_gravity_angle_rad,
             },
             joints_rad: plan.joints_rad,
             uncorrected_joints_rad: plan.uncorrected_joints_rad,
@@ -506,6 +554,8 @@ impl Service {
                                 max_distance_m: None,
                                 sources: Vec::new(),
                                 nearest_distance_m: None,
+                                gravity_rover: input.observation.gravity_rover.map(|g| g.raw()),
+                                max_gravity_angle_rad: None,
                             },
                             joint_change_rad: sol_next
                                 .joints_rad

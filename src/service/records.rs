@@ -61,6 +61,10 @@ pub struct SourceDto {
     pub sol: i64,
     /// Weight in the blend.
     pub weight: f64,
+    /// Angle between its gravity direction and the plan's `gravity_rover`, radians (null
+    /// when either is unknown).
+    #[serde(default)]
+    pub gravity_angle_rad: Option<f64>,
 }
 
 /// The correction a plan applies.
@@ -77,6 +81,13 @@ pub struct CorrectionDto {
     pub sources: Vec<SourceDto>,
     /// Distance to the nearest applicable vector, metres.
     pub nearest_distance_m: Option<f64>,
+    /// The rover's gravity direction the plan was made for (null when not given).
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub gravity_rover: Option<[f64; 3]>,
+    /// The attitude filter applied, radians (null: none).
+    #[serde(default)]
+    pub max_gravity_angle_rad: Option<f64>,
 }
 
 /// A warning for reviewers.

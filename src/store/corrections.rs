@@ -49,6 +49,8 @@ pub struct CorrectionRecord {
     pub stereo_pair_name: String,
     /// Version of its stereo pair.
     pub stereo_pair_version: i64,
+    /// Gravity direction in the rover frame when its images were taken, when known.
+    pub gravity_rover: Option<[f64; 3]>,
 }
 
 /// Each selected correction packed into one text field: integers as decimals, reals with
@@ -59,13 +61,16 @@ pub struct CorrectionRecord {
 /// several times faster. (`near` and nearest lookups of the running service are answered
 /// from its in-memory spatial index, not from here; the R*Tree queries below stay for the
 /// store's own tests and tools.) The stereo-pair name comes last and may not hold control
-/// characters.
+/// characters. The gravity components come before it, each empty when unknown (`printf`
+/// would print a null as `0.0`).
 const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observation_id || char(31) || c.sol
     || char(31) || c.arm_model_id || char(31) || c.stereo_pair_id
     || char(31) || printf('%!.17g', c.x_m) || char(31) || printf('%!.17g', c.y_m) || char(31) || printf('%!.17g', c.z_m)
     || char(31) || printf('%!.17g', c.cx_m) || char(31) || printf('%!.17g', c.cy_m) || char(31) || printf('%!.17g', c.cz_m)
     || char(31) || printf('%!.17g', c.norm_m) || char(31) || c.cell_key || char(31) || c.accepted || char(31) || c.created_at
-    || char(31) || a.version || char(31) || s.version || char(31) || s.name";
+    || char(31) || a.version || char(31) || s.version
+    || char(31) || CASE WHEN c.gravity_x_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_x_rover) END || char(31) || CASE WHEN c.gravity_y_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_y_rover) END
+    || char(31) || CASE WHEN c.gravity_z_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_z_rover) END || char(31) || s.name";
 
 /// The model tables every correction query joins to `c`.
 const JOIN_MODELS: &str =
@@ -82,7 +87,7 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
     text.split('\u{1e}')
         .map(|row| {
             let f: Vec<&str> = row.split('\u{1f}').collect();
-            if f.len() != 19 {
+            if f.len() != 22 {
                 return Err(corrupt(&format!("{} fields", f.len())));
             }
             let int = |i: usize| {
@@ -108,7 +113,11 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
                 created_at: f[15].to_string(),
                 arm_model_version: int(16)?,
                 stereo_pair_version: int(17)?,
-                stereo_pair_name: f[18].to_string(),
+                gravity_rover: match (f[18], f[19], f[20]) {
+                    ("", "", "") => None,
+                    _ => Some([real(18)?, real(19)?, real(20)?]),
+                },
+                stereo_pair_name: f[21].to_string(),
             })
         })
         .collect()

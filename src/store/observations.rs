@@ -47,6 +47,10 @@ pub struct NewObservation {
     pub accepted: bool,
     /// The product ids of the labels it was read from, as JSON (none when typed in).
     pub source_products_json: Option<String>,
+    /// The gravity direction in the rover frame at image time (a unit vector), when given.
+    pub gravity_rover: Option<[f64; 3]>,
+    /// Joint temperatures at image time as a JSON object of °C, when given.
+    pub temperatures_c_json: Option<String>,
 }
 
 impl NewObservation {
@@ -87,6 +91,7 @@ impl NewObservation {
             arm_model_version,
             stereo_pair_name: stereo_pair.0.to_string(),
             stereo_pair_version: stereo_pair.1,
+            gravity_rover: self.gravity_rover,
         }
     }
 }
@@ -136,6 +141,10 @@ struct ObservationRow {
     created_at: String,
     correction_id: i64,
     source_products_json: Option<String>,
+    gravity_x_rover: Option<f64>,
+    gravity_y_rover: Option<f64>,
+    gravity_z_rover: Option<f64>,
+    temperatures_c_json: Option<String>,
 }
 
 impl TryFrom<ObservationRow> for ObservationRecord {
@@ -173,10 +182,26 @@ impl TryFrom<ObservationRow> for ObservationRecord {
                 flags_json: r.flags_json,
                 accepted: r.accepted != 0,
                 source_products_json: r.source_products_json,
+                gravity_rover: gravity(
+                    r.id,
+                    [r.gravity_x_rover, r.gravity_y_rover, r.gravity_z_rover],
+                )?,
+                temperatures_c_json: r.temperatures_c_json,
             },
             created_at: r.created_at,
             correction_id: r.correction_id,
         })
+    }
+}
+
+/// A stored gravity vector: all three components or none.
+fn gravity(id: i64, g: [Option<f64>; 3]) -> Result<Option<[f64; 3]>, StoreError> {
+    match g {
+        [Some(x), Some(y), Some(z)] => Ok(Some([x, y, z])),
+        [None, None, None] => Ok(None),
+        _ => Err(StoreError::Corrupt(format!(
+            "observation {id} has a partial gravity vector"
+        ))),
     }
 }
 
@@ -191,8 +216,9 @@ pub(super) async fn insert_observation(
         "INSERT INTO observations (rover_id, sol, purpose, fiducial, joints_json, arm_model_id, stereo_pair_id,
             left_x_px, left_y_px, right_x_px, right_y_px, kin_x_m, kin_y_m, kin_z_m, vis_x_m, vis_y_m, vis_z_m,
             ray_gap_m, convergence_angle_rad, range_left_m, range_right_m, reprojection_left_px, reprojection_right_px,
-            predicted_sigma_m, flags_json, accepted, created_at, source_products_json)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            predicted_sigma_m, flags_json, accepted, created_at, source_products_json,
+            gravity_x_rover, gravity_y_rover, gravity_z_rover, temperatures_c_json)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(o.sol)
@@ -222,14 +248,19 @@ pub(super) async fn insert_observation(
     .bind(i64::from(o.accepted))
     .bind(&created_at)
     .bind(&o.source_products_json)
+    .bind(o.gravity_rover.map(|g| g[0]))
+    .bind(o.gravity_rover.map(|g| g[1]))
+    .bind(o.gravity_rover.map(|g| g[2]))
+    .bind(&o.temperatures_c_json)
     .fetch_one(&mut **tx)
     .await?;
     let (c, norm) = o.correction();
     let [x, y, z] = o.stereo_m;
     let key = cell_key(&o.stereo_m);
     let correction_id: i64 = sqlx::query_scalar(
-        "INSERT INTO corrections (rover_id, observation_id, sol, arm_model_id, stereo_pair_id, x_m, y_m, z_m, cx_m, cy_m, cz_m, norm_m, cell_key, accepted, created_at)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+        "INSERT INTO corrections (rover_id, observation_id, sol, arm_model_id, stereo_pair_id, x_m, y_m, z_m, cx_m, cy_m, cz_m, norm_m, cell_key, accepted, created_at,
+            gravity_x_rover, gravity_y_rover, gravity_z_rover)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(id)
@@ -246,6 +277,9 @@ pub(super) async fn insert_observation(
     .bind(key)
     .bind(i64::from(o.accepted))
     .bind(&created_at)
+    .bind(o.gravity_rover.map(|g| g[0]))
+    .bind(o.gravity_rover.map(|g| g[1]))
+    .bind(o.gravity_rover.map(|g| g[2]))
     .fetch_one(&mut **tx)
     .await?;
     sqlx::query("INSERT INTO corrections_rtree (id, min_x, max_x, min_y, max_y, min_z, max_z) VALUES (?, ?, ?, ?, ?, ?, ?)")
