@@ -10,3 +10,7 @@ ALTER TABLE observations ADD COLUMN temperatures_c_json TEXT;
 ALTER TABLE corrections ADD COLUMN gravity_x_rover REAL;
 ALTER TABLE corrections ADD COLUMN gravity_y_rover REAL;
 ALTER TABLE corrections ADD COLUMN gravity_z_rover REAL;
+-- The fiducial each correction was measured with, so that reports can follow one tool
+-- (copied from its observation; the vector's observation never changes).
+ALTER TABLE corrections ADD COLUMN fiducial TEXT;
+UPDATE corrections SET fiducial = (SELECT o.fiducial FROM observations o WHERE o.id = corrections.observation_id);

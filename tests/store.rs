@@ -295,6 +295,10 @@ async fn stored_coordinates_come_back_bit_for_bit() {
         let mut o = obs(rover, arm, pair, i64::from(i), at, c, true);
         // Every other vector carries an attitude (any finite values: the store does not
         // judge them), the rest none, so that a null reads back as null and not as 0.
+        if i % 3 == 0 {
+            // A tool name may hold any character, the packed rows' separators included.
+            o.fiducial = "tur\u{1f}ret \u{1e}✓".into();
+        }
         if i % 2 == 0 {
             o.gravity_rover = Some([rng.next() - 0.5, -rng.next() * 1e-7, 1.0 / 3.0]);
             o.temperatures_c_json = Some(format!("{{\"JOINT 1\":{}}}", -40.0 - f64::from(i)));
@@ -323,6 +327,7 @@ async fn stored_coordinates_come_back_bit_for_bit() {
             b.gravity_rover.map(|g| g.map(f64::to_bits)),
             o.gravity_rover.map(|g| g.map(f64::to_bits))
         );
+        assert_eq!(b.fiducial, o.fiducial);
         let one = s.correction(b.id).await.expect("by id");
         assert_eq!(&one, b);
     }

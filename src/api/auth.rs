@@ -105,6 +105,11 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
         }
         "/v1/observations/{id}" if get => read("observation.read"),
         "/v1/rovers/{rover}/corrections" if get => read("correction.list"),
+        "/v1/rovers/{rover}/corrections/field.svg" if get => read("correction.field_plot"),
+        "/v1/rovers/{rover}/reports/degradation" if get => read("report.degradation"),
+        "/v1/rovers/{rover}/reports/degradation.svg" if get => read("report.degradation_plot"),
+        "/v1/placements/{id}/locality.svg" if get => read("placement.locality_plot"),
+        "/v1/placements/{id}/review" if get => read("placement.review"),
         "/v1/rovers/{rover}/placements" if post => change("placement.create", Planner),
         "/v1/placements/{id}" if get => read("placement.read"),
         "/v1/placements/{id}/approve" if post => change("placement.approve", Reviewer),

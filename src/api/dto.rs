@@ -346,6 +346,10 @@ pub struct CorrectionsQuery {
     pub cursor: Option<String>,
     /// Only vectors that may be applied.
     pub accepted_only: Option<bool>,
+    /// `json` (default: one page), or an export of the whole filtered history from
+    /// `cursor` on: `csv` (as `Accept: text/csv` asks) or `jsonl` (one JSON object a
+    /// line). An export takes no `limit`.
+    pub format: Option<String>,
 }
 
 /// A correction vector in the history.

@@ -18,6 +18,7 @@ mod observations;
 pub mod openapi;
 pub use observations::{correction_page, response as observation_response};
 mod placements;
+pub mod reports;
 mod rovers;
 
 use std::net::SocketAddr;
@@ -67,12 +68,13 @@ pub type SharedState = Arc<AppState>;
         health, ready, metrics_handler,
         rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
         observations::create_observation, observations::create_observation_batch, observations::create_observation_from_labels, observations::get_observation, observations::list_corrections,
+        reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik,
         admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
     ),
     components(schemas(ProblemDoc, dto::IkAllResponse)),
-    tags((name = "rovers"), (name = "observations"), (name = "placements"), (name = "geometry"), (name = "tokens"), (name = "service"))
+    tags((name = "rovers"), (name = "observations"), (name = "placements"), (name = "reports"), (name = "geometry"), (name = "tokens"), (name = "service"))
 )]
 pub struct ApiDoc;
 
@@ -207,6 +209,19 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
             "/rovers/{rover}/corrections",
             get(observations::list_corrections),
         )
+        .route(
+            "/rovers/{rover}/reports/degradation",
+            get(reports::degradation),
+        )
+        .route(
+            "/rovers/{rover}/reports/degradation.svg",
+            get(reports::degradation_svg),
+        )
+        .route(
+            "/rovers/{rover}/corrections/field.svg",
+            get(reports::field_svg),
+        )
+        .route("/placements/{id}/locality.svg", get(reports::locality_svg))
         .route(
             "/rovers/{rover}/placements",
             post(placements::create_placement),

@@ -12,6 +12,7 @@ use super::dto::{
     VersionRef,
 };
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
+use super::reports::{HistoryFormat, export_stream};
 use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::observations::RecordedObservation;
 
@@ -133,23 +134,46 @@ pub async fn get_observation(
     Ok(Json(response(state.observation(id).await?)?))
 }
 
-/// Correction history: by location (`near` + `radius_m`), sol range, paged by id.
+/// Correction history: by location (`near` + `radius_m`), sol range, paged by id; or the
+/// whole filtered history as CSV (`format=csv` or `Accept: text/csv`) or JSON lines
+/// (`format=jsonl`), streamed.
 #[utoipa::path(get, path = "/v1/rovers/{rover}/corrections", tag = "observations",
     params(("rover" = String, Path, description = "Rover name"), CorrectionsQuery),
-    responses((status = 200, body = CorrectionPage), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
+    responses((status = 200, content((CorrectionPage = "application/json"), (String = "text/csv"), (String = "application/x-ndjson"))),
+        (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn list_corrections(
     State(state): State<SharedState>,
     ApiPath(rover): ApiPath<String>,
+    headers: axum::http::HeaderMap,
     ApiQuery(q): ApiQuery<CorrectionsQuery>,
-) -> Result<Json<CorrectionPage>, ApiError> {
+) -> Result<axum::response::Response, ApiError> {
+    use axum::response::IntoResponse;
     state.rover(&rover).await?;
+    let accept = headers
+        .get(axum::http::header::ACCEPT)
+        .and_then(|v| v.to_str().ok());
+    let format = HistoryFormat::choose(q.format.as_deref(), accept)?;
     let filter = corrections_filter(&q)?;
-    let (items, next) = state.corrections(&rover, &filter).await?;
-    Ok(Json(correction_page(
-        items,
-        next,
-        filter.near.map(|(p, _)| p),
-    )))
+    if format == HistoryFormat::Json {
+        let (items, next) = state.corrections(&rover, &filter).await?;
+        return Ok(Json(correction_page(
+            items,
+            next,
+            filter.near.map(|(p, _)| p),
+        ))
+        .into_response());
+    }
+    if q.limit.is_some() {
+        return Err(ApiError::from(crate::problem::Problem::invalid(
+            "an export holds the whole filtered history: limit pages the JSON answer only",
+        )));
+    }
+    let body = axum::body::Body::from_stream(export_stream(state.clone(), rover, filter, format));
+    Ok((
+        [(axum::http::header::CONTENT_TYPE, format.content_type())],
+        body,
+    )
+        .into_response())
 }
 
 /// The wire form of a page of correction history; `near` gives each item its distance.

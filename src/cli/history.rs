@@ -39,6 +39,10 @@ pub struct HistoryArgs {
     /// The `next_cursor` of the previous page.
     #[arg(long)]
     pub cursor: Option<String>,
+    /// `json` (one page), or the whole filtered history from --cursor on as `csv` or
+    /// `jsonl` (the API's exports), written as it is read.
+    #[arg(long, default_value = "json", value_parser = ["json", "csv", "jsonl"])]
+    pub format: String,
 }
 
 fn internal(detail: String) -> Problem {
@@ -71,6 +75,16 @@ pub fn run(args: HistoryArgs) -> Result<Output, Problem> {
             args.db.display()
         )));
     }
+    let format = crate::api::reports::HistoryFormat::choose(Some(&args.format), None)
+        .map_err(|e| e.problem)?;
+    if format != crate::api::reports::HistoryFormat::Json {
+        if args.limit.is_some() {
+            return Err(Problem::invalid(
+                "an export holds the whole filtered history: --limit pages the JSON answer only",
+            ));
+        }
+        return export(&args, filter, format);
+    }
     let page = super::with_service(&args.db, async |service| {
         service.corrections(&args.rover, &filter).await
     })?;
@@ -79,4 +93,37 @@ pub fn run(args: HistoryArgs) -> Result<Output, Problem> {
     serde_json::to_value(doc)
         .map(Output::Json)
         .map_err(|e| internal(e.to_string()))
+}
+
+/// Write the whole filtered history to stdout, a page at a time.
+fn export(
+    args: &HistoryArgs,
+    filter: CorrectionFilter,
+    format: crate::api::reports::HistoryFormat,
+) -> Result<Output, Problem> {
+    use crate::api::reports::{CSV_HEADER, EXPORT_PAGE, HistoryFormat, export_rows, render_rows};
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    let write_failed = |e: std::io::Error| internal(format!("cannot write the export: {e}"));
+    if format == HistoryFormat::Csv {
+        out.write_all(CSV_HEADER.as_bytes()).map_err(write_failed)?;
+    }
+    let mut page = CorrectionFilter {
+        limit: EXPORT_PAGE,
+        ..filter
+    };
+    super::with_service(&args.db, async |service| {
+        loop {
+            let (rows, next) = service.export_page(&args.rover, &page).await?;
+            let text = render_rows(&export_rows(rows).map_err(|e| e.problem)?, format)
+                .map_err(|e| e.problem)?;
+            out.write_all(text.as_bytes()).map_err(write_failed)?;
+            match next {
+                Some(n) => page.after_id = Some(n),
+                None => return Ok(()),
+            }
+        }
+    })?;
+    out.flush().map_err(write_failed)?;
+    Ok(Output::Done)
 }

@@ -12,6 +12,7 @@ mod healthcheck;
 mod history;
 mod label;
 mod pose;
+mod report;
 mod simulate;
 mod stereo;
 mod token;
@@ -32,6 +33,7 @@ pub use healthcheck::HealthcheckArgs;
 pub use history::HistoryArgs;
 pub use label::LabelCommand;
 pub use pose::PoseCommand;
+pub use report::ReportCommand;
 pub use simulate::SimulateArgs;
 pub use stereo::StereoCommand;
 pub use token::TokenCommand;
@@ -72,6 +74,10 @@ pub enum Command {
     /// Correction history of a rover from a database file (the same query and JSON as
     /// `GET /v1/rovers/{rover}/corrections`).
     History(HistoryArgs),
+    /// Operator reports from a database file: degradation (JSON, or JSON and SVG plots
+    /// with --out).
+    #[command(subcommand)]
+    Report(ReportCommand),
     /// A consistent copy of a database file (safe while the service runs), checked.
     Backup(BackupArgs),
     /// Bearer tokens of a database file: create, list, revoke (also while the service
@@ -118,6 +124,19 @@ pub struct ServeArgs {
     /// Log lines as `text` or `json` (one JSON object a line, with the request id).
     #[arg(long, env = "EPEC_LOG_FORMAT", default_value = "text", value_parser = ["text", "json"])]
     pub log_format: String,
+    /// Degradation report: alert when the recent median correction exceeds this, mm.
+    #[arg(long, env = "EPEC_REPORT_THRESHOLD_MM", default_value_t = crate::report::degradation::DEFAULT_LEVEL_THRESHOLD_MM)]
+    pub report_threshold_mm: f64,
+    /// Degradation report: alert when a significant trend is steeper than this, mm per
+    /// 100 sols.
+    #[arg(long, env = "EPEC_REPORT_TREND_THRESHOLD_MM_PER_100_SOLS", default_value_t = crate::report::degradation::DEFAULT_TREND_THRESHOLD_MM_PER_100_SOLS)]
+    pub report_trend_threshold_mm_per_100_sols: f64,
+    /// Degradation report: alert when a detected change shifts the magnitude by this, mm.
+    #[arg(long, env = "EPEC_REPORT_SHIFT_THRESHOLD_MM", default_value_t = crate::report::degradation::DEFAULT_SHIFT_THRESHOLD_MM)]
+    pub report_shift_threshold_mm: f64,
+    /// Degradation report: the recent level is the median over this many last sols.
+    #[arg(long, env = "EPEC_REPORT_RECENT_SOLS", default_value_t = crate::report::degradation::DEFAULT_RECENT_SOLS)]
+    pub report_recent_sols: i64,
 }
 
 fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
@@ -167,6 +186,13 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
     let settings = crate::service::ServiceSettings {
         tracking_tolerance_rad: args.tracking_tolerance_rad,
         durability: args.synchronous,
+        report: crate::report::degradation::Settings {
+            level_threshold_mm: args.report_threshold_mm,
+            trend_threshold_mm_per_100_sols: args.report_trend_threshold_mm_per_100_sols,
+            shift_threshold_mm: args.report_shift_threshold_mm,
+            recent_sols: args.report_recent_sols,
+            ..crate::report::degradation::Settings::default()
+        },
     }
     .validated()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -224,6 +250,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Serve(a) => run_serve(a),
         Command::Healthcheck(a) => healthcheck::run(&a),
         Command::History(a) => history::run(a),
+        Command::Report(c) => report::run(c),
         Command::Backup(a) => backup::run(&a),
         Command::Token(c) => token::run(c),
         Command::Openapi => {

@@ -49,6 +49,11 @@ impl<T> SpatialIndex<T> {
         true
     }
 
+    /// Every item, in insertion order.
+    pub fn iter(&self) -> impl Iterator<Item = &T> {
+        self.items.iter()
+    }
+
     /// Number of items.
     pub fn len(&self) -> usize {
         self.items.len()

@@ -19,6 +19,7 @@ pub mod labels;
 pub mod observations;
 pub mod placements;
 pub mod records;
+pub mod reports;
 pub mod rovers;
 
 use std::collections::HashMap;
@@ -165,6 +166,8 @@ pub struct ServiceSettings {
     pub tracking_tolerance_rad: f64,
     /// When commits are acknowledged (default: synced to disk, `FULL`).
     pub durability: Durability,
+    /// Default thresholds of the degradation report (a query may override each).
+    pub report: crate::report::degradation::Settings,
 }
 
 impl Default for ServiceSettings {
@@ -172,6 +175,7 @@ impl Default for ServiceSettings {
         ServiceSettings {
             tracking_tolerance_rad: DEFAULT_TRACKING_TOLERANCE_RAD,
             durability: Durability::Full,
+            report: crate::report::degradation::Settings::default(),
         }
     }
 }
@@ -182,6 +186,8 @@ impl ServiceSettings {
     /// # Errors
     /// Invalid input for a tracking tolerance that is not finite and in (0, π].
     pub fn validated(self) -> Result<ServiceSettings, Problem> {
+        crate::report::degradation::check_settings(&self.report)
+            .map_err(|e| Problem::invalid(format!("report defaults: {e}")))?;
         let t = self.tracking_tolerance_rad;
         if t.is_finite() && t > 0.0 && t <= std::f64::consts::PI {
             Ok(self)

@@ -57,7 +57,7 @@ pub struct RecordedObservation {
 /// Run CPU-heavy work where it does not stall the async workers: on a multi-threaded
 /// runtime (the service) the worker hands its other tasks over while `work` runs; on a
 /// current-thread runtime (a command-line tool) there are no other tasks to stall.
-fn off_the_async_workers<T>(work: impl FnOnce() -> T) -> T {
+pub(super) fn off_the_async_workers<T>(work: impl FnOnce() -> T) -> T {
     match tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()) {
         Ok(tokio::runtime::RuntimeFlavor::MultiThread) => tokio::task::block_in_place(work),
         _ => work(),

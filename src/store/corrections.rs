@@ -51,6 +51,8 @@ pub struct CorrectionRecord {
     pub stereo_pair_version: i64,
     /// Gravity direction in the rover frame when its images were taken, when known.
     pub gravity_rover: Option<[f64; 3]>,
+    /// The fiducial (tool frame) it was measured with.
+    pub fiducial: String,
 }
 
 /// Each selected correction packed into one text field: integers as decimals, reals with
@@ -62,7 +64,8 @@ pub struct CorrectionRecord {
 /// from its in-memory spatial index, not from here; the R*Tree queries below stay for the
 /// store's own tests and tools.) The stereo-pair name comes last and may not hold control
 /// characters. The gravity components come before it, each empty when unknown (`printf`
-/// would print a null as `0.0`).
+/// would print a null as `0.0`), then the fiducial in hexadecimal (a tool name may hold
+/// any character).
 const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observation_id || char(31) || c.sol
     || char(31) || c.arm_model_id || char(31) || c.stereo_pair_id
     || char(31) || printf('%!.17g', c.x_m) || char(31) || printf('%!.17g', c.y_m) || char(31) || printf('%!.17g', c.z_m)
@@ -70,7 +73,8 @@ const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observ
     || char(31) || printf('%!.17g', c.norm_m) || char(31) || c.cell_key || char(31) || c.accepted || char(31) || c.created_at
     || char(31) || a.version || char(31) || s.version
     || char(31) || CASE WHEN c.gravity_x_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_x_rover) END || char(31) || CASE WHEN c.gravity_y_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_y_rover) END
-    || char(31) || CASE WHEN c.gravity_z_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_z_rover) END || char(31) || s.name";
+    || char(31) || CASE WHEN c.gravity_z_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_z_rover) END
+    || char(31) || hex(ifnull(c.fiducial, '')) || char(31) || s.name";
 
 /// The model tables every correction query joins to `c`.
 const JOIN_MODELS: &str =
@@ -80,6 +84,20 @@ fn corrupt(what: &str) -> StoreError {
     StoreError::Corrupt(format!("packed correction row: {what}"))
 }
 
+/// Text from SQLite's `hex()` of it (upper-case digits, two per UTF-8 byte).
+fn unhex(h: &str) -> Option<String> {
+    let b = h.as_bytes();
+    if b.len() % 2 != 0 {
+        return None;
+    }
+    let digit = |c: u8| (c as char).to_digit(16);
+    let bytes: Option<Vec<u8>> = b
+        .chunks(2)
+        .map(|p| Some((digit(p[0])? * 16 + digit(p[1])?) as u8))
+        .collect();
+    String::from_utf8(bytes?).ok()
+}
+
 fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreError> {
     let Some(text) = text else {
         return Ok(Vec::new());
@@ -87,7 +105,7 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
     text.split('\u{1e}')
         .map(|row| {
             let f: Vec<&str> = row.split('\u{1f}').collect();
-            if f.len() != 22 {
+            if f.len() != 23 {
                 return Err(corrupt(&format!("{} fields", f.len())));
             }
             let int = |i: usize| {
@@ -117,10 +135,30 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
                     ("", "", "") => None,
                     _ => Some([real(18)?, real(19)?, real(20)?]),
                 },
-                stereo_pair_name: f[21].to_string(),
+                fiducial: unhex(f[21]).ok_or_else(|| corrupt("fiducial"))?,
+                stereo_pair_name: f[22].to_string(),
             })
         })
         .collect()
+}
+
+/// The stereo quality of a vector's observation, for exports.
+#[derive(Debug, Clone, PartialEq, sqlx::FromRow)]
+pub struct ObservationQuality {
+    /// Observation id.
+    pub id: i64,
+    /// Stereo ray gap, metres.
+    pub ray_gap_m: f64,
+    /// Angle between the rays, radians.
+    pub convergence_angle_rad: f64,
+    /// Predicted position σ, metres.
+    pub predicted_sigma_m: f64,
+    /// Reprojection residual, left image, pixels.
+    pub reprojection_left_px: f64,
+    /// Reprojection residual, right image, pixels.
+    pub reprojection_right_px: f64,
+    /// Quality flags as stored (JSON).
+    pub flags_json: String,
 }
 
 /// A correction-history query.
@@ -268,6 +306,26 @@ impl Store {
             }
             radius *= 2.0;
         }
+    }
+
+    /// The stereo quality of these observations, by id (ids not found are left out).
+    ///
+    /// # Errors
+    /// [`StoreError::Sqlx`].
+    pub async fn observation_quality(
+        &self,
+        observation_ids: &[i64],
+    ) -> Result<Vec<ObservationQuality>, StoreError> {
+        let ids = serde_json::to_string(observation_ids)
+            .map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        Ok(sqlx::query_as::<_, ObservationQuality>(
+            "SELECT id, ray_gap_m, convergence_angle_rad, predicted_sigma_m, reprojection_left_px,
+                    reprojection_right_px, flags_json
+             FROM observations WHERE id IN (SELECT value FROM json_each(?)) ORDER BY id",
+        )
+        .bind(ids)
+        .fetch_all(&self.pool)
+        .await?)
     }
 
     /// A correction by id.

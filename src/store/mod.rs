@@ -27,7 +27,9 @@ use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, S
 use thiserror::Error;
 
 pub use auth::{AuditQuery, AuditRecord, NewAudit, TokenRecord};
-pub use corrections::{CELL_SIZE_M, CorrectionQuery, CorrectionRecord, cell_key};
+pub use corrections::{
+    CELL_SIZE_M, CorrectionQuery, CorrectionRecord, ObservationQuality, cell_key,
+};
 pub use files::{BackupReport, DbLock, LockError, backup, lock_path};
 pub use idempotency::{Claim, IDEMPOTENCY_TTL_S};
 pub use observations::{NewObservation, ObservationRecord};

@@ -92,6 +92,7 @@ impl NewObservation {
             stereo_pair_name: stereo_pair.0.to_string(),
             stereo_pair_version: stereo_pair.1,
             gravity_rover: self.gravity_rover,
+            fiducial: self.fiducial.clone(),
         }
     }
 }
@@ -259,8 +260,8 @@ pub(super) async fn insert_observation(
     let key = cell_key(&o.stereo_m);
     let correction_id: i64 = sqlx::query_scalar(
         "INSERT INTO corrections (rover_id, observation_id, sol, arm_model_id, stereo_pair_id, x_m, y_m, z_m, cx_m, cy_m, cz_m, norm_m, cell_key, accepted, created_at,
-            gravity_x_rover, gravity_y_rover, gravity_z_rover)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            gravity_x_rover, gravity_y_rover, gravity_z_rover, fiducial)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(id)
@@ -280,6 +281,7 @@ pub(super) async fn insert_observation(
     .bind(o.gravity_rover.map(|g| g[0]))
     .bind(o.gravity_rover.map(|g| g[1]))
     .bind(o.gravity_rover.map(|g| g[2]))
+    .bind(&o.fiducial)
     .fetch_one(&mut **tx)
     .await?;
     sqlx::query("INSERT INTO corrections_rtree (id, min_x, max_x, min_y, max_y, min_z, max_z) VALUES (?, ?, ?, ?, ?, ?, ?)")

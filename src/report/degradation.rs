@@ -1,0 +1,847 @@
+//! Arm and camera degradation seen in the stored correction vectors.
+//!
+//! The EPEC paper notes that the stored vectors also observe the hardware: a field that
+//! grows or shifts over the sols means a joint, a camera or the arm's mount has changed.
+//! For the whole workspace and for each cell this module gives the per-sol medians of the
+//! correction's magnitude and components, a robust trend (Theil–Sen with Sen's rank
+//! confidence interval), the sol where a change began (a step or a change of slope, the
+//! best split tested against a straight line), and alerts against thresholds.
+//!
+//! Per-sol medians are the unit of the statistics: every sol weighs the same however many
+//! vectors it holds, and the medians make one bad vector harmless. The Theil–Sen slope of
+//! n points is the median of the n(n−1)/2 pairwise slopes; it is found without listing them
+//! by bisection on the slope, counting the pairs below a candidate as the inversions of
+//! `y − b·x` (a merge sort, O(n log n) per step), so a mission's 5,000 sols cost
+//! milliseconds.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, FisherSnedecor};
+use utoipa::ToSchema;
+
+/// One stored correction vector, as the report reads it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Correction id.
+    pub id: i64,
+    /// Sol of its observation.
+    pub sol: i64,
+    /// Anchor (the vision position), metres.
+    pub location_m: [f64; 3],
+    /// `p_kin − p_vis`, metres.
+    pub correction_m: [f64; 3],
+}
+
+/// Thresholds and options of a report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// Edge of a workspace cell, metres.
+    pub cell_m: f64,
+    /// Alert when the recent median magnitude exceeds this, millimetres.
+    pub level_threshold_mm: f64,
+    /// Alert when a significant trend is steeper than this, mm per 100 sols.
+    pub trend_threshold_mm_per_100_sols: f64,
+    /// Alert when a detected change shifts the magnitude by at least this, millimetres.
+    pub shift_threshold_mm: f64,
+    /// The recent level is the median magnitude over this many last sols.
+    pub recent_sols: i64,
+    /// Family-wise false-alarm probability of the change test (over all split sols).
+    pub change_alpha: f64,
+    /// Include every vector, not only the per-sol medians.
+    pub include_series: bool,
+}
+
+/// The store's workspace cell, metres.
+pub const DEFAULT_CELL_M: f64 = 0.05;
+
+/// Default level threshold, mm: about twice the largest correction of the EPEC paper's
+/// Opportunity examples (11.9 mm, sol 698 attempt 3); a field grown to that has changed.
+pub const DEFAULT_LEVEL_THRESHOLD_MM: f64 = 20.0;
+
+/// Default trend threshold, mm per 100 sols: at that rate a typical 7 mm field doubles in
+/// a year of operations (about 350 sols).
+pub const DEFAULT_TREND_THRESHOLD_MM_PER_100_SOLS: f64 = 2.0;
+
+/// Default shift threshold, mm: MER's 1 mm placement tolerance; a shift of that size alone
+/// would use up the whole tolerance of a placement that reuses an older vector.
+pub const DEFAULT_SHIFT_THRESHOLD_MM: f64 = 1.0;
+
+/// Default recent window, sols (about a month of operations).
+pub const DEFAULT_RECENT_SOLS: i64 = 30;
+
+/// Default family-wise false-alarm probability of the change test.
+pub const DEFAULT_CHANGE_ALPHA: f64 = 0.01;
+
+/// Two-sided 95 % standard normal quantile.
+const Z_975: f64 = 1.959_963_984_540_054;
+
+/// Fewest sols for a trend (Sen's interval needs a few pairs).
+pub const MIN_TREND_SOLS: usize = 3;
+
+/// Fewest sols on each side of a split (and so fewest sols, doubled, for the change test).
+pub const MIN_SEGMENT_SOLS: usize = 4;
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            cell_m: DEFAULT_CELL_M,
+            level_threshold_mm: DEFAULT_LEVEL_THRESHOLD_MM,
+            trend_threshold_mm_per_100_sols: DEFAULT_TREND_THRESHOLD_MM_PER_100_SOLS,
+            shift_threshold_mm: DEFAULT_SHIFT_THRESHOLD_MM,
+            recent_sols: DEFAULT_RECENT_SOLS,
+            change_alpha: DEFAULT_CHANGE_ALPHA,
+            include_series: false,
+        }
+    }
+}
+
+/// The medians of one sol.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SolMedian {
+    /// Sol.
+    pub sol: i64,
+    /// Vectors that sol.
+    pub vectors: usize,
+    /// Median correction magnitude, millimetres.
+    pub magnitude_mm: f64,
+    /// Median of each component (x, y, z in the rover frame), millimetres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub components_mm: [f64; 3],
+}
+
+/// One vector in a series.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SeriesPoint {
+    /// Correction id.
+    pub correction_id: i64,
+    /// Sol.
+    pub sol: i64,
+    /// Magnitude, millimetres.
+    pub magnitude_mm: f64,
+    /// Components, millimetres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub components_mm: [f64; 3],
+}
+
+/// A robust trend of per-sol medians.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Trend {
+    /// Theil–Sen slope, mm per 100 sols (null with fewer than 3 sols).
+    pub slope_mm_per_100_sols: Option<f64>,
+    /// Sen's 95 % confidence interval of the slope `[low, high]`, mm per 100 sols.
+    #[schema(min_items = 2, max_items = 2)]
+    pub ci_mm_per_100_sols: Option<[f64; 2]>,
+    /// The line's value at the first sol, mm (median of `y − slope·sol`, then moved there).
+    pub intercept_mm: Option<f64>,
+    /// Whether the interval excludes zero.
+    pub significant: bool,
+    /// Vectors behind it.
+    pub vectors: usize,
+    /// Sols behind it (the number of medians).
+    pub sols: usize,
+}
+
+/// The change found in the per-sol median magnitudes, if any.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Change {
+    /// First sol of the change (null: none detected).
+    pub sol: Option<i64>,
+    /// `step` (the level jumps) or `slope` (the trend bends), null without a change.
+    pub kind: Option<String>,
+    /// Size of the shift, mm: the step, or the bend's rise by the last sol.
+    pub shift_mm: Option<f64>,
+    /// Slope after the change, mm per 100 sols.
+    pub slope_after_mm_per_100_sols: Option<f64>,
+    /// The best split's p-value against a straight line, multiplied by the number of
+    /// splits tried (Bonferroni; 1 at most). Null when too few sols were there to test.
+    pub p_value: Option<f64>,
+    /// Splits tried.
+    pub candidates: usize,
+}
+
+/// An alert for operators.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Alert {
+    /// `level`, `trend` or `change`.
+    pub kind: String,
+    /// Cell key, or null for the workspace overall.
+    pub cell: Option<i64>,
+    /// The sol it refers to (the last sol for a level or trend, the change's first sol).
+    pub sol: i64,
+    /// The value that crossed, in `unit`.
+    pub value: f64,
+    /// The threshold, in `unit`.
+    pub threshold: f64,
+    /// `mm` or `mm_per_100_sols`.
+    pub unit: String,
+    /// A sentence with the numbers.
+    pub message: String,
+}
+
+/// The statistics of one group of vectors (a cell or the whole workspace).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Group {
+    /// Vectors.
+    pub vectors: usize,
+    /// First and last sol (null without vectors).
+    #[schema(min_items = 2, max_items = 2)]
+    pub sol_range: Option<[i64; 2]>,
+    /// Per-sol medians, by sol.
+    pub per_sol: Vec<SolMedian>,
+    /// Every vector (with `series=true` only).
+    pub series: Option<Vec<SeriesPoint>>,
+    /// Trend of the median magnitude.
+    pub trend: Trend,
+    /// Trends of the median components x, y, z.
+    #[schema(min_items = 3, max_items = 3)]
+    pub component_trends: Vec<Trend>,
+    /// Change in the median magnitude.
+    pub change: Change,
+    /// Median magnitude over the last `recent_sols` sols, mm (null without vectors).
+    pub recent_level_mm: Option<f64>,
+    /// Alerts.
+    pub alerts: Vec<Alert>,
+}
+
+/// One workspace cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Cell {
+    /// Cell key (the store's 5 cm key when `cell_m` is 0.05).
+    pub key: i64,
+    /// Centre of the cell, metres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub centre_m: [f64; 3],
+    /// Its statistics.
+    #[serde(flatten)]
+    pub group: Group,
+}
+
+/// A degradation report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Report {
+    /// The whole workspace.
+    pub overall: Group,
+    /// Each cell holding vectors, by key.
+    pub cells: Vec<Cell>,
+}
+
+/// Why a report cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReportError {
+    /// A setting out of range.
+    #[error("{0}")]
+    Setting(String),
+    /// A computed number was not finite.
+    #[error("the report's {0} came out non-finite")]
+    NonFinite(&'static str),
+}
+
+/// The cell key of `p` for cells of edge `cell_m`: each axis index `floor(p/cell_m)`
+/// offset by 2²⁰ and packed into 21 bits, as the store packs its 5 cm cells.
+pub fn cell_key(p: &[f64; 3], cell_m: f64) -> i64 {
+    const OFFSET: i64 = 1 << 20;
+    const MASK: i64 = (1 << 21) - 1;
+    let idx = |v: f64| (((v / cell_m).floor() as i64) + OFFSET).clamp(0, MASK);
+    (idx(p[0]) << 42) | (idx(p[1]) << 21) | idx(p[2])
+}
+
+/// The centre of the cell `key`, metres.
+pub fn cell_centre(key: i64, cell_m: f64) -> [f64; 3] {
+    const OFFSET: i64 = 1 << 20;
+    const MASK: i64 = (1 << 21) - 1;
+    let axis = |shift: u32| (((key >> shift) & MASK) - OFFSET) as f64 * cell_m + cell_m / 2.0;
+    [axis(42), axis(21), axis(0)]
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    let n = v.len();
+    v.sort_unstable_by(f64::total_cmp);
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+/// Pairs `i < j` of points sorted by distinct `x` whose slope is at most `b`: slope ≤ b
+/// exactly when `y_j − b·x_j ≤ y_i − b·x_i`, so they are the (non-strict) inversions of
+/// `z = y − b·x`, counted by a bottom-up merge sort.
+fn pairs_at_most(x: &[f64], y: &[f64], b: f64, z: &mut Vec<f64>, tmp: &mut Vec<f64>) -> u64 {
+    z.clear();
+    z.extend(x.iter().zip(y).map(|(x, y)| y - b * x));
+    let n = z.len();
+    tmp.clear();
+    tmp.resize(n, 0.0);
+    let mut count = 0u64;
+    let mut width = 1;
+    while width < n {
+        let mut lo = 0;
+        while lo < n {
+            let mid = (lo + width).min(n);
+            let hi = (lo + 2 * width).min(n);
+            let (mut i, mut j, mut k) = (lo, mid, lo);
+            while i < mid && j < hi {
+                if z[i] < z[j] {
+                    tmp[k] = z[i];
+                    i += 1;
+                } else {
+                    // z[i..mid] are all ≥ z[j]: each makes a pair with it.
+                    count += (mid - i) as u64;
+                    tmp[k] = z[j];
+                    j += 1;
+                }
+                k += 1;
+            }
+            tmp[k..k + (mid - i)].copy_from_slice(&z[i..mid]);
+            k += mid - i;
+            tmp[k..k + (hi - j)].copy_from_slice(&z[j..hi]);
+            lo = hi;
+        }
+        std::mem::swap(z, tmp);
+        width *= 2;
+    }
+    count
+}
+
+/// Relative width at which the bisection for a pairwise slope stops: 1e-10 of the widest
+/// slope possible, far below any figure the report prints (mm per 100 sols to 1e-3).
+const SLOPE_RELATIVE_TOLERANCE: f64 = 1e-10;
+
+/// The `k`-th smallest (1-based) of the pairwise slopes of points sorted by distinct `x`,
+/// within [`SLOPE_RELATIVE_TOLERANCE`] of the widest possible slope.
+fn kth_slope(x: &[f64], y: &[f64], k: u64) -> Option<f64> {
+    let n = x.len();
+    let pairs = (n as u64) * (n as u64 - 1) / 2;
+    if n < 2 || k == 0 || k > pairs {
+        return None;
+    }
+    let min_dx = x
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let (lo_y, hi_y) = y
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let bound = (hi_y - lo_y) / min_dx;
+    if !(min_dx > 0.0 && bound.is_finite()) {
+        return None;
+    }
+    // Every slope lies in [-bound, bound]: below lo none, at hi all.
+    let (mut lo, mut hi) = (-bound - 1.0, bound + 1.0);
+    let tolerance = SLOPE_RELATIVE_TOLERANCE * (bound + 1.0);
+    let (mut z, mut tmp) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for _ in 0..200 {
+        if hi - lo <= tolerance {
+            break;
+        }
+        let mid = 0.5 * (lo + hi);
+        if pairs_at_most(x, y, mid, &mut z, &mut tmp) >= k {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    (hi - lo <= tolerance).then_some(hi)
+}
+
+/// Theil–Sen slope of points sorted by distinct `x` (per unit of x) and Sen's 95 %
+/// interval from the ranks of the pairwise slopes (Kendall's S variance, no ties in x).
+pub fn theil_sen(x: &[f64], y: &[f64]) -> Option<(f64, [f64; 2])> {
+    let n = x.len();
+    if n < MIN_TREND_SOLS || n != y.len() {
+        return None;
+    }
+    let pairs = (n as u64) * (n as u64 - 1) / 2;
+    let slope = if pairs % 2 == 1 {
+        kth_slope(x, y, pairs.div_ceil(2))?
+    } else {
+        0.5 * (kth_slope(x, y, pairs / 2)? + kth_slope(x, y, pairs / 2 + 1)?)
+    };
+    let nf = n as f64;
+    let c = Z_975 * (nf * (nf - 1.0) * (2.0 * nf + 5.0) / 18.0).sqrt();
+    let rank = |r: f64| (r.round().max(1.0) as u64).min(pairs);
+    let low = kth_slope(x, y, rank((pairs as f64 - c) / 2.0))?;
+    let high = kth_slope(x, y, rank((pairs as f64 + c) / 2.0 + 1.0))?;
+    Some((slope, [low, high]))
+}
+
+/// Least squares of `y` on the columns of a 3-regressor model given by its normal
+/// equations; the residual sum of squares and the coefficients.
+fn fit3(
+    xtx: nalgebra::Matrix3<f64>,
+    xty: nalgebra::Vector3<f64>,
+    yty: f64,
+) -> Option<(f64, nalgebra::Vector3<f64>)> {
+    let beta = xtx.cholesky()?.solve(&xty);
+    let rss = (yty - beta.dot(&xty)).max(0.0);
+    (rss.is_finite() && beta.iter().all(|b| b.is_finite())).then_some((rss, beta))
+}
+
+/// The best split of the medians `(x, y)` (sorted by distinct sol) into a step or a bend
+/// on top of a straight line, tested against the straight line alone by an F test with
+/// one extra parameter, Bonferroni-corrected for the splits tried.
+fn detect_change(x: &[f64], y: &[f64], alpha: f64) -> Change {
+    let n = x.len();
+    let none = |p: Option<f64>, candidates| Change {
+        sol: None,
+        kind: None,
+        shift_mm: None,
+        slope_after_mm_per_100_sols: None,
+        p_value: p,
+        candidates,
+    };
+    if n < 2 * MIN_SEGMENT_SOLS {
+        return none(None, 0);
+    }
+    // Centred, so that the normal equations stay well conditioned.
+    let xm = x.iter().sum::<f64>() / n as f64;
+    let ym = y.iter().sum::<f64>() / n as f64;
+    let xc: Vec<f64> = x.iter().map(|v| v - xm).collect();
+    let yc: Vec<f64> = y.iter().map(|v| v - ym).collect();
+    let sxx: f64 = xc.iter().map(|v| v * v).sum();
+    let sxy: f64 = xc.iter().zip(&yc).map(|(a, b)| a * b).sum();
+    let syy: f64 = yc.iter().map(|v| v * v).sum();
+    let rss0 = (syy - sxy * sxy / sxx).max(0.0);
+    // Suffix sums from index k on.
+    let mut suf = vec![[0.0f64; 5]; n + 1];
+    for i in (0..n).rev() {
+        let (a, b) = (xc[i], yc[i]);
+        let s = suf[i + 1];
+        suf[i] = [s[0] + 1.0, s[1] + a, s[2] + a * a, s[3] + b, s[4] + a * b];
+    }
+    let nf = n as f64;
+    let mut best: Option<(f64, &'static str, usize, nalgebra::Vector3<f64>)> = None;
+    let mut candidates = 0usize;
+    for k in MIN_SEGMENT_SOLS..=(n - MIN_SEGMENT_SOLS) {
+        let [c, sx, sxx_k, sy, sxy_k] = suf[k];
+        // Step from point k on: regressors 1, x, [i ≥ k].
+        let step_xtx = nalgebra::Matrix3::new(nf, 0.0, c, 0.0, sxx, sx, c, sx, c);
+        let step_xty = nalgebra::Vector3::new(0.0, sxy, sy);
+        // Bend at point k−1: regressors 1, x, max(0, x − x[k−1]).
+        let t = xc[k - 1];
+        let sh = sx - t * c;
+        let sxh = sxx_k - t * sx;
+        let shh = sxx_k - 2.0 * t * sx + t * t * c;
+        let syh = sxy_k - t * sy;
+        let bend_xtx = nalgebra::Matrix3::new(nf, 0.0, sh, 0.0, sxx, sxh, sh, sxh, shh);
+        let bend_xty = nalgebra::Vector3::new(0.0, sxy, syh);
+        for (kind, xtx, xty) in [("step", step_xtx, step_xty), ("slope", bend_xtx, bend_xty)] {
+            candidates += 1;
+            if let Some((rss, beta)) = fit3(xtx, xty, syy)
+                && best.as_ref().is_none_or(|b| rss < b.0)
+            {
+                best = Some((rss, kind, k, beta));
+            }
+        }
+    }
+    let Some((rss1, kind, k, beta)) = best else {
+        return none(None, candidates);
+    };
+    let df = nf - 3.0;
+    let f = if rss1 > 0.0 {
+        (rss0 - rss1).max(0.0) / (rss1 / df)
+    } else if rss0 > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
+    };
+    let p_single = match FisherSnedecor::new(1.0, df) {
+        Ok(dist) if f.is_finite() => dist.sf(f),
+        Ok(_) => 0.0,
+        Err(_) => 1.0,
+    };
+    let p = (p_single * candidates as f64).min(1.0);
+    if !(p < alpha) {
+        return none(Some(p), candidates);
+    }
+    let last = x[n - 1];
+    let (sol, shift, slope_after) = match kind {
+        "step" => (x[k], beta[2], beta[1]),
+        _ => (x[k - 1], beta[2] * (last - x[k - 1]), beta[1] + beta[2]),
+    };
+    Change {
+        sol: Some(sol as i64),
+        kind: Some(kind.to_string()),
+        shift_mm: Some(shift),
+        slope_after_mm_per_100_sols: Some(slope_after * 100.0),
+        p_value: Some(p),
+        candidates,
+    }
+}
+
+fn trend_of(x: &[f64], y: &[f64], vectors: usize) -> Trend {
+    match theil_sen(x, y) {
+        Some((slope, [lo, hi])) => {
+            let mut resid: Vec<f64> = x.iter().zip(y).map(|(x, y)| y - slope * x).collect();
+            let intercept = median(&mut resid) + slope * x[0];
+            Trend {
+                slope_mm_per_100_sols: Some(slope * 100.0),
+                ci_mm_per_100_sols: Some([lo * 100.0, hi * 100.0]),
+                intercept_mm: Some(intercept),
+                significant: lo > 0.0 || hi < 0.0,
+                vectors,
+                sols: x.len(),
+            }
+        }
+        None => Trend {
+            slope_mm_per_100_sols: None,
+            ci_mm_per_100_sols: None,
+            intercept_mm: None,
+            significant: false,
+            vectors,
+            sols: x.len(),
+        },
+    }
+}
+
+fn group(samples: &[&Sample], cell: Option<i64>, s: &Settings) -> Group {
+    let mut by_sol: BTreeMap<i64, Vec<&Sample>> = BTreeMap::new();
+    for v in samples {
+        by_sol.entry(v.sol).or_default().push(v);
+    }
+    let mm = |v: &Sample| v.correction_m.map(|c| c * 1000.0);
+    let magnitude = |c: [f64; 3]| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    let per_sol: Vec<SolMedian> = by_sol
+        .iter()
+        .map(|(sol, vs)| {
+            let mut mag: Vec<f64> = vs.iter().map(|v| magnitude(mm(v))).collect();
+            let comp = [0, 1, 2].map(|i| {
+                let mut c: Vec<f64> = vs.iter().map(|v| mm(v)[i]).collect();
+                median(&mut c)
+            });
+            SolMedian {
+                sol: *sol,
+                vectors: vs.len(),
+                magnitude_mm: median(&mut mag),
+                components_mm: comp,
+            }
+        })
+        .collect();
+    let x: Vec<f64> = per_sol.iter().map(|m| m.sol as f64).collect();
+    let y: Vec<f64> = per_sol.iter().map(|m| m.magnitude_mm).collect();
+    let trend = trend_of(&x, &y, samples.len());
+    let component_trends = (0..3)
+        .map(|i| {
+            let yc: Vec<f64> = per_sol.iter().map(|m| m.components_mm[i]).collect();
+            trend_of(&x, &yc, samples.len())
+        })
+        .collect();
+    let change = detect_change(&x, &y, s.change_alpha);
+    let first = per_sol.first().map_or(0, |m| m.sol);
+    let last = per_sol.last().map_or(0, |m| m.sol);
+    let mut recent: Vec<f64> = samples
+        .iter()
+        .filter(|v| v.sol > last - s.recent_sols)
+        .map(|v| magnitude(mm(v)))
+        .collect();
+    let recent_level_mm = (!recent.is_empty()).then(|| median(&mut recent));
+    let place = cell.map_or("the workspace".to_string(), |k| format!("cell {k}"));
+    let mut alerts = Vec::new();
+    if let Some(recent_level_mm) = recent_level_mm
+        && recent_level_mm > s.level_threshold_mm
+    {
+        alerts.push(Alert {
+            kind: "level".into(),
+            cell,
+            sol: last,
+            value: recent_level_mm,
+            threshold: s.level_threshold_mm,
+            unit: "mm".into(),
+            message: format!(
+                "in {place} the median correction over the last {} sols to sol {last} is {recent_level_mm:.2} mm, above {} mm",
+                s.recent_sols, s.level_threshold_mm
+            ),
+        });
+    }
+    if let (true, Some(slope)) = (trend.significant, trend.slope_mm_per_100_sols)
+        && slope.abs() > s.trend_threshold_mm_per_100_sols
+    {
+        alerts.push(Alert {
+            kind: "trend".into(),
+            cell,
+            sol: last,
+            value: slope,
+            threshold: s.trend_threshold_mm_per_100_sols,
+            unit: "mm_per_100_sols".into(),
+            message: format!(
+                "in {place} the correction magnitude changes by {slope:.2} mm per 100 sols (95 % interval excludes 0), steeper than {} mm per 100 sols",
+                s.trend_threshold_mm_per_100_sols
+            ),
+        });
+    }
+    if let (Some(sol), Some(shift)) = (change.sol, change.shift_mm)
+        && shift.abs() >= s.shift_threshold_mm
+    {
+        alerts.push(Alert {
+            kind: "change".into(),
+            cell,
+            sol,
+            value: shift,
+            threshold: s.shift_threshold_mm,
+            unit: "mm".into(),
+            message: format!(
+                "in {place} the correction magnitude shifted by {shift:.2} mm from sol {sol} on (a {}), at least {} mm",
+                change.kind.as_deref().unwrap_or("change"),
+                s.shift_threshold_mm
+            ),
+        });
+    }
+    let series = s.include_series.then(|| {
+        let mut v: Vec<SeriesPoint> = samples
+            .iter()
+            .map(|v| SeriesPoint {
+                correction_id: v.id,
+                sol: v.sol,
+                magnitude_mm: magnitude(mm(v)),
+                components_mm: mm(v),
+            })
+            .collect();
+        v.sort_by_key(|p| (p.sol, p.correction_id));
+        v
+    });
+    Group {
+        vectors: samples.len(),
+        sol_range: (!samples.is_empty()).then_some([first, last]),
+        per_sol,
+        series,
+        trend,
+        component_trends,
+        change,
+        recent_level_mm,
+        alerts,
+    }
+}
+
+/// Check report settings.
+///
+/// # Errors
+/// [`ReportError::Setting`] naming the setting.
+pub fn check_settings(s: &Settings) -> Result<(), ReportError> {
+    let bad = |name: &str, range: &str, v: f64| {
+        Err(ReportError::Setting(format!(
+            "{name} must be {range}, got {v}"
+        )))
+    };
+    if !(s.cell_m.is_finite() && (0.005..=1.0).contains(&s.cell_m)) {
+        return bad("cell_m", "between 0.005 and 1 m", s.cell_m);
+    }
+    for (name, v) in [
+        ("threshold_mm", s.level_threshold_mm),
+        (
+            "trend_threshold_mm_per_100_sols",
+            s.trend_threshold_mm_per_100_sols,
+        ),
+        ("shift_threshold_mm", s.shift_threshold_mm),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
+            return bad(name, "above 0 and at most 1000", v);
+        }
+    }
+    if !(1..=1_000_000).contains(&s.recent_sols) {
+        return bad("recent_sols", "between 1 and 1000000", s.recent_sols as f64);
+    }
+    if !(s.change_alpha > 0.0 && s.change_alpha < 1.0) {
+        return bad(
+            "change_alpha",
+            "between 0 and 1 (exclusive)",
+            s.change_alpha,
+        );
+    }
+    Ok(())
+}
+
+/// The report of `samples` (already filtered to the versions and tool wanted).
+///
+/// # Errors
+/// [`ReportError`] for a bad setting or a non-finite result. No samples make a report of
+/// no cells whose overall figures are null.
+pub fn degradation(samples: &[Sample], s: &Settings) -> Result<Report, ReportError> {
+    check_settings(s)?;
+    let all: Vec<&Sample> = samples.iter().collect();
+    let mut cells: BTreeMap<i64, Vec<&Sample>> = BTreeMap::new();
+    for v in samples {
+        cells
+            .entry(cell_key(&v.location_m, s.cell_m))
+            .or_default()
+            .push(v);
+    }
+    let cells: Vec<(i64, Vec<&Sample>)> = cells.into_iter().collect();
+    let (overall, cells) = rayon::join(
+        || group(&all, None, s),
+        || {
+            use rayon::prelude::*;
+            cells
+                .par_iter()
+                .map(|(key, vs)| Cell {
+                    key: *key,
+                    centre_m: cell_centre(*key, s.cell_m),
+                    group: group(vs, Some(*key), s),
+                })
+                .collect::<Vec<Cell>>()
+        },
+    );
+    let report = Report { overall, cells };
+    check_finite(&report)?;
+    Ok(report)
+}
+
+fn group_finite(g: &Group) -> bool {
+    let opt = |v: Option<f64>| v.is_none_or(f64::is_finite);
+    let trend_ok = |t: &Trend| {
+        opt(t.slope_mm_per_100_sols)
+            && opt(t.intercept_mm)
+            && t.ci_mm_per_100_sols
+                .is_none_or(|c| c.iter().all(|v| v.is_finite()))
+    };
+    opt(g.recent_level_mm)
+        && g.per_sol
+            .iter()
+            .all(|m| m.magnitude_mm.is_finite() && m.components_mm.iter().all(|v| v.is_finite()))
+        && trend_ok(&g.trend)
+        && g.component_trends.iter().all(trend_ok)
+        && opt(g.change.shift_mm)
+        && opt(g.change.slope_after_mm_per_100_sols)
+        && opt(g.change.p_value)
+        && g.alerts.iter().all(|a| a.value.is_finite())
+}
+
+fn check_finite(r: &Report) -> Result<(), ReportError> {
+    if group_finite(&r.overall) && r.cells.iter().all(|c| group_finite(&c.group)) {
+        Ok(())
+    } else {
+        Err(ReportError::NonFinite("statistics"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_distr::{Distribution, Normal};
+
+    fn brute_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+        let mut s = Vec::new();
+        for i in 0..x.len() {
+            for j in i + 1..x.len() {
+                s.push((y[j] - y[i]) / (x[j] - x[i]));
+            }
+        }
+        s.sort_unstable_by(f64::total_cmp);
+        s
+    }
+
+    #[test]
+    fn every_rank_of_the_pairwise_slopes_matches_sorting_them_all() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for n in [2usize, 3, 7, 40] {
+            let mut x: Vec<f64> = (0..n)
+                .map(|i| (i * 3 + rng.random_range(0..3)) as f64)
+                .collect();
+            x.sort_unstable_by(f64::total_cmp);
+            // Some equal y values too, where ties in z matter.
+            let y: Vec<f64> = (0..n)
+                .map(|_| f64::from(rng.random_range(-5i32..5)) * 0.5)
+                .collect();
+            let all = brute_slopes(&x, &y);
+            let bound = 5.0 / 1.0 + 1.0;
+            for (r, want) in all.iter().enumerate() {
+                let got = kth_slope(&x, &y, r as u64 + 1).expect("rank");
+                assert!(
+                    (got - want).abs() <= SLOPE_RELATIVE_TOLERANCE * bound * 2.0,
+                    "n {n} rank {r}: {got} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn theil_sen_recovers_a_line_and_shrugs_off_outliers() {
+        // An exact line: every pairwise slope is 0.03, so the estimate and both interval
+        // ends are 0.03.
+        let x: Vec<f64> = (0..50).map(|i| f64::from(i) * 10.0).collect();
+        let mut y: Vec<f64> = x.iter().map(|x| 7.0 + 0.03 * x).collect();
+        let (s, ci) = theil_sen(&x, &y).expect("fit");
+        assert!(
+            (s - 0.03).abs() < 1e-9 && (ci[0] - 0.03).abs() < 1e-9 && (ci[1] - 0.03).abs() < 1e-9
+        );
+        // Ten of fifty points thrown 1 m off (below the estimator's 29 % breakdown point):
+        // the median slope moves, but by far less than the outliers would move a least-
+        // squares line (which would tilt by metres per 100 sols).
+        for i in (0..50).step_by(5) {
+            y[i] += 1000.0;
+        }
+        let (s, _) = theil_sen(&x, &y).expect("fit");
+        assert!((s - 0.03).abs() < 0.01, "{s}");
+    }
+
+    #[test]
+    fn sens_interval_covers_the_true_slope_about_95_percent_of_the_time() {
+        // 400 noisy lines of 30 points: the coverage of a 95 % interval is binomial with
+        // p = 0.95 (σ = 1.1 %); Sen's interval is exact for continuous noise, so 3σ either
+        // side (0.917 to 0.983) holds unless the interval is wrong.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let noise = Normal::new(0.0, 1.0).expect("normal");
+        let x: Vec<f64> = (0..30).map(f64::from).collect();
+        let mut covered = 0;
+        for _ in 0..400 {
+            let y: Vec<f64> = x.iter().map(|x| 0.2 * x + noise.sample(&mut rng)).collect();
+            let (_, [lo, hi]) = theil_sen(&x, &y).expect("fit");
+            if lo <= 0.2 && 0.2 <= hi {
+                covered += 1;
+            }
+        }
+        let rate = f64::from(covered) / 400.0;
+        assert!((0.917..=0.983).contains(&rate), "coverage {rate}");
+    }
+
+    #[test]
+    fn cell_keys_match_the_stores_and_centres_fall_inside() {
+        for p in [[1.01, -0.02, 0.26], [-0.3, 0.7, -0.05], [0.0, 0.0, 0.0]] {
+            assert_eq!(cell_key(&p, 0.05), crate::store::cell_key(&p));
+            let c = cell_centre(cell_key(&p, 0.05), 0.05);
+            for i in 0..3 {
+                assert!((c[i] - p[i]).abs() <= 0.025 + 1e-12, "{p:?} {c:?}");
+            }
+            assert_eq!(cell_key(&c, 0.05), cell_key(&p, 0.05));
+        }
+    }
+
+    #[test]
+    fn bad_settings_are_refused() {
+        let ok = Settings::default();
+        for bad in [
+            Settings { cell_m: 0.0, ..ok },
+            Settings {
+                cell_m: f64::NAN,
+                ..ok
+            },
+            Settings {
+                level_threshold_mm: -1.0,
+                ..ok
+            },
+            Settings {
+                trend_threshold_mm_per_100_sols: f64::INFINITY,
+                ..ok
+            },
+            Settings {
+                recent_sols: 0,
+                ..ok
+            },
+            Settings {
+                change_alpha: 1.0,
+                ..ok
+            },
+        ] {
+            assert!(
+                matches!(degradation(&[], &bad), Err(ReportError::Setting(_))),
+                "{bad:?}"
+            );
+        }
+        let empty = degradation(&[], &ok).expect("empty report");
+        assert!(empty.cells.is_empty() && empty.overall.trend.slope_mm_per_100_sols.is_none());
+        assert_eq!(empty.overall.change.sol, None);
+    }
+}

@@ -1,0 +1,162 @@
+//! The degradation report on synthetic drift of known size and start: the trend, the
+//! change sol and the alerts must find what was put in, and pure noise must raise nothing.
+
+use epec::report::degradation::{Report, Sample, Settings, degradation};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+/// Two workspace points in different 5 cm cells, metres.
+const CELL_A: [f64; 3] = [1.02, -0.03, 0.31];
+const CELL_B: [f64; 3] = [0.81, 0.22, 0.11];
+
+/// Vectors along a fixed direction whose magnitude is `level(sol)` mm, `per_sol` of them
+/// on every `every`-th sol of `sols`, each component with 0.5 mm σ of noise (the
+/// stereo noise the EPEC paper's simulation uses is of that order).
+fn field(
+    seed: u64,
+    at: [f64; 3],
+    sols: std::ops::Range<i64>,
+    every: usize,
+    per_sol: usize,
+    level: impl Fn(i64) -> f64,
+    first_id: i64,
+) -> Vec<Sample> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let noise = Normal::new(0.0, 0.5).expect("normal");
+    let dir = [0.6, -0.64, 0.48]; // unit length
+    let mut out = Vec::new();
+    for sol in sols.step_by(every) {
+        for _ in 0..per_sol {
+            let m = level(sol);
+            let c = dir.map(|d| (d * m + noise.sample(&mut rng)) / 1000.0);
+            out.push(Sample {
+                id: first_id + out.len() as i64,
+                sol,
+                location_m: at,
+                correction_m: c,
+            });
+        }
+    }
+    out
+}
+
+fn report(samples: &[Sample]) -> Report {
+    degradation(samples, &Settings::default()).expect("report")
+}
+
+fn kinds(r: &epec::report::degradation::Group) -> Vec<&str> {
+    r.alerts.iter().map(|a| a.kind.as_str()).collect()
+}
+
+#[test]
+fn a_drift_from_a_known_sol_gives_its_rate_and_its_start() {
+    // Level 6 mm until sol 400, then growing 3 mm per 100 sols to sol 1000.
+    let (start, rate) = (400, 3.0);
+    let v = field(
+        1,
+        CELL_A,
+        0..1000,
+        1,
+        3,
+        |s| 6.0 + rate * (s - start).max(0) as f64 / 100.0,
+        1,
+    );
+    let r = report(&v);
+    let c = &r.overall.change;
+    assert_eq!(c.kind.as_deref(), Some("slope"), "{c:?}");
+    let sol = c.sol.expect("a change");
+    assert!((sol - start).abs() <= 5, "change at sol {sol}, drift began at {start}");
+    let after = c.slope_after_mm_per_100_sols.expect("slope");
+    assert!((after - rate).abs() <= 0.1 * rate, "slope after {after}");
+    // The bend rises 3 mm per 100 sols over the last 600 sols: 18 mm.
+    let shift = c.shift_mm.expect("shift");
+    assert!((shift - 18.0).abs() <= 1.8, "{shift}");
+    assert!(kinds(&r.overall).contains(&"trend"), "{:?}", r.overall.alerts);
+    assert!(kinds(&r.overall).contains(&"change"));
+    // The recent level is 6 + 18 mm, above the 20 mm default.
+    assert!(kinds(&r.overall).contains(&"level"));
+    let alert = r.overall.alerts.iter().find(|a| a.kind == "change").expect("alert");
+    assert_eq!(alert.sol, sol);
+    assert_eq!(alert.cell, None);
+}
+
+#[test]
+fn a_drift_over_the_whole_mission_gives_its_rate_with_an_interval_that_holds_it() {
+    let rate = 1.5;
+    let v = field(2, CELL_A, 0..2000, 4, 2, |s| 5.0 + rate * s as f64 / 100.0, 1);
+    let r = report(&v);
+    let t = &r.overall.trend;
+    let slope = t.slope_mm_per_100_sols.expect("slope");
+    assert!((slope - rate).abs() <= 0.1 * rate, "{slope}");
+    let [lo, hi] = t.ci_mm_per_100_sols.expect("ci");
+    assert!(lo <= rate && rate <= hi && lo > 0.0, "[{lo}, {hi}]");
+    assert_eq!(t.sols, 500);
+    assert_eq!(t.vectors, 1000);
+    // A straight drift is not a change.
+    assert_eq!(r.overall.change.sol, None, "{:?}", r.overall.change);
+    // Below the 2 mm per 100 sols default: no trend alert.
+    assert!(!kinds(&r.overall).contains(&"trend"));
+}
+
+#[test]
+fn a_step_of_two_millimetres_is_found_at_its_sol() {
+    let at = 600;
+    let v = field(
+        3,
+        CELL_A,
+        0..1000,
+        2,
+        2,
+        |s| if s >= at { 9.0 } else { 7.0 },
+        1,
+    );
+    let r = report(&v);
+    let c = &r.overall.change;
+    assert_eq!(c.kind.as_deref(), Some("step"), "{c:?}");
+    let sol = c.sol.expect("a change");
+    assert!((sol - at).abs() <= 5, "step found at {sol}, made at {at}");
+    let shift = c.shift_mm.expect("shift");
+    assert!((shift - 2.0).abs() <= 0.2, "{shift}");
+    assert!(kinds(&r.overall).contains(&"change"), "{:?}", r.overall.alerts);
+}
+
+#[test]
+fn pure_noise_raises_no_alert_and_its_interval_holds_zero() {
+    // 1000 vectors: 200 sols of 5, a constant 6 mm field with 0.5 mm of noise.
+    let v = field(4, CELL_A, 0..400, 2, 5, |_| 6.0, 1);
+    assert_eq!(v.len(), 1000);
+    let r = report(&v);
+    assert!(r.overall.alerts.is_empty(), "{:?}", r.overall.alerts);
+    let [lo, hi] = r.overall.trend.ci_mm_per_100_sols.expect("ci");
+    assert!(lo <= 0.0 && 0.0 <= hi, "[{lo}, {hi}]");
+    assert_eq!(r.overall.change.sol, None);
+    for t in &r.overall.component_trends {
+        let [lo, hi] = t.ci_mm_per_100_sols.expect("ci");
+        assert!(lo <= 0.0 && 0.0 <= hi, "[{lo}, {hi}]");
+    }
+    // The level is the field's 6 mm (the noise adds about σ²/m = 0.04 mm to a magnitude).
+    assert!((r.overall.recent_level_mm.expect("level") - 6.0).abs() < 0.3);
+}
+
+#[test]
+fn a_drift_in_one_cell_shows_there_and_not_in_the_other() {
+    let mut v = field(5, CELL_A, 0..800, 2, 2, |s| 6.0 + 4.0 * s as f64 / 100.0, 1);
+    let n = v.len() as i64;
+    v.extend(field(6, CELL_B, 0..800, 2, 2, |_| 6.0, n + 1));
+    let r = report(&v);
+    assert_eq!(r.cells.len(), 2);
+    let key_a = epec::store::cell_key(&CELL_A);
+    let key_b = epec::store::cell_key(&CELL_B);
+    let a = r.cells.iter().find(|c| c.key == key_a).expect("cell A");
+    let b = r.cells.iter().find(|c| c.key == key_b).expect("cell B");
+    let slope_a = a.group.trend.slope_mm_per_100_sols.expect("slope");
+    assert!((slope_a - 4.0).abs() <= 0.4, "{slope_a}");
+    assert!(kinds(&a.group).contains(&"trend"));
+    assert!(a.group.alerts.iter().all(|x| x.cell == Some(key_a)));
+    assert!(b.group.alerts.is_empty(), "{:?}", b.group.alerts);
+    let [lo, hi] = b.group.trend.ci_mm_per_100_sols.expect("ci");
+    assert!(lo <= 0.0 && 0.0 <= hi, "[{lo}, {hi}]");
+    for i in 0..3 {
+        assert!((a.centre_m[i] - CELL_A[i]).abs() <= 0.025);
+    }
+}
