@@ -1,5 +1,45 @@
 components:
   schemas:
+    Alert:
+      description: An alert for operators.
+      properties:
+        cell:
+          description: Cell key, or null for the workspace overall.
+          format: int64
+          type:
+          - integer
+          - 'null'
+        kind:
+          description: '`level`, `trend` or `change`.'
+          type: string
+        message:
+          description: A sentence with the numbers.
+          type: string
+        sol:
+          description: The sol it refers to (the last sol for a level or trend, the change's first sol).
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        threshold:
+          description: The threshold, in `unit`.
+          format: double
+          type: number
+        unit:
+          description: '`mm` or `mm_per_100_sols`.'
+          type: string
+        value:
+          description: The value that crossed, in `unit`.
+          format: double
+          type: number
+      required:
+      - kind
+      - sol
+      - value
+      - threshold
+      - unit
+      - message
+      type: object
     ArmModelRequest:
       additionalProperties: false
       description: '`POST /v1/rovers/{rover}/arm-models`.'
@@ -218,6 +258,71 @@ components:
       - h
       - v
       type: object
+    Cell:
+      allOf:
+      - $ref: '#/components/schemas/Group'
+        description: Its statistics.
+      - properties:
+          centre_m:
+            description: Centre of the cell, metres.
+            items:
+              format: double
+              type: number
+            maxItems: 3
+            minItems: 3
+            type: array
+          key:
+            description: Cell key (the store's 5 cm key when `cell_m` is 0.05).
+            format: int64
+            type: integer
+        required:
+        - key
+        - centre_m
+        type: object
+      description: One workspace cell.
+    Change:
+      description: The change found in the per-sol median magnitudes, if any.
+      properties:
+        candidates:
+          description: Splits tried.
+          minimum: 0
+          type: integer
+        kind:
+          description: '`step` (the level jumps) or `slope` (the trend bends), null without a change.'
+          type:
+          - string
+          - 'null'
+        p_value:
+          description: |-
+            The best split's p-value against a straight line, multiplied by the number of
+            splits tried (Bonferroni; 1 at most). Null when too few sols were there to test.
+          format: double
+          type:
+          - number
+          - 'null'
+        shift_mm:
+          description: 'Size of the shift, mm: the step, or the bend''s rise by the last sol.'
+          format: double
+          type:
+          - number
+          - 'null'
+        slope_after_mm_per_100_sols:
+          description: Slope after the change, mm per 100 sols.
+          format: double
+          type:
+          - number
+          - 'null'
+        sol:
+          description: 'First sol of the change (null: none detected).'
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type:
+          - integer
+          - 'null'
+      required:
+      - candidates
+      type: object
     CorrectionDto:
       description: The correction a plan applies.
       properties:
@@ -397,6 +502,54 @@ components:
       - name
       - arm_model
       type: object
+    DegradationResponse:
+      description: A degradation report.
+      properties:
+        all_versions:
+          description: Whether every model version was read (else only the current ones).
+          type: boolean
+        cells:
+          description: Each cell holding vectors, by key.
+          items:
+            $ref: '#/components/schemas/Cell'
+          type: array
+        overall:
+          $ref: '#/components/schemas/Group'
+          description: The whole workspace.
+        rover:
+          description: Rover name.
+          type: string
+        settings:
+          $ref: '#/components/schemas/ReportSettingsDto'
+          description: Settings used.
+        sol_max:
+          description: Sol range asked for.
+          format: int64
+          type:
+          - integer
+          - 'null'
+        sol_min:
+          description: Sol range asked for.
+          format: int64
+          type:
+          - integer
+          - 'null'
+        tool:
+          description: The fiducial filter, if any.
+          type:
+          - string
+          - 'null'
+        versions:
+          $ref: '#/components/schemas/VersionsDto'
+          description: The versions of the vectors read.
+      required:
+      - rover
+      - all_versions
+      - versions
+      - settings
+      - overall
+      - cells
+      type: object
     EventDto:
       description: One status change.
       properties:
@@ -517,6 +670,67 @@ components:
       - code
       - message
       - rejects
+      type: object
+    Group:
+      description: The statistics of one group of vectors (a cell or the whole workspace).
+      properties:
+        alerts:
+          description: Alerts.
+          items:
+            $ref: '#/components/schemas/Alert'
+          type: array
+        change:
+          $ref: '#/components/schemas/Change'
+          description: Change in the median magnitude.
+        component_trends:
+          description: Trends of the median components x, y, z.
+          items:
+            $ref: '#/components/schemas/Trend'
+          maxItems: 3
+          minItems: 3
+          type: array
+        per_sol:
+          description: Per-sol medians, by sol.
+          items:
+            $ref: '#/components/schemas/SolMedian'
+          type: array
+        recent_level_mm:
+          description: Median magnitude over the last `recent_sols` sols, mm (null without vectors).
+          format: double
+          type:
+          - number
+          - 'null'
+        series:
+          description: Every vector (with `series=true` only).
+          items:
+            $ref: '#/components/schemas/SeriesPoint'
+          type:
+          - array
+          - 'null'
+        sol_range:
+          description: First and last sol (null without vectors).
+          items:
+            format: int64
+            type: integer
+          maxItems: 2
+          minItems: 2
+          type:
+          - array
+          - 'null'
+        trend:
+          $ref: '#/components/schemas/Trend'
+          description: Trend of the median magnitude.
+        vectors:
+          description: Vectors.
+          minimum: 0
+          type: integer
+      required:
+      - vectors
+      - per_sol
+      - trend
+      - component_trends
+      - change
+      - alerts
       type: object
     Health:
       description: '`GET /healthz`.'
@@ -1320,6 +1534,41 @@ components:
       - status
       - rovers
       type: object
+    ReportSettingsDto:
+      description: The settings a report was made with.
+      properties:
+        cell_m:
+          description: Cell edge, metres.
+          format: double
+          type: number
+        change_alpha:
+          description: Family-wise false-alarm probability of the change test.
+          format: double
+          type: number
+        recent_sols:
+          description: Recent window, sols.
+          format: int64
+          type: integer
+        shift_threshold_mm:
+          description: Shift threshold, mm.
+          format: double
+          type: number
+        threshold_mm:
+          description: Level threshold, mm.
+          format: double
+          type: number
+        trend_threshold_mm_per_100_sols:
+          description: Trend threshold, mm per 100 sols.
+          format: double
+          type: number
+      required:
+      - cell_m
+      - threshold_mm
+      - trend_threshold_mm_per_100_sols
+      - shift_threshold_mm
+      - recent_sols
+      - change_alpha
+      type: object
     RoverDetail:
       description: '`GET /v1/rovers/{rover}`.'
       properties:
@@ -1393,6 +1642,68 @@ components:
       - arm_model_version
       - stereo_pairs
       - created_at
+      type: object
+    SeriesPoint:
+      description: One vector in a series.
+      properties:
+        components_mm:
+          description: Components, millimetres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        correction_id:
+          description: Correction id.
+          format: int64
+          type: integer
+        magnitude_mm:
+          description: Magnitude, millimetres.
+          format: double
+          type: number
+        sol:
+          description: Sol.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+      required:
+      - correction_id
+      - sol
+      - magnitude_mm
+      - components_mm
+      type: object
+    SolMedian:
+      description: The medians of one sol.
+      properties:
+        components_mm:
+          description: Median of each component (x, y, z in the rover frame), millimetres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        magnitude_mm:
+          description: Median correction magnitude, millimetres.
+          format: double
+          type: number
+        sol:
+          description: Sol.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        vectors:
+          description: Vectors that sol.
+          minimum: 0
+          type: integer
+      required:
+      - sol
+      - vectors
+      - magnitude_mm
+      - components_mm
       type: object
     SourceDto:
       description: One vector that contributed to a correction.
@@ -1605,6 +1916,47 @@ components:
       required:
       - sol
       - comment
+      type: object
+    Trend:
+      description: A robust trend of per-sol medians.
+      properties:
+        ci_mm_per_100_sols:
+          description: Sen's 95 % confidence interval of the slope `[low, high]`, mm per 100 sols.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type:
+          - array
+          - 'null'
+        intercept_mm:
+          description: The line's value at the first sol, mm (median of `y − slope·sol`, then moved there).
+          format: double
+          type:
+          - number
+          - 'null'
+        significant:
+          description: Whether the interval excludes zero.
+          type: boolean
+        slope_mm_per_100_sols:
+          description: Theil–Sen slope, mm per 100 sols (null with fewer than 3 sols).
+          format: double
+          type:
+          - number
+          - 'null'
+        sols:
+          description: Sols behind it (the number of medians).
+          minimum: 0
+          type: integer
+        vectors:
+          description: Vectors behind it.
+          minimum: 0
+          type: integer
+      required:
+      - significant
+      - vectors
+      - sols
       type: object
     TriangulateRequest:
       additionalProperties: false
@@ -1981,6 +2333,24 @@ components:
       required:
       - name
       - version
+      type: object
+    VersionsDto:
+      description: The model versions of the vectors a report read.
+      properties:
+        arm_model_versions:
+          description: Arm-model versions.
+          items:
+            format: int64
+            type: integer
+          type: array
+        stereo_pairs:
+          description: Stereo pairs and versions.
+          items:
+            $ref: '#/components/schemas/VersionRef'
+          type: array
+      required:
+      - arm_model_versions
+      - stereo_pairs
       type: object
     WarningDto:
       description: A warning for reviewers.
@@ -2865,6 +3235,59 @@ paths:
       summary: Approve a proposed placement after review.
       tags:
       - placements
+  /v1/placements/{id}/locality.svg:
+    get:
+      operationId: locality_svg
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            image/svg+xml:
+              schema:
+                type: string
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        A plan's predicted error against distance to its source vector, with the rover's
+        verified placements (distance to the vector they reused, final error) behind it.
+      tags:
+      - reports
   /v1/placements/{id}/reject:
     post:
       operationId: reject
@@ -2964,6 +3387,60 @@ paths:
       summary: Reject a proposed or approved placement.
       tags:
       - placements
+  /v1/placements/{id}/review:
+    get:
+      operationId: review
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            text/html:
+              schema:
+                type: string
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        The review page of a placement: targets, the correction and its sources, joints and
+        their changes, the predicted error with its basis, every warning, the locality and
+        field plots, the history and the verifications. Self-contained HTML.
+      tags:
+      - reports
   /v1/placements/{id}/uplink:
     post:
       operationId: uplink
@@ -3580,12 +4057,27 @@ paths:
         required: false
         schema:
           type: boolean
+      - description: |-
+          `json` (default: one page), or an export of the whole filtered history from
+          `cursor` on: `csv` (as `Accept: text/csv` asks) or `jsonl` (one JSON object a
+          line). An export takes no `limit`.
+        in: query
+        name: format
+        required: false
+        schema:
+          type: string
       responses:
         '200':
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/CorrectionPage'
+            application/x-ndjson:
+              schema:
+                type: string
+            text/csv:
+              schema:
+                type: string
           description: ''
         '401':
           content:
@@ -3623,9 +4115,126 @@ paths:
               schema:
                 $ref: '#/components/schemas/ProblemDoc'
           description: The request took longer than the service's timeout.
-      summary: 'Correction history: by location (`near` + `radius_m`), sol range, paged by id.'
+      summary: |-
+        Correction history: by location (`near` + `radius_m`), sol range, paged by id; or the
+        whole filtered history as CSV (`format=csv` or `Accept: text/csv`) or JSON lines
+        (`format=jsonl`), streamed.
       tags:
       - observations
+  /v1/rovers/{rover}/corrections/field.svg:
+    get:
+      operationId: field_svg
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: '`X,Y,Z` in metres: only vectors anchored within `radius_m` of it.'
+        in: query
+        name: near
+        required: false
+        schema:
+          type: string
+      - description: Radius for `near`, metres (required with it).
+        in: query
+        name: radius_m
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: First sol, inclusive.
+        in: query
+        name: sol_min
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Last sol, inclusive.
+        in: query
+        name: sol_max
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Page size, 1–1000 (default 100).
+        in: query
+        name: limit
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: '`next_cursor` of the previous page.'
+        in: query
+        name: cursor
+        required: false
+        schema:
+          type: string
+      - description: Only vectors that may be applied.
+        in: query
+        name: accepted_only
+        required: false
+        schema:
+          type: boolean
+      - description: |-
+          `json` (default: one page), or an export of the whole filtered history from
+          `cursor` on: `csv` (as `Accept: text/csv` asks) or `jsonl` (one JSON object a
+          line). An export takes no `limit`.
+        in: query
+        name: format
+        required: false
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            image/svg+xml:
+              schema:
+                type: string
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        The stored correction field, from above and from the side, arrows coloured by sol:
+        every vector the history query picks from `cursor` on (up to `limit` when given, and at
+        most 20,000).
+      tags:
+      - reports
   /v1/rovers/{rover}/observations:
     post:
       operationId: create_observation
@@ -4083,6 +4692,279 @@ paths:
       summary: Plan a corrected placement for review.
       tags:
       - placements
+  /v1/rovers/{rover}/reports/degradation:
+    get:
+      operationId: degradation
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: First sol, inclusive.
+        in: query
+        name: sol_min
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Last sol, inclusive.
+        in: query
+        name: sol_max
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Cell edge, metres, 0.005 to 1 (default 0.05, the store's cells).
+        in: query
+        name: cell_m
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: |-
+          Alert when the recent median magnitude exceeds this, mm (default 20 or `serve`'s
+          `--report-threshold-mm`).
+        in: query
+        name: threshold_mm
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: Alert when a significant trend is steeper than this, mm per 100 sols (default 2).
+        in: query
+        name: trend_threshold_mm_per_100_sols
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: Alert when a detected change shifts the magnitude by at least this, mm (default 1).
+        in: query
+        name: shift_threshold_mm
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: The recent level is the median over this many last sols (default 30).
+        in: query
+        name: recent_sols
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Only vectors measured with this fiducial (tool frame).
+        in: query
+        name: tool
+        required: false
+        schema:
+          type: string
+      - description: Vectors of every arm-model and stereo-pair version, not only the current ones.
+        in: query
+        name: all_versions
+        required: false
+        schema:
+          type: boolean
+      - description: Include every vector (`series`), not only the per-sol medians.
+        in: query
+        name: series
+        required: false
+        schema:
+          type: boolean
+      - description: |-
+          Only this cell (its key): the answer's `cells` hold it alone, and the plot shows
+          it instead of the whole workspace.
+        in: query
+        name: cell
+        required: false
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/DegradationResponse'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Arm and camera degradation: per-sol medians of the correction magnitude and
+        components, a Theil–Sen trend with its 95 % interval, the sol where a change began,
+        and alerts, for the workspace and for each cell.
+      tags:
+      - reports
+  /v1/rovers/{rover}/reports/degradation.svg:
+    get:
+      operationId: degradation_svg
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: First sol, inclusive.
+        in: query
+        name: sol_min
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Last sol, inclusive.
+        in: query
+        name: sol_max
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Cell edge, metres, 0.005 to 1 (default 0.05, the store's cells).
+        in: query
+        name: cell_m
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: |-
+          Alert when the recent median magnitude exceeds this, mm (default 20 or `serve`'s
+          `--report-threshold-mm`).
+        in: query
+        name: threshold_mm
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: Alert when a significant trend is steeper than this, mm per 100 sols (default 2).
+        in: query
+        name: trend_threshold_mm_per_100_sols
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: Alert when a detected change shifts the magnitude by at least this, mm (default 1).
+        in: query
+        name: shift_threshold_mm
+        required: false
+        schema:
+          format: double
+          type: number
+      - description: The recent level is the median over this many last sols (default 30).
+        in: query
+        name: recent_sols
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: Only vectors measured with this fiducial (tool frame).
+        in: query
+        name: tool
+        required: false
+        schema:
+          type: string
+      - description: Vectors of every arm-model and stereo-pair version, not only the current ones.
+        in: query
+        name: all_versions
+        required: false
+        schema:
+          type: boolean
+      - description: Include every vector (`series`), not only the per-sol medians.
+        in: query
+        name: series
+        required: false
+        schema:
+          type: boolean
+      - description: |-
+          Only this cell (its key): the answer's `cells` hold it alone, and the plot shows
+          it instead of the whole workspace.
+        in: query
+        name: cell
+        required: false
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            image/svg+xml:
+              schema:
+                type: string
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        The degradation report as a plot: magnitude and each component against sol, with the
+        Theil–Sen line, its 95 % band and the change sol (the workspace, or `cell`).
+      tags:
+      - reports
   /v1/rovers/{rover}/stereo-pairs:
     post:
       operationId: add_stereo_pair
@@ -4437,6 +5319,7 @@ tags:
 - name: rovers
 - name: observations
 - name: placements
+- name: reports
 - name: geometry
 - name: tokens
 - name: service

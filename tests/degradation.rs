@@ -65,17 +65,29 @@ fn a_drift_from_a_known_sol_gives_its_rate_and_its_start() {
     let c = &r.overall.change;
     assert_eq!(c.kind.as_deref(), Some("slope"), "{c:?}");
     let sol = c.sol.expect("a change");
-    assert!((sol - start).abs() <= 5, "change at sol {sol}, drift began at {start}");
+    assert!(
+        (sol - start).abs() <= 5,
+        "change at sol {sol}, drift began at {start}"
+    );
     let after = c.slope_after_mm_per_100_sols.expect("slope");
     assert!((after - rate).abs() <= 0.1 * rate, "slope after {after}");
     // The bend rises 3 mm per 100 sols over the last 600 sols: 18 mm.
     let shift = c.shift_mm.expect("shift");
     assert!((shift - 18.0).abs() <= 1.8, "{shift}");
-    assert!(kinds(&r.overall).contains(&"trend"), "{:?}", r.overall.alerts);
+    assert!(
+        kinds(&r.overall).contains(&"trend"),
+        "{:?}",
+        r.overall.alerts
+    );
     assert!(kinds(&r.overall).contains(&"change"));
     // The recent level is 6 + 18 mm, above the 20 mm default.
     assert!(kinds(&r.overall).contains(&"level"));
-    let alert = r.overall.alerts.iter().find(|a| a.kind == "change").expect("alert");
+    let alert = r
+        .overall
+        .alerts
+        .iter()
+        .find(|a| a.kind == "change")
+        .expect("alert");
     assert_eq!(alert.sol, sol);
     assert_eq!(alert.cell, None);
 }
@@ -83,7 +95,15 @@ fn a_drift_from_a_known_sol_gives_its_rate_and_its_start() {
 #[test]
 fn a_drift_over_the_whole_mission_gives_its_rate_with_an_interval_that_holds_it() {
     let rate = 1.5;
-    let v = field(2, CELL_A, 0..2000, 4, 2, |s| 5.0 + rate * s as f64 / 100.0, 1);
+    let v = field(
+        2,
+        CELL_A,
+        0..2000,
+        4,
+        2,
+        |s| 5.0 + rate * s as f64 / 100.0,
+        1,
+    );
     let r = report(&v);
     let t = &r.overall.trend;
     let slope = t.slope_mm_per_100_sols.expect("slope");
@@ -117,7 +137,11 @@ fn a_step_of_two_millimetres_is_found_at_its_sol() {
     assert!((sol - at).abs() <= 5, "step found at {sol}, made at {at}");
     let shift = c.shift_mm.expect("shift");
     assert!((shift - 2.0).abs() <= 0.2, "{shift}");
-    assert!(kinds(&r.overall).contains(&"change"), "{:?}", r.overall.alerts);
+    assert!(
+        kinds(&r.overall).contains(&"change"),
+        "{:?}",
+        r.overall.alerts
+    );
 }
 
 #[test]
@@ -156,7 +180,42 @@ fn a_drift_in_one_cell_shows_there_and_not_in_the_other() {
     assert!(b.group.alerts.is_empty(), "{:?}", b.group.alerts);
     let [lo, hi] = b.group.trend.ci_mm_per_100_sols.expect("ci");
     assert!(lo <= 0.0 && 0.0 <= hi, "[{lo}, {hi}]");
-    for i in 0..3 {
-        assert!((a.centre_m[i] - CELL_A[i]).abs() <= 0.025);
+    for (c, p) in a.centre_m.iter().zip(CELL_A) {
+        assert!((c - p).abs() <= 0.025);
+    }
+}
+
+#[test]
+fn the_plot_marks_the_change_and_shows_every_panel() {
+    let v = field(
+        7,
+        CELL_A,
+        0..600,
+        2,
+        3,
+        |s| 6.0 + 3.0 * (s - 250).max(0) as f64 / 100.0,
+        1,
+    );
+    let s = Settings {
+        include_series: true,
+        ..Settings::default()
+    };
+    let r = degradation(&v, &s).expect("report");
+    let sol = r.overall.change.sol.expect("change");
+    let svg = epec::report::plots::degradation_svg("mer-b test", &r.overall).expect("svg");
+    assert!(svg.starts_with("<svg"));
+    for text in [
+        "magnitude (mm)",
+        "x component (mm)",
+        "y component (mm)",
+        "z component (mm)",
+        "per-sol median",
+        &format!("change from sol {sol}"),
+    ] {
+        assert!(svg.contains(text), "{text}");
+    }
+    // EPEC_PLOT_DIR keeps the figure for a look.
+    if let Ok(dir) = std::env::var("EPEC_PLOT_DIR") {
+        std::fs::write(std::path::Path::new(&dir).join("degradation.svg"), &svg).expect("write");
     }
 }

@@ -264,6 +264,14 @@ fn the_curl_walkthrough_runs_against_a_live_server_and_answers_what_the_readme_s
                     assert!(cmd.starts_with("curl "), "not a curl command: {cmd}");
                     let out = bash(&prefix, &cmd, &cwd);
                     assert_eq!(out.status.code(), Some(0), "{cmd}");
+                    // A page saved to a file (`-o FILE`): it must be there, as HTML.
+                    if let Some(file) = cmd.split(" -o ").nth(1) {
+                        let page = std::fs::read_to_string(cwd.join(file.trim()))
+                            .unwrap_or_else(|e| panic!("{cmd}: {e}"));
+                        assert!(page.starts_with("<!DOCTYPE html>"), "{cmd}: {page}");
+                        ran += 1;
+                        continue;
+                    }
                     let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
                         panic!(
                             "{cmd}: not JSON ({e}): {}",

@@ -91,35 +91,83 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
     assert!((sol - STEP_SOL).abs() <= 5, "{sol}");
     assert!((change["shift_mm"].as_f64().expect("shift") - 2.0).abs() < 0.3);
     assert!(rep["overall"]["trend"]["slope_mm_per_100_sols"].is_number());
-    assert_eq!(rep["overall"]["trend"]["ci_mm_per_100_sols"].as_array().map(Vec::len), Some(2));
-    assert!(rep["overall"]["alerts"].as_array().expect("alerts").iter().any(|a| a["kind"] == "change" && a["cell"].is_null()));
-    assert_eq!(rep["versions"], json!({"arm_model_versions": [1], "stereo_pairs": [{"name": "front_hazcam", "version": 1}]}));
+    assert_eq!(
+        rep["overall"]["trend"]["ci_mm_per_100_sols"]
+            .as_array()
+            .map(Vec::len),
+        Some(2)
+    );
+    assert!(
+        rep["overall"]["alerts"]
+            .as_array()
+            .expect("alerts")
+            .iter()
+            .any(|a| a["kind"] == "change" && a["cell"].is_null())
+    );
+    assert_eq!(
+        rep["versions"],
+        json!({"arm_model_versions": [1], "stereo_pairs": [{"name": "front_hazcam", "version": 1}]})
+    );
     assert_eq!(rep["overall"]["vectors"], 180);
     assert_eq!(rep["overall"]["per_sol"].as_array().map(Vec::len), Some(60));
     let cells = rep["cells"].as_array().expect("cells");
     assert!(!cells.is_empty());
-    let cell_vectors: i64 = cells.iter().map(|c| c["vectors"].as_i64().expect("n")).sum();
+    let cell_vectors: i64 = cells
+        .iter()
+        .map(|c| c["vectors"].as_i64().expect("n"))
+        .sum();
     assert_eq!(cell_vectors, 180, "every vector in exactly one cell");
     for c in cells {
         assert!(c["key"].is_i64() && c["centre_m"].as_array().map(Vec::len) == Some(3));
     }
     // Filters: another tool has no vectors (a report of nothing, not an error); a sol
     // range before the step has no change; a bad setting is a 422.
-    let (st, _, text) = get(&api, &server.url("/v1/rovers/mer-b/reports/degradation?tool=apxs")).await;
+    let (st, _, text) = get(
+        &api,
+        &server.url("/v1/rovers/mer-b/reports/degradation?tool=apxs"),
+    )
+    .await;
     assert_eq!(st, 200);
     let none: Value = serde_json::from_str(&text).expect("json");
     assert_eq!(none["overall"]["vectors"], 0);
-    assert_eq!(none["overall"]["trend"]["slope_mm_per_100_sols"], Value::Null);
-    let (_, _, text) = get(&api, &server.url("/v1/rovers/mer-b/reports/degradation?sol_max=125&threshold_mm=5")).await;
+    assert_eq!(
+        none["overall"]["trend"]["slope_mm_per_100_sols"],
+        Value::Null
+    );
+    let (_, _, text) = get(
+        &api,
+        &server.url("/v1/rovers/mer-b/reports/degradation?sol_max=125&threshold_mm=5"),
+    )
+    .await;
     let early: Value = serde_json::from_str(&text).expect("json");
-    assert_eq!(early["overall"]["change"]["sol"], Value::Null, "{}", early["overall"]["change"]);
+    assert_eq!(
+        early["overall"]["change"]["sol"],
+        Value::Null,
+        "{}",
+        early["overall"]["change"]
+    );
     assert_eq!(early["settings"]["threshold_mm"], 5.0);
     // Table 3's vector is 6.9 mm: above a 5 mm threshold.
-    let level = early["overall"]["alerts"].as_array().expect("alerts").iter().find(|a| a["kind"] == "level").expect("level alert");
+    let level = early["overall"]["alerts"]
+        .as_array()
+        .expect("alerts")
+        .iter()
+        .find(|a| a["kind"] == "level")
+        .expect("level alert");
     assert_eq!(level["threshold"], 5.0);
     assert_eq!(level["sol"], 125);
-    for bad in ["cell_m=0", "threshold_mm=-1", "sol_min=9&sol_max=3", "recent_sols=0", "bogus=1"] {
-        let (st, ct, text) = get(&api, &server.url(&format!("/v1/rovers/mer-b/reports/degradation?{bad}"))).await;
+    for bad in [
+        "cell_m=0",
+        "threshold_mm=-1",
+        "sol_min=9&sol_max=3",
+        "recent_sols=0",
+        "bogus=1",
+    ] {
+        let (st, ct, text) = get(
+            &api,
+            &server.url(&format!("/v1/rovers/mer-b/reports/degradation?{bad}")),
+        )
+        .await;
         assert_eq!(st, 422, "{bad}: {text}");
         assert!(ct.starts_with("application/problem+json"), "{bad}");
     }
@@ -127,23 +175,56 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
     assert_eq!(st, 404);
 
     // The plot: SVG, with labelled axes and the change marked.
-    let (st, ct, svg) = get(&api, &server.url("/v1/rovers/mer-b/reports/degradation.svg")).await;
+    let (st, ct, svg) = get(
+        &api,
+        &server.url("/v1/rovers/mer-b/reports/degradation.svg"),
+    )
+    .await;
     assert_eq!(st, 200);
     assert_eq!(ct, "image/svg+xml");
-    assert!(svg.starts_with("<svg") && svg.contains("width=\"800\""), "{}", &svg[..100.min(svg.len())]);
-    for text in ["sol", "magnitude (mm)", "x component (mm)", "change from sol", "Theil-Sen"] {
+    assert!(
+        svg.starts_with("<svg") && svg.contains("width=\"800\""),
+        "{}",
+        &svg[..100.min(svg.len())]
+    );
+    for text in [
+        "sol",
+        "magnitude (mm)",
+        "x component (mm)",
+        "change from sol",
+        "Theil-Sen",
+    ] {
         assert!(svg.contains(text), "{text}");
     }
     let key = cells[0]["key"].as_i64().expect("key");
-    let (st, _, svg) = get(&api, &server.url(&format!("/v1/rovers/mer-b/reports/degradation.svg?cell={key}"))).await;
+    let (st, _, svg) = get(
+        &api,
+        &server.url(&format!(
+            "/v1/rovers/mer-b/reports/degradation.svg?cell={key}"
+        )),
+    )
+    .await;
     assert_eq!(st, 200);
     assert!(svg.contains(&format!("cell {key}")));
-    let (st, _, _) = get(&api, &server.url("/v1/rovers/mer-b/reports/degradation.svg?cell=1")).await;
+    let (st, _, _) = get(
+        &api,
+        &server.url("/v1/rovers/mer-b/reports/degradation.svg?cell=1"),
+    )
+    .await;
     assert_eq!(st, 404);
-    let (st, ct, svg) = get(&api, &server.url("/v1/rovers/mer-b/corrections/field.svg?sol_min=100")).await;
+    let (st, ct, svg) = get(
+        &api,
+        &server.url("/v1/rovers/mer-b/corrections/field.svg?sol_min=100"),
+    )
+    .await;
     assert_eq!(st, 200);
     assert_eq!(ct, "image/svg+xml");
-    assert!(svg.contains("180 vectors, sols 100 to 159") && svg.contains("rover y (m)") && svg.contains(" mm"), "field");
+    assert!(
+        svg.contains("180 vectors, sols 100 to 159")
+            && svg.contains("rover y (m)")
+            && svg.contains(" mm"),
+        "field"
+    );
 
     // Exports: the whole history as CSV and JSON lines, value for value the JSON history.
     let (_, _, page) = get(&api, &server.url("/v1/rovers/mer-b/corrections?limit=1000")).await;
@@ -156,7 +237,12 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
         .await
         .expect("csv");
     assert_eq!(r.status(), 200);
-    assert!(r.headers()["content-type"].to_str().expect("ct").starts_with("text/csv"));
+    assert!(
+        r.headers()["content-type"]
+            .to_str()
+            .expect("ct")
+            .starts_with("text/csv")
+    );
     let csv = r.text().await.expect("text");
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().expect("header").split(',').collect();
@@ -169,20 +255,39 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
         assert_eq!(row[col("correction_id")], item["id"].to_string());
         for (i, axis) in ["cx_m", "cy_m", "cz_m"].into_iter().enumerate() {
             let v: f64 = row[col(axis)].parse().expect("number");
-            assert_eq!(v.to_bits(), item["correction_m"][i].as_f64().expect("c").to_bits(), "{axis}");
+            assert_eq!(
+                v.to_bits(),
+                item["correction_m"][i].as_f64().expect("c").to_bits(),
+                "{axis}"
+            );
         }
         assert_eq!(row[col("fiducial")], "turret");
         assert_eq!(row[col("stereo_pair")], "front_hazcam");
         let gap: f64 = row[col("ray_gap_m")].parse().expect("gap");
         assert!(gap.is_finite() && gap >= 0.0);
     }
-    let (st, ct, jsonl) = get(&api, &server.url("/v1/rovers/mer-b/corrections?format=jsonl&sol_min=150")).await;
+    let (st, ct, jsonl) = get(
+        &api,
+        &server.url("/v1/rovers/mer-b/corrections?format=jsonl&sol_min=150"),
+    )
+    .await;
     assert_eq!(st, 200);
     assert_eq!(ct, "application/x-ndjson");
-    let lines: Vec<Value> = jsonl.lines().map(|l| serde_json::from_str(l).expect("line")).collect();
+    let lines: Vec<Value> = jsonl
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("line"))
+        .collect();
     assert_eq!(lines.len(), 30);
-    assert!(lines.iter().all(|l| l["sol"].as_i64().is_some_and(|s| s >= 150)));
-    let (st, _, _) = get(&api, &server.url("/v1/rovers/mer-b/corrections?format=csv&limit=5")).await;
+    assert!(
+        lines
+            .iter()
+            .all(|l| l["sol"].as_i64().is_some_and(|s| s >= 150))
+    );
+    let (st, _, _) = get(
+        &api,
+        &server.url("/v1/rovers/mer-b/corrections?format=csv&limit=5"),
+    )
+    .await;
     assert_eq!(st, 422);
     let (st, _, _) = get(&api, &server.url("/v1/rovers/mer-b/corrections?format=xml")).await;
     assert_eq!(st, 422);
@@ -196,7 +301,11 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
         .expect("plan");
     assert_eq!(r.status(), 201);
     let plan: Value = r.json().await.expect("json");
-    let (st, ct, svg) = get(&api, &server.url(&format!("/v1/placements/{}/locality.svg", plan["id"]))).await;
+    let (st, ct, svg) = get(
+        &api,
+        &server.url(&format!("/v1/placements/{}/locality.svg", plan["id"])),
+    )
+    .await;
     assert_eq!(st, 200);
     assert_eq!(ct, "image/svg+xml");
     assert!(svg.contains("this plan") && svg.contains("distance from the reused vector (mm)"));
@@ -206,13 +315,32 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
     // The CLI on the same file (once the service has let it go) answers the same report,
     // and writes the plots.
     server.kill();
+    // EPEC_KEEP_DB keeps the file for a look (the README's report was made from it).
+    if let Ok(keep_as) = std::env::var("EPEC_KEEP_DB") {
+        let out = Command::new(common::BIN)
+            .args(["backup", "--db"])
+            .arg(&db)
+            .arg("--out")
+            .arg(keep_as)
+            .output()
+            .expect("backup");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     let out = Command::new(common::BIN)
         .args(["report", "degradation", "--db"])
         .arg(&db)
         .args(["--rover", "mer-b"])
         .output()
         .expect("run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let cli: Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(cli, rep, "the CLI and the API answer the same report");
     let dir = tempfile::tempdir().expect("dir");
@@ -223,7 +351,11 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
         .arg(dir.path())
         .output()
         .expect("run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for f in ["degradation.json", "degradation.svg", "field.svg"] {
         let text = std::fs::read_to_string(dir.path().join(f)).expect(f);
         assert!(!text.is_empty(), "{f}");
@@ -235,7 +367,11 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
         .output()
         .expect("run");
     assert!(out.status.success());
-    assert_eq!(String::from_utf8_lossy(&out.stdout), csv, "the CLI export is the API's");
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        csv,
+        "the CLI export is the API's"
+    );
     let out = Command::new(common::BIN)
         .args(["report", "degradation", "--db"])
         .arg(&db)
@@ -244,5 +380,8 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
         .expect("run");
     assert_eq!(out.status.code(), Some(2));
     let p: Value = serde_json::from_slice(&out.stderr).expect("problem");
-    assert!(p["detail"].as_str().is_some_and(|d| d.contains("cell_m")), "{p}");
+    assert!(
+        p["detail"].as_str().is_some_and(|d| d.contains("cell_m")),
+        "{p}"
+    );
 }

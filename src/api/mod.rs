@@ -19,6 +19,7 @@ pub mod openapi;
 pub use observations::{correction_page, response as observation_response};
 mod placements;
 pub mod reports;
+pub mod review;
 mod rovers;
 
 use std::net::SocketAddr;
@@ -68,7 +69,7 @@ pub type SharedState = Arc<AppState>;
         health, ready, metrics_handler,
         rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
         observations::create_observation, observations::create_observation_batch, observations::create_observation_from_labels, observations::get_observation, observations::list_corrections,
-        reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg,
+        reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg, review::review,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik,
         admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
@@ -222,6 +223,7 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
             get(reports::field_svg),
         )
         .route("/placements/{id}/locality.svg", get(reports::locality_svg))
+        .route("/placements/{id}/review", get(review::review))
         .route(
             "/rovers/{rover}/placements",
             post(placements::create_placement),

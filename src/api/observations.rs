@@ -156,12 +156,7 @@ pub async fn list_corrections(
     let filter = corrections_filter(&q)?;
     if format == HistoryFormat::Json {
         let (items, next) = state.corrections(&rover, &filter).await?;
-        return Ok(Json(correction_page(
-            items,
-            next,
-            filter.near.map(|(p, _)| p),
-        ))
-        .into_response());
+        return Ok(Json(correction_page(items, next, filter.near.map(|(p, _)| p))).into_response());
     }
     if q.limit.is_some() {
         return Err(ApiError::from(crate::problem::Problem::invalid(

@@ -165,11 +165,7 @@ pub async fn degradation(
 /// An SVG answer.
 fn svg(text: String) -> axum::response::Response {
     use axum::response::IntoResponse;
-    (
-        [(axum::http::header::CONTENT_TYPE, "image/svg+xml")],
-        text,
-    )
-        .into_response()
+    ([(axum::http::header::CONTENT_TYPE, "image/svg+xml")], text).into_response()
 }
 
 fn plot_failed(e: &crate::report::plots::PlotError) -> ApiError {
@@ -208,7 +204,12 @@ pub fn degradation_plot(view: &DegradationView, cell: Option<i64>) -> Result<Str
                     c.centre_m[0], c.centre_m[1], c.centre_m[2]
                 ),
             ),
-            None => return Err(ApiError::not_found(&format!("rover {} has no vectors in cell {key}", view.rover))),
+            None => {
+                return Err(ApiError::not_found(format!(
+                    "rover {} has no vectors in cell {key}",
+                    view.rover
+                )));
+            }
         },
     };
     let title = format!(
@@ -239,7 +240,9 @@ pub async fn field_svg(
         )));
     }
     let filter = super::convert::corrections_filter(&q)?;
-    let limit = q.limit.map_or(MAX_FIELD_ARROWS, |l| (l.max(1) as usize).min(MAX_FIELD_ARROWS));
+    let limit = q.limit.map_or(MAX_FIELD_ARROWS, |l| {
+        (l.max(1) as usize).min(MAX_FIELD_ARROWS)
+    });
     let vectors = state.all_corrections(&rover, &filter, Some(limit)).await?;
     Ok(svg(field_plot(&rover, &vectors)?))
 }
@@ -248,7 +251,10 @@ pub async fn field_svg(
 ///
 /// # Errors
 /// Internal when drawing fails.
-pub fn field_plot(rover: &str, vectors: &[crate::store::CorrectionRecord]) -> Result<String, ApiError> {
+pub fn field_plot(
+    rover: &str,
+    vectors: &[crate::store::CorrectionRecord],
+) -> Result<String, ApiError> {
     let arrows: Vec<crate::report::plots::FieldArrow> = vectors
         .iter()
         .map(|c| crate::report::plots::FieldArrow {
@@ -322,7 +328,9 @@ impl HistoryFormat {
                 let accept = accept.unwrap_or("");
                 Ok(if accept.contains("text/csv") {
                     HistoryFormat::Csv
-                } else if accept.contains("application/x-ndjson") || accept.contains("application/jsonl") {
+                } else if accept.contains("application/x-ndjson")
+                    || accept.contains("application/jsonl")
+                {
                     HistoryFormat::Jsonl
                 } else {
                     HistoryFormat::Json
@@ -407,7 +415,10 @@ fn csv_text(s: &str) -> String {
 /// # Errors
 /// Internal when a stored flag list does not parse.
 pub fn export_rows(
-    page: Vec<(crate::store::CorrectionRecord, crate::store::ObservationQuality)>,
+    page: Vec<(
+        crate::store::CorrectionRecord,
+        crate::store::ObservationQuality,
+    )>,
 ) -> Result<Vec<ExportRow>, ApiError> {
     page.into_iter()
         .map(|(c, q)| {
@@ -538,7 +549,12 @@ pub fn export_stream(
                 }
                 Err(e) => {
                     tracing::error!(error = ?e, "export stopped");
-                    Some((Err(std::io::Error::other("export stopped: the database could not be read")), None))
+                    Some((
+                        Err(std::io::Error::other(
+                            "export stopped: the database could not be read",
+                        )),
+                        None,
+                    ))
                 }
             }
         }

@@ -85,7 +85,10 @@ fn io_failed(what: &std::path::Path, e: &std::io::Error) -> Problem {
 pub fn run(command: ReportCommand) -> Result<Output, Problem> {
     let ReportCommand::Degradation(a) = command;
     if !a.db.is_file() {
-        return Err(Problem::invalid(format!("no database at {}", a.db.display())));
+        return Err(Problem::invalid(format!(
+            "no database at {}",
+            a.db.display()
+        )));
     }
     let params = DegradationParams {
         sol_min: a.sol_min,
@@ -104,16 +107,16 @@ pub fn run(command: ReportCommand) -> Result<Output, Problem> {
         let input = params.input(service.report_settings())?;
         let view = service.degradation_report(&a.rover, &input).await?;
         let vectors = if want_plots {
-            service
-                .selected_vectors(&a.rover, &input.selection)
-                .await?
+            service.selected_vectors(&a.rover, &input.selection).await?
         } else {
             Vec::new()
         };
         Ok((view, vectors))
     })?;
     let plot = match (&a.out, a.cell) {
-        (Some(_), cell) => Some(crate::api::reports::degradation_plot(&view, cell).map_err(|e| e.problem)?),
+        (Some(_), cell) => {
+            Some(crate::api::reports::degradation_plot(&view, cell).map_err(|e| e.problem)?)
+        }
         (None, _) => None,
     };
     if let Some(key) = a.cell {

@@ -56,7 +56,8 @@ pub struct Settings {
 pub const DEFAULT_CELL_M: f64 = 0.05;
 
 /// Default level threshold, mm: about twice the largest correction of the EPEC paper's
-/// Opportunity examples (11.9 mm, sol 698 attempt 3); a field grown to that has changed.
+/// Opportunity vectors (11.9 mm, Table 3's third attempt); a field grown to that has
+/// changed.
 pub const DEFAULT_LEVEL_THRESHOLD_MM: f64 = 20.0;
 
 /// Default trend threshold, mm per 100 sols: at that rate a typical 7 mm field doubles in
@@ -264,6 +265,10 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// Length of the runs the merge sorts below start from (sorted by insertion, which is
+/// faster than merging for short runs).
+const MERGE_RUN: usize = 16;
+
 /// Pairs `i < j` of points sorted by distinct `x` whose slope is at most `b`: slope ≤ b
 /// exactly when `y_j − b·x_j ≤ y_i − b·x_i`, so they are the (non-strict) inversions of
 /// `z = y − b·x`, counted by a bottom-up merge sort.
@@ -274,7 +279,22 @@ fn pairs_at_most(x: &[f64], y: &[f64], b: f64, z: &mut Vec<f64>, tmp: &mut Vec<f
     tmp.clear();
     tmp.resize(n, 0.0);
     let mut count = 0u64;
-    let mut width = 1;
+    // Runs of MERGE_RUN by insertion: inserting v past the earlier elements ≥ v makes one
+    // pair with each.
+    for start in (0..n).step_by(MERGE_RUN) {
+        let end = (start + MERGE_RUN).min(n);
+        for j in start + 1..end {
+            let v = z[j];
+            let mut p = j;
+            while p > start && z[p - 1] >= v {
+                z[p] = z[p - 1];
+                p -= 1;
+            }
+            count += (j - p) as u64;
+            z[p] = v;
+        }
+    }
+    let mut width = MERGE_RUN;
     while width < n {
         let mut lo = 0;
         while lo < n {
@@ -304,18 +324,95 @@ fn pairs_at_most(x: &[f64], y: &[f64], b: f64, z: &mut Vec<f64>, tmp: &mut Vec<f
     count
 }
 
-/// Relative width at which the bisection for a pairwise slope stops: 1e-10 of the widest
-/// slope possible, far below any figure the report prints (mm per 100 sols to 1e-3).
+/// Relative width at which the bisection for a pairwise slope gives up on listing the
+/// slopes of its bracket and answers the bracket's end: 1e-10 of the widest slope
+/// possible, far below any figure the report prints (mm per 100 sols to 1e-3). It only
+/// applies when rounding makes the listed slopes disagree with the counts.
 const SLOPE_RELATIVE_TOLERANCE: f64 = 1e-10;
 
-/// The `k`-th smallest (1-based) of the pairwise slopes of points sorted by distinct `x`,
-/// within [`SLOPE_RELATIVE_TOLERANCE`] of the widest possible slope.
-fn kth_slope(x: &[f64], y: &[f64], k: u64) -> Option<f64> {
+/// The slopes of the pairs (of points sorted by distinct `x`) counted as at most `hi` but
+/// not at most `lo` by [`pairs_at_most`]. In the order of `y − lo·x` (ties: larger `x`
+/// first, so that a slope equal to `lo` stays out) exactly those pairs are out of order
+/// in `y − hi·x`, and a merge sort lists a sequence's out-of-order pairs in
+/// O(n log n + their number).
+fn slopes_between(x: &[f64], y: &[f64], lo: f64, hi: f64) -> Vec<f64> {
     let n = x.len();
-    let pairs = (n as u64) * (n as u64 - 1) / 2;
-    if n < 2 || k == 0 || k > pairs {
-        return None;
+    let z_lo: Vec<f64> = x.iter().zip(y).map(|(x, y)| y - lo * x).collect();
+    let z_hi: Vec<f64> = x.iter().zip(y).map(|(x, y)| y - hi * x).collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| z_lo[a].total_cmp(&z_lo[b]).then(b.cmp(&a)));
+    let mut tmp = vec![0usize; n];
+    let mut out = Vec::new();
+    let slope = |l: usize, r: usize| {
+        let (a, b) = if l < r { (l, r) } else { (r, l) };
+        (y[b] - y[a]) / (x[b] - x[a])
+    };
+    for start in (0..n).step_by(MERGE_RUN) {
+        let end = (start + MERGE_RUN).min(n);
+        for j in start + 1..end {
+            let v = order[j];
+            let mut p = j;
+            while p > start && z_hi[order[p - 1]] >= z_hi[v] {
+                out.push(slope(order[p - 1], v));
+                order[p] = order[p - 1];
+                p -= 1;
+            }
+            order[p] = v;
+        }
     }
+    let mut width = MERGE_RUN;
+    while width < n {
+        let mut start = 0;
+        while start < n {
+            let mid = (start + width).min(n);
+            let end = (start + 2 * width).min(n);
+            let (mut i, mut j, mut k) = (start, mid, start);
+            while i < mid && j < end {
+                if z_hi[order[i]] < z_hi[order[j]] {
+                    tmp[k] = order[i];
+                    i += 1;
+                } else {
+                    let r = order[j];
+                    out.extend(order[i..mid].iter().map(|&l| slope(l, r)));
+                    tmp[k] = r;
+                    j += 1;
+                }
+                k += 1;
+            }
+            tmp[k..k + (mid - i)].copy_from_slice(&order[i..mid]);
+            k += mid - i;
+            tmp[k..k + (end - j)].copy_from_slice(&order[j..end]);
+            start = end;
+        }
+        std::mem::swap(&mut order, &mut tmp);
+        width *= 2;
+    }
+    out
+}
+
+/// Pairs drawn (per point) to estimate where a rank's slope lies before counting.
+const SAMPLE_PAIRS_PER_POINT: usize = 4;
+
+/// Sorted slopes of pseudo-random pairs (a fixed seed: the answers are exact whatever the
+/// sample; it only sets where the search starts).
+fn slope_sample(x: &[f64], y: &[f64]) -> Vec<f64> {
+    use rand::{Rng, SeedableRng};
+    let n = x.len();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(n as u64);
+    let mut out: Vec<f64> = (0..SAMPLE_PAIRS_PER_POINT * n)
+        .filter_map(|_| {
+            let (a, b) = (rng.random_range(0..n), rng.random_range(0..n));
+            let (a, b) = (a.min(b), a.max(b));
+            (a != b).then(|| (y[b] - y[a]) / (x[b] - x[a]))
+        })
+        .collect();
+    out.sort_unstable_by(f64::total_cmp);
+    out
+}
+
+/// The widest slope of points sorted by distinct `x`: every pairwise slope lies in
+/// `[-bound, bound]`.
+fn slope_bound(x: &[f64], y: &[f64]) -> Option<f64> {
     let min_dx = x
         .windows(2)
         .map(|w| w[1] - w[0])
@@ -326,25 +423,123 @@ fn kth_slope(x: &[f64], y: &[f64], k: u64) -> Option<f64> {
             (a.min(*v), b.max(*v))
         });
     let bound = (hi_y - lo_y) / min_dx;
-    if !(min_dx > 0.0 && bound.is_finite()) {
+    (min_dx > 0.0 && bound.is_finite()).then_some(bound)
+}
+
+/// A bracket `(lo, hi]` with counts holding the slopes of ranks `k_min..=k_max`: from
+/// `sample`'s quantiles around the ranks (± 4 binomial standard deviations), each end
+/// checked by counting, else the widest bracket.
+fn bracket(
+    x: &[f64],
+    y: &[f64],
+    k_min: u64,
+    k_max: u64,
+    sample: &[f64],
+    bound: f64,
+) -> (f64, u64, f64, u64) {
+    let n = x.len();
+    let pairs = (n as u64) * (n as u64 - 1) / 2;
+    let (mut lo, mut count_lo) = (-bound - 1.0, 0);
+    let (mut hi, mut count_hi) = (bound + 1.0, pairs);
+    if sample.len() >= 16 {
+        let (mut z, mut tmp) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let m = sample.len() as f64;
+        let at = |f: f64| sample[(f.clamp(0.0, 1.0) * (m - 1.0)).round() as usize];
+        let spread = |q: f64| 4.0 * (q * (1.0 - q) / m).sqrt() + 2.0 / m;
+        let (q_lo, q_hi) = (k_min as f64 / pairs as f64, k_max as f64 / pairs as f64);
+        let (a, b) = (at(q_lo - spread(q_lo)), at(q_hi + spread(q_hi)));
+        let ca = pairs_at_most(x, y, a, &mut z, &mut tmp);
+        if ca < k_min && a > lo {
+            (lo, count_lo) = (a, ca);
+        }
+        let cb = pairs_at_most(x, y, b, &mut z, &mut tmp);
+        if cb >= k_max && b < hi {
+            (hi, count_hi) = (b, cb);
+        }
+    }
+    (lo, count_lo, hi, count_hi)
+}
+
+/// Most slopes listed at once: a few times `n^1.5` (the slopes within a few binomial
+/// standard deviations of a rank, for a sample of 4n pairs).
+fn listing_budget(n: usize) -> u64 {
+    ((n as f64).powf(1.5) * 4.0).max(256.0) as u64
+}
+
+/// The `k`-th smallest (1-based) of the pairwise slopes of points sorted by distinct `x`.
+/// From a [`bracket`], bisection on the slope narrows `(lo, hi]` until it holds at most
+/// [`listing_budget`] slopes; those are listed and the answer picked exactly. Should
+/// rounding make the list disagree with the counts, the bisection goes on to
+/// [`SLOPE_RELATIVE_TOLERANCE`] and answers the bracket's end.
+fn kth_slope(x: &[f64], y: &[f64], k: u64, sample: &[f64]) -> Option<f64> {
+    let n = x.len();
+    let pairs = (n as u64) * (n as u64 - 1) / 2;
+    if n < 2 || k == 0 || k > pairs {
         return None;
     }
-    // Every slope lies in [-bound, bound]: below lo none, at hi all.
-    let (mut lo, mut hi) = (-bound - 1.0, bound + 1.0);
-    let tolerance = SLOPE_RELATIVE_TOLERANCE * (bound + 1.0);
+    let bound = slope_bound(x, y)?;
+    let (mut lo, mut count_lo, mut hi, mut count_hi) = bracket(x, y, k, k, sample, bound);
     let (mut z, mut tmp) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let tolerance = SLOPE_RELATIVE_TOLERANCE * (bound + 1.0);
+    let mut listing = true;
     for _ in 0..200 {
+        if listing && count_hi - count_lo <= listing_budget(n) {
+            let mut between = slopes_between(x, y, lo, hi);
+            if between.len() as u64 == count_hi - count_lo {
+                let r = (k - count_lo - 1) as usize;
+                let (_, v, _) = between.select_nth_unstable_by(r, f64::total_cmp);
+                return Some(*v);
+            }
+            listing = false;
+        }
         if hi - lo <= tolerance {
-            break;
+            return Some(hi);
         }
         let mid = 0.5 * (lo + hi);
-        if pairs_at_most(x, y, mid, &mut z, &mut tmp) >= k {
-            hi = mid;
+        let c = pairs_at_most(x, y, mid, &mut z, &mut tmp);
+        if c >= k {
+            (hi, count_hi) = (mid, c);
         } else {
-            lo = mid;
+            (lo, count_lo) = (mid, c);
         }
     }
     (hi - lo <= tolerance).then_some(hi)
+}
+
+/// The slopes of several ranks (ascending), from one listing of a bracket holding them
+/// all when it is small enough, else one search each.
+fn ranked_slopes(x: &[f64], y: &[f64], ranks: &[u64]) -> Option<Vec<f64>> {
+    let n = x.len();
+    let sample = slope_sample(x, y);
+    let bound = slope_bound(x, y)?;
+    if bound == 0.0 {
+        // Every y equal: every slope is 0.
+        return Some(vec![0.0; ranks.len()]);
+    }
+    let (k_min, k_max) = (*ranks.first()?, *ranks.last()?);
+    let (lo, count_lo, hi, count_hi) = bracket(x, y, k_min, k_max, &sample, bound);
+    if count_hi - count_lo <= 2 * listing_budget(n) {
+        let mut between = slopes_between(x, y, lo, hi);
+        if between.len() as u64 == count_hi - count_lo {
+            // Ranks ascending: each selection partitions what is left of the list.
+            let mut out = Vec::with_capacity(ranks.len());
+            let mut rest: &mut [f64] = &mut between;
+            let mut offset = 0usize;
+            for k in ranks {
+                let r = (k - count_lo - 1) as usize;
+                if r < offset {
+                    out.push(*out.last()?);
+                    continue;
+                }
+                let (_, v, right) = rest.select_nth_unstable_by(r - offset, f64::total_cmp);
+                out.push(*v);
+                offset = r + 1;
+                rest = right;
+            }
+            return Some(out);
+        }
+    }
+    ranks.iter().map(|k| kth_slope(x, y, *k, &sample)).collect()
 }
 
 /// Theil–Sen slope of points sorted by distinct `x` (per unit of x) and Sen's 95 %
@@ -355,17 +550,21 @@ pub fn theil_sen(x: &[f64], y: &[f64]) -> Option<(f64, [f64; 2])> {
         return None;
     }
     let pairs = (n as u64) * (n as u64 - 1) / 2;
-    let slope = if pairs % 2 == 1 {
-        kth_slope(x, y, pairs.div_ceil(2))?
-    } else {
-        0.5 * (kth_slope(x, y, pairs / 2)? + kth_slope(x, y, pairs / 2 + 1)?)
-    };
     let nf = n as f64;
     let c = Z_975 * (nf * (nf - 1.0) * (2.0 * nf + 5.0) / 18.0).sqrt();
     let rank = |r: f64| (r.round().max(1.0) as u64).min(pairs);
-    let low = kth_slope(x, y, rank((pairs as f64 - c) / 2.0))?;
-    let high = kth_slope(x, y, rank((pairs as f64 + c) / 2.0 + 1.0))?;
-    Some((slope, [low, high]))
+    let (low, high) = (
+        rank((pairs as f64 - c) / 2.0),
+        rank((pairs as f64 + c) / 2.0 + 1.0),
+    );
+    // The median is one rank (odd count) or the mean of two.
+    let (m1, m2) = if pairs % 2 == 1 {
+        (pairs.div_ceil(2), pairs.div_ceil(2))
+    } else {
+        (pairs / 2, pairs / 2 + 1)
+    };
+    let v = ranked_slopes(x, y, &[low.min(m1), m1, m2, high.max(m2)])?;
+    Some((0.5 * (v[1] + v[2]), [v[0], v[3]]))
 }
 
 /// Least squares of `y` on the columns of a 3-regressor model given by its normal
@@ -454,7 +653,7 @@ fn detect_change(x: &[f64], y: &[f64], alpha: f64) -> Change {
         Err(_) => 1.0,
     };
     let p = (p_single * candidates as f64).min(1.0);
-    if !(p < alpha) {
+    if p.is_nan() || p >= alpha {
         return none(Some(p), candidates);
     }
     let last = x[n - 1];
@@ -746,11 +945,21 @@ mod tests {
                 .map(|_| f64::from(rng.random_range(-5i32..5)) * 0.5)
                 .collect();
             let all = brute_slopes(&x, &y);
-            let bound = 5.0 / 1.0 + 1.0;
+            // Listing the bracket's slopes makes the answer one of the pairs' own slopes,
+            // computed the same way: equal to the sorted list's, bit for bit.
             for (r, want) in all.iter().enumerate() {
-                let got = kth_slope(&x, &y, r as u64 + 1).expect("rank");
-                assert!(
-                    (got - want).abs() <= SLOPE_RELATIVE_TOLERANCE * bound * 2.0,
+                let got = kth_slope(&x, &y, r as u64 + 1, &[]).expect("rank");
+                let sampled = kth_slope(&x, &y, r as u64 + 1, &slope_sample(&x, &y)).expect("rank");
+                assert_eq!(
+                    got.to_bits(),
+                    sampled.to_bits(),
+                    "the sample only speeds it up"
+                );
+                let listed = ranked_slopes(&x, &y, &[r as u64 + 1]).expect("rank");
+                assert_eq!(listed[0].to_bits(), want.to_bits());
+                assert_eq!(
+                    got.to_bits(),
+                    want.to_bits(),
                     "n {n} rank {r}: {got} vs {want}"
                 );
             }

@@ -88,7 +88,11 @@ pub fn degradation_svg(title: &str, g: &Group) -> Result<String, PlotError> {
                 .per_sol
                 .iter()
                 .map(|m| {
-                    let y = if i == 0 { m.magnitude_mm } else { m.components_mm[i - 1] };
+                    let y = if i == 0 {
+                        m.magnitude_mm
+                    } else {
+                        m.components_mm[i - 1]
+                    };
                     (m.sol as f64, y)
                 })
                 .collect();
@@ -97,11 +101,19 @@ pub fn degradation_svg(title: &str, g: &Group) -> Result<String, PlotError> {
                 .iter()
                 .flatten()
                 .map(|p| {
-                    let y = if i == 0 { p.magnitude_mm } else { p.components_mm[i - 1] };
+                    let y = if i == 0 {
+                        p.magnitude_mm
+                    } else {
+                        p.components_mm[i - 1]
+                    };
                     (p.sol as f64, y)
                 })
                 .collect();
-            let trend = if i == 0 { &g.trend } else { &g.component_trends[i - 1] };
+            let trend = if i == 0 {
+                &g.trend
+            } else {
+                &g.component_trends[i - 1]
+            };
             let band: Vec<(f64, f64, f64, f64)> = (0..=50)
                 .filter_map(|k| {
                     let x = x0 + (x1 - x0) * f64::from(k) / 50.0;
@@ -170,7 +182,10 @@ pub fn degradation_svg(title: &str, g: &Group) -> Result<String, PlotError> {
                     .map_err(err)?
                     .label(label)
                     .legend(|(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(255, 127, 14).stroke_width(2))
+                        PathElement::new(
+                            vec![(x, y), (x + 20, y)],
+                            RGBColor(255, 127, 14).stroke_width(2),
+                        )
                     });
             }
             if i == 0
@@ -191,7 +206,9 @@ pub fn degradation_svg(title: &str, g: &Group) -> Result<String, PlotError> {
                     ))
                     .map_err(err)?
                     .label(label)
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+                    .legend(|(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2))
+                    });
             }
             chart
                 .configure_series_labels()
@@ -250,13 +267,17 @@ pub fn field_svg(title: &str, arrows: &[FieldArrow]) -> Result<String, PlotError
         let root = SVGBackend::with_string(&mut out, (WIDTH_PX, 460)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let (head, body) = root.split_vertically(40);
-        let (lo_sol, hi_sol) = arrows
-            .iter()
-            .fold((i64::MAX, i64::MIN), |(a, b), v| (a.min(v.sol), b.max(v.sol)));
+        let (lo_sol, hi_sol) = arrows.iter().fold((i64::MAX, i64::MIN), |(a, b), v| {
+            (a.min(v.sol), b.max(v.sol))
+        });
         let caption = if arrows.is_empty() {
             format!("{title}: no vectors")
         } else {
-            format!("{title}: {} vectors, sols {lo_sol} to {hi_sol} (blue earliest, red latest)", arrows.len())
+            format!(
+                "{title}: {} vector{}, sols {lo_sol} to {hi_sol} (blue earliest, red latest)",
+                arrows.len(),
+                if arrows.len() == 1 { "" } else { "s" }
+            )
         };
         head.draw_text(
             &caption_safe(&caption),
@@ -279,7 +300,9 @@ pub fn field_svg(title: &str, arrows: &[FieldArrow]) -> Result<String, PlotError
                 arrows
                     .iter()
                     .map(f)
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    })
             };
             let (x_lo, x_hi) = range(&|a| a.location_m[ax]);
             let (y_lo, y_hi) = range(&|a| sign * a.location_m[ay]);
@@ -289,7 +312,11 @@ pub fn field_svg(title: &str, arrows: &[FieldArrow]) -> Result<String, PlotError
                 (0.0, 1.0, 0.0, 1.0)
             };
             let span = (x_hi - x_lo).max(y_hi - y_lo).max(0.1);
-            let scale = if longest > 0.0 { 0.08 * span / longest } else { 0.0 };
+            let scale = if longest > 0.0 {
+                0.08 * span / longest
+            } else {
+                0.0
+            };
             let pad = 0.12 * span;
             let mut chart = ChartBuilder::on(area)
                 .margin(10)
@@ -405,33 +432,47 @@ pub fn locality_svg(title: &str, p: &LocalityPlot) -> Result<String, PlotError> 
             .map_err(err)?;
         chart
             .draw_series(
-                p.history
-                    .iter()
-                    .map(|h| Circle::new((h.0 * 1e3, h.1 * 1e3), 3, RGBColor(120, 120, 120).filled())),
+                p.history.iter().map(|h| {
+                    Circle::new((h.0 * 1e3, h.1 * 1e3), 3, RGBColor(120, 120, 120).filled())
+                }),
             )
             .map_err(err)?
             .label(format!("verified placements ({})", p.history.len()))
             .legend(|(x, y)| Circle::new((x, y), 3, RGBColor(120, 120, 120).filled()));
         if let Some((k1, k2)) = p.model {
             chart
-                .draw_series(LineSeries::new(curve, RGBColor(31, 119, 180).stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    curve,
+                    RGBColor(31, 119, 180).stroke_width(2),
+                ))
                 .map_err(err)?
                 .label(format!(
                     "locality model {:.4}·d + {:.4}·d² (d, error in m)",
                     k1, k2
                 ))
                 .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(31, 119, 180).stroke_width(2))
+                    PathElement::new(
+                        vec![(x, y), (x + 20, y)],
+                        RGBColor(31, 119, 180).stroke_width(2),
+                    )
                 });
         }
         if let Some((d, e)) = p.plan {
             let y = e.map_or(0.0, |e| e * 1e3);
             let label = match e {
-                Some(e) => format!("this plan: {:.1} mm away, predicted {:.3} mm", d * 1e3, e * 1e3),
+                Some(e) => format!(
+                    "this plan: {:.1} mm away, predicted {:.3} mm",
+                    d * 1e3,
+                    e * 1e3
+                ),
                 None => format!("this plan: {:.1} mm away, no prediction", d * 1e3),
             };
             chart
-                .draw_series(std::iter::once(TriangleMarker::new((d * 1e3, y), 8, RED.filled())))
+                .draw_series(std::iter::once(TriangleMarker::new(
+                    (d * 1e3, y),
+                    8,
+                    RED.filled(),
+                )))
                 .map_err(err)?
                 .label(label)
                 .legend(|(x, y)| TriangleMarker::new((x, y), 6, RED.filled()));

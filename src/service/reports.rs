@@ -79,7 +79,10 @@ impl Service {
             .into_iter()
             .map(|c| {
                 let q = quality.get(&c.observation_id).cloned().ok_or_else(|| {
-                    super::internal(&format!("observation {} of correction {} is missing", c.observation_id, c.id))
+                    super::internal(&format!(
+                        "observation {} of correction {} is missing",
+                        c.observation_id, c.id
+                    ))
                 })?;
                 Ok((c, q))
             })
@@ -139,6 +142,14 @@ impl Service {
         let history = self.store.locality_history(view.rec.rover_id).await?;
         let model = self.locality_model(view.rec.rover_id).await?;
         Ok((view, history, model))
+    }
+
+    /// One stored correction vector.
+    ///
+    /// # Errors
+    /// Not found for an unknown id.
+    pub async fn correction(&self, id: i64) -> Result<CorrectionRecord, Problem> {
+        Ok(self.store.correction(id).await?)
     }
 
     /// The default report settings (`serve` flags).
@@ -210,14 +221,15 @@ impl Service {
             })
             .collect();
         let settings = input.settings;
-        let report = super::observations::off_the_async_workers(|| degradation(&samples, &settings))
-            .map_err(|e| match e {
-                ReportError::Setting(detail) => Problem::invalid(detail),
-                ReportError::NonFinite(q) => match finite_result([f64::NAN], q) {
-                    Err(p) => p,
-                    Ok(()) => Problem::invalid(e.to_string()),
-                },
-            })?;
+        let report =
+            super::observations::off_the_async_workers(|| degradation(&samples, &settings))
+                .map_err(|e| match e {
+                    ReportError::Setting(detail) => Problem::invalid(detail),
+                    ReportError::NonFinite(q) => match finite_result([f64::NAN], q) {
+                        Err(p) => p,
+                        Ok(()) => Problem::invalid(e.to_string()),
+                    },
+                })?;
         Ok(DegradationView {
             rover: rover.to_string(),
             selection: input.selection.clone(),

@@ -87,7 +87,7 @@ fn corrupt(what: &str) -> StoreError {
 /// Text from SQLite's `hex()` of it (upper-case digits, two per UTF-8 byte).
 fn unhex(h: &str) -> Option<String> {
     let b = h.as_bytes();
-    if b.len() % 2 != 0 {
+    if !b.len().is_multiple_of(2) {
         return None;
     }
     let digit = |c: u8| (c as char).to_digit(16);
