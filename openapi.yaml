@@ -897,6 +897,33 @@ components:
       - left_pixel
       - right_pixel
       type: object
+    MeasurementDto:
+      additionalProperties: false
+      description: One measured pose.
+      properties:
+        position_m:
+          description: Measured tool position, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        rotation:
+          description: |-
+            Measured orientation, a rotation matrix by rows (needed by waypoints with a
+            rotation bound).
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
+      required:
+      - position_m
+      type: object
     ObservationBatchRequest:
       additionalProperties: false
       description: A batch of observations, stored all or nothing.
@@ -2364,6 +2391,99 @@ components:
       required:
       - code
       - message
+      type: object
+    WaypointCheckRequest:
+      additionalProperties: false
+      description: A waypoint check.
+      properties:
+        consecutive:
+          description: Consecutive crossings that complete a waypoint (N, at least 1).
+          minimum: 0
+          type: integer
+        measurements:
+          description: The measured poses, in time order.
+          items:
+            $ref: '#/components/schemas/MeasurementDto'
+          type: array
+        start_m:
+          description: Where the motion starts (the first waypoint's approach runs from here), metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        waypoints:
+          description: The waypoints, in order.
+          items:
+            $ref: '#/components/schemas/WaypointDto'
+          type: array
+      required:
+      - waypoints
+      - start_m
+      - consecutive
+      - measurements
+      type: object
+    WaypointCheckResponse:
+      description: The answer of a waypoint check.
+      properties:
+        waypoints:
+          description: One per waypoint, in order.
+          items:
+            $ref: '#/components/schemas/WaypointResult'
+          type: array
+      required:
+      - waypoints
+      type: object
+    WaypointDto:
+      additionalProperties: false
+      description: One waypoint.
+      properties:
+        position_m:
+          description: Where the tool should get to, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        rotation:
+          description: |-
+            The orientation to hold, a rotation matrix by rows (default identity: the
+            measurements' rotations are then the orientation error itself).
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
+        rotation_tolerance_rad:
+          description: |-
+            Largest angle between the measured and the wanted orientation, radians (0 to π;
+            none: no rotation bound).
+          format: double
+          type:
+          - number
+          - 'null'
+      required:
+      - position_m
+      type: object
+    WaypointResult:
+      description: What became of one waypoint.
+      properties:
+        achieved:
+          description: Whether it was achieved.
+          type: boolean
+        measurement_index:
+          description: 'Index of the measurement that completed its run of N crossings (null: not achieved).'
+          minimum: 0
+          type:
+          - integer
+          - 'null'
+      required:
+      - achieved
       type: object
   securitySchemes:
     bearer:
@@ -5313,6 +5433,92 @@ paths:
       summary: Revoke a token (within a second every request with it is refused).
       tags:
       - tokens
+  /v1/waypoints/check:
+    post:
+      operationId: check_handler
+      parameters:
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/WaypointCheckRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/WaypointCheckResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Waypoint completion by plane crossing: each waypoint is achieved when N consecutive
+        measurements have crossed the plane through it normal to its approach (`u·w ≤ 0`),
+        within its rotation bound; waypoints are taken in order.
+      tags:
+      - geometry
 security:
 - bearer: []
 tags:

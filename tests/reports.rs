@@ -361,6 +361,34 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
         assert!(!text.is_empty(), "{f}");
     }
     let out = Command::new(common::BIN)
+        .args(["report", "review", "--db"])
+        .arg(&db)
+        .args(["--placement", &plan["id"].to_string(), "--out"])
+        .arg(dir.path())
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let page = std::fs::read_to_string(dir.path().join(format!("review-{}.html", plan["id"])))
+        .expect("page");
+    assert!(
+        page.starts_with("<!DOCTYPE html>") && page.contains(&format!("Placement {}", plan["id"]))
+    );
+    let svg = std::fs::read_to_string(dir.path().join(format!("locality-{}.svg", plan["id"])))
+        .expect("plot");
+    assert!(svg.contains("this plan"));
+    let out = Command::new(common::BIN)
+        .args(["report", "review", "--db"])
+        .arg(&db)
+        .args(["--placement", "999", "--out"])
+        .arg(dir.path())
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(2), "an unknown placement");
+    let out = Command::new(common::BIN)
         .args(["history", "--db"])
         .arg(&db)
         .args(["--rover", "mer-b", "--format", "csv"])

@@ -127,6 +127,7 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
             ..read("audit.read")
         },
         r if r.starts_with("/v1/geometry/") && post => read("geometry.compute"),
+        "/v1/waypoints/check" if post => read("waypoint.check"),
         _ => read("unknown"),
     }
 }

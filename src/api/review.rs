@@ -57,9 +57,12 @@ struct SourceRow {
     flags: Vec<FlagDto>,
 }
 
-/// Render the page.
+/// Render the page (the CLI's `epec report review` writes the same).
+///
+/// # Errors
+/// Not found for an unknown placement.
 #[allow(clippy::too_many_lines)]
-async fn render(state: &crate::service::Service, id: i64) -> Result<String, ApiError> {
+pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, ApiError> {
     let (view, history, model) = state.locality_data(id).await?;
     let plan = &view.plan;
     let mut sources = Vec::new();

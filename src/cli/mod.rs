@@ -16,6 +16,7 @@ mod report;
 mod simulate;
 mod stereo;
 mod token;
+mod waypoint;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -37,6 +38,7 @@ pub use report::ReportCommand;
 pub use simulate::SimulateArgs;
 pub use stereo::StereoCommand;
 pub use token::TokenCommand;
+pub use waypoint::WaypointCommand;
 
 /// EPEC ground tools for planetary rover arms.
 #[derive(Debug, Parser)]
@@ -65,6 +67,9 @@ pub enum Command {
     /// Arm tools: fk, ik.
     #[command(subcommand)]
     Arm(ArmCommand),
+    /// Waypoint completion by plane crossing: check.
+    #[command(subcommand)]
+    Waypoint(WaypointCommand),
     /// The EPEC paper's simulation: Table 2 and the locality study.
     Simulate(SimulateArgs),
     /// Run the HTTP service on a SQLite file (created, migrated and seeded on first start).
@@ -245,6 +250,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Stereo(c) => stereo::run(c),
         Command::Pose(c) => pose::run(c),
         Command::Arm(c) => arm::run(c),
+        Command::Waypoint(c) => waypoint::run(c),
         Command::Label(c) => label::run(c),
         Command::Simulate(a) => simulate::run_simulate(a),
         Command::Serve(a) => run_serve(a),

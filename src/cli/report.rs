@@ -15,6 +15,23 @@ pub enum ReportCommand {
     /// Arm and camera degradation: trends, change sols and alerts per cell and overall
     /// (the JSON of `GET /v1/rovers/{rover}/reports/degradation`).
     Degradation(DegradationArgs),
+    /// A placement's review page and locality plot, written as files (the pages of
+    /// `GET /v1/placements/{id}/review` and `/locality.svg`).
+    Review(ReviewArgs),
+}
+
+/// Arguments of `epec report review`.
+#[derive(Debug, Args)]
+pub struct ReviewArgs {
+    /// SQLite database file of the service (must exist; not one a running service owns).
+    #[arg(long, env = "EPEC_DB")]
+    pub db: PathBuf,
+    /// Placement id.
+    #[arg(long)]
+    pub placement: i64,
+    /// Directory for `review-ID.html` and `locality-ID.svg` (created when missing).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Arguments of `epec report degradation`.
@@ -83,7 +100,10 @@ fn io_failed(what: &std::path::Path, e: &std::io::Error) -> Problem {
 /// Invalid input for bad arguments or a missing file; not found for an unknown rover or
 /// cell.
 pub fn run(command: ReportCommand) -> Result<Output, Problem> {
-    let ReportCommand::Degradation(a) = command;
+    let a = match command {
+        ReportCommand::Degradation(a) => a,
+        ReportCommand::Review(r) => return review(&r),
+    };
     if !a.db.is_file() {
         return Err(Problem::invalid(format!(
             "no database at {}",
@@ -137,6 +157,36 @@ pub fn run(command: ReportCommand) -> Result<Output, Problem> {
     let mut written = Vec::new();
     for (name, text) in files {
         let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|e| io_failed(&path, &e))?;
+        written.push(path.display().to_string());
+    }
+    Ok(Output::Json(serde_json::json!({ "written": written })))
+}
+
+/// Write a placement's review page and locality plot.
+fn review(a: &ReviewArgs) -> Result<Output, Problem> {
+    if !a.db.is_file() {
+        return Err(Problem::invalid(format!(
+            "no database at {}",
+            a.db.display()
+        )));
+    }
+    let (page, plot) = super::with_service(&a.db, async |service| {
+        let page = crate::api::review::render(service, a.placement)
+            .await
+            .map_err(|e| e.problem)?;
+        let plot = crate::api::reports::locality_plot(service, a.placement)
+            .await
+            .map_err(|e| e.problem)?;
+        Ok((page, plot))
+    })?;
+    std::fs::create_dir_all(&a.out).map_err(|e| io_failed(&a.out, &e))?;
+    let mut written = Vec::new();
+    for (name, text) in [
+        (format!("review-{}.html", a.placement), page),
+        (format!("locality-{}.svg", a.placement), plot),
+    ] {
+        let path = a.out.join(name);
         std::fs::write(&path, text).map_err(|e| io_failed(&path, &e))?;
         written.push(path.display().to_string());
     }

@@ -11,6 +11,7 @@ pub mod locality;
 pub mod observation;
 pub mod outlier;
 pub mod plan;
+pub mod waypoint;
 
 pub use apply::{AppliedCorrection, CorrectionSource, Policy, StoredCorrection, select_correction};
 pub use locality::{LocalityModel, fit_locality};
