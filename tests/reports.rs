@@ -312,6 +312,68 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
     let (st, _, _) = get(&api, &server.url("/v1/placements/999/locality.svg")).await;
     assert_eq!(st, 404);
 
+    // Through review to a verification: the review page then shows the verification and
+    // the whole history with its actors.
+    let id = plan["id"].as_i64().expect("id");
+    for step in ["approve", "uplink"] {
+        let r = api
+            .post(server.url(&format!("/v1/placements/{id}/{step}")))
+            .json(&json!({"sol": 699, "comment": format!("{step} ok")}))
+            .send()
+            .await
+            .expect(step);
+        assert_eq!(r.status(), 200, "{step}");
+    }
+    let q: Vec<f64> = plan["joints_rad"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .map(|v| v.as_f64().expect("joint"))
+        .collect();
+    let c = &plan["correction"]["vector_m"];
+    let c = Vector3::new(
+        c[0].as_f64().expect("x"),
+        c[1].as_f64().expect("y"),
+        c[2].as_f64().expect("z"),
+    );
+    // The cameras see the fiducial where the plan's own correction says it is: the tool
+    // is then on the target (final error ~0, verified).
+    let arm = builtin_rover("mer-b").expect("rover").arm;
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let p = arm.forward("turret", &q).expect("fk").position_m - c;
+    let (lp, rp) = (
+        l.project_point(&p).expect("left"),
+        r.project_point(&p).expect("right"),
+    );
+    let r = api
+        .post(server.url(&format!("/v1/placements/{id}/verification")))
+        .json(&json!({"sol": 701, "fiducial": "turret", "joints_rad": q, "stereo_pair": "front_hazcam",
+                      "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]}))
+        .send()
+        .await
+        .expect("verify");
+    assert_eq!(r.status(), 201);
+    let verification: Value = r.json().await.expect("json");
+    assert_eq!(verification["status"], "verified", "{verification}");
+    let (st, _, page) = get(&api, &server.url(&format!("/v1/placements/{id}/review"))).await;
+    assert_eq!(st, 200);
+    assert!(
+        page.contains("<table id=\"verifications\">"),
+        "a verification table"
+    );
+    assert!(page.contains("class=\"t ok\">verified</td>"), "its status");
+    for who in ["planner", "reviewer", "operator", "verifier"] {
+        assert!(
+            page.contains(&format!("<td class=\"t\">{who}</td>")),
+            "{who} in the history"
+        );
+    }
+    // The verification's own vector (sol 701) is in the report now; the CLI below must
+    // answer this one.
+    let (_, _, text) = get(&api, &server.url("/v1/rovers/mer-b/reports/degradation")).await;
+    let rep: Value = serde_json::from_str(&text).expect("json");
+    assert_eq!(rep["overall"]["vectors"], 181);
+
     // The CLI on the same file (once the service has let it go) answers the same report,
     // and writes the plots.
     server.kill();
@@ -391,7 +453,8 @@ async fn reports_plots_and_exports_from_the_service_and_the_cli() {
     let out = Command::new(common::BIN)
         .args(["history", "--db"])
         .arg(&db)
-        .args(["--rover", "mer-b", "--format", "csv"])
+        // The API's CSV was read before the verification added a vector on sol 701.
+        .args(["--rover", "mer-b", "--format", "csv", "--sol-max", "160"])
         .output()
         .expect("run");
     assert!(out.status.success());

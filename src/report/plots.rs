@@ -31,6 +31,24 @@ pub fn caption_safe(text: &str) -> String {
         .collect()
 }
 
+/// A chart of these plots: metres, millimetres or sols on both axes.
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The legend, top left on a pale box.
+fn legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> Result<(), PlotError> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(err)
+}
+
 /// `lo..hi` widened by 5 % (and to a unit when flat).
 fn padded(lo: f64, hi: f64) -> std::ops::Range<f64> {
     if !(lo.is_finite() && hi.is_finite()) {
@@ -210,13 +228,7 @@ pub fn degradation_svg(title: &str, g: &Group) -> Result<String, PlotError> {
                         PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2))
                     });
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart)?;
         }
         root.present().map_err(err)?;
     }
@@ -477,13 +489,7 @@ pub fn locality_svg(title: &str, p: &LocalityPlot) -> Result<String, PlotError> 
                 .label(label)
                 .legend(|(x, y)| TriangleMarker::new((x, y), 6, RED.filled()));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart)?;
         root.present().map_err(err)?;
     }
     Ok(out)
