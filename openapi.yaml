@@ -917,7 +917,11 @@ components:
             items:
               format: double
               type: number
+            maxItems: 3
+            minItems: 3
             type: array
+          maxItems: 3
+          minItems: 3
           type:
           - array
           - 'null'
@@ -2398,12 +2402,14 @@ components:
       properties:
         consecutive:
           description: Consecutive crossings that complete a waypoint (N, at least 1).
-          minimum: 0
+          maximum: 10000
+          minimum: 1
           type: integer
         measurements:
           description: The measured poses, in time order.
           items:
             $ref: '#/components/schemas/MeasurementDto'
+          maxItems: 1000000
           type: array
         start_m:
           description: Where the motion starts (the first waypoint's approach runs from here), metres.
@@ -2417,6 +2423,7 @@ components:
           description: The waypoints, in order.
           items:
             $ref: '#/components/schemas/WaypointDto'
+          maxItems: 10000
           type: array
       required:
       - waypoints
@@ -2455,7 +2462,11 @@ components:
             items:
               format: double
               type: number
+            maxItems: 3
+            minItems: 3
             type: array
+          maxItems: 3
+          minItems: 3
           type:
           - array
           - 'null'
@@ -2464,6 +2475,8 @@ components:
             Largest angle between the measured and the wanted orientation, radians (0 to π;
             none: no rotation bound).
           format: double
+          maximum: 3.141592653589793
+          minimum: 0
           type:
           - number
           - 'null'
@@ -5435,7 +5448,7 @@ paths:
       - tokens
   /v1/waypoints/check:
     post:
-      operationId: check_handler
+      operationId: waypoint_check
       parameters:
       - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
         in: header
@@ -5449,6 +5462,30 @@ paths:
       requestBody:
         content:
           application/json:
+            example:
+              consecutive: 2
+              measurements:
+              - position_m:
+                - 0.05
+                - 0.0
+                - 0.0
+              - position_m:
+                - 0.1
+                - 0.02
+                - 0.0
+              - position_m:
+                - 0.11
+                - 0.0
+                - 0.0
+              start_m:
+              - 0.0
+              - 0.0
+              - 0.0
+              waypoints:
+              - position_m:
+                - 0.1
+                - 0.0
+                - 0.0
             schema:
               $ref: '#/components/schemas/WaypointCheckRequest'
         required: true

@@ -72,7 +72,7 @@ pub type SharedState = Arc<AppState>;
         observations::create_observation, observations::create_observation_batch, observations::create_observation_from_labels, observations::get_observation, observations::list_corrections,
         reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg, review::review,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
-        geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik, waypoints::check_handler,
+        geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik, waypoints::waypoint_check,
         admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
     ),
     components(schemas(ProblemDoc, dto::IkAllResponse)),
@@ -239,7 +239,7 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .route("/geometry/triangulate", post(geometry::triangulate))
         .route("/geometry/fk", post(geometry::fk))
         .route("/geometry/ik", post(geometry::ik))
-        .route("/waypoints/check", post(waypoints::check_handler))
+        .route("/waypoints/check", post(waypoints::waypoint_check))
         .route("/tokens", get(admin::list_tokens).post(admin::create_token))
         .route("/tokens/{name}", get(admin::get_token))
         .route("/tokens/{name}/revoke", post(admin::revoke_token))

@@ -105,6 +105,13 @@ fn request_examples() -> Vec<(&'static str, Value)> {
                    "point_m": [2.0, 0.1, 0.2]}),
         ),
         ("create_token", json!({"name": "pat", "roles": ["planner"]})),
+        (
+            "waypoint_check",
+            json!({"waypoints": [{"position_m": [0.1, 0.0, 0.0]}], "start_m": [0.0, 0.0, 0.0],
+                   "consecutive": 2,
+                   "measurements": [{"position_m": [0.05, 0.0, 0.0]}, {"position_m": [0.1, 0.02, 0.0]},
+                                    {"position_m": [0.11, 0.0, 0.0]}]}),
+        ),
     ]
 }
 
@@ -312,6 +319,55 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
             .and_then(|s| s.pointer_mut("/properties/temperatures_c"))
         {
             t["maxProperties"] = json!(crate::service::input::MAX_TEMPERATURES);
+        }
+    }
+    // Waypoint checks: N's range, rotation bounds, and rotations as 3×3 matrices.
+    if let Some(n) = schemas
+        .get_mut("WaypointCheckRequest")
+        .and_then(|s| s.pointer_mut("/properties/consecutive"))
+    {
+        n["minimum"] = json!(1);
+        n["maximum"] = json!(crate::api::waypoints::MAX_CONSECUTIVE);
+    }
+    for (schema, array, most) in [
+        (
+            "WaypointCheckRequest",
+            "waypoints",
+            crate::api::waypoints::MAX_WAYPOINTS,
+        ),
+        (
+            "WaypointCheckRequest",
+            "measurements",
+            crate::api::waypoints::MAX_MEASUREMENTS,
+        ),
+    ] {
+        if let Some(a) = schemas
+            .get_mut(schema)
+            .and_then(|s| s.pointer_mut(&format!("/properties/{array}")))
+        {
+            a["maxItems"] = json!(most);
+        }
+    }
+    if let Some(t) = schemas
+        .get_mut("WaypointDto")
+        .and_then(|s| s.pointer_mut("/properties/rotation_tolerance_rad"))
+    {
+        t["minimum"] = json!(0);
+        t["maximum"] = json!(std::f64::consts::PI);
+    }
+    for name in ["WaypointDto", "MeasurementDto"] {
+        if let Some(r) = schemas
+            .get_mut(name)
+            .and_then(|s| s.pointer_mut("/properties/rotation"))
+        {
+            let description = r.get("description").cloned().unwrap_or(Value::Null);
+            *r = json!({
+                "description": description,
+                "type": ["array", "null"],
+                "minItems": 3, "maxItems": 3,
+                "items": {"type": "array", "minItems": 3, "maxItems": 3,
+                          "items": {"type": "number", "format": "double"}}
+            });
         }
     }
     if let Some(obs) = schemas

@@ -169,7 +169,7 @@ pub fn check(req: &WaypointCheckRequest) -> Result<WaypointCheckResponse, Proble
 /// within its rotation bound; waypoints are taken in order.
 #[utoipa::path(post, path = "/v1/waypoints/check", tag = "geometry", request_body = WaypointCheckRequest,
     responses((status = 200, body = WaypointCheckResponse), (status = 422, body = ProblemDoc)))]
-pub async fn check_handler(
+pub async fn waypoint_check(
     ApiJson(req): ApiJson<WaypointCheckRequest>,
 ) -> Result<Json<WaypointCheckResponse>, ApiError> {
     Ok(Json(check(&req)?))
