@@ -2409,7 +2409,6 @@ components:
           description: The measured poses, in time order.
           items:
             $ref: '#/components/schemas/MeasurementDto'
-          maxItems: 1000000
           type: array
         start_m:
           description: Where the motion starts (the first waypoint's approach runs from here), metres.
@@ -2423,7 +2422,7 @@ components:
           description: The waypoints, in order.
           items:
             $ref: '#/components/schemas/WaypointDto'
-          maxItems: 10000
+          maxItems: 1000
           type: array
       required:
       - waypoints

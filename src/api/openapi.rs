@@ -329,24 +329,13 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
         n["minimum"] = json!(1);
         n["maximum"] = json!(crate::api::waypoints::MAX_CONSECUTIVE);
     }
-    for (schema, array, most) in [
-        (
-            "WaypointCheckRequest",
-            "waypoints",
-            crate::api::waypoints::MAX_WAYPOINTS,
-        ),
-        (
-            "WaypointCheckRequest",
-            "measurements",
-            crate::api::waypoints::MAX_MEASUREMENTS,
-        ),
-    ] {
-        if let Some(a) = schemas
-            .get_mut(schema)
-            .and_then(|s| s.pointer_mut(&format!("/properties/{array}")))
-        {
-            a["maxItems"] = json!(most);
-        }
+    // (Measurements are bounded by the body limit alone: 1 MiB holds far fewer than the
+    // CLI's limit.)
+    if let Some(a) = schemas
+        .get_mut("WaypointCheckRequest")
+        .and_then(|s| s.pointer_mut("/properties/waypoints"))
+    {
+        a["maxItems"] = json!(crate::api::waypoints::MAX_WAYPOINTS);
     }
     if let Some(t) = schemas
         .get_mut("WaypointDto")

@@ -13,10 +13,13 @@ use crate::epec::waypoint::{Measurement, Waypoint, check_waypoints};
 use crate::geometry::se3::rotation_from_matrix;
 use crate::problem::Problem;
 
-/// Most waypoints in one check.
-pub const MAX_WAYPOINTS: usize = 10_000;
+/// Most waypoints in one check (an arm's waypoint sequence is tens long; a request one
+/// over this still fits the API's body limit, so it is refused as too many, not as too
+/// large).
+pub const MAX_WAYPOINTS: usize = 1_000;
 
-/// Most measurements in one check.
+/// Most measurements in one check (the API's 1 MiB body holds far fewer; the CLI's stdin
+/// has no such limit).
 pub const MAX_MEASUREMENTS: usize = 1_000_000;
 
 /// Largest N of consecutive crossings.
