@@ -102,30 +102,20 @@ pub fn degradation_svg(title: &str, g: &Group) -> Result<String, PlotError> {
         let (x0, x1) = (first as f64, (last as f64).max(first as f64 + 1.0));
         let pivot = 0.5 * (x0 + x1);
         for (i, (panel, name)) in panels.iter().zip(names).enumerate() {
+            // Panel 0 is the magnitude, panels 1–3 the components.
+            let pick = |magnitude: f64, components: &[f64; 3]| {
+                if i == 0 { magnitude } else { components[i - 1] }
+            };
             let medians: Vec<(f64, f64)> = g
                 .per_sol
                 .iter()
-                .map(|m| {
-                    let y = if i == 0 {
-                        m.magnitude_mm
-                    } else {
-                        m.components_mm[i - 1]
-                    };
-                    (m.sol as f64, y)
-                })
+                .map(|m| (m.sol as f64, pick(m.magnitude_mm, &m.components_mm)))
                 .collect();
             let points: Vec<(f64, f64)> = g
                 .series
                 .iter()
                 .flatten()
-                .map(|p| {
-                    let y = if i == 0 {
-                        p.magnitude_mm
-                    } else {
-                        p.components_mm[i - 1]
-                    };
-                    (p.sol as f64, y)
-                })
+                .map(|p| (p.sol as f64, pick(p.magnitude_mm, &p.components_mm)))
                 .collect();
             let trend = if i == 0 {
                 &g.trend
