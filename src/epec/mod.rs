@@ -7,10 +7,12 @@
 //! these functions compute; the simulation drives them with perturbed models.
 
 pub mod apply;
+pub mod cache;
 pub mod locality;
 pub mod observation;
 pub mod outlier;
 pub mod plan;
+pub mod pose;
 pub mod waypoint;
 
 pub use apply::{AppliedCorrection, CorrectionSource, Policy, StoredCorrection, select_correction};

@@ -11,7 +11,7 @@ use thiserror::Error;
 use crate::geometry::camera::CameraModel;
 use crate::geometry::kinematics::{ArmModel, KinematicsError};
 use crate::geometry::stereo::{
-    StereoError, StereoSettings, position_covariance, triangulate_pixels,
+    StereoError, StereoSettings, Triangulation, position_covariance, triangulate_pixels,
 };
 
 /// Thresholds for the quality flags.
@@ -26,6 +26,15 @@ pub struct QualitySettings {
     pub max_correction_m: f64,
     /// Pixel noise assumed for the predicted position σ, pixels.
     pub sigma_px: f64,
+    /// A full-pose fit rejects a corner that lies farther than this from the fitted
+    /// layout, metres, when the fitted corner also lands more than
+    /// `max_fit_reprojection_px` from its observed pixel in an image.
+    pub max_fit_residual_m: f64,
+    /// See `max_fit_residual_m`, pixels.
+    pub max_fit_reprojection_px: f64,
+    /// A full-pose correction that turns the fiducial by more than this is implausible and
+    /// rejected, radians.
+    pub max_pointing_correction_rad: f64,
     /// Triangulation settings.
     pub stereo: StereoSettings,
 }
@@ -37,6 +46,21 @@ impl Default for QualitySettings {
             edge_margin_px: 20.0,
             max_correction_m: 0.03,
             sigma_px: 0.5,
+            // A corner is off its layout when it is both far in metres and lands far from
+            // its pixels. Metres alone misjudge: at hazcam range (0.7 m) 0.5 px of noise
+            // moves a triangulated corner by about 8 mm along the range, so honest corners
+            // pass 5 mm. In pixels, the refined fit of honest corners at 0.5 px stays within
+            // 1.8 px of every pixel (2,000 simulated hazcam sightings of a 4 cm tag: median
+            // of the worst corner 0.86 px, 99th percentile 1.5 px), while a swapped corner
+            // lands about 10 px off.
+            max_fit_residual_m: 0.005,
+            max_fit_reprojection_px: 3.0,
+            // MER's pointing errors are a few milliradians to a degree (0.017 rad); one
+            // hazcam sighting of a 4 cm tag at 0.5 px scatters by about 0.02 rad (99th
+            // percentile 0.05 rad; out-of-plane tilt is the noisiest axis of a fiducial
+            // pose), and such sightings are what a cache averages. 0.2 rad (11°) is beyond
+            // both, while corners given one place round turn a square tag by π/2.
+            max_pointing_correction_rad: 0.2,
             stereo: StereoSettings::default(),
         }
     }
@@ -53,6 +77,12 @@ impl QualitySettings {
             ("edge_margin_px", self.edge_margin_px),
             ("max_correction_m", self.max_correction_m),
             ("sigma_px", self.sigma_px),
+            ("max_fit_residual_m", self.max_fit_residual_m),
+            ("max_fit_reprojection_px", self.max_fit_reprojection_px),
+            (
+                "max_pointing_correction_rad",
+                self.max_pointing_correction_rad,
+            ),
         ] {
             if !(x.is_finite() && x >= 0.0) {
                 return Err(ObservationError::InvalidSetting(name));
@@ -91,6 +121,24 @@ pub enum Flag {
         /// The bound, metres.
         max_m: f64,
     },
+    /// A full-pose fit leaves a corner far from the rigid layout (rejects).
+    FitResidualLarge {
+        /// 0-based index of the worst corner.
+        corner: usize,
+        /// Its distance from the fitted layout, metres.
+        residual_m: f64,
+        /// How far the fitted corner lands from its observed pixel, worse eye, pixels.
+        reprojection_px: f64,
+        /// Threshold, metres.
+        max_m: f64,
+    },
+    /// A full-pose correction turns the fiducial implausibly far (rejects).
+    PointingImplausible {
+        /// Rotation angle of the correction, radians.
+        angle_rad: f64,
+        /// The bound, radians.
+        max_rad: f64,
+    },
     /// The vector disagrees with its neighbours (rejects; set by the outlier test).
     Outlier {
         /// Robust z-score against the neighbours.
@@ -111,6 +159,8 @@ impl Flag {
             Flag::OutsideImage { .. } => "outside_image",
             Flag::NearImageEdge { .. } => "near_image_edge",
             Flag::CorrectionImplausible { .. } => "correction_implausible",
+            Flag::FitResidualLarge { .. } => "fit_residual_large",
+            Flag::PointingImplausible { .. } => "pointing_implausible",
             Flag::Outlier { .. } => "outlier",
         }
     }
@@ -132,6 +182,17 @@ impl Flag {
             Flag::CorrectionImplausible { norm_m, max_m } => {
                 format!("correction of {norm_m:.6} m exceeds the plausibility bound {max_m} m")
             }
+            Flag::FitResidualLarge {
+                corner,
+                residual_m,
+                reprojection_px,
+                max_m,
+            } => format!(
+                "corner {corner} lies {residual_m:.6} m ({reprojection_px:.1} px) from the fitted layout (limit {max_m} m): check the corner pixels and their order"
+            ),
+            Flag::PointingImplausible { angle_rad, max_rad } => format!(
+                "the pose correction turns the fiducial by {angle_rad:.6} rad (bound {max_rad} rad): check the corner order"
+            ),
             Flag::Outlier { score } => {
                 format!("correction disagrees with its neighbours (robust z-score {score:.1})")
             }
@@ -217,7 +278,57 @@ pub fn observe(
 ) -> Result<Observation, ObservationError> {
     settings.validate()?;
     let p_kin = arm.forward(&input.fiducial, &input.joints_rad)?.position_m;
-    let (lp, rp) = (&input.left_pixel, &input.right_pixel);
+    let seen = sight_point(left, right, &input.left_pixel, &input.right_pixel, settings)?;
+    let p_vis = seen.triangulation.point_m;
+    let correction_m = p_kin - p_vis;
+    let mut flags = seen.flags;
+    flag_implausible(&mut flags, &correction_m, settings);
+    let tri = &seen.triangulation;
+    Ok(Observation {
+        kinematic_position_m: p_kin,
+        stereo_position_m: p_vis,
+        correction_m,
+        ray_gap_m: tri.ray_gap_m,
+        convergence_angle_rad: tri.convergence_angle_rad,
+        range_m: [tri.range_left_m, tri.range_right_m],
+        reprojection_residual_px: seen.reprojection_residual_px,
+        predicted_sigma_m: seen.predicted_sigma_m,
+        flags,
+    })
+}
+
+/// Flag a correction longer than the plausibility bound.
+pub(super) fn flag_implausible(
+    flags: &mut Vec<Flag>,
+    correction_m: &Vector3<f64>,
+    settings: &QualitySettings,
+) {
+    let norm = correction_m.norm();
+    if norm > settings.max_correction_m {
+        flags.push(Flag::CorrectionImplausible {
+            norm_m: norm,
+            max_m: settings.max_correction_m,
+        });
+    }
+}
+
+/// One point seen in both images: its triangulation, predicted σ, reprojection residuals
+/// and the flags of the point itself (ray gap, pixels off or near the image border).
+pub(super) struct PointSighting {
+    pub triangulation: Triangulation,
+    pub predicted_sigma_m: f64,
+    pub reprojection_residual_px: [f64; 2],
+    pub flags: Vec<Flag>,
+}
+
+/// Triangulate one point and judge its sighting.
+pub(super) fn sight_point(
+    left: &CameraModel,
+    right: &CameraModel,
+    lp: &Vector2<f64>,
+    rp: &Vector2<f64>,
+    settings: &QualitySettings,
+) -> Result<PointSighting, ObservationError> {
     let tri = triangulate_pixels(left, right, lp, rp, &settings.stereo)?;
     let p_vis = tri.point_m;
     let cov = position_covariance(left, right, lp, rp, settings.sigma_px, &settings.stereo)?;
@@ -227,8 +338,6 @@ pub fn observe(
             .map_or(f64::INFINITY, |q| (q - px).norm())
     };
     let reprojection_residual_px = [reproject(left, lp), reproject(right, rp)];
-    let correction_m = p_kin - p_vis;
-
     let mut flags = Vec::new();
     if tri.ray_gap_m > settings.max_ray_gap_m {
         flags.push(Flag::RayGapLarge {
@@ -248,22 +357,10 @@ pub fn observe(
             });
         }
     }
-    let norm = correction_m.norm();
-    if norm > settings.max_correction_m {
-        flags.push(Flag::CorrectionImplausible {
-            norm_m: norm,
-            max_m: settings.max_correction_m,
-        });
-    }
-    Ok(Observation {
-        kinematic_position_m: p_kin,
-        stereo_position_m: p_vis,
-        correction_m,
-        ray_gap_m: tri.ray_gap_m,
-        convergence_angle_rad: tri.convergence_angle_rad,
-        range_m: [tri.range_left_m, tri.range_right_m],
-        reprojection_residual_px,
+    Ok(PointSighting {
+        triangulation: tri,
         predicted_sigma_m,
+        reprojection_residual_px,
         flags,
     })
 }

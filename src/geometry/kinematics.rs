@@ -60,7 +60,13 @@ pub struct ToolFrame {
     pub kind: ToolKind,
     /// The tool's pose in the last link's (turret) frame.
     pub turret_from_tool: IsometryMatrix3<f64>,
+    /// A fiducial's corner layout in its own frame, metres, in the order observations
+    /// give the corners' pixels; empty for a point fiducial (and every instrument).
+    pub corners_m: Vec<Vector3<f64>>,
 }
+
+/// Most corners a fiducial layout may have.
+pub const MAX_CORNERS: usize = 64;
 
 /// Why a kinematic model or computation was refused.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -132,6 +138,53 @@ pub struct ArmModel {
     tools: Vec<ToolFrame>,
     // cos α and sin α per joint, cached for FK speed.
     alpha_cs: Vec<(f64, f64)>,
+}
+
+/// A corner layout must belong to a fiducial, hold 3 to [`MAX_CORNERS`] finite points
+/// within [`MAX_LINK_M`] of the fiducial's origin, and not lie on one line (a rigid fit
+/// could not find the rotation about that line).
+fn check_corners(t: &ToolFrame) -> Result<(), KinematicsError> {
+    let bad = |m: String| Err(KinematicsError::InvalidModel(m));
+    if t.corners_m.is_empty() {
+        return Ok(());
+    }
+    if t.kind != ToolKind::Fiducial {
+        return bad(format!(
+            "tool {:?}: only a fiducial can have corners",
+            t.name
+        ));
+    }
+    let n = t.corners_m.len();
+    if !(3..=MAX_CORNERS).contains(&n) {
+        return bad(format!(
+            "fiducial {:?}: a corner layout has 3 to {MAX_CORNERS} points, got {n}",
+            t.name
+        ));
+    }
+    if let Some(i) = t
+        .corners_m
+        .iter()
+        .position(|p| !(p.iter().all(|x| x.is_finite()) && p.amax() <= MAX_LINK_M))
+    {
+        return bad(format!(
+            "fiducial {:?}: corner {i} must be finite and within {MAX_LINK_M} m of the fiducial",
+            t.name
+        ));
+    }
+    for i in 0..n {
+        if let Some(j) = (i + 1..n).find(|&j| t.corners_m[i] == t.corners_m[j]) {
+            return bad(format!(
+                "fiducial {:?}: corners {i} and {j} are the same point",
+                t.name
+            ));
+        }
+    }
+    // Fitting the layout onto itself runs exactly the checks a fit of observed corners
+    // will need (here: not collinear).
+    if let Err(e) = super::registration::fit_rigid(&t.corners_m, &t.corners_m) {
+        return bad(format!("fiducial {:?}: corner layout: {e}", t.name));
+    }
+    Ok(())
 }
 
 /// A tool pose in the rover frame.
@@ -240,6 +293,7 @@ impl ArmModel {
                     t.name
                 ));
             }
+            check_corners(t)?;
         }
         let alpha_cs = joints
             .iter()

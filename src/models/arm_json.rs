@@ -14,7 +14,9 @@
 //!   "tools": [
 //!     {"name": "mi", "kind": "instrument", "on_turret": {"length_m": 0.1306, "angle_rad": 0.0}},
 //!     {"name": "fid", "kind": "fiducial",
-//!      "turret_from_tool": {"translation_m": [0.0, 0.02, 0.05], "rotation": [[1,0,0],[0,1,0],[0,0,1]]}}
+//!      "turret_from_tool": {"translation_m": [0.0, 0.02, 0.05], "rotation": [[1,0,0],[0,1,0],[0,0,1]]}},
+//!     {"name": "tag", "kind": "fiducial", "corners": {"square_side_m": 0.04},
+//!      "turret_from_tool": {"translation_m": [0.0, -0.02, 0.05], "rotation": [[1,0,0],[0,1,0],[0,0,1]]}}
 //!   ]
 //! }
 //! ```
@@ -27,6 +29,11 @@
 //!   turret frame, rotated about the turret y-axis by θ) or a general `turret_from_tool`
 //!   pose. `kind` is `instrument` (default) or `fiducial`; any tool frame can serve as the
 //!   fiducial of an observation.
+//! * `corners` (fiducials only, optional): the corner layout a full-pose observation fits,
+//!   either `{"square_side_m": s}` — a square tag in the fiducial's x–y plane centred on its
+//!   origin, corners in the order (−s/2, −s/2, 0), (s/2, −s/2, 0), (s/2, s/2, 0),
+//!   (−s/2, s/2, 0) — or `{"points_m": [[x, y, z], ...]}`, 3 to 64 points in the fiducial
+//!   frame, not all on one line. Observations give the corners' pixels in this order.
 
 use nalgebra::{IsometryMatrix3, Matrix3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -137,6 +144,60 @@ pub struct ToolDoc {
     /// General placement.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub turret_from_tool: Option<PoseDoc>,
+    /// A fiducial's corner layout, for full-pose observations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corners: Option<CornersDoc>,
+}
+
+/// A fiducial's corner layout on the wire: exactly one of the two fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CornersDoc {
+    /// A square tag of this side, metres, in the fiducial's x–y plane, centred.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub square_side_m: Option<f64>,
+    /// Any points in the fiducial frame, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points_m: Option<Vec<[f64; 3]>>,
+}
+
+/// Largest square tag side accepted, metres: a tag sits on an arm's turret, so a metre is
+/// already far beyond any real one; larger is a unit error (millimetres sent as metres).
+pub const MAX_SQUARE_SIDE_M: f64 = 1.0;
+
+/// The corners of a square tag of side `side_m`, in the documented order.
+pub fn square_corners(side_m: f64) -> Vec<Vector3<f64>> {
+    let h = side_m / 2.0;
+    vec![
+        Vector3::new(-h, -h, 0.0),
+        Vector3::new(h, -h, 0.0),
+        Vector3::new(h, h, 0.0),
+        Vector3::new(-h, h, 0.0),
+    ]
+}
+
+impl CornersDoc {
+    /// The layout's points.
+    ///
+    /// # Errors
+    /// A message for both or neither field, or a side that is not positive, finite and at
+    /// most [`MAX_SQUARE_SIDE_M`] (the points themselves are checked by the arm model).
+    pub fn points(&self, tool: &str) -> Result<Vec<Vector3<f64>>, String> {
+        match (self.square_side_m, &self.points_m) {
+            (Some(s), None) => {
+                if !(s.is_finite() && s > 0.0 && s <= MAX_SQUARE_SIDE_M) {
+                    return Err(format!(
+                        "tool {tool:?}: corners.square_side_m must be in (0, {MAX_SQUARE_SIDE_M}] m, got {s}"
+                    ));
+                }
+                Ok(square_corners(s))
+            }
+            (None, Some(p)) => Ok(p.iter().map(|x| Vector3::from(*x)).collect()),
+            _ => Err(format!(
+                "tool {tool:?}: corners needs exactly one of square_side_m and points_m"
+            )),
+        }
+    }
 }
 
 fn default_kind() -> String {
@@ -221,10 +282,15 @@ impl ArmModelDoc {
                     )));
                 }
             };
+            let corners_m = match &t.corners {
+                None => Vec::new(),
+                Some(c) => c.points(&t.name).map_err(ArmModelError::Invalid)?,
+            };
             tools.push(ToolFrame {
                 name: t.name.clone(),
                 kind,
                 turret_from_tool: pose,
+                corners_m,
             });
         }
         Ok(ArmModel::new(joints, base, tools)?)

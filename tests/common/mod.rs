@@ -252,3 +252,19 @@ impl Drop for Serve {
         let _ = self.child.wait();
     }
 }
+
+/// Opportunity's arm model with a 4 cm square tag on the turret (a full-pose fiducial,
+/// `tag`, facing along the turret z-axis 3 cm off the turret's axis): the built-in model
+/// plus one tool.
+pub fn tag_arm_doc() -> serde_json::Value {
+    let mut doc: serde_json::Value =
+        serde_json::from_str(epec::models::builtin::MER_B_ARM).expect("built-in arm is JSON");
+    doc["tools"]
+        .as_array_mut()
+        .expect("tools")
+        .push(serde_json::json!({
+        "name": "tag", "kind": "fiducial", "corners": {"square_side_m": 0.04},
+        "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
+                             "rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]}}));
+    doc
+}
