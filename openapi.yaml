@@ -149,6 +149,250 @@ components:
       required:
       - items
       type: object
+    CacheMemberDto:
+      additionalProperties: false
+      description: One observation a cached correction averages.
+      properties:
+        correction_id:
+          description: Its correction vector's id.
+          format: int64
+          type: integer
+        observation_id:
+          description: Observation id.
+          format: int64
+          type: integer
+        sol:
+          description: Its sol.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+      required:
+      - observation_id
+      - correction_id
+      - sol
+      type: object
+    CacheRequest:
+      additionalProperties: false
+      description: '`POST /v1/rovers/{rover}/cached-corrections`: which arm pose to cache.'
+      properties:
+        actor:
+          description: Who (or the `X-Epec-Actor` header).
+          type:
+          - string
+          - 'null'
+        comment:
+          description: Comment.
+          type:
+          - string
+          - 'null'
+        fiducial:
+          description: The fiducial observed.
+          type: string
+        joint_tolerance_rad:
+          description: |-
+            Largest difference per joint between an observation's joints and `joints_rad`,
+            radians (0 to 0.05; default 0.001).
+          format: double
+          type:
+          - number
+          - 'null'
+        joints_rad:
+          description: The arm pose, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        stereo_pair:
+          description: Stereo pair name (its current version; only observations made with it are averaged).
+          type: string
+      required:
+      - fiducial
+      - stereo_pair
+      - joints_rad
+      type: object
+    CachedCorrectionList:
+      description: A page of cached corrections.
+      properties:
+        items:
+          description: The page, by id.
+          items:
+            $ref: '#/components/schemas/CachedCorrectionResponse'
+          type: array
+        next_cursor:
+          description: Cursor of the next page, when there is one.
+          type:
+          - string
+          - 'null'
+      required:
+      - items
+      type: object
+    CachedCorrectionResponse:
+      description: A cached correction.
+      properties:
+        actor:
+          description: Who made it.
+          type: string
+        anchor_m:
+          description: The mean seen position of the fiducial (its anchor), metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        arm_model_version:
+          description: Arm-model version of every member.
+          format: int64
+          type: integer
+        correction_m:
+          description: Mean kinematic minus mean seen position, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        correction_norm_m:
+          description: Its length, metres.
+          format: double
+          type: number
+        count:
+          description: How many observations it averages.
+          format: int64
+          type: integer
+        created_at:
+          description: RFC 3339.
+          type: string
+        detail:
+          $ref: '#/components/schemas/CachedDetailDto'
+          description: Members, spread, running spread and plateau.
+        fiducial:
+          description: The fiducial.
+          type: string
+        id:
+          description: Id.
+          format: int64
+          type: integer
+        kind:
+          description: '`pose` (an SE(3) mean of full-pose sightings) or `position` (a mean of positions).'
+          type: string
+        pose_correction:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/PoseCorrectionDto'
+            description: The correction between the mean kinematic and mean seen poses (kind `pose`).
+        rover:
+          description: Rover name.
+          type: string
+        sol:
+          description: The last member's sol.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        stereo_pair:
+          $ref: '#/components/schemas/VersionRef'
+          description: Stereo pair and version of every member.
+      required:
+      - id
+      - rover
+      - fiducial
+      - kind
+      - count
+      - sol
+      - arm_model_version
+      - stereo_pair
+      - anchor_m
+      - correction_m
+      - correction_norm_m
+      - detail
+      - actor
+      - created_at
+      type: object
+    CachedDetailDto:
+      additionalProperties: false
+      description: What a cached correction averaged and how spread it was (stored with it).
+      properties:
+        comment:
+          description: The comment it was made with.
+          type: string
+        joint_tolerance_rad:
+          description: Largest difference per joint a member had from `joints_rad`, radians.
+          format: double
+          type: number
+        joints_rad:
+          description: The arm pose asked for, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        kinematic_position_m:
+          description: The mean kinematic position, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        members:
+          description: The observations averaged, by id.
+          items:
+            $ref: '#/components/schemas/CacheMemberDto'
+          type: array
+        note:
+          description: |-
+            Why a fiducial with corners was averaged by position only (some members were
+            point sightings), when it was.
+          type:
+          - string
+          - 'null'
+        plateau_count:
+          description: |-
+            The count from which the running spread stayed within 10 % of its final value
+            (null below 10 members).
+          minimum: 0
+          type:
+          - integer
+          - 'null'
+        recommended_count:
+          description: |-
+            Twice the plateau count: how many Ranger's rule would collect (null without a
+            plateau).
+          minimum: 0
+          type:
+          - integer
+          - 'null'
+        running_spread_m:
+          description: The spread of the first n members, n = 2, 3, …, metres.
+          items:
+            format: double
+            type: number
+          type: array
+        spread_m:
+          description: Sample standard deviation of the seen positions about their mean, metres.
+          format: double
+          type: number
+        spread_rad:
+          description: The same of the seen rotations, radians (null for a position cache).
+          format: double
+          type:
+          - number
+          - 'null'
+        standard_error_m:
+          description: Standard error of the mean position, `spread_m / √count`, metres.
+          format: double
+          type: number
+      required:
+      - joints_rad
+      - joint_tolerance_rad
+      - members
+      - kinematic_position_m
+      - spread_m
+      - standard_error_m
+      - running_spread_m
+      - comment
+      type: object
     CameraInput:
       description: |-
         A camera model: JPL text (as in a `.cahvore` file), a PDS image label (its
@@ -323,9 +567,93 @@ components:
       required:
       - candidates
       type: object
+    CornerPixelsInput:
+      additionalProperties: false
+      description: One corner of a fiducial in both images.
+      properties:
+        left_pixel:
+          description: The corner in the left image `(sample, line)`.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        right_pixel:
+          description: The corner in the right image.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+      required:
+      - left_pixel
+      - right_pixel
+      type: object
+    CornerResultDto:
+      additionalProperties: false
+      description: One corner of a full-pose observation.
+      properties:
+        fit_reprojection_px:
+          description: |-
+            Distance from the fitted corner's projection to the sent pixel, left and right,
+            pixels.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        fit_residual_m:
+          description: Distance from the fitted layout's corner to the triangulated one, metres.
+          format: double
+          type: number
+        left_pixel:
+          description: The corner in the left image, as sent.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        ray_gap_m:
+          description: Gap between its two rays, metres.
+          format: double
+          type: number
+        right_pixel:
+          description: The corner in the right image, as sent.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        stereo_position_m:
+          description: Where stereo puts the corner, metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+      required:
+      - left_pixel
+      - right_pixel
+      - stereo_position_m
+      - ray_gap_m
+      - fit_residual_m
+      - fit_reprojection_px
+      type: object
     CorrectionDto:
       description: The correction a plan applies.
       properties:
+        cached_correction_id:
+          description: The cached correction applied (policy `cached`; its members are the sources).
+          format: int64
+          type:
+          - integer
+          - 'null'
         gravity_rover:
           description: The rover's gravity direction the plan was made for (null when not given).
           items:
@@ -438,6 +766,11 @@ components:
           description: Source observation.
           format: int64
           type: integer
+        pose_correction:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/PoseCorrectionDto'
+            description: 'For a full-pose vector: its pose correction (null for a point vector).'
         sol:
           description: Sol of its observation.
           format: int64
@@ -957,6 +1290,18 @@ components:
       additionalProperties: false
       description: A fiducial observation from one sol's stereo images.
       properties:
+        corners:
+          description: |-
+            For a fiducial with a corner layout in the arm model: each corner's pixels, in the
+            layout's order (in place of `left_pixel` and `right_pixel`). The service
+            triangulates each corner and fits the fiducial's pose.
+          items:
+            $ref: '#/components/schemas/CornerPixelsInput'
+          maxItems: 64
+          minItems: 1
+          type:
+          - array
+          - 'null'
         fiducial:
           description: Fiducial tool-frame name.
           type: string
@@ -980,13 +1325,17 @@ components:
             type: number
           type: array
         left_pixel:
-          description: Fiducial pixel, left image `(sample, line)`.
+          description: |-
+            Fiducial pixel, left image `(sample, line)`; with `right_pixel`, for a point
+            fiducial (or a fiducial's origin). Give these or `corners`.
           items:
             format: double
             type: number
           maxItems: 2
           minItems: 2
-          type: array
+          type:
+          - array
+          - 'null'
         right_pixel:
           description: Fiducial pixel, right image.
           items:
@@ -994,7 +1343,9 @@ components:
             type: number
           maxItems: 2
           minItems: 2
-          type: array
+          type:
+          - array
+          - 'null'
         sol:
           description: Sol of the images.
           format: int64
@@ -1022,8 +1373,6 @@ components:
       - fiducial
       - joints_rad
       - stereo_pair
-      - left_pixel
-      - right_pixel
       type: object
     ObservationResponse:
       description: A stored observation with what was computed from it.
@@ -1039,6 +1388,15 @@ components:
           description: Angle between the rays, radians.
           format: double
           type: number
+        corners:
+          description: |-
+            For a full-pose observation: each corner's pixels, triangulation and fit residual,
+            in the layout's order (null for a point observation).
+          items:
+            $ref: '#/components/schemas/CornerResultDto'
+          type:
+          - array
+          - 'null'
         correction_id:
           description: Id of the stored correction vector.
           format: int64
@@ -1061,6 +1419,14 @@ components:
         fiducial:
           description: Fiducial.
           type: string
+        fit_rms_residual_m:
+          description: |-
+            For a full-pose observation: root mean square of the corners' fit residuals,
+            metres.
+          format: double
+          type:
+          - number
+          - 'null'
         flags:
           description: Quality flags.
           items:
@@ -1087,21 +1453,40 @@ components:
             type: number
           type: array
         kinematic_position_m:
-          description: '`p_kin`, metres.'
+          description: |-
+            `p_kin`, metres (for a full-pose observation, of the fiducial's origin; likewise
+            `p_vis` is the fitted origin, the ray gap, reprojection residuals and predicted σ
+            the worst corner's, the convergence angle the narrowest, the ranges the corners'
+            mean).
           items:
             format: double
             type: number
           maxItems: 3
           minItems: 3
           type: array
+        kinematic_rotation:
+          description: 'For a full-pose observation: the fiducial''s rotation by kinematics, row-major.'
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
         left_pixel:
-          description: Left pixel.
+          description: Left pixel (for a full-pose observation, the corners' mean pixel).
           items:
             format: double
             type: number
           maxItems: 2
           minItems: 2
           type: array
+        pose_correction:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/PoseCorrectionDto'
+            description: 'For a full-pose observation: the pose correction (null for a point observation).'
         predicted_sigma_m:
           description: Predicted position σ for 0.5 px of pixel noise, metres.
           format: double
@@ -1130,7 +1515,7 @@ components:
           minItems: 2
           type: array
         right_pixel:
-          description: Right pixel.
+          description: Right pixel (likewise).
           items:
             format: double
             type: number
@@ -1162,6 +1547,16 @@ components:
           maxItems: 3
           minItems: 3
           type: array
+        stereo_rotation:
+          description: 'For a full-pose observation: the fiducial''s rotation fitted to its corners.'
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
         temperatures_c:
           additionalProperties:
             format: double
@@ -1245,6 +1640,23 @@ components:
           description: Who proposes it (or the `X-Epec-Actor` header).
           type:
           - string
+          - 'null'
+        apply_pointing_correction:
+          description: |-
+            Also correct the pointing (azimuth and elevation) with a full-pose correction's
+            rotation: the cached correction's with `policy` `cached`, else the nearest
+            accepted full-pose vector within `max_distance_m`. Default false (EPEC's position
+            correction only, pointing as designated).
+          type:
+          - boolean
+          - 'null'
+        cached_correction_id:
+          description: |-
+            With `policy` `cached`: the cached correction to apply (its mean vector, and its
+            rotation when `apply_pointing_correction` is set).
+          format: int64
+          type:
+          - integer
           - 'null'
         comment:
           description: Why.
@@ -1417,6 +1829,13 @@ components:
             format: double
             type: number
           type: array
+        pointing:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/PointingDto'
+            description: |-
+              Whether the plan corrected the pointing, and from which source (absent in plans
+              made before full-pose corrections existed).
         pointing_residual_rad:
           description: IK pointing residual, radians.
           format: double
@@ -1466,6 +1885,115 @@ components:
       - pointing_residual_rad
       - tolerance_m
       - warnings
+      type: object
+    PointingDto:
+      additionalProperties: false
+      description: Whether and how a plan corrected the pointing.
+      properties:
+        angle_rad:
+          description: Its angle, radians.
+          format: double
+          type:
+          - number
+          - 'null'
+        applied:
+          description: Whether it applied one.
+          type: boolean
+        cached_correction_id:
+          description: The cached correction it came from (null when none, or from a vector).
+          format: int64
+          type:
+          - integer
+          - 'null'
+        correction_id:
+          description: The full-pose vector it came from (null when none, or from a cached correction).
+          format: int64
+          type:
+          - integer
+          - 'null'
+        distance_m:
+          description: Distance from the target to the source's anchor, metres.
+          format: double
+          type:
+          - number
+          - 'null'
+        pointing_change_rad:
+          description: Commanded minus designated azimuth and elevation, radians.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        requested:
+          description: Whether the plan asked for a pointing correction.
+          type: boolean
+        rotation:
+          description: The rotation applied to the designated pointing, rover frame, row-major.
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
+        sol:
+          description: Sol of the source (the cached correction's last).
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type:
+          - integer
+          - 'null'
+      required:
+      - requested
+      - applied
+      - pointing_change_rad
+      type: object
+    PoseCorrectionDto:
+      additionalProperties: false
+      description: |-
+        A full-pose correction: the rigid map from a pose as the cameras see it to the pose to
+        command, about the fiducial's seen origin `t_vis`:
+        `x ↦ t_vis + translation_m + rotation·(x − t_vis)`.
+      properties:
+        angle_rad:
+          description: The rotation's angle, radians.
+          format: double
+          type: number
+        pointing_correction_rad:
+          description: |-
+            Azimuth and elevation of the fiducial's z-axis, kinematic minus seen, radians (the
+            azimuth is ill-conditioned when the axis is near vertical; the rotation is what is
+            applied).
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        rotation:
+          description: '`R_kin·R_visᵀ` in the rover frame, row-major.'
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type: array
+        translation_m:
+          description: '`t_kin − t_vis` (the vector of the fiducial''s origin), metres.'
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+      required:
+      - rotation
+      - translation_m
+      - pointing_correction_rad
+      - angle_rad
       type: object
     ProblemDoc:
       description: An RFC 9457 problem (extra members carry what was measured).
@@ -2172,6 +2700,18 @@ components:
           type:
           - string
           - 'null'
+        corners:
+          description: |-
+            For a fiducial with a corner layout in the arm model: each corner's pixels, in the
+            layout's order (in place of `left_pixel` and `right_pixel`). The service
+            triangulates each corner and fits the fiducial's pose.
+          items:
+            $ref: '#/components/schemas/CornerPixelsInput'
+          maxItems: 64
+          minItems: 1
+          type:
+          - array
+          - 'null'
         fiducial:
           description: Fiducial tool-frame name.
           type: string
@@ -2195,13 +2735,17 @@ components:
             type: number
           type: array
         left_pixel:
-          description: Fiducial pixel, left image.
+          description: |-
+            Fiducial pixel, left image `(sample, line)`; with `right_pixel`, for a point
+            fiducial (or a fiducial's origin). Give these or `corners`.
           items:
             format: double
             type: number
           maxItems: 2
           minItems: 2
-          type: array
+          type:
+          - array
+          - 'null'
         right_pixel:
           description: Fiducial pixel, right image.
           items:
@@ -2209,7 +2753,9 @@ components:
             type: number
           maxItems: 2
           minItems: 2
-          type: array
+          type:
+          - array
+          - 'null'
         sol:
           description: Sol of the images.
           format: int64
@@ -2243,8 +2789,6 @@ components:
       - fiducial
       - joints_rad
       - stereo_pair
-      - left_pixel
-      - right_pixel
       type: object
     VerificationResponse:
       description: The outcome of a verification.
@@ -4133,6 +4677,230 @@ paths:
         version they used).
       tags:
       - rovers
+  /v1/rovers/{rover}/cached-corrections:
+    get:
+      operationId: list_cached
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: At most this many (1 to 100; default 100).
+        in: query
+        name: limit
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: '`next_cursor` of the previous page.'
+        in: query
+        name: cursor
+        required: false
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CachedCorrectionList'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: A rover's cached corrections, by id.
+      tags:
+      - observations
+    post:
+      operationId: create_cached
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CacheRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CachedCorrectionResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Cache a correction: average the accepted observations of one arm pose (the fiducial,
+        its joints within `joint_tolerance_rad`, the current arm model and the pair's current
+        version) into one estimate; on SE(3) when every member is a full-pose sighting. The
+        observations stay in history; caching again makes a new cached correction.
+      tags:
+      - observations
+  /v1/rovers/{rover}/cached-corrections/{id}:
+    get:
+      operationId: get_cached
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: Cached correction id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CachedCorrectionResponse'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: One cached correction.
+      tags:
+      - observations
   /v1/rovers/{rover}/corrections:
     get:
       operationId: list_corrections

@@ -399,6 +399,41 @@ impl From<ObservationError> for Problem {
     }
 }
 
+impl From<crate::epec::pose::PoseObservationError> for Problem {
+    fn from(e: crate::epec::pose::PoseObservationError) -> Self {
+        use crate::epec::pose::PoseObservationError as E;
+        let detail = e.to_string();
+        match e {
+            E::Observation(o) => Problem::from(o),
+            E::Corner { corner, source } => Problem::from(source).at(&format!("corners[{corner}]")),
+            E::NoLayout(_) | E::CornerCount { .. } | E::Fit(_) => {
+                Problem::invalid(detail).with("field", json!("corners"))
+            }
+            E::NotInView | E::NoConvergence { .. } => Problem::new(
+                Category::Impossible,
+                "pose-fit-failed",
+                "The fiducial's pose cannot be fitted",
+                detail,
+            ),
+        }
+    }
+}
+
+impl From<crate::epec::cache::CacheError> for Problem {
+    fn from(e: crate::epec::cache::CacheError) -> Self {
+        use crate::epec::cache::CacheError as E;
+        match e {
+            E::Mean(m) => Problem::from(m),
+            E::TooFew(_) | E::LengthMismatch { .. } => Problem::new(
+                Category::InvalidInput,
+                "too-few-observations",
+                "Too few observations to cache",
+                e.to_string(),
+            ),
+        }
+    }
+}
+
 impl From<LabelError> for Problem {
     fn from(e: LabelError) -> Self {
         let key = match &e {

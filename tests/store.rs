@@ -2,7 +2,8 @@
 //! placement state machine.
 
 use epec::store::{
-    CorrectionQuery, NewObservation, NewPlacement, Store, StoreError, Transition, cell_key,
+    CorrectionQuery, NewObservation, NewPlacement, PoseCorrectionRecord, Store, StoreError,
+    Transition, cell_key,
 };
 
 struct Lcg(u64);
@@ -59,6 +60,8 @@ fn obs(
         source_products_json: None,
         gravity_rover: None,
         temperatures_c_json: None,
+        pose_json: None,
+        pose_correction: None,
     }
 }
 
@@ -303,6 +306,20 @@ async fn stored_coordinates_come_back_bit_for_bit() {
             o.gravity_rover = Some([rng.next() - 0.5, -rng.next() * 1e-7, 1.0 / 3.0]);
             o.temperatures_c_json = Some(format!("{{\"JOINT 1\":{}}}", -40.0 - f64::from(i)));
         }
+        // Every fifth a full-pose vector: its rotation and pointing read back exactly.
+        if i % 5 == 0 {
+            let mut r = [[0.0; 3]; 3];
+            for row in &mut r {
+                for x in row.iter_mut() {
+                    *x = (rng.next() - 0.5) * 10f64.powi(-(i % 7));
+                }
+            }
+            o.pose_correction = Some(PoseCorrectionRecord {
+                rotation: r,
+                pointing_correction_rad: [rng.next() * 1e-5, -rng.next() / 3.0],
+            });
+            o.pose_json = Some(format!("{{\"sighting\":{i}}}"));
+        }
         items.push(o);
     }
     let ids = s.insert_observations(&items).await.expect("stored");
@@ -328,6 +345,16 @@ async fn stored_coordinates_come_back_bit_for_bit() {
             o.gravity_rover.map(|g| g.map(f64::to_bits))
         );
         assert_eq!(b.fiducial, o.fiducial);
+        let bits = |p: &PoseCorrectionRecord| {
+            (
+                p.rotation.map(|row| row.map(f64::to_bits)),
+                p.pointing_correction_rad.map(f64::to_bits),
+            )
+        };
+        assert_eq!(
+            b.pose_correction.as_ref().map(bits),
+            o.pose_correction.as_ref().map(bits)
+        );
         let one = s.correction(b.id).await.expect("by id");
         assert_eq!(&one, b);
     }

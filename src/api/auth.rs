@@ -104,6 +104,11 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
             change("observation.create_from_labels", Planner)
         }
         "/v1/observations/{id}" if get => read("observation.read"),
+        "/v1/rovers/{rover}/cached-corrections" if post => {
+            change("cached_correction.create", Planner)
+        }
+        "/v1/rovers/{rover}/cached-corrections" if get => read("cached_correction.list"),
+        "/v1/rovers/{rover}/cached-corrections/{id}" if get => read("cached_correction.read"),
         "/v1/rovers/{rover}/corrections" if get => read("correction.list"),
         "/v1/rovers/{rover}/corrections/field.svg" if get => read("correction.field_plot"),
         "/v1/rovers/{rover}/reports/degradation" if get => read("report.degradation"),

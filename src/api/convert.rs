@@ -17,7 +17,7 @@ use crate::geometry::kinematics::IkTarget;
 use crate::problem::{Problem, parse_list};
 use crate::service::input::{
     ArmModelText, CorrectionFilter, Gravity, JointAngles, NewRoverInput, ObservationInput, Pixel,
-    PlacementInput, RoverName, Sol, StereoPairText, TargetSpec, Temperatures, Tolerance,
+    PlacementInput, RoverName, Sighting, Sol, StereoPairText, TargetSpec, Temperatures, Tolerance,
     TransitionInput, VerificationInput, attitude_filter, ik_target,
 };
 use crate::service::placements::DEFAULT_TOLERANCE_M;
@@ -78,8 +78,9 @@ fn observation_parts(
     fiducial: &str,
     joints_rad: &[f64],
     stereo_pair: &str,
-    left_pixel: &[f64; 2],
-    right_pixel: &[f64; 2],
+    left_pixel: Option<&[f64; 2]>,
+    right_pixel: Option<&[f64; 2]>,
+    corners: Option<&[super::dto::CornerPixelsInput]>,
     gravity_rover: Option<&[f64; 3]>,
     temperatures_c: Option<&std::collections::BTreeMap<String, f64>>,
 ) -> Result<ObservationInput, ApiError> {
@@ -93,8 +94,17 @@ fn observation_parts(
         },
         sol: Sol::new(sol)?,
         joints: JointAngles::new(joints_rad, "joints_rad")?,
-        left_pixel: Pixel::new(left_pixel, "left_pixel")?,
-        right_pixel: Pixel::new(right_pixel, "right_pixel")?,
+        sighting: Sighting::new(
+            left_pixel,
+            right_pixel,
+            corners
+                .map(|c| {
+                    c.iter()
+                        .map(|k| (k.left_pixel, k.right_pixel))
+                        .collect::<Vec<_>>()
+                })
+                .as_deref(),
+        )?,
         fiducial: fiducial.to_string(),
         stereo_pair: stereo_pair.to_string(),
         source_products: Vec::new(),
@@ -108,8 +118,9 @@ pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiErro
         &req.fiducial,
         &req.joints_rad,
         &req.stereo_pair,
-        &req.left_pixel,
-        &req.right_pixel,
+        req.left_pixel.as_ref(),
+        req.right_pixel.as_ref(),
+        req.corners.as_deref(),
         req.gravity_rover.as_ref(),
         req.temperatures_c.as_ref(),
     )
@@ -137,12 +148,36 @@ pub fn label_observation(
 pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInput, ApiError> {
     let sol = Sol::new(req.sol)?;
     let who = caller.actor(req.actor.as_deref())?;
+    let policy_name = req.policy.as_deref().unwrap_or("nearest");
+    // `cached` applies one cached correction within the reuse radius: `nearest` over it.
+    let cached = policy_name == "cached";
+    match (cached, req.cached_correction_id) {
+        (true, None) => {
+            return Err(Problem::invalid("policy cached needs cached_correction_id")
+                .with("field", serde_json::json!("cached_correction_id"))
+                .into());
+        }
+        (false, Some(_)) => {
+            return Err(Problem::invalid("cached_correction_id needs policy cached")
+                .with("field", serde_json::json!("policy"))
+                .into());
+        }
+        _ => {}
+    }
     let policy = Policy::parse(
-        req.policy.as_deref().unwrap_or("nearest"),
+        if cached { "nearest" } else { policy_name },
         req.max_distance_m,
         req.k,
     )
     .map_err(|e| invalid(e.to_string()))?;
+    let apply_pointing_correction = req.apply_pointing_correction.unwrap_or(false);
+    if apply_pointing_correction && policy == Policy::None {
+        return Err(Problem::invalid(
+            "apply_pointing_correction needs a correction policy (nearest, idw or cached), not none",
+        )
+        .with("field", serde_json::json!("apply_pointing_correction"))
+        .into());
+    }
     let tolerance_m = Tolerance::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
     let target = match &req.target {
         TargetInput::Pose(p) => TargetSpec::Pose(target(p, "target")?),
@@ -167,6 +202,8 @@ pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInp
         target,
         comment: req.comment.clone().unwrap_or_default(),
         supersedes: req.supersedes,
+        cached_correction_id: req.cached_correction_id,
+        apply_pointing_correction,
     })
 }
 
@@ -192,8 +229,9 @@ pub fn verification(
             &req.fiducial,
             &req.joints_rad,
             &req.stereo_pair,
-            &req.left_pixel,
-            &req.right_pixel,
+            req.left_pixel.as_ref(),
+            req.right_pixel.as_ref(),
+            req.corners.as_deref(),
             req.gravity_rover.as_ref(),
             req.temperatures_c.as_ref(),
         )?,

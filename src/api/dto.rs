@@ -7,7 +7,8 @@ use serde_json::Value;
 use utoipa::ToSchema;
 
 pub use crate::service::records::{
-    CorrectionDto, FlagDto, PixelTarget, PlanDoc, SourceDto, TargetPose, TriangulatedTarget,
+    CacheMemberDto, CachedDetailDto, CornerResultDto, CorrectionDto, FlagDto, PixelTarget, PlanDoc,
+    PointingDto, PoseCorrectionDto, PoseDetailDto, SourceDto, TargetPose, TriangulatedTarget,
     WarningDto,
 };
 
@@ -203,6 +204,18 @@ pub struct RoverDetail {
     pub created_at: String,
 }
 
+/// One corner of a fiducial in both images.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CornerPixelsInput {
+    /// The corner in the left image `(sample, line)`.
+    #[schema(min_items = 2, max_items = 2)]
+    pub left_pixel: [f64; 2],
+    /// The corner in the right image.
+    #[schema(min_items = 2, max_items = 2)]
+    pub right_pixel: [f64; 2],
+}
+
 /// A fiducial observation from one sol's stereo images.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -215,12 +228,21 @@ pub struct ObservationRequest {
     pub joints_rad: Vec<f64>,
     /// Stereo pair name.
     pub stereo_pair: String,
-    /// Fiducial pixel, left image `(sample, line)`.
+    /// Fiducial pixel, left image `(sample, line)`; with `right_pixel`, for a point
+    /// fiducial (or a fiducial's origin). Give these or `corners`.
+    #[serde(default)]
     #[schema(min_items = 2, max_items = 2)]
-    pub left_pixel: [f64; 2],
+    pub left_pixel: Option<[f64; 2]>,
     /// Fiducial pixel, right image.
+    #[serde(default)]
     #[schema(min_items = 2, max_items = 2)]
-    pub right_pixel: [f64; 2],
+    pub right_pixel: Option<[f64; 2]>,
+    /// For a fiducial with a corner layout in the arm model: each corner's pixels, in the
+    /// layout's order (in place of `left_pixel` and `right_pixel`). The service
+    /// triangulates each corner and fits the fiducial's pose.
+    #[serde(default)]
+    #[schema(min_items = 1, max_items = 64)]
+    pub corners: Option<Vec<CornerPixelsInput>>,
     /// The gravity direction in the rover frame when the images were taken (a unit
     /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
     /// tilt, so placements can prefer vectors measured at a similar attitude.
@@ -272,13 +294,16 @@ pub struct ObservationResponse {
     pub arm_model_version: i64,
     /// Stereo pair and version used.
     pub stereo_pair: VersionRef,
-    /// Left pixel.
+    /// Left pixel (for a full-pose observation, the corners' mean pixel).
     #[schema(min_items = 2, max_items = 2)]
     pub left_pixel: [f64; 2],
-    /// Right pixel.
+    /// Right pixel (likewise).
     #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
-    /// `p_kin`, metres.
+    /// `p_kin`, metres (for a full-pose observation, of the fiducial's origin; likewise
+    /// `p_vis` is the fitted origin, the ray gap, reprojection residuals and predicted σ
+    /// the worst corner's, the convergence angle the narrowest, the ranges the corners'
+    /// mean).
     #[schema(min_items = 3, max_items = 3)]
     pub kinematic_position_m: [f64; 3],
     /// `p_vis` (the vector's anchor), metres.
@@ -309,6 +334,23 @@ pub struct ObservationResponse {
     pub flags: Vec<FlagDto>,
     /// RFC 3339.
     pub created_at: String,
+    /// For a full-pose observation: each corner's pixels, triangulation and fit residual,
+    /// in the layout's order (null for a point observation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corners: Option<Vec<CornerResultDto>>,
+    /// For a full-pose observation: the pose correction (null for a point observation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_correction: Option<PoseCorrectionDto>,
+    /// For a full-pose observation: root mean square of the corners' fit residuals,
+    /// metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_rms_residual_m: Option<f64>,
+    /// For a full-pose observation: the fiducial's rotation by kinematics, row-major.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kinematic_rotation: Option<[[f64; 3]; 3]>,
+    /// For a full-pose observation: the fiducial's rotation fitted to its corners.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stereo_rotation: Option<[[f64; 3]; 3]>,
     /// The product ids of the labels it was read from (empty when typed in).
     pub source_products: Vec<String>,
     /// The gravity direction in the rover frame at image time (null when not given).
@@ -383,6 +425,9 @@ pub struct CorrectionItem {
     /// given).
     #[schema(min_items = 3, max_items = 3)]
     pub gravity_rover: Option<[f64; 3]>,
+    /// For a full-pose vector: its pose correction (null for a point vector).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_correction: Option<PoseCorrectionDto>,
     /// RFC 3339.
     pub created_at: String,
 }
@@ -437,6 +482,16 @@ pub struct PlacementRequest {
     /// over).
     #[serde(default)]
     pub max_gravity_angle_rad: Option<f64>,
+    /// With `policy` `cached`: the cached correction to apply (its mean vector, and its
+    /// rotation when `apply_pointing_correction` is set).
+    #[serde(default)]
+    pub cached_correction_id: Option<i64>,
+    /// Also correct the pointing (azimuth and elevation) with a full-pose correction's
+    /// rotation: the cached correction's with `policy` `cached`, else the nearest
+    /// accepted full-pose vector within `max_distance_m`. Default false (EPEC's position
+    /// correction only, pointing as designated).
+    #[serde(default)]
+    pub apply_pointing_correction: Option<bool>,
 }
 
 /// One status change.
@@ -533,12 +588,21 @@ pub struct VerificationRequest {
     pub joints_rad: Vec<f64>,
     /// Stereo pair name.
     pub stereo_pair: String,
-    /// Fiducial pixel, left image.
+    /// Fiducial pixel, left image `(sample, line)`; with `right_pixel`, for a point
+    /// fiducial (or a fiducial's origin). Give these or `corners`.
+    #[serde(default)]
     #[schema(min_items = 2, max_items = 2)]
-    pub left_pixel: [f64; 2],
+    pub left_pixel: Option<[f64; 2]>,
     /// Fiducial pixel, right image.
+    #[serde(default)]
     #[schema(min_items = 2, max_items = 2)]
-    pub right_pixel: [f64; 2],
+    pub right_pixel: Option<[f64; 2]>,
+    /// For a fiducial with a corner layout in the arm model: each corner's pixels, in the
+    /// layout's order (in place of `left_pixel` and `right_pixel`). The service
+    /// triangulates each corner and fits the fiducial's pose.
+    #[serde(default)]
+    #[schema(min_items = 1, max_items = 64)]
+    pub corners: Option<Vec<CornerPixelsInput>>,
     /// The gravity direction in the rover frame when the images were taken (a unit
     /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
     /// tilt, so placements can prefer vectors measured at a similar attitude.
@@ -908,4 +972,84 @@ pub struct LabelObservationRequest {
     /// The fiducial in the right image.
     #[schema(min_items = 2, max_items = 2)]
     pub right_pixel: [f64; 2],
+}
+
+/// `POST /v1/rovers/{rover}/cached-corrections`: which arm pose to cache.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CacheRequest {
+    /// The fiducial observed.
+    pub fiducial: String,
+    /// Stereo pair name (its current version; only observations made with it are averaged).
+    pub stereo_pair: String,
+    /// The arm pose, radians.
+    pub joints_rad: Vec<f64>,
+    /// Largest difference per joint between an observation's joints and `joints_rad`,
+    /// radians (0 to 0.05; default 0.001).
+    #[serde(default)]
+    pub joint_tolerance_rad: Option<f64>,
+    /// Who (or the `X-Epec-Actor` header).
+    #[serde(default)]
+    pub actor: Option<String>,
+    /// Comment.
+    #[serde(default)]
+    pub comment: Option<String>,
+}
+
+/// A cached correction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CachedCorrectionResponse {
+    /// Id.
+    pub id: i64,
+    /// Rover name.
+    pub rover: String,
+    /// The fiducial.
+    pub fiducial: String,
+    /// `pose` (an SE(3) mean of full-pose sightings) or `position` (a mean of positions).
+    pub kind: String,
+    /// How many observations it averages.
+    pub count: i64,
+    /// The last member's sol.
+    pub sol: i64,
+    /// Arm-model version of every member.
+    pub arm_model_version: i64,
+    /// Stereo pair and version of every member.
+    pub stereo_pair: VersionRef,
+    /// The mean seen position of the fiducial (its anchor), metres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub anchor_m: [f64; 3],
+    /// Mean kinematic minus mean seen position, metres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub correction_m: [f64; 3],
+    /// Its length, metres.
+    pub correction_norm_m: f64,
+    /// The correction between the mean kinematic and mean seen poses (kind `pose`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_correction: Option<PoseCorrectionDto>,
+    /// Members, spread, running spread and plateau.
+    pub detail: CachedDetailDto,
+    /// Who made it.
+    pub actor: String,
+    /// RFC 3339.
+    pub created_at: String,
+}
+
+/// A page of cached corrections.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CachedCorrectionList {
+    /// The page, by id.
+    pub items: Vec<CachedCorrectionResponse>,
+    /// Cursor of the next page, when there is one.
+    pub next_cursor: Option<String>,
+}
+
+/// Paging of cached corrections.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct CachedListQuery {
+    /// At most this many (1 to 100; default 100).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
 }

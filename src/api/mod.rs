@@ -17,6 +17,7 @@ pub mod middleware;
 mod observations;
 pub mod openapi;
 pub use observations::{correction_page, response as observation_response};
+pub mod cached;
 mod placements;
 pub mod reports;
 pub mod review;
@@ -70,6 +71,7 @@ pub type SharedState = Arc<AppState>;
         health, ready, metrics_handler,
         rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
         observations::create_observation, observations::create_observation_batch, observations::create_observation_from_labels, observations::get_observation, observations::list_corrections,
+        cached::create_cached, cached::list_cached, cached::get_cached,
         reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg, review::review,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik, waypoints::waypoint_check,
@@ -207,6 +209,14 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
             post(observations::create_observation_from_labels),
         )
         .route("/observations/{id}", get(observations::get_observation))
+        .route(
+            "/rovers/{rover}/cached-corrections",
+            get(cached::list_cached).post(cached::create_cached),
+        )
+        .route(
+            "/rovers/{rover}/cached-corrections/{id}",
+            get(cached::get_cached),
+        )
         .route(
             "/rovers/{rover}/corrections",
             get(observations::list_corrections),

@@ -9,7 +9,7 @@ use super::convert::{corrections_filter, label_observation, observation};
 use super::dto::{
     CorrectionItem, CorrectionPage, CorrectionsQuery, LabelObservationRequest,
     ObservationBatchRequest, ObservationBatchResponse, ObservationRequest, ObservationResponse,
-    VersionRef,
+    PoseDetailDto, VersionRef,
 };
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::reports::{HistoryFormat, export_stream};
@@ -19,7 +19,30 @@ use crate::service::observations::RecordedObservation;
 /// The wire form of a stored observation.
 pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError> {
     let (c, norm) = o.data.correction();
+    let pose: Option<PoseDetailDto> = o
+        .data
+        .pose_json
+        .as_deref()
+        .map(serde_json::from_str)
+        .transpose()
+        .map_err(|e| ApiError::internal(&e))?;
+    let (corners, pose_correction, fit_rms_residual_m, kinematic_rotation, stereo_rotation) =
+        match pose {
+            Some(p) => (
+                Some(p.corners),
+                Some(p.pose_correction),
+                Some(p.fit_rms_residual_m),
+                Some(p.kinematic_rotation),
+                Some(p.stereo_rotation),
+            ),
+            None => (None, None, None, None, None),
+        };
     Ok(ObservationResponse {
+        corners,
+        pose_correction,
+        fit_rms_residual_m,
+        kinematic_rotation,
+        stereo_rotation,
         id: o.id,
         rover: o.rover,
         purpose: o.data.purpose.to_string(),
@@ -182,6 +205,7 @@ pub fn correction_page(
     let items = items
         .into_iter()
         .map(|c| CorrectionItem {
+            pose_correction: crate::service::observations::stored_pose_correction(&c),
             distance_m: near.map(|p| (Vector3::from(c.location_m) - p).norm()),
             id: c.id,
             sol: c.sol,

@@ -387,11 +387,14 @@ pub struct ExportRow {
     /// Gravity direction in the rover frame (null when not recorded).
     pub gravity_rover: Option<[f64; 3]>,
     /// RFC 3339.
+    /// For a full-pose vector: its pose correction (null for a point vector).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_correction: Option<crate::service::records::PoseCorrectionDto>,
     pub created_at: String,
 }
 
 /// The CSV header of an export.
-pub const CSV_HEADER: &str = "correction_id,observation_id,sol,fiducial,x_m,y_m,z_m,cx_m,cy_m,cz_m,correction_norm_m,accepted,cell_key,ray_gap_m,convergence_angle_rad,predicted_sigma_m,reprojection_left_px,reprojection_right_px,flags,arm_model_version,stereo_pair,stereo_pair_version,gravity_x_rover,gravity_y_rover,gravity_z_rover,created_at\n";
+pub const CSV_HEADER: &str = "correction_id,observation_id,sol,fiducial,x_m,y_m,z_m,cx_m,cy_m,cz_m,correction_norm_m,accepted,cell_key,ray_gap_m,convergence_angle_rad,predicted_sigma_m,reprojection_left_px,reprojection_right_px,flags,arm_model_version,stereo_pair,stereo_pair_version,gravity_x_rover,gravity_y_rover,gravity_z_rover,pointing_azimuth_rad,pointing_elevation_rad,rotation_angle_rad,created_at\n";
 
 /// A CSV field: quoted (with doubled quotes) when it holds a comma, quote or line break;
 /// a leading `=`, `+`, `-` or `@` is kept as text by a leading quote mark inside the
@@ -425,6 +428,7 @@ pub fn export_rows(
             let flags: Vec<crate::service::records::FlagDto> =
                 serde_json::from_str(&q.flags_json).map_err(|e| ApiError::internal(&e))?;
             Ok(ExportRow {
+                pose_correction: crate::service::observations::stored_pose_correction(&c),
                 correction_id: c.id,
                 observation_id: c.observation_id,
                 sol: c.sol,
@@ -462,9 +466,14 @@ pub fn render_rows(rows: &[ExportRow], format: HistoryFormat) -> Result<String, 
         match format {
             HistoryFormat::Csv => {
                 let g = |i: usize| r.gravity_rover.map_or(String::new(), |g| g[i].to_string());
+                let pose = |f: &dyn Fn(&crate::service::records::PoseCorrectionDto) -> f64| {
+                    r.pose_correction
+                        .as_ref()
+                        .map_or(String::new(), |p| f(p).to_string())
+                };
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                     r.correction_id,
                     r.observation_id,
                     r.sol,
@@ -490,6 +499,9 @@ pub fn render_rows(rows: &[ExportRow], format: HistoryFormat) -> Result<String, 
                     g(0),
                     g(1),
                     g(2),
+                    pose(&|p| p.pointing_correction_rad[0]),
+                    pose(&|p| p.pointing_correction_rad[1]),
+                    pose(&|p| p.angle_rad),
                     r.created_at
                 );
             }

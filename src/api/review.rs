@@ -57,6 +57,45 @@ struct SourceRow {
     flags: Vec<FlagDto>,
 }
 
+/// A pose correction's rotation angle and pointing change, milliradians.
+fn pose_mrad(p: &crate::service::records::PoseCorrectionDto) -> String {
+    format!(
+        "{:.2}, {:+.2}, {:+.2}",
+        p.angle_rad * 1e3,
+        p.pointing_correction_rad[0] * 1e3,
+        p.pointing_correction_rad[1] * 1e3
+    )
+}
+
+/// The pointing section: whether the plan corrected the pointing, from which source,
+/// and by how much.
+fn pointing_section(p: Option<&crate::service::records::PointingDto>) -> String {
+    let Some(p) = p else {
+        return "<h2>Pointing</h2><p id=\"pointing\">This plan predates pointing corrections: the pointing is as designated.</p>".into();
+    };
+    if !p.applied {
+        let why = if p.requested {
+            "a pointing correction was asked for, but no full-pose source was in range (see the warnings)"
+        } else {
+            "no pointing correction was asked for"
+        };
+        return format!("<h2>Pointing</h2><p id=\"pointing\">Pointing as designated: {why}.</p>");
+    }
+    let source = match (p.correction_id, p.cached_correction_id) {
+        (Some(c), _) => format!("full-pose vector {c} (one sighting)"),
+        (None, Some(k)) => format!("cached correction {k}"),
+        (None, None) => "?".into(),
+    };
+    format!(
+        "<h2>Pointing</h2><p id=\"pointing\">Pointing corrected from <b>{source}</b>, sol {}, {} mm from the target: turned by <b>{:.2} mrad</b>; commanded minus designated azimuth {:+.2} mrad, elevation {:+.2} mrad.</p>",
+        p.sol.map_or("?".into(), |s| s.to_string()),
+        p.distance_m.map_or("?".into(), mm),
+        p.angle_rad.unwrap_or(f64::NAN) * 1e3,
+        p.pointing_change_rad[0] * 1e3,
+        p.pointing_change_rad[1] * 1e3
+    )
+}
+
 /// Render the page (the CLI's `epec report review` writes the same).
 ///
 /// # Errors
@@ -164,6 +203,13 @@ pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, 
         c.nearest_distance_m
             .map_or("none".to_string(), |d| format!("{} mm away", mm(d)))
     );
+    if let Some(k) = c.cached_correction_id {
+        let _ = write!(
+            h,
+            "<p id=\"cached\">The vector is cached correction {k}: the mean of the {} observations below.</p>",
+            sources.len()
+        );
+    }
     if let Some(g) = c.gravity_rover {
         let _ = write!(
             h,
@@ -176,9 +222,9 @@ pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, 
             ))
         );
     }
-    h.push_str("<table id=\"sources\"><tr><th>correction</th><th>sol</th><th>distance (mm)</th><th>weight</th><th>vector (mm)</th><th>gravity angle (rad)</th><th class=\"t\">quality flags</th><th class=\"t\">models</th></tr>");
+    h.push_str("<table id=\"sources\"><tr><th>correction</th><th>sol</th><th>distance (mm)</th><th>weight</th><th>vector (mm)</th><th>gravity angle (rad)</th><th>pose: rotation, Δaz, Δel (mrad)</th><th class=\"t\">quality flags</th><th class=\"t\">models</th></tr>");
     if sources.is_empty() {
-        h.push_str("<tr><td class=\"t\" colspan=\"8\">no stored vector was applied</td></tr>");
+        h.push_str("<tr><td class=\"t\" colspan=\"9\">no stored vector was applied</td></tr>");
     }
     for s in &sources {
         let flags = if s.flags.is_empty() {
@@ -190,6 +236,11 @@ pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, 
                 .collect::<Vec<_>>()
                 .join(", ")
         };
+        let pose = s
+            .record
+            .as_ref()
+            .and_then(crate::service::observations::stored_pose_correction)
+            .map_or("point".to_string(), |p| pose_mrad(&p));
         let (vector, models) = match &s.record {
             Some(r) => (
                 vec_mm(&r.correction_m),
@@ -204,7 +255,7 @@ pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, 
         };
         let _ = write!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{vector}</td><td>{}</td><td class=\"t\">{flags}</td><td class=\"t\">{models}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{vector}</td><td>{}</td><td>{pose}</td><td class=\"t\">{flags}</td><td class=\"t\">{models}</td></tr>",
             s.source.correction_id,
             s.source.sol,
             mm(s.source.distance_m),
@@ -215,6 +266,7 @@ pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, 
         );
     }
     h.push_str("</table>");
+    h.push_str(&pointing_section(plan.pointing.as_ref()));
     let _ = write!(
         h,
         "<h2>Joints</h2><p>Branch <b>{}</b>; IK residuals {} mm and {:.2e} rad.</p><table id=\"joints\"><tr><th>joint</th><th>uncorrected (rad)</th><th>commanded (rad)</th><th>change (rad)</th><th>change (deg)</th></tr>",

@@ -7,6 +7,7 @@
 
 mod arm;
 mod backup;
+mod cache;
 mod camera;
 mod healthcheck;
 mod history;
@@ -29,6 +30,7 @@ use crate::problem::{Category, Problem};
 
 pub use arm::ArmCommand;
 pub use backup::BackupArgs;
+pub use cache::{CacheCommand, ObserveArgs};
 pub use camera::CameraCommand;
 pub use healthcheck::HealthcheckArgs;
 pub use history::HistoryArgs;
@@ -67,6 +69,13 @@ pub enum Command {
     /// Arm tools: fk, ik.
     #[command(subcommand)]
     Arm(ArmCommand),
+    /// Record a fiducial observation (point or full-pose) in a database file: stdin is
+    /// the body of `POST /v1/rovers/{rover}/observations`, stdout its answer.
+    Observe(ObserveArgs),
+    /// Cached corrections in a database file: create (average the observations of one
+    /// arm pose), list, show.
+    #[command(subcommand)]
+    Cache(CacheCommand),
     /// Waypoint completion by plane crossing: check.
     #[command(subcommand)]
     Waypoint(WaypointCommand),
@@ -251,6 +260,8 @@ pub fn run(command: Command) -> ExitCode {
         Command::Pose(c) => pose::run(c),
         Command::Arm(c) => arm::run(c),
         Command::Waypoint(c) => waypoint::run(c),
+        Command::Observe(a) => cache::run_observe(a),
+        Command::Cache(c) => cache::run(c),
         Command::Label(c) => label::run(c),
         Command::Simulate(a) => simulate::run_simulate(a),
         Command::Serve(a) => run_serve(a),

@@ -6,12 +6,14 @@
 //! Also the look-and-move step after a verification (sol 3): where the cameras saw the
 //! tool, and the next commanded target.
 
-use nalgebra::Vector3;
+use nalgebra::{Rotation3, Vector3};
 
 use super::apply::{AppliedCorrection, Policy, StoredCorrection, select_correction};
 use super::locality::LocalityModel;
 use super::observation::vision_estimated_position;
-use crate::geometry::kinematics::{ArmModel, IkError, IkSettings, IkTarget};
+use crate::geometry::kinematics::{
+    ArmModel, IkError, IkSettings, IkTarget, pointing_direction, wrap_angle,
+};
 
 /// A correction older than this many sols gets a warning.
 pub const STALE_AFTER_SOLS: i64 = 30;
@@ -54,6 +56,12 @@ pub struct PlanRequest<'a> {
     pub ik: IkSettings,
     /// Accuracy the placement must reach, metres (for the predicted-error warning).
     pub tolerance_m: f64,
+    /// A correction chosen beforehand (a cached correction), used instead of choosing
+    /// among `candidates` by `policy` (whose radius the warnings still quote).
+    pub fixed: Option<AppliedCorrection>,
+    /// The rotation of a full-pose correction to apply to the designated pointing
+    /// (`R_kin·R_visᵀ`), when the plan applies one.
+    pub pointing: Option<Rotation3<f64>>,
 }
 
 /// A computed plan.
@@ -61,8 +69,12 @@ pub struct PlanRequest<'a> {
 pub struct Plan {
     /// The designated target.
     pub target: IkTarget,
-    /// The target to command: `t + c`, pointing as designated.
+    /// The target to command: `t + c`, pointing as designated or, with a pointing
+    /// correction, the designated pointing turned by its rotation.
     pub corrected_target: IkTarget,
+    /// Commanded minus designated azimuth and elevation, radians (zero without a pointing
+    /// correction; the azimuth difference wrapped to (−π, π]).
+    pub pointing_change_rad: [f64; 2],
     /// The correction and where it came from.
     pub correction: AppliedCorrection,
     /// Joints for the corrected target, radians.
@@ -112,11 +124,26 @@ pub fn plan_placement(req: &PlanRequest<'_>) -> Result<Plan, PlanError> {
         .arm
         .inverse(req.tool, &req.target, None, &req.ik)
         .map_err(PlanError::Target)?;
-    let correction = select_correction(&req.target.position_m, req.candidates, &req.policy);
+    let correction = match &req.fixed {
+        Some(c) => c.clone(),
+        None => select_correction(&req.target.position_m, req.candidates, &req.policy),
+    };
+    let (azimuth_rad, elevation_rad) = match &req.pointing {
+        None => (req.target.azimuth_rad, req.target.elevation_rad),
+        Some(rotation) => {
+            let d = rotation * pointing_direction(req.target.azimuth_rad, req.target.elevation_rad);
+            (d.y.atan2(d.x), d.z.atan2(d.x.hypot(d.y)))
+        }
+    };
     let corrected_target = IkTarget {
         position_m: req.target.position_m + correction.vector_m,
-        ..req.target
+        azimuth_rad,
+        elevation_rad,
     };
+    let pointing_change_rad = [
+        wrap_angle(azimuth_rad - req.target.azimuth_rad),
+        elevation_rad - req.target.elevation_rad,
+    ];
     let corrected = req
         .arm
         .inverse(
@@ -207,6 +234,7 @@ pub fn plan_placement(req: &PlanRequest<'_>) -> Result<Plan, PlanError> {
     Ok(Plan {
         target: req.target,
         corrected_target,
+        pointing_change_rad,
         correction,
         joints_rad: corrected.joints_rad,
         uncorrected_joints_rad: uncorrected.joints_rad,

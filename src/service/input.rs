@@ -81,6 +81,83 @@ impl Pixel {
     }
 }
 
+/// What the images show of a fiducial.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Sighting {
+    /// One pixel in each image: a point fiducial (or the origin of any fiducial).
+    Point {
+        /// The fiducial in the left image.
+        left: Pixel,
+        /// The fiducial in the right image.
+        right: Pixel,
+    },
+    /// Each corner's pixels `[left, right]`, in the order of the fiducial's corner layout.
+    Corners(Vec<[Pixel; 2]>),
+}
+
+impl Sighting {
+    /// Check what an observation request sent: `left_pixel` and `right_pixel`, or
+    /// `corners` (1 to [`crate::geometry::kinematics::MAX_CORNERS`] pairs), not both.
+    ///
+    /// # Errors
+    /// Invalid input naming the field.
+    pub fn new(
+        left: Option<&[f64; 2]>,
+        right: Option<&[f64; 2]>,
+        corners: Option<&[([f64; 2], [f64; 2])]>,
+    ) -> Result<Sighting, Problem> {
+        use crate::geometry::kinematics::MAX_CORNERS;
+        match (left, right, corners) {
+            (Some(l), Some(r), None) => Ok(Sighting::Point {
+                left: Pixel::new(l, "left_pixel")?,
+                right: Pixel::new(r, "right_pixel")?,
+            }),
+            (None, None, Some(c)) => {
+                if c.is_empty() || c.len() > MAX_CORNERS {
+                    return Err(Problem::invalid(format!(
+                        "corners holds 1 to {MAX_CORNERS} corners, got {}",
+                        c.len()
+                    ))
+                    .with("field", serde_json::json!("corners")));
+                }
+                c.iter()
+                    .enumerate()
+                    .map(|(i, (l, r))| {
+                        Ok([
+                            Pixel::new(l, &format!("corners[{i}].left_pixel"))?,
+                            Pixel::new(r, &format!("corners[{i}].right_pixel"))?,
+                        ])
+                    })
+                    .collect::<Result<Vec<_>, Problem>>()
+                    .map(Sighting::Corners)
+            }
+            _ => Err(Problem::invalid(
+                "give either left_pixel and right_pixel (a point fiducial) or corners (a fiducial with a corner layout), not both"
+                    .to_string(),
+            )
+            .with("field", serde_json::json!("corners"))),
+        }
+    }
+
+    /// The pixels stored in an observation's left/right columns: the fiducial's, or the
+    /// corners' mean.
+    pub fn summary_pixels(&self) -> ([f64; 2], [f64; 2]) {
+        match self {
+            Sighting::Point { left, right } => (left.raw(), right.raw()),
+            Sighting::Corners(c) => {
+                let n = c.len() as f64;
+                let mean = |eye: usize| {
+                    let (x, y) = c.iter().fold((0.0, 0.0), |(x, y), p| {
+                        (x + p[eye].raw()[0], y + p[eye].raw()[1])
+                    });
+                    [x / n, y / n]
+                };
+                (mean(0), mean(1))
+            }
+        }
+    }
+}
+
 /// Finite joint angles, radians (the count is checked against the arm that uses them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointAngles(Vec<f64>);
@@ -179,6 +256,22 @@ impl Actor {
             }
         }
         Ok(Actor(principal.name.clone()))
+    }
+
+    /// The actor of a command-line tool, named by its `--actor` (whoever may write the
+    /// database file acts there; the name is what the record keeps).
+    ///
+    /// # Errors
+    /// Invalid input for an empty name, one over 64 characters or one with control
+    /// characters.
+    pub fn local(name: &str) -> Result<Actor, Problem> {
+        let n = name.trim();
+        if n.is_empty() || n.chars().count() > 64 || n.chars().any(char::is_control) {
+            return Err(Problem::invalid(format!(
+                "--actor must be 1 to 64 characters without control characters, got {name:?}"
+            )));
+        }
+        Ok(Actor(n.to_string()))
     }
 
     /// The name.
@@ -332,10 +425,8 @@ pub struct ObservationInput {
     pub joints: JointAngles,
     /// Stereo pair name (its current version is used).
     pub stereo_pair: String,
-    /// The fiducial in the left image.
-    pub left_pixel: Pixel,
-    /// The fiducial in the right image.
-    pub right_pixel: Pixel,
+    /// The fiducial's pixels, or its corners'.
+    pub sighting: Sighting,
     /// The product ids of the images' labels, when it was read from them.
     pub source_products: Vec<String>,
     /// The gravity direction in the rover frame at image time, when known.
@@ -389,7 +480,39 @@ pub struct PlacementInput {
     /// Use only vectors measured with gravity within this angle of `gravity_rover`,
     /// radians (0 to π; needs `gravity_rover`).
     pub max_gravity_angle_rad: Option<f64>,
+    /// Apply this cached correction instead of choosing among vectors (`policy` is then
+    /// `Nearest` with the reuse radius).
+    pub cached_correction_id: Option<i64>,
+    /// Correct the pointing with a full-pose correction's rotation.
+    pub apply_pointing_correction: bool,
 }
+
+/// A request to cache the observations of one arm pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CacheInput {
+    /// The fiducial.
+    pub fiducial: String,
+    /// Stereo pair name (its current version; every member was computed with it).
+    pub stereo_pair: String,
+    /// The arm pose.
+    pub joints: JointAngles,
+    /// Largest difference per joint between a member's joints and `joints`, radians.
+    pub joint_tolerance_rad: f64,
+    /// Who caches.
+    pub actor: Actor,
+    /// A comment.
+    pub comment: String,
+}
+
+/// Default joint tolerance of a cache, radians: at the arm's reach of about 1 m, 1 mrad
+/// moves the fiducial by about a millimetre, below the noise of one hazcam sighting
+/// (several millimetres along the range), so observations commanded to one pose and
+/// read back within it are the same pose for the average.
+pub const DEFAULT_CACHE_JOINT_TOLERANCE_RAD: f64 = 1e-3;
+
+/// Largest joint tolerance of a cache, radians: 0.05 rad moves the fiducial by about 5 cm,
+/// a different pose, not a repeat of one.
+pub const MAX_CACHE_JOINT_TOLERANCE_RAD: f64 = 0.05;
 
 /// A review decision on a placement.
 #[derive(Debug, Clone, PartialEq)]

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 
 use super::Service;
-use super::input::{Gravity, JointAngles, ObservationInput, Pixel, Sol, Temperatures};
+use super::input::{Gravity, JointAngles, ObservationInput, Pixel, Sighting, Sol, Temperatures};
 use super::observations::RecordedObservation;
 use crate::formats::mer_label::{MerLabel, rover_of_host};
 use crate::geometry::camera::CameraModel;
@@ -196,8 +196,10 @@ impl Service {
             fiducial: input.fiducial.clone(),
             joints: JointAngles::new(&li.encoders_rad, "the labels' joint encoders")?,
             stereo_pair,
-            left_pixel: input.left_pixel,
-            right_pixel: input.right_pixel,
+            sighting: Sighting::Point {
+                left: input.left_pixel,
+                right: input.right_pixel,
+            },
             source_products: vec![l.product_id.clone(), r.product_id.clone()],
         };
         self.record_observation(rover, &observation).await

@@ -14,6 +14,7 @@
 //! on this module, never the other way round.
 
 pub mod auth;
+pub mod cache;
 pub mod input;
 pub mod labels;
 pub mod observations;

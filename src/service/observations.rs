@@ -6,14 +6,19 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 
-use super::input::{CorrectionFilter, ObservationInput};
-use super::records::FlagDto;
+use super::input::{CorrectionFilter, ObservationInput, Pixel, Sighting};
+use super::records::{CornerResultDto, FlagDto, PoseCorrectionDto, PoseDetailDto};
 use super::{RoverModels, Service, internal, unknown};
 use crate::epec::observation::{Flag, Observation, QualitySettings, observe};
 use crate::epec::outlier::{DEFAULT_MIN_MAD_M, DEFAULT_OUTLIER_THRESHOLD, outlier_test};
+use crate::epec::pose::{
+    CornerPixels, PoseCorrection, PoseObservation, PoseObservationInput, observe_pose,
+};
 use crate::geometry::camera::CameraModel;
 use crate::problem::{Problem, finite_result};
-use crate::store::{CorrectionQuery, CorrectionRecord, NewObservation, StereoPairRecord};
+use crate::store::{
+    CorrectionQuery, CorrectionRecord, NewObservation, PoseCorrectionRecord, StereoPairRecord,
+};
 
 /// Neighbours within this distance take part in the outlier test, metres.
 pub const OUTLIER_RADIUS_M: f64 = 0.10;
@@ -64,6 +69,99 @@ pub(super) fn off_the_async_workers<T>(work: impl FnOnce() -> T) -> T {
     }
 }
 
+/// A row-major matrix.
+pub(super) fn rows(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]])
+}
+
+/// The wire form of a pose correction, its numbers checked finite.
+pub(super) fn pose_correction_dto(c: &PoseCorrection) -> Result<PoseCorrectionDto, Problem> {
+    let rotation = rows(c.rotation.matrix());
+    let dto = PoseCorrectionDto {
+        rotation,
+        translation_m: c.translation_m.into(),
+        pointing_correction_rad: c.pointing_correction_rad,
+        angle_rad: angle_of_rows(&rotation),
+    };
+    finite_result(
+        dto.rotation
+            .iter()
+            .flatten()
+            .chain(&dto.translation_m)
+            .chain(&dto.pointing_correction_rad)
+            .chain([&dto.angle_rad])
+            .copied(),
+        "pose_correction",
+    )?;
+    Ok(dto)
+}
+
+/// The pose correction of a stored full-pose vector (its translation is the vector).
+pub fn stored_pose_correction(c: &CorrectionRecord) -> Option<PoseCorrectionDto> {
+    let p = c.pose_correction.as_ref()?;
+    Some(PoseCorrectionDto {
+        rotation: p.rotation,
+        translation_m: c.correction_m,
+        pointing_correction_rad: p.pointing_correction_rad,
+        angle_rad: angle_of_rows(&p.rotation),
+    })
+}
+
+/// The angle of a row-major rotation, radians: computed from the numbers as stored, so
+/// that an answer and every later read of it agree to the bit.
+pub(super) fn angle_of_rows(r: &[[f64; 3]; 3]) -> f64 {
+    let m = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(
+        &nalgebra::Rotation3::from_matrix_unchecked(m),
+    );
+    crate::geometry::se3::so3_log(&q).norm()
+}
+
+/// What a full-pose fit found, as stored and answered.
+fn pose_detail(p: &PoseObservation, sent: &[[Pixel; 2]]) -> Result<PoseDetailDto, Problem> {
+    let corners: Vec<CornerResultDto> = p
+        .corners
+        .iter()
+        .zip(sent)
+        .map(|(c, [l, r])| CornerResultDto {
+            left_pixel: l.raw(),
+            right_pixel: r.raw(),
+            stereo_position_m: c.stereo_position_m.into(),
+            ray_gap_m: c.ray_gap_m,
+            fit_residual_m: c.fit_residual_m,
+            fit_reprojection_px: c.fit_reprojection_px,
+        })
+        .collect();
+    for c in &corners {
+        finite_result(
+            c.stereo_position_m
+                .iter()
+                .chain(&c.fit_reprojection_px)
+                .chain([&c.ray_gap_m, &c.fit_residual_m])
+                .copied(),
+            "corners",
+        )?;
+    }
+    let detail = PoseDetailDto {
+        corners,
+        fit_rms_residual_m: p.fit_rms_residual_m,
+        kinematic_rotation: rows(&p.kinematic_pose.rotation.to_rotation_matrix().into_inner()),
+        stereo_rotation: rows(&p.stereo_pose.rotation.to_rotation_matrix().into_inner()),
+        pose_correction: pose_correction_dto(&p.correction)?,
+    };
+    finite_result(
+        detail
+            .kinematic_rotation
+            .iter()
+            .chain(&detail.stereo_rotation)
+            .flatten()
+            .chain([&detail.fit_rms_residual_m])
+            .copied(),
+        "pose fit",
+    )?;
+    Ok(detail)
+}
+
 fn flag_dto(f: &Flag) -> FlagDto {
     FlagDto {
         code: f.code().into(),
@@ -111,10 +209,24 @@ impl Service {
             return Err(unknown("fiducial", &input.fiducial));
         }
         // A fiducial cannot be seen off the image: such pixels are a mistake, not a doubt.
-        for (eye, cam, p, name) in [
-            ("left", &cams.0, &input.left_pixel, "left_pixel"),
-            ("right", &cams.1, &input.right_pixel, "right_pixel"),
-        ] {
+        let named_pixels: Vec<(String, &Pixel, String)> = match &input.sighting {
+            Sighting::Point { left, right } => vec![
+                ("left".into(), left, "left_pixel".into()),
+                ("right".into(), right, "right_pixel".into()),
+            ],
+            Sighting::Corners(c) => c
+                .iter()
+                .enumerate()
+                .flat_map(|(i, [l, r])| {
+                    [
+                        ("left".to_string(), l, format!("corners[{i}].left_pixel")),
+                        ("right".to_string(), r, format!("corners[{i}].right_pixel")),
+                    ]
+                })
+                .collect(),
+        };
+        for (eye, p, name) in &named_pixels {
+            let cam = if eye == "left" { &cams.0 } else { &cams.1 };
             let v = p.vector();
             if !cam.contains(&v) {
                 let dims = cam.dimensions_px().unwrap_or([0, 0]);
@@ -125,20 +237,37 @@ impl Service {
                 .with("field", serde_json::json!(name)));
             }
         }
-        let obs_input = crate::epec::observation::ObservationInput {
-            joints_rad: q.to_vec(),
-            fiducial: input.fiducial.clone(),
-            left_pixel: input.left_pixel.vector(),
-            right_pixel: input.right_pixel.vector(),
+        let settings = QualitySettings::default();
+        let (mut observation, pose) = match &input.sighting {
+            Sighting::Point { left, right } => {
+                let obs_input = crate::epec::observation::ObservationInput {
+                    joints_rad: q.to_vec(),
+                    fiducial: input.fiducial.clone(),
+                    left_pixel: left.vector(),
+                    right_pixel: right.vector(),
+                };
+                let o =
+                    observe(arm, &cams.0, &cams.1, &obs_input, &settings).map_err(Problem::from)?;
+                (o, None)
+            }
+            Sighting::Corners(c) => {
+                let pose_input = PoseObservationInput {
+                    joints_rad: q.to_vec(),
+                    fiducial: input.fiducial.clone(),
+                    corners: c
+                        .iter()
+                        .map(|[l, r]| CornerPixels {
+                            left_px: l.vector(),
+                            right_px: r.vector(),
+                        })
+                        .collect(),
+                };
+                let p = observe_pose(arm, &cams.0, &cams.1, &pose_input, &settings)
+                    .map_err(Problem::from)?;
+                let detail = pose_detail(&p, c)?;
+                (p.observation, Some(detail))
+            }
         };
-        let mut observation = observe(
-            arm,
-            &cams.0,
-            &cams.1,
-            &obs_input,
-            &QualitySettings::default(),
-        )
-        .map_err(Problem::from)?;
         let o = &observation;
         for (values, quantity) in [
             (o.kinematic_position_m.as_slice(), "kinematic_position_m"),
@@ -191,8 +320,8 @@ impl Service {
             joints_json: serde_json::to_string(q).map_err(|e| internal(&e))?,
             arm_model_id: models.arm_rec.id,
             stereo_pair_id: pair.id,
-            left_px: input.left_pixel.raw(),
-            right_px: input.right_pixel.raw(),
+            left_px: input.sighting.summary_pixels().0,
+            right_px: input.sighting.summary_pixels().1,
             kinematic_m: observation.kinematic_position_m.into(),
             stereo_m: observation.stereo_position_m.into(),
             ray_gap_m: observation.ray_gap_m,
@@ -216,6 +345,15 @@ impl Service {
                         .map_err(|e| internal(&e))?,
                 )
             },
+            pose_correction: pose.as_ref().map(|d| PoseCorrectionRecord {
+                rotation: d.pose_correction.rotation,
+                pointing_correction_rad: d.pose_correction.pointing_correction_rad,
+            }),
+            pose_json: pose
+                .as_ref()
+                .map(serde_json::to_string)
+                .transpose()
+                .map_err(|e| internal(&e))?,
         };
         Ok(Computed {
             observation,

@@ -5,10 +5,10 @@ use nalgebra::Vector3;
 use super::input::{PlacementInput, TargetSpec, TransitionInput, VerificationInput};
 use super::observations::RecordedObservation;
 use super::records::{
-    CorrectionDto, PlanDoc, SourceDto, TargetPose, TriangulatedTarget, WarningDto,
+    CorrectionDto, PlanDoc, PointingDto, SourceDto, TargetPose, TriangulatedTarget, WarningDto,
 };
 use super::{Service, internal};
-use crate::epec::apply::{Policy, StoredCorrection};
+use crate::epec::apply::{AppliedCorrection, CorrectionSource, Policy, StoredCorrection};
 use crate::epec::plan::{PlanError, PlanRequest, Warning, look_and_move, plan_placement};
 use crate::geometry::kinematics::{IkSettings, IkTarget};
 use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
@@ -252,9 +252,23 @@ impl Service {
             None => true,
             Some(max) => angle_of(c).is_some_and(|a| a <= max),
         };
-        let found: Vec<CorrectionRecord> = match policy.max_distance_m() {
-            None => Vec::new(),
-            Some(radius) => self
+        // A cached correction replaces the search: its mean vector, made of its members.
+        let cached = match input.cached_correction_id {
+            None => None,
+            Some(id) => {
+                let view = self.cached_correction(rover, id).await?;
+                if view.rec.data.arm_model_id != models.arm_rec.id {
+                    return Err(conflict(format!(
+                        "cached correction {id} was computed with arm model version {}; the current version is {}: cache the pose again",
+                        view.rec.arm_model_version, models.arm_rec.version
+                    )));
+                }
+                Some(view)
+            }
+        };
+        let found: Vec<CorrectionRecord> = match (policy.max_distance_m(), &cached) {
+            (None, _) | (_, Some(_)) => Vec::new(),
+            (Some(radius), None) => self
                 .nearest_vectors_where(
                     models.rover.id,
                     models.arm_rec.id,
@@ -267,7 +281,118 @@ impl Service {
                 .map(|(c, _)| c)
                 .collect(),
         };
-        if let (Some(max), Some(radius)) = (input.max_gravity_angle_rad, policy.max_distance_m()) {
+        let radius = policy.max_distance_m().unwrap_or(0.0);
+        let fixed = cached.as_ref().map(|view| {
+            let anchor = Vector3::from(view.rec.data.anchor_m);
+            let d = (anchor - ik_target.position_m).norm();
+            let members = &view.detail.members;
+            if d > radius {
+                return AppliedCorrection {
+                    vector_m: Vector3::zeros(),
+                    sources: Vec::new(),
+                    nearest_accepted_distance_m: Some(d),
+                };
+            }
+            AppliedCorrection {
+                vector_m: Vector3::from(view.rec.data.correction_m),
+                sources: members
+                    .iter()
+                    .map(|m| CorrectionSource {
+                        correction_id: m.correction_id,
+                        distance_m: d,
+                        sol: m.sol,
+                        weight: 1.0 / members.len() as f64,
+                    })
+                    .collect(),
+                nearest_accepted_distance_m: Some(d),
+            }
+        });
+        // The pointing correction's source: the cached correction's rotation, or the
+        // nearest accepted full-pose vector within the radius.
+        let mut pointing = PointingDto {
+            requested: input.apply_pointing_correction,
+            applied: false,
+            correction_id: None,
+            cached_correction_id: None,
+            sol: None,
+            distance_m: None,
+            rotation: None,
+            angle_rad: None,
+            pointing_change_rad: [0.0, 0.0],
+        };
+        let mut rotation = None;
+        if input.apply_pointing_correction {
+            match &cached {
+                Some(view) => {
+                    let d = (Vector3::from(view.rec.data.anchor_m) - ik_target.position_m).norm();
+                    match (&view.rec.data.pose_correction, d <= radius) {
+                        (Some(p), true) => {
+                            rotation = Some(super::cache::rotation_of(p));
+                            pointing.cached_correction_id = Some(view.rec.id);
+                            pointing.sol = Some(view.rec.data.sol);
+                            pointing.distance_m = Some(d);
+                        }
+                        (None, _) => extra_warnings.push(WarningDto {
+                            code: "pointing_correction_unavailable".into(),
+                            message: format!(
+                                "cached correction {} averages positions only: the pointing is not corrected",
+                                view.rec.id
+                            ),
+                        }),
+                        (Some(_), false) => extra_warnings.push(WarningDto {
+                            code: "pointing_correction_unavailable".into(),
+                            message: format!(
+                                "cached correction {} is {d:.4} m from the target, beyond {radius} m: the pointing is not corrected",
+                                view.rec.id
+                            ),
+                        }),
+                    }
+                }
+                None => {
+                    let full_pose = self.nearest_vectors_where(
+                        models.rover.id,
+                        models.arm_rec.id,
+                        &ik_target.position_m.into(),
+                        radius,
+                        1,
+                        |c| c.pose_correction.is_some() && similar(c),
+                    );
+                    match full_pose.first() {
+                        Some((c, d)) => {
+                            if let Some(p) = &c.pose_correction {
+                                rotation = Some(super::cache::rotation_of(p));
+                            }
+                            pointing.correction_id = Some(c.id);
+                            pointing.sol = Some(c.sol);
+                            pointing.distance_m = Some(*d);
+                            extra_warnings.push(WarningDto {
+                                code: "pointing_from_single_sighting".into(),
+                                message: format!(
+                                    "the pointing correction comes from one sighting (correction {}), whose rotation carries that sighting's noise (one hazcam sighting of a 4 cm tag scatters by about 0.02 rad): a cached correction of repeated sightings is steadier",
+                                    c.id
+                                ),
+                            });
+                        }
+                        None => extra_warnings.push(WarningDto {
+                            code: "pointing_correction_unavailable".into(),
+                            message: format!(
+                                "no accepted full-pose vector for this arm model within {radius} m of the target: the pointing is not corrected"
+                            ),
+                        }),
+                    }
+                }
+            }
+            if let Some(r) = &rotation {
+                pointing.applied = true;
+                pointing.rotation = Some(super::observations::rows(r.matrix()));
+                pointing.angle_rad = Some(r.angle());
+            }
+        }
+        if let (Some(max), Some(radius), None) = (
+            input.max_gravity_angle_rad,
+            policy.max_distance_m(),
+            &cached,
+        ) {
             let nearest_any = self.nearest_vectors(
                 models.rover.id,
                 models.arm_rec.id,
@@ -316,8 +441,11 @@ impl Service {
             sol: input.sol.get(),
             ik: IkSettings::default(),
             tolerance_m,
+            fixed,
+            pointing: rotation,
         })
         .map_err(plan_error)?;
+        pointing.pointing_change_rad = plan.pointing_change_rad;
         let p = &plan;
         for (values, quantity) in [
             (
@@ -331,6 +459,7 @@ impl Service {
                 "uncorrected_joints_rad",
             ),
             (p.joint_change_rad.as_slice(), "joint_change_rad"),
+            (&p.pointing_change_rad[..], "pointing_change_rad"),
             (
                 &[p.position_residual_m, p.pointing_residual_rad][..],
                 "IK residuals",
@@ -347,7 +476,11 @@ impl Service {
             corrected_target: target_doc(&plan.corrected_target),
             correction: CorrectionDto {
                 vector_m: plan.correction.vector_m.into(),
-                policy: policy.name().into(),
+                policy: if cached.is_some() {
+                    "cached".into()
+                } else {
+                    policy.name().into()
+                },
                 max_distance_m: policy.max_distance_m(),
                 sources: plan
                     .correction
@@ -364,7 +497,9 @@ impl Service {
                 nearest_distance_m: plan.correction.nearest_accepted_distance_m,
                 gravity_rover: input.gravity_rover.map(|g| g.raw()),
                 max_gravity_angle_rad: input.max_gravity_angle_rad,
+                cached_correction_id: input.cached_correction_id,
             },
+            pointing: Some(pointing),
             joints_rad: plan.joints_rad,
             uncorrected_joints_rad: plan.uncorrected_joints_rad,
             joint_change_rad: plan.joint_change_rad,
@@ -556,7 +691,9 @@ impl Service {
                                 nearest_distance_m: None,
                                 gravity_rover: input.observation.gravity_rover.map(|g| g.raw()),
                                 max_gravity_angle_rad: None,
+                                cached_correction_id: None,
                             },
+                            pointing: plan.pointing.clone(),
                             joint_change_rad: sol_next
                                 .joints_rad
                                 .iter()

@@ -50,6 +50,137 @@ pub struct FlagDto {
     pub rejects: bool,
 }
 
+/// A full-pose correction: the rigid map from a pose as the cameras see it to the pose to
+/// command, about the fiducial's seen origin `t_vis`:
+/// `x ↦ t_vis + translation_m + rotation·(x − t_vis)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoseCorrectionDto {
+    /// `R_kin·R_visᵀ` in the rover frame, row-major.
+    pub rotation: [[f64; 3]; 3],
+    /// `t_kin − t_vis` (the vector of the fiducial's origin), metres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub translation_m: [f64; 3],
+    /// Azimuth and elevation of the fiducial's z-axis, kinematic minus seen, radians (the
+    /// azimuth is ill-conditioned when the axis is near vertical; the rotation is what is
+    /// applied).
+    #[schema(min_items = 2, max_items = 2)]
+    pub pointing_correction_rad: [f64; 2],
+    /// The rotation's angle, radians.
+    pub angle_rad: f64,
+}
+
+/// One corner of a full-pose observation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CornerResultDto {
+    /// The corner in the left image, as sent.
+    #[schema(min_items = 2, max_items = 2)]
+    pub left_pixel: [f64; 2],
+    /// The corner in the right image, as sent.
+    #[schema(min_items = 2, max_items = 2)]
+    pub right_pixel: [f64; 2],
+    /// Where stereo puts the corner, metres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub stereo_position_m: [f64; 3],
+    /// Gap between its two rays, metres.
+    pub ray_gap_m: f64,
+    /// Distance from the fitted layout's corner to the triangulated one, metres.
+    pub fit_residual_m: f64,
+    /// Distance from the fitted corner's projection to the sent pixel, left and right,
+    /// pixels.
+    #[schema(min_items = 2, max_items = 2)]
+    pub fit_reprojection_px: [f64; 2],
+}
+
+/// What the fit of a full-pose observation found (stored with the observation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoseDetailDto {
+    /// Each corner, in the layout's order.
+    pub corners: Vec<CornerResultDto>,
+    /// Root mean square of the corners' fit residuals, metres.
+    pub fit_rms_residual_m: f64,
+    /// The fiducial's rotation by kinematics, rover frame, row-major.
+    pub kinematic_rotation: [[f64; 3]; 3],
+    /// The fiducial's rotation as fitted to the corners, rover frame, row-major.
+    pub stereo_rotation: [[f64; 3]; 3],
+    /// The correction.
+    pub pose_correction: PoseCorrectionDto,
+}
+
+/// One observation a cached correction averages.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CacheMemberDto {
+    /// Observation id.
+    pub observation_id: i64,
+    /// Its correction vector's id.
+    pub correction_id: i64,
+    /// Its sol.
+    pub sol: i64,
+}
+
+/// What a cached correction averaged and how spread it was (stored with it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CachedDetailDto {
+    /// The arm pose asked for, radians.
+    pub joints_rad: Vec<f64>,
+    /// Largest difference per joint a member had from `joints_rad`, radians.
+    pub joint_tolerance_rad: f64,
+    /// The observations averaged, by id.
+    pub members: Vec<CacheMemberDto>,
+    /// The mean kinematic position, metres.
+    #[schema(min_items = 3, max_items = 3)]
+    pub kinematic_position_m: [f64; 3],
+    /// Sample standard deviation of the seen positions about their mean, metres.
+    pub spread_m: f64,
+    /// The same of the seen rotations, radians (null for a position cache).
+    pub spread_rad: Option<f64>,
+    /// Standard error of the mean position, `spread_m / √count`, metres.
+    pub standard_error_m: f64,
+    /// The spread of the first n members, n = 2, 3, …, metres.
+    pub running_spread_m: Vec<f64>,
+    /// The count from which the running spread stayed within 10 % of its final value
+    /// (null below 10 members).
+    pub plateau_count: Option<usize>,
+    /// Twice the plateau count: how many Ranger's rule would collect (null without a
+    /// plateau).
+    pub recommended_count: Option<usize>,
+    /// Why a fiducial with corners was averaged by position only (some members were
+    /// point sightings), when it was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+    /// The comment it was made with.
+    pub comment: String,
+}
+
+/// Whether and how a plan corrected the pointing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PointingDto {
+    /// Whether the plan asked for a pointing correction.
+    pub requested: bool,
+    /// Whether it applied one.
+    pub applied: bool,
+    /// The full-pose vector it came from (null when none, or from a cached correction).
+    pub correction_id: Option<i64>,
+    /// The cached correction it came from (null when none, or from a vector).
+    pub cached_correction_id: Option<i64>,
+    /// Sol of the source (the cached correction's last).
+    pub sol: Option<i64>,
+    /// Distance from the target to the source's anchor, metres.
+    pub distance_m: Option<f64>,
+    /// The rotation applied to the designated pointing, rover frame, row-major.
+    pub rotation: Option<[[f64; 3]; 3]>,
+    /// Its angle, radians.
+    pub angle_rad: Option<f64>,
+    /// Commanded minus designated azimuth and elevation, radians.
+    #[schema(min_items = 2, max_items = 2)]
+    pub pointing_change_rad: [f64; 2],
+}
+
 /// One vector that contributed to a correction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SourceDto {
@@ -88,6 +219,9 @@ pub struct CorrectionDto {
     /// The attitude filter applied, radians (null: none).
     #[serde(default)]
     pub max_gravity_angle_rad: Option<f64>,
+    /// The cached correction applied (policy `cached`; its members are the sources).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached_correction_id: Option<i64>,
 }
 
 /// A warning for reviewers.
@@ -137,6 +271,10 @@ pub struct PlanDoc {
     pub predicted_error_m: Option<f64>,
     /// Accuracy required, metres.
     pub tolerance_m: f64,
+    /// Whether the plan corrected the pointing, and from which source (absent in plans
+    /// made before full-pose corrections existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pointing: Option<PointingDto>,
     /// Warnings.
     pub warnings: Vec<WarningDto>,
 }

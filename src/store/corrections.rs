@@ -53,6 +53,38 @@ pub struct CorrectionRecord {
     pub gravity_rover: Option<[f64; 3]>,
     /// The fiducial (tool frame) it was measured with.
     pub fiducial: String,
+    /// For a full-pose observation: the rotation and pointing of its pose correction.
+    pub pose_correction: Option<PoseCorrectionRecord>,
+}
+
+/// The rotation part of a full-pose correction, as stored with its vector (the
+/// translation is the vector itself).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseCorrectionRecord {
+    /// `R_kin·R_visᵀ`, row-major.
+    pub rotation: [[f64; 3]; 3],
+    /// Azimuth and elevation of the fiducial's z-axis, kinematic minus seen, radians.
+    pub pointing_correction_rad: [f64; 2],
+}
+
+impl PoseCorrectionRecord {
+    /// The stored text (JSON; shortest round-trip digits, so exact).
+    ///
+    /// # Errors
+    /// [`StoreError::Corrupt`] for a non-finite value, which JSON cannot hold.
+    pub fn to_json(&self) -> Result<String, StoreError> {
+        serde_json::to_string(self)
+            .map_err(|e| StoreError::Corrupt(format!("pose correction: {e}")))
+    }
+
+    /// Read the stored text.
+    ///
+    /// # Errors
+    /// [`StoreError::Corrupt`].
+    pub fn from_json(text: &str) -> Result<Self, StoreError> {
+        serde_json::from_str(text).map_err(|e| StoreError::Corrupt(format!("pose correction: {e}")))
+    }
 }
 
 /// Each selected correction packed into one text field: integers as decimals, reals with
@@ -65,7 +97,8 @@ pub struct CorrectionRecord {
 /// store's own tests and tools.) The stereo-pair name comes last and may not hold control
 /// characters. The gravity components come before it, each empty when unknown (`printf`
 /// would print a null as `0.0`), then the fiducial in hexadecimal (a tool name may hold
-/// any character).
+/// any character), then the pose correction's JSON (empty for a point vector; JSON of
+/// numbers holds no control characters).
 const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observation_id || char(31) || c.sol
     || char(31) || c.arm_model_id || char(31) || c.stereo_pair_id
     || char(31) || printf('%!.17g', c.x_m) || char(31) || printf('%!.17g', c.y_m) || char(31) || printf('%!.17g', c.z_m)
@@ -74,7 +107,7 @@ const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observ
     || char(31) || a.version || char(31) || s.version
     || char(31) || CASE WHEN c.gravity_x_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_x_rover) END || char(31) || CASE WHEN c.gravity_y_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_y_rover) END
     || char(31) || CASE WHEN c.gravity_z_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_z_rover) END
-    || char(31) || hex(ifnull(c.fiducial, '')) || char(31) || s.name";
+    || char(31) || hex(ifnull(c.fiducial, '')) || char(31) || ifnull(c.pose_correction_json, '') || char(31) || s.name";
 
 /// The model tables every correction query joins to `c`.
 const JOIN_MODELS: &str =
@@ -105,7 +138,7 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
     text.split('\u{1e}')
         .map(|row| {
             let f: Vec<&str> = row.split('\u{1f}').collect();
-            if f.len() != 23 {
+            if f.len() != 24 {
                 return Err(corrupt(&format!("{} fields", f.len())));
             }
             let int = |i: usize| {
@@ -136,7 +169,11 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
                     _ => Some([real(18)?, real(19)?, real(20)?]),
                 },
                 fiducial: unhex(f[21]).ok_or_else(|| corrupt("fiducial"))?,
-                stereo_pair_name: f[22].to_string(),
+                pose_correction: match f[22] {
+                    "" => None,
+                    text => Some(PoseCorrectionRecord::from_json(text)?),
+                },
+                stereo_pair_name: f[23].to_string(),
             })
         })
         .collect()

@@ -10,6 +10,7 @@
 //! interpret them.
 
 mod auth;
+mod cached;
 mod corrections;
 mod files;
 mod idempotency;
@@ -27,8 +28,10 @@ use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, S
 use thiserror::Error;
 
 pub use auth::{AuditQuery, AuditRecord, NewAudit, TokenRecord};
+pub use cached::{CacheCandidate, CachedRecord, NewCached};
 pub use corrections::{
-    CELL_SIZE_M, CorrectionQuery, CorrectionRecord, ObservationQuality, cell_key,
+    CELL_SIZE_M, CorrectionQuery, CorrectionRecord, ObservationQuality, PoseCorrectionRecord,
+    cell_key,
 };
 pub use files::{BackupReport, DbLock, LockError, backup, lock_path};
 pub use idempotency::{Claim, IDEMPOTENCY_TTL_S};

@@ -3,7 +3,7 @@
 
 use sqlx::{FromRow, Sqlite, Transaction};
 
-use super::corrections::{CorrectionRecord, cell_key};
+use super::corrections::{CorrectionRecord, PoseCorrectionRecord, cell_key};
 use super::{Store, StoreError, now};
 
 /// An observation to store, with everything computed from it.
@@ -51,6 +51,10 @@ pub struct NewObservation {
     pub gravity_rover: Option<[f64; 3]>,
     /// Joint temperatures at image time as a JSON object of °C, when given.
     pub temperatures_c_json: Option<String>,
+    /// For a full-pose observation: its corners and fit as JSON (the service's shape).
+    pub pose_json: Option<String>,
+    /// For a full-pose observation: the rotation part of its pose correction.
+    pub pose_correction: Option<PoseCorrectionRecord>,
 }
 
 impl NewObservation {
@@ -93,6 +97,7 @@ impl NewObservation {
             stereo_pair_version: stereo_pair.1,
             gravity_rover: self.gravity_rover,
             fiducial: self.fiducial.clone(),
+            pose_correction: self.pose_correction,
         }
     }
 }
@@ -146,6 +151,8 @@ struct ObservationRow {
     gravity_y_rover: Option<f64>,
     gravity_z_rover: Option<f64>,
     temperatures_c_json: Option<String>,
+    pose_json: Option<String>,
+    pose_correction_json: Option<String>,
 }
 
 impl TryFrom<ObservationRow> for ObservationRecord {
@@ -188,6 +195,12 @@ impl TryFrom<ObservationRow> for ObservationRecord {
                     [r.gravity_x_rover, r.gravity_y_rover, r.gravity_z_rover],
                 )?,
                 temperatures_c_json: r.temperatures_c_json,
+                pose_json: r.pose_json,
+                pose_correction: r
+                    .pose_correction_json
+                    .as_deref()
+                    .map(PoseCorrectionRecord::from_json)
+                    .transpose()?,
             },
             created_at: r.created_at,
             correction_id: r.correction_id,
@@ -218,8 +231,8 @@ pub(super) async fn insert_observation(
             left_x_px, left_y_px, right_x_px, right_y_px, kin_x_m, kin_y_m, kin_z_m, vis_x_m, vis_y_m, vis_z_m,
             ray_gap_m, convergence_angle_rad, range_left_m, range_right_m, reprojection_left_px, reprojection_right_px,
             predicted_sigma_m, flags_json, accepted, created_at, source_products_json,
-            gravity_x_rover, gravity_y_rover, gravity_z_rover, temperatures_c_json)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            gravity_x_rover, gravity_y_rover, gravity_z_rover, temperatures_c_json, pose_json)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(o.sol)
@@ -253,6 +266,7 @@ pub(super) async fn insert_observation(
     .bind(o.gravity_rover.map(|g| g[1]))
     .bind(o.gravity_rover.map(|g| g[2]))
     .bind(&o.temperatures_c_json)
+    .bind(&o.pose_json)
     .fetch_one(&mut **tx)
     .await?;
     let (c, norm) = o.correction();
@@ -260,8 +274,8 @@ pub(super) async fn insert_observation(
     let key = cell_key(&o.stereo_m);
     let correction_id: i64 = sqlx::query_scalar(
         "INSERT INTO corrections (rover_id, observation_id, sol, arm_model_id, stereo_pair_id, x_m, y_m, z_m, cx_m, cy_m, cz_m, norm_m, cell_key, accepted, created_at,
-            gravity_x_rover, gravity_y_rover, gravity_z_rover, fiducial)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            gravity_x_rover, gravity_y_rover, gravity_z_rover, fiducial, pose_correction_json)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(id)
@@ -282,6 +296,12 @@ pub(super) async fn insert_observation(
     .bind(o.gravity_rover.map(|g| g[1]))
     .bind(o.gravity_rover.map(|g| g[2]))
     .bind(&o.fiducial)
+    .bind(
+        o.pose_correction
+            .as_ref()
+            .map(PoseCorrectionRecord::to_json)
+            .transpose()?,
+    )
     .fetch_one(&mut **tx)
     .await?;
     sqlx::query("INSERT INTO corrections_rtree (id, min_x, max_x, min_y, max_y, min_z, max_z) VALUES (?, ?, ?, ?, ?, ?, ?)")
@@ -324,7 +344,7 @@ impl Store {
     /// [`StoreError::NotFound`].
     pub async fn observation(&self, id: i64) -> Result<ObservationRecord, StoreError> {
         let row = sqlx::query_as::<_, ObservationRow>(
-            "SELECT o.*, c.id AS correction_id FROM observations o JOIN corrections c ON c.observation_id = o.id WHERE o.id = ?",
+            "SELECT o.*, c.id AS correction_id, c.pose_correction_json FROM observations o JOIN corrections c ON c.observation_id = o.id WHERE o.id = ?",
         )
         .bind(id)
         .fetch_optional(&self.pool)

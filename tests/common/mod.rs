@@ -56,6 +56,7 @@ pub fn who(method: &str, url: &str) -> &'static str {
         || path.ends_with("/observations/batch")
         || path.ends_with("/observations/from-labels")
         || path.ends_with("/placements")
+        || path.ends_with("/cached-corrections")
     {
         "planner"
     } else {

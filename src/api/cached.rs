@@ -1,0 +1,127 @@
+//! Cached corrections: repeated observations of one arm pose averaged into one estimate.
+
+use axum::Json;
+use axum::extract::State;
+
+use super::auth::Caller;
+use super::convert::finite;
+use super::dto::{
+    CacheRequest, CachedCorrectionList, CachedCorrectionResponse, CachedListQuery, VersionRef,
+};
+use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
+use super::{Created, ProblemDoc, SharedState, created};
+use crate::problem::Problem;
+use crate::service::cache::CachedView;
+use crate::service::input::{CacheInput, DEFAULT_CACHE_JOINT_TOLERANCE_RAD, JointAngles};
+
+/// Most cached corrections a page holds, and its default size.
+pub const MAX_CACHED_PAGE: i64 = 100;
+
+/// The wire form of a cached correction. The CLI's `epec cache` prints the same.
+pub fn cached_response(v: CachedView) -> CachedCorrectionResponse {
+    let c = v.rec.data.correction_m;
+    CachedCorrectionResponse {
+        id: v.rec.id,
+        rover: v.rover,
+        fiducial: v.rec.data.fiducial,
+        kind: v.rec.data.kind.to_string(),
+        count: v.rec.data.count,
+        sol: v.rec.data.sol,
+        arm_model_version: v.rec.arm_model_version,
+        stereo_pair: VersionRef {
+            name: v.rec.stereo_pair.0,
+            version: v.rec.stereo_pair.1,
+        },
+        anchor_m: v.rec.data.anchor_m,
+        correction_m: c,
+        correction_norm_m: (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt(),
+        pose_correction: v.pose_correction,
+        detail: v.detail,
+        actor: v.rec.data.actor,
+        created_at: v.rec.created_at,
+    }
+}
+
+/// The service input of a cache request.
+///
+/// # Errors
+/// Invalid input for non-finite joints or tolerance.
+pub fn cache_input(req: &CacheRequest, caller: &Caller) -> Result<CacheInput, ApiError> {
+    Ok(CacheInput {
+        fiducial: req.fiducial.clone(),
+        stereo_pair: req.stereo_pair.clone(),
+        joints: JointAngles::new(&req.joints_rad, "joints_rad")?,
+        joint_tolerance_rad: match req.joint_tolerance_rad {
+            Some(t) => finite(t, "joint_tolerance_rad")?,
+            None => DEFAULT_CACHE_JOINT_TOLERANCE_RAD,
+        },
+        actor: caller.actor(req.actor.as_deref())?,
+        comment: req.comment.clone().unwrap_or_default(),
+    })
+}
+
+/// Cache a correction: average the accepted observations of one arm pose (the fiducial,
+/// its joints within `joint_tolerance_rad`, the current arm model and the pair's current
+/// version) into one estimate; on SE(3) when every member is a full-pose sighting. The
+/// observations stay in history; caching again makes a new cached correction.
+#[utoipa::path(post, path = "/v1/rovers/{rover}/cached-corrections", tag = "observations", request_body = CacheRequest,
+    params(("rover" = String, Path, description = "Rover name")),
+    responses((status = 201, body = CachedCorrectionResponse), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
+pub async fn create_cached(
+    State(state): State<SharedState>,
+    ApiPath(rover): ApiPath<String>,
+    caller: Caller,
+    body: LazyJson<CacheRequest>,
+) -> Result<Created<CachedCorrectionResponse>, ApiError> {
+    state.rover(&rover).await?;
+    let input = cache_input(&body.parse()?, &caller)?;
+    let view = state.cache_correction(&rover, &input).await?;
+    let doc = cached_response(view);
+    Ok(created(
+        format!("/v1/rovers/{rover}/cached-corrections/{}", doc.id),
+        doc,
+    ))
+}
+
+/// A rover's cached corrections, by id.
+#[utoipa::path(get, path = "/v1/rovers/{rover}/cached-corrections", tag = "observations",
+    params(("rover" = String, Path, description = "Rover name"), CachedListQuery),
+    responses((status = 200, body = CachedCorrectionList), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
+pub async fn list_cached(
+    State(state): State<SharedState>,
+    ApiPath(rover): ApiPath<String>,
+    ApiQuery(q): ApiQuery<CachedListQuery>,
+) -> Result<Json<CachedCorrectionList>, ApiError> {
+    let limit = q.limit.unwrap_or(MAX_CACHED_PAGE);
+    if !(1..=MAX_CACHED_PAGE).contains(&limit) {
+        return Err(
+            Problem::invalid(format!("limit must be 1 to {MAX_CACHED_PAGE}, got {limit}")).into(),
+        );
+    }
+    let after = match q.cursor.as_deref() {
+        None => None,
+        Some(c) => Some(c.parse::<i64>().map_err(|_| {
+            ApiError::from(Problem::invalid(format!(
+                "cursor {c:?} is not one this service gave"
+            )))
+        })?),
+    };
+    let (items, next) = state.cached_corrections(&rover, after, limit).await?;
+    Ok(Json(CachedCorrectionList {
+        items: items.into_iter().map(cached_response).collect(),
+        next_cursor: next.map(|n| n.to_string()),
+    }))
+}
+
+/// One cached correction.
+#[utoipa::path(get, path = "/v1/rovers/{rover}/cached-corrections/{id}", tag = "observations",
+    params(("rover" = String, Path, description = "Rover name"), ("id" = i64, Path, description = "Cached correction id")),
+    responses((status = 200, body = CachedCorrectionResponse), (status = 404, body = ProblemDoc)))]
+pub async fn get_cached(
+    State(state): State<SharedState>,
+    ApiPath((rover, id)): ApiPath<(String, i64)>,
+) -> Result<Json<CachedCorrectionResponse>, ApiError> {
+    Ok(Json(cached_response(
+        state.cached_correction(&rover, id).await?,
+    )))
+}
