@@ -193,7 +193,9 @@ components:
           description: |-
             Largest difference per joint between an observation's joints and `joints_rad`,
             radians (0 to 0.05; default 0.001).
+          exclusiveMinimum: 0
           format: double
+          maximum: 0.05
           type:
           - number
           - 'null'
@@ -4767,6 +4769,16 @@ paths:
       requestBody:
         content:
           application/json:
+            example:
+              comment: the sol-698 pose, imaged repeatedly
+              fiducial: turret
+              joints_rad:
+              - 0.05
+              - 0.45
+              - 1.05
+              - 0.05
+              - 0.0
+              stereo_pair: front_hazcam
             schema:
               $ref: '#/components/schemas/CacheRequest'
         required: true

@@ -222,6 +222,25 @@ async fn every_status_the_server_answers_is_documented_for_its_operation() {
         ),
         (
             "post",
+            "/v1/rovers/{rover}/cached-corrections",
+            "/v1/rovers/mer-b/cached-corrections".into(),
+            Some(json!({"fiducial": "turret", "stereo_pair": "front_hazcam",
+                        "joints_rad": [0.05, 0.45, 1.05, 0.05, 0.0]})),
+        ),
+        (
+            "get",
+            "/v1/rovers/{rover}/cached-corrections",
+            "/v1/rovers/mer-b/cached-corrections?limit=0".into(),
+            None,
+        ),
+        (
+            "get",
+            "/v1/rovers/{rover}/cached-corrections/{id}",
+            "/v1/rovers/mer-b/cached-corrections/77".into(),
+            None,
+        ),
+        (
+            "post",
             "/v1/rovers/{rover}/placements",
             "/v1/rovers/mer-b/placements".into(),
             Some(ok_plan.clone()),

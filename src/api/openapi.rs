@@ -78,6 +78,12 @@ fn request_examples() -> Vec<(&'static str, Value)> {
                               "elevation_rad": std::f64::consts::FRAC_PI_2},
                    "policy": "nearest", "max_distance_m": 0.1, "comment": ""}),
         ),
+        (
+            "create_cached",
+            json!({"fiducial": "turret", "stereo_pair": "front_hazcam",
+                   "joints_rad": [0.05, 0.45, 1.05, 0.05, 0.0],
+                   "comment": "the sol-698 pose, imaged repeatedly"}),
+        ),
         ("approve", json!({"sol": 699, "comment": "reviewed"})),
         ("reject", json!({"sol": 699, "comment": "withdrawn"})),
         ("uplink", json!({"sol": 699, "comment": "in the sequence"})),
@@ -320,6 +326,13 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
         {
             t["maxProperties"] = json!(crate::service::input::MAX_TEMPERATURES);
         }
+    }
+    if let Some(t) = schemas
+        .get_mut("CacheRequest")
+        .and_then(|s| s.pointer_mut("/properties/joint_tolerance_rad"))
+    {
+        t["exclusiveMinimum"] = json!(0);
+        t["maximum"] = json!(crate::service::input::MAX_CACHE_JOINT_TOLERANCE_RAD);
     }
     // Waypoint checks: N's range, rotation bounds, and rotations as 3×3 matrices.
     if let Some(n) = schemas
