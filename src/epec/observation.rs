@@ -56,9 +56,10 @@ impl Default for QualitySettings {
             max_fit_residual_m: 0.005,
             max_fit_reprojection_px: 3.0,
             // MER's pointing errors are a few milliradians to a degree (0.017 rad); one
-            // hazcam sighting of a 4 cm tag at 0.5 px scatters by about 0.02 rad (99th
-            // percentile 0.05 rad; out-of-plane tilt is the noisiest axis of a fiducial
-            // pose), and such sightings are what a cache averages. 0.2 rad (11°) is beyond
+            // hazcam sighting at 0.5 px of a 4 cm tag seen nearly edge-on (the tests'
+            // geometry) scatters by about 0.02 rad (99th percentile 0.05 rad; out-of-plane
+            // tilt is the noisiest axis of a fiducial pose), and such sightings are what a
+            // cache averages. 0.2 rad (11°) is beyond
             // both, while corners given one place round turn a square tag by π/2.
             max_pointing_correction_rad: 0.2,
             stereo: StereoSettings::default(),
