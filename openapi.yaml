@@ -731,6 +731,19 @@ components:
           description: Its length, metres.
           format: double
           type: number
+        covariance_m2:
+          description: |-
+            Covariance of the correction, m² (stereo from the pair's pixel σ, plus kinematics
+            from the arm model's joint-reading σ; null for vectors stored before covariances
+            were kept).
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
         created_at:
           description: RFC 3339.
           type: string
@@ -773,6 +786,16 @@ components:
           - type: 'null'
           - $ref: '#/components/schemas/PoseCorrectionDto'
             description: 'For a full-pose vector: its pose correction (null for a point vector).'
+        sigma_m:
+          description: Standard deviations along the covariance's principal axes, largest first, m.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
         sol:
           description: Sol of its observation.
           format: int64
@@ -1415,6 +1438,19 @@ components:
           description: Its length, metres.
           format: double
           type: number
+        covariance_m2:
+          description: |-
+            Covariance of the correction, m² (stereo from the pair's pixel σ, plus kinematics
+            from the arm model's joint-reading σ; null for vectors stored before covariances
+            were kept).
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
         created_at:
           description: RFC 3339.
           type: string
@@ -1490,7 +1526,7 @@ components:
           - $ref: '#/components/schemas/PoseCorrectionDto'
             description: 'For a full-pose observation: the pose correction (null for a point observation).'
         predicted_sigma_m:
-          description: Predicted position σ for 0.5 px of pixel noise, metres.
+          description: Predicted stereo position σ along its worst axis for the pair's pixel σ, metres.
           format: double
           type: number
         purpose:
@@ -1527,6 +1563,16 @@ components:
         rover:
           description: Rover name.
           type: string
+        sigma_m:
+          description: Standard deviations along the covariance's principal axes, largest first, m.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type:
+          - array
+          - 'null'
         sol:
           description: Sol of the images.
           format: int64
@@ -2320,6 +2366,16 @@ components:
         notes:
           description: Provenance notes (say here when an eye is a stand-in).
           type: string
+        pixel_sigma_px:
+          description: |-
+            σ of the fiducial detection in these images, pixels (0 to 10; default 0.3): the
+            stereo part of every correction vector's covariance.
+          exclusiveMinimum: 0
+          format: double
+          maximum: 10.0
+          type:
+          - number
+          - 'null'
         right:
           $ref: '#/components/schemas/CameraInput'
           description: Right eye.
@@ -2343,6 +2399,10 @@ components:
         notes:
           description: Provenance notes.
           type: string
+        pixel_sigma_px:
+          description: σ of its fiducial detection, pixels.
+          format: double
+          type: number
         right_model:
           description: Right eye, JPL text.
           type: string
@@ -2357,6 +2417,7 @@ components:
       - right_model
       - notes
       - created_at
+      - pixel_sigma_px
       type: object
     TargetInput:
       description: 'A placement target: a pose, or stereo pixels plus pointing.'

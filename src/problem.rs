@@ -409,7 +409,7 @@ impl From<crate::epec::pose::PoseObservationError> for Problem {
             E::NoLayout(_) | E::CornerCount { .. } | E::Fit(_) => {
                 Problem::invalid(detail).with("field", json!("corners"))
             }
-            E::NotInView | E::NoConvergence { .. } => Problem::new(
+            E::NotInView | E::NoConvergence { .. } | E::Undetermined => Problem::new(
                 Category::Impossible,
                 "pose-fit-failed",
                 "The fiducial's pose cannot be fitted",

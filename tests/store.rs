@@ -21,7 +21,7 @@ async fn store() -> (tempfile::TempDir, Store, i64, i64, i64) {
     let dir = tempfile::tempdir().expect("tempdir");
     let s = Store::open(&dir.path().join("t.db")).await.expect("open");
     let r = s
-        .create_rover("r1", "Rover one", "", "{}", &[("pair", "L", "R", "")])
+        .create_rover("r1", "Rover one", "", "{}", &[("pair", "L", "R", "", 0.3)])
         .await
         .expect("rover");
     let arm = s.current_arm_model(r.id).await.expect("arm").id;
@@ -62,6 +62,7 @@ fn obs(
         temperatures_c_json: None,
         pose_json: None,
         pose_correction: None,
+        covariance_m2: None,
     }
 }
 
@@ -86,12 +87,12 @@ async fn model_versions_count_up_and_refuse_a_stale_expected_version() {
         2
     );
     let p2 = s
-        .add_stereo_pair(rover, ("pair", "L2", "R2", ""), None)
+        .add_stereo_pair(rover, ("pair", "L2", "R2", "", 0.3), None)
         .await
         .expect("pair v2");
     assert_eq!(p2.version, 2);
     let new = s
-        .add_stereo_pair(rover, ("other", "L", "R", ""), Some(0))
+        .add_stereo_pair(rover, ("other", "L", "R", "", 0.3), Some(0))
         .await
         .expect("new pair");
     assert_eq!(new.version, 1);
@@ -320,6 +321,10 @@ async fn stored_coordinates_come_back_bit_for_bit() {
             });
             o.pose_json = Some(format!("{{\"sighting\":{i}}}"));
         }
+        // Every fourth a covariance, the rest none (a null reads back as null).
+        if i % 4 == 0 {
+            o.covariance_m2 = Some([0; 6].map(|_| rng.next() * 10f64.powi(-(i % 11))));
+        }
         items.push(o);
     }
     let ids = s.insert_observations(&items).await.expect("stored");
@@ -354,6 +359,10 @@ async fn stored_coordinates_come_back_bit_for_bit() {
         assert_eq!(
             b.pose_correction.as_ref().map(bits),
             o.pose_correction.as_ref().map(bits)
+        );
+        assert_eq!(
+            b.covariance_m2.map(|c| c.map(f64::to_bits)),
+            o.covariance_m2.map(|c| c.map(f64::to_bits))
         );
         let one = s.correction(b.id).await.expect("by id");
         assert_eq!(&one, b);

@@ -273,12 +273,11 @@ pub fn arm_model(value: &serde_json::Value) -> Result<ArmModelText, ApiError> {
 pub fn stereo_pair(p: &StereoPairInput, location: &str) -> Result<StereoPairText, ApiError> {
     let (l, lc) = camera(&p.left, &format!("{location}left"))?;
     let (r, rc) = camera(&p.right, &format!("{location}right"))?;
-    Ok(StereoPairText::new(
-        &p.name,
-        (&l, &lc),
-        (&r, &rc),
-        &p.notes,
-    )?)
+    let text = StereoPairText::new(&p.name, (&l, &lc), (&r, &rc), &p.notes)?;
+    Ok(match p.pixel_sigma_px {
+        Some(s) => text.with_pixel_sigma_px(s)?,
+        None => text,
+    })
 }
 
 /// A new rover.

@@ -81,6 +81,10 @@ pub enum CameraInput {
 pub struct StereoPairInput {
     /// Pair name, e.g. `front_hazcam`.
     pub name: String,
+    /// σ of the fiducial detection in these images, pixels (0 to 10; default 0.3): the
+    /// stereo part of every correction vector's covariance.
+    #[serde(default)]
+    pub pixel_sigma_px: Option<f64>,
     /// Left eye.
     pub left: CameraInput,
     /// Right eye.
@@ -185,6 +189,8 @@ pub struct StereoPairVersion {
     pub notes: String,
     /// RFC 3339.
     pub created_at: String,
+    /// σ of its fiducial detection, pixels.
+    pub pixel_sigma_px: f64,
 }
 
 /// `GET /v1/rovers/{rover}`.
@@ -326,7 +332,7 @@ pub struct ObservationResponse {
     /// Reprojection residual of `p_vis` in each eye, pixels.
     #[schema(min_items = 2, max_items = 2)]
     pub reprojection_residual_px: [f64; 2],
-    /// Predicted position σ for 0.5 px of pixel noise, metres.
+    /// Predicted stereo position σ along its worst axis for the pair's pixel σ, metres.
     pub predicted_sigma_m: f64,
     /// Whether the vector may be applied.
     pub accepted: bool,
@@ -334,6 +340,15 @@ pub struct ObservationResponse {
     pub flags: Vec<FlagDto>,
     /// RFC 3339.
     pub created_at: String,
+    /// Covariance of the correction, m² (stereo from the pair's pixel σ, plus kinematics
+    /// from the arm model's joint-reading σ; null for vectors stored before covariances
+    /// were kept).
+    #[serde(default)]
+    pub covariance_m2: Option<[[f64; 3]; 3]>,
+    /// Standard deviations along the covariance's principal axes, largest first, m.
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub sigma_m: Option<[f64; 3]>,
     /// For a full-pose observation: each corner's pixels, triangulation and fit residual,
     /// in the layout's order (null for a point observation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -425,6 +440,15 @@ pub struct CorrectionItem {
     /// given).
     #[schema(min_items = 3, max_items = 3)]
     pub gravity_rover: Option<[f64; 3]>,
+    /// Covariance of the correction, m² (stereo from the pair's pixel σ, plus kinematics
+    /// from the arm model's joint-reading σ; null for vectors stored before covariances
+    /// were kept).
+    #[serde(default)]
+    pub covariance_m2: Option<[[f64; 3]; 3]>,
+    /// Standard deviations along the covariance's principal axes, largest first, m.
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub sigma_m: Option<[f64; 3]>,
     /// For a full-pose vector: its pose correction (null for a point vector).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose_correction: Option<PoseCorrectionDto>,

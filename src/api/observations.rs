@@ -37,7 +37,15 @@ pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError>
             ),
             None => (None, None, None, None, None),
         };
+    let (covariance_m2, sigma_m) = o
+        .data
+        .covariance_m2
+        .as_ref()
+        .map(crate::service::observations::covariance_view)
+        .unzip();
     Ok(ObservationResponse {
+        covariance_m2,
+        sigma_m,
         corners,
         pose_correction,
         fit_rms_residual_m,
@@ -205,6 +213,14 @@ pub fn correction_page(
     let items = items
         .into_iter()
         .map(|c| CorrectionItem {
+            covariance_m2: c
+                .covariance_m2
+                .as_ref()
+                .map(|v| crate::service::observations::covariance_view(v).0),
+            sigma_m: c
+                .covariance_m2
+                .as_ref()
+                .map(|v| crate::service::observations::covariance_view(v).1),
             pose_correction: crate::service::observations::stored_pose_correction(&c),
             distance_m: near.map(|p| (Vector3::from(c.location_m) - p).norm()),
             id: c.id,

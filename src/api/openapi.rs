@@ -328,6 +328,13 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
         }
     }
     if let Some(t) = schemas
+        .get_mut("StereoPairInput")
+        .and_then(|s| s.pointer_mut("/properties/pixel_sigma_px"))
+    {
+        t["exclusiveMinimum"] = json!(0);
+        t["maximum"] = json!(crate::service::input::MAX_PIXEL_SIGMA_PX);
+    }
+    if let Some(t) = schemas
         .get_mut("CacheRequest")
         .and_then(|s| s.pointer_mut("/properties/joint_tolerance_rad"))
     {

@@ -387,6 +387,15 @@ pub struct ExportRow {
     /// Gravity direction in the rover frame (null when not recorded).
     pub gravity_rover: Option<[f64; 3]>,
     /// RFC 3339.
+    /// Covariance of the correction, m² (stereo from the pair's pixel σ, plus kinematics
+    /// from the arm model's joint-reading σ; null for vectors stored before covariances
+    /// were kept).
+    #[serde(default)]
+    pub covariance_m2: Option<[[f64; 3]; 3]>,
+    /// Standard deviations along the covariance's principal axes, largest first, m.
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub sigma_m: Option<[f64; 3]>,
     /// For a full-pose vector: its pose correction (null for a point vector).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose_correction: Option<crate::service::records::PoseCorrectionDto>,
@@ -394,7 +403,7 @@ pub struct ExportRow {
 }
 
 /// The CSV header of an export.
-pub const CSV_HEADER: &str = "correction_id,observation_id,sol,fiducial,x_m,y_m,z_m,cx_m,cy_m,cz_m,correction_norm_m,accepted,cell_key,ray_gap_m,convergence_angle_rad,predicted_sigma_m,reprojection_left_px,reprojection_right_px,flags,arm_model_version,stereo_pair,stereo_pair_version,gravity_x_rover,gravity_y_rover,gravity_z_rover,pointing_azimuth_rad,pointing_elevation_rad,rotation_angle_rad,created_at\n";
+pub const CSV_HEADER: &str = "correction_id,observation_id,sol,fiducial,x_m,y_m,z_m,cx_m,cy_m,cz_m,correction_norm_m,accepted,cell_key,ray_gap_m,convergence_angle_rad,predicted_sigma_m,reprojection_left_px,reprojection_right_px,flags,arm_model_version,stereo_pair,stereo_pair_version,gravity_x_rover,gravity_y_rover,gravity_z_rover,pointing_azimuth_rad,pointing_elevation_rad,rotation_angle_rad,sigma_1_m,sigma_2_m,sigma_3_m,created_at\n";
 
 /// A CSV field: quoted (with doubled quotes) when it holds a comma, quote or line break;
 /// a leading `=`, `+`, `-` or `@` is kept as text by a leading quote mark inside the
@@ -427,7 +436,14 @@ pub fn export_rows(
         .map(|(c, q)| {
             let flags: Vec<crate::service::records::FlagDto> =
                 serde_json::from_str(&q.flags_json).map_err(|e| ApiError::internal(&e))?;
+            let (covariance_m2, sigma_m) = c
+                .covariance_m2
+                .as_ref()
+                .map(crate::service::observations::covariance_view)
+                .unzip();
             Ok(ExportRow {
+                covariance_m2,
+                sigma_m,
                 pose_correction: crate::service::observations::stored_pose_correction(&c),
                 correction_id: c.id,
                 observation_id: c.observation_id,
@@ -466,6 +482,7 @@ pub fn render_rows(rows: &[ExportRow], format: HistoryFormat) -> Result<String, 
         match format {
             HistoryFormat::Csv => {
                 let g = |i: usize| r.gravity_rover.map_or(String::new(), |g| g[i].to_string());
+                let sigma = |i: usize| r.sigma_m.map_or(String::new(), |s| s[i].to_string());
                 let pose = |f: &dyn Fn(&crate::service::records::PoseCorrectionDto) -> f64| {
                     r.pose_correction
                         .as_ref()
@@ -473,7 +490,7 @@ pub fn render_rows(rows: &[ExportRow], format: HistoryFormat) -> Result<String, 
                 };
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                     r.correction_id,
                     r.observation_id,
                     r.sol,
@@ -502,6 +519,9 @@ pub fn render_rows(rows: &[ExportRow], format: HistoryFormat) -> Result<String, 
                     pose(&|p| p.pointing_correction_rad[0]),
                     pose(&|p| p.pointing_correction_rad[1]),
                     pose(&|p| p.angle_rad),
+                    sigma(0),
+                    sigma(1),
+                    sigma(2),
                     r.created_at
                 );
             }

@@ -30,6 +30,7 @@ fn pair_version(rec: &StereoPairRecord) -> StereoPairVersion {
         right_model: rec.right_model.clone(),
         notes: rec.notes.clone(),
         created_at: rec.created_at.clone(),
+        pixel_sigma_px: rec.pixel_sigma_px,
     }
 }
 

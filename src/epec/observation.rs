@@ -5,7 +5,7 @@
 //! Attempt 2 on Mars (EPEC paper, Table 3) failed because sunlight saturated the image near
 //! the fiducial: a doubtful observation must be visible as such, never silently applied.
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use thiserror::Error;
 
 use crate::geometry::camera::CameraModel;
@@ -140,6 +140,14 @@ pub enum Flag {
         /// The bound, radians.
         max_rad: f64,
     },
+    /// The vector is not significantly different from zero: applying it is no better
+    /// than not (warns).
+    NotSignificant {
+        /// `√(cᵀΣ⁻¹c)`.
+        mahalanobis: f64,
+        /// The bound it is under, `√χ²₃(0.95)`.
+        bound: f64,
+    },
     /// The vector disagrees with its neighbours (rejects; set by the outlier test).
     Outlier {
         /// Robust z-score against the neighbours.
@@ -150,7 +158,10 @@ pub enum Flag {
 impl Flag {
     /// True when the flag makes the observation unusable.
     pub fn rejects(&self) -> bool {
-        !matches!(self, Flag::NearImageEdge { .. })
+        !matches!(
+            self,
+            Flag::NearImageEdge { .. } | Flag::NotSignificant { .. }
+        )
     }
 
     /// A stable snake_case code.
@@ -161,6 +172,7 @@ impl Flag {
             Flag::NearImageEdge { .. } => "near_image_edge",
             Flag::CorrectionImplausible { .. } => "correction_implausible",
             Flag::FitResidualLarge { .. } => "fit_residual_large",
+            Flag::NotSignificant { .. } => "not_significant",
             Flag::PointingImplausible { .. } => "pointing_implausible",
             Flag::Outlier { .. } => "outlier",
         }
@@ -190,6 +202,9 @@ impl Flag {
                 max_m,
             } => format!(
                 "corner {corner} lies {residual_m:.6} m ({reprojection_px:.1} px) from the fitted layout (limit {max_m} m): check the corner pixels and their order"
+            ),
+            Flag::NotSignificant { mahalanobis, bound } => format!(
+                "the correction is {mahalanobis:.2} of its own standard deviations from zero (under {bound:.2}, the 95 % bound of a zero vector): applying it is no better than not"
             ),
             Flag::PointingImplausible { angle_rad, max_rad } => format!(
                 "the pose correction turns the fiducial by {angle_rad:.6} rad (bound {max_rad} rad): check the corner order"
@@ -234,6 +249,10 @@ pub struct Observation {
     /// Predicted position standard deviation along its worst axis for the settings' pixel
     /// σ, metres.
     pub predicted_sigma_m: f64,
+    /// Covariance of the correction, m²: the stereo position's (pixel σ through the
+    /// camera Jacobians) plus the kinematic position's (each joint's reading σ through the
+    /// arm Jacobian); the two are independent.
+    pub covariance_m2: Matrix3<f64>,
     /// Quality flags.
     pub flags: Vec<Flag>,
 }
@@ -282,7 +301,10 @@ pub fn observe(
     let seen = sight_point(left, right, &input.left_pixel, &input.right_pixel, settings)?;
     let p_vis = seen.triangulation.point_m;
     let correction_m = p_kin - p_vis;
+    let covariance_m2 =
+        seen.covariance_m2 + arm.position_covariance(&input.fiducial, &input.joints_rad)?;
     let mut flags = seen.flags;
+    flag_not_significant(&mut flags, &correction_m, &covariance_m2);
     flag_implausible(&mut flags, &correction_m, settings);
     let tri = &seen.triangulation;
     Ok(Observation {
@@ -294,8 +316,35 @@ pub fn observe(
         range_m: [tri.range_left_m, tri.range_right_m],
         reprojection_residual_px: seen.reprojection_residual_px,
         predicted_sigma_m: seen.predicted_sigma_m,
+        covariance_m2,
         flags,
     })
+}
+
+/// `χ²₃(0.95)`: 95 % of zero-mean normal 3-vectors have `cᵀΣ⁻¹c` below it (the inverse
+/// of the regularized gamma function P(3/2, x/2) at 0.95).
+pub const CHI2_3_95: f64 = 7.814_727_903_251_178;
+
+/// `cᵀΣ⁻¹c`, or `None` when `Σ` is not positive definite.
+pub fn mahalanobis_squared(c: &Vector3<f64>, cov: &Matrix3<f64>) -> Option<f64> {
+    let ch = cov.cholesky()?;
+    Some(c.dot(&ch.solve(c)))
+}
+
+/// Flag a correction that its own noise could make from a zero vector.
+pub(super) fn flag_not_significant(
+    flags: &mut Vec<Flag>,
+    correction_m: &Vector3<f64>,
+    cov: &Matrix3<f64>,
+) {
+    if let Some(d2) = mahalanobis_squared(correction_m, cov)
+        && d2 < CHI2_3_95
+    {
+        flags.push(Flag::NotSignificant {
+            mahalanobis: d2.sqrt(),
+            bound: CHI2_3_95.sqrt(),
+        });
+    }
 }
 
 /// Flag a correction longer than the plausibility bound.
@@ -317,6 +366,7 @@ pub(super) fn flag_implausible(
 /// and the flags of the point itself (ray gap, pixels off or near the image border).
 pub(super) struct PointSighting {
     pub triangulation: Triangulation,
+    pub covariance_m2: Matrix3<f64>,
     pub predicted_sigma_m: f64,
     pub reprojection_residual_px: [f64; 2],
     pub flags: Vec<Flag>,
@@ -360,6 +410,7 @@ pub(super) fn sight_point(
     }
     Ok(PointSighting {
         triangulation: tri,
+        covariance_m2: cov,
         predicted_sigma_m,
         reprojection_residual_px,
         flags,

@@ -158,6 +158,9 @@ pub enum PoseObservationError {
     /// The rigid fit was refused (for example, triangulated corners on one line).
     #[error("fitting the corner layout: {0}")]
     Fit(#[from] RegistrationError),
+    /// The pixels do not determine all six degrees of freedom of the pose.
+    #[error("the corners' pixels do not determine the fiducial's pose (singular fit)")]
+    Undetermined,
     /// A fitted corner falls behind a camera.
     #[error("a fitted corner cannot be projected into both images")]
     NotInView,
@@ -250,7 +253,7 @@ pub fn observe_pose(
     }
     let points: Vec<Vector3<f64>> = sightings.iter().map(|s| s.triangulation.point_m).collect();
     let closed_form = fit_rigid(&tool.corners_m, &points)?.observed_from_model;
-    let stereo_pose =
+    let (stereo_pose, information) =
         refine_by_reprojection(left, right, &closed_form, &tool.corners_m, &input.corners)?;
     let correction = PoseCorrection::between(&kinematic_pose, &stereo_pose);
 
@@ -306,7 +309,15 @@ pub fn observe_pose(
         .sum::<f64>()
         / n)
         .sqrt();
+    // The fitted origin's covariance: σ²·(JᵀJ)⁻¹ of the pixel least squares, translation
+    // block (the perturbation moves the origin by ρ directly), plus kinematics.
+    let stereo_cov = information
+        .try_inverse()
+        .map(|inv| inv.fixed_view::<3, 3>(0, 0).into_owned() * settings.sigma_px.powi(2))
+        .ok_or(PoseObservationError::Undetermined)?;
+    let covariance_m2 = stereo_cov + arm.position_covariance(&input.fiducial, &input.joints_rad)?;
     let mut flags = merge_flags(sightings.into_iter().flat_map(|s| s.flags).collect());
+    super::observation::flag_not_significant(&mut flags, &correction.translation_m, &covariance_m2);
     // The worst corner among those far in metres and off their pixels.
     if let Some((corner, c)) = corners
         .iter()
@@ -345,6 +356,7 @@ pub fn observe_pose(
             range_m,
             reprojection_residual_px,
             predicted_sigma_m,
+            covariance_m2,
             flags,
         },
         kinematic_pose,
@@ -385,14 +397,16 @@ fn reprojection_cost(
 /// closed-form fit weighs every triangulated corner alike, although a corner's range is
 /// many times noisier than its position across the line of sight; the refinement weighs
 /// each as the cameras see it. Gauss–Newton on a left perturbation `R ← exp(ω)·R`,
-/// `t ← t + ρ`, halving a step that does not lower the cost.
+/// `t ← t + ρ`, halving a step that does not lower the cost. Also returns `JᵀJ` (pixels
+/// per metre and per radian, squared) at the solution: times σ_px², its inverse is the
+/// pose's covariance.
 fn refine_by_reprojection(
     left: &CameraModel,
     right: &CameraModel,
     start: &Isometry3<f64>,
     layout_m: &[Vector3<f64>],
     corners: &[CornerPixels],
-) -> Result<Isometry3<f64>, PoseObservationError> {
+) -> Result<(Isometry3<f64>, Matrix6<f64>), PoseObservationError> {
     let cams = [left, right];
     let no_convergence = |last_step: f64| PoseObservationError::NoConvergence {
         iterations: REFINE_MAX_ITERATIONS,
@@ -451,7 +465,7 @@ fn refine_by_reprojection(
                 .norm()
                 .max(step.fixed_rows::<3>(3).norm());
             if full <= REFINE_TOLERANCE {
-                return Ok(pose);
+                return Ok((pose, jtj));
             }
             return Err(no_convergence(full));
         };
@@ -459,7 +473,7 @@ fn refine_by_reprojection(
         cost = c;
         last_step = moved;
         if moved <= REFINE_TOLERANCE {
-            return Ok(pose);
+            return Ok((pose, jtj));
         }
     }
     Err(no_convergence(last_step))

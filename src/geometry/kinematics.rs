@@ -40,7 +40,17 @@ pub struct DhJoint {
     pub theta_offset_rad: f64,
     /// Optional `[min, max]` on the joint angle q, radians.
     pub limits_rad: Option<[f64; 2]>,
+    /// Standard deviation of the joint's angle reading (encoder or resolver), radians:
+    /// what the covariance of a correction vector takes for the kinematic side.
+    pub encoder_sigma_rad: f64,
 }
+
+/// Default joint-reading σ, radians: a milliradian, the order of the MER IDD's joint
+/// readback (its joints settle to a few milliradians of their command).
+pub const DEFAULT_ENCODER_SIGMA_RAD: f64 = 0.001;
+
+/// Largest joint-reading σ accepted, radians: 0.1 rad (6°) is no encoder at all.
+pub const MAX_ENCODER_SIGMA_RAD: f64 = 0.1;
 
 /// What a tool frame is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -261,6 +271,14 @@ impl ArmModel {
                     j.alpha_rad, j.theta_offset_rad
                 ));
             }
+            if !(j.encoder_sigma_rad.is_finite()
+                && (0.0..=MAX_ENCODER_SIGMA_RAD).contains(&j.encoder_sigma_rad))
+            {
+                return bad(format!(
+                    "joint {i}: encoder_sigma_rad must be in [0, {MAX_ENCODER_SIGMA_RAD}] rad, got {}",
+                    j.encoder_sigma_rad
+                ));
+            }
             if let Some([lo, hi]) = j.limits_rad
                 && !(lo.is_finite() && hi.is_finite() && lo < hi)
             {
@@ -472,6 +490,25 @@ impl ArmModel {
             j.fixed_view_mut::<3, 1>(3, i).copy_from(&z);
         }
         Ok(j)
+    }
+
+    /// The covariance of a tool point from the joints' reading σ:
+    /// `J_p·diag(σ²)·J_pᵀ`, m², with `J_p` the position rows of the Jacobian.
+    ///
+    /// # Errors
+    /// As [`ArmModel::forward`].
+    pub fn position_covariance(
+        &self,
+        tool: &str,
+        q: &[f64],
+    ) -> Result<Matrix3<f64>, KinematicsError> {
+        let j = self.jacobian(tool, q)?;
+        let mut cov = Matrix3::zeros();
+        for (i, joint) in self.joints.iter().enumerate() {
+            let col = j.fixed_view::<3, 1>(0, i);
+            cov += col * col.transpose() * joint.encoder_sigma_rad.powi(2);
+        }
+        Ok(cov)
     }
 }
 

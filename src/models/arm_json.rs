@@ -22,7 +22,8 @@
 //! ```
 //!
 //! * `joints`: standard DH per joint (metres, radians); `theta_offset_rad` defaults to 0;
-//!   `limits_rad` is optional (`[min, max]` on q) or `null`.
+//!   `limits_rad` is optional (`[min, max]` on q) or `null`; `encoder_sigma_rad` (default
+//!   0.001, at most 0.1) is the σ of the joint's angle reading, for vector covariances.
 //! * `rover_from_base`: the arm base frame in the rover frame; `rotation` is row-major and
 //!   must be orthonormal to about 1e-6 (it is re-orthonormalized).
 //! * `tools`: each either `on_turret` (MER convention: at `(L·sin θ, 0, L·cos θ)` in the
@@ -117,6 +118,9 @@ pub struct JointDoc {
     /// Optional `[min, max]` on q, radians.
     #[serde(default)]
     pub limits_rad: Option<[f64; 2]>,
+    /// σ of the joint's angle reading, radians (default 0.001).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encoder_sigma_rad: Option<f64>,
 }
 
 /// MER's turret-tool convention.
@@ -244,6 +248,9 @@ impl ArmModelDoc {
                 alpha_rad: j.alpha_rad,
                 theta_offset_rad: j.theta_offset_rad,
                 limits_rad: j.limits_rad,
+                encoder_sigma_rad: j
+                    .encoder_sigma_rad
+                    .unwrap_or(crate::geometry::kinematics::DEFAULT_ENCODER_SIGMA_RAD),
             })
             .collect();
         let base = self

@@ -590,7 +590,15 @@ pub struct StereoPairText {
     left: String,
     right: String,
     notes: String,
+    pixel_sigma_px: f64,
 }
+
+/// Default pixel σ of a stereo pair's fiducial detection, pixels: a sub-pixel detector on
+/// a high-contrast fiducial resolves about a third of a pixel.
+pub const DEFAULT_PIXEL_SIGMA_PX: f64 = 0.3;
+
+/// Largest pixel σ a stereo pair may state, pixels.
+pub const MAX_PIXEL_SIGMA_PX: f64 = 10.0;
 
 impl StereoPairText {
     /// A pair from its cameras (and the comment lines to keep with each).
@@ -614,12 +622,34 @@ impl StereoPairText {
             left: write_model_file(left.0, left.1),
             right: write_model_file(right.0, right.1),
             notes: notes.to_string(),
+            pixel_sigma_px: DEFAULT_PIXEL_SIGMA_PX,
         })
     }
 
-    /// Name, left text, right text, notes.
-    pub fn parts(&self) -> (&str, &str, &str, &str) {
-        (&self.name, &self.left, &self.right, &self.notes)
+    /// The same pair with its fiducial detection's pixel σ.
+    ///
+    /// # Errors
+    /// Invalid input for a σ outside (0, [`MAX_PIXEL_SIGMA_PX`]] px.
+    pub fn with_pixel_sigma_px(mut self, sigma_px: f64) -> Result<StereoPairText, Problem> {
+        if !(sigma_px.is_finite() && sigma_px > 0.0 && sigma_px <= MAX_PIXEL_SIGMA_PX) {
+            return Err(Problem::invalid(format!(
+                "pixel_sigma_px must be in (0, {MAX_PIXEL_SIGMA_PX}] px, got {sigma_px}"
+            ))
+            .with("field", serde_json::json!("pixel_sigma_px")));
+        }
+        self.pixel_sigma_px = sigma_px;
+        Ok(self)
+    }
+
+    /// Name, left text, right text, notes, pixel σ.
+    pub fn parts(&self) -> (&str, &str, &str, &str, f64) {
+        (
+            &self.name,
+            &self.left,
+            &self.right,
+            &self.notes,
+            self.pixel_sigma_px,
+        )
     }
 }
 

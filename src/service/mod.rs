@@ -586,10 +586,18 @@ pub async fn seed_builtins(store: &Store) -> Result<Vec<String>, StoreError> {
             Err(StoreError::NotFound(_)) => {}
             Err(e) => return Err(e),
         }
-        let pairs: Vec<(&str, &str, &str, &str)> = b
+        let pairs: Vec<crate::store::NewPair<'_>> = b
             .pairs
             .iter()
-            .map(|p| (p.name, p.left_text, p.right_text, b.notes))
+            .map(|p| {
+                (
+                    p.name,
+                    p.left_text,
+                    p.right_text,
+                    b.notes,
+                    input::DEFAULT_PIXEL_SIGMA_PX,
+                )
+            })
             .collect();
         store
             .create_rover(b.id, b.name, b.notes, b.arm_text, &pairs)

@@ -69,6 +69,31 @@ pub(super) fn off_the_async_workers<T>(work: impl FnOnce() -> T) -> T {
     }
 }
 
+/// The upper triangle `xx, xy, xz, yy, yz, zz` of a symmetric matrix, as stored.
+pub fn upper_triangle(m: &nalgebra::Matrix3<f64>) -> [f64; 6] {
+    [
+        m[(0, 0)],
+        m[(0, 1)],
+        m[(0, 2)],
+        m[(1, 1)],
+        m[(1, 2)],
+        m[(2, 2)],
+    ]
+}
+
+/// A stored covariance as a row-major matrix, and the standard deviations along its
+/// principal axes, largest first, m.
+pub fn covariance_view(c: &[f64; 6]) -> ([[f64; 3]; 3], [f64; 3]) {
+    let m = nalgebra::Matrix3::new(c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5]);
+    let mut e: Vec<f64> = m
+        .symmetric_eigenvalues()
+        .iter()
+        .map(|x| x.max(0.0).sqrt())
+        .collect();
+    e.sort_by(|a, b| b.total_cmp(a));
+    (rows(&m), [e[0], e[1], e[2]])
+}
+
 /// A row-major matrix.
 pub(super) fn rows(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
     [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]])
@@ -237,7 +262,10 @@ impl Service {
                 .with("field", serde_json::json!(name)));
             }
         }
-        let settings = QualitySettings::default();
+        let settings = QualitySettings {
+            sigma_px: pair.pixel_sigma_px,
+            ..QualitySettings::default()
+        };
         let (mut observation, pose) = match &input.sighting {
             Sighting::Point { left, right } => {
                 let obs_input = crate::epec::observation::ObservationInput {
@@ -279,6 +307,7 @@ impl Service {
             ),
             (&o.range_m[..], "range_m"),
             (&o.reprojection_residual_px[..], "reprojection_residual_px"),
+            (o.covariance_m2.as_slice(), "covariance_m2"),
         ] {
             finite_result(values.iter().copied(), quantity)?;
         }
@@ -349,6 +378,7 @@ impl Service {
                 rotation: d.pose_correction.rotation,
                 pointing_correction_rad: d.pose_correction.pointing_correction_rad,
             }),
+            covariance_m2: Some(upper_triangle(&observation.covariance_m2)),
             pose_json: pose
                 .as_ref()
                 .map(serde_json::to_string)

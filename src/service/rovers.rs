@@ -57,7 +57,7 @@ impl Service {
                 )));
             }
         }
-        let pairs: Vec<(&str, &str, &str, &str)> = input.pairs.iter().map(|p| p.parts()).collect();
+        let pairs: Vec<crate::store::NewPair<'_>> = input.pairs.iter().map(|p| p.parts()).collect();
         let name = input.name.as_str();
         let display = if input.display_name.is_empty() {
             name

@@ -55,6 +55,9 @@ pub struct CorrectionRecord {
     pub fiducial: String,
     /// For a full-pose observation: the rotation and pointing of its pose correction.
     pub pose_correction: Option<PoseCorrectionRecord>,
+    /// Its covariance, m², upper triangle `xx, xy, xz, yy, yz, zz` (none for vectors
+    /// stored before covariances were kept).
+    pub covariance_m2: Option<[f64; 6]>,
 }
 
 /// The rotation part of a full-pose correction, as stored with its vector (the
@@ -98,7 +101,8 @@ impl PoseCorrectionRecord {
 /// characters. The gravity components come before it, each empty when unknown (`printf`
 /// would print a null as `0.0`), then the fiducial in hexadecimal (a tool name may hold
 /// any character), then the pose correction's JSON (empty for a point vector; JSON of
-/// numbers holds no control characters).
+/// numbers holds no control characters), then the six covariance entries (each empty when
+/// unknown).
 const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observation_id || char(31) || c.sol
     || char(31) || c.arm_model_id || char(31) || c.stereo_pair_id
     || char(31) || printf('%!.17g', c.x_m) || char(31) || printf('%!.17g', c.y_m) || char(31) || printf('%!.17g', c.z_m)
@@ -107,7 +111,14 @@ const PACKED_ROW: &str = "c.id || char(31) || c.rover_id || char(31) || c.observ
     || char(31) || a.version || char(31) || s.version
     || char(31) || CASE WHEN c.gravity_x_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_x_rover) END || char(31) || CASE WHEN c.gravity_y_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_y_rover) END
     || char(31) || CASE WHEN c.gravity_z_rover IS NULL THEN '' ELSE printf('%!.17g', c.gravity_z_rover) END
-    || char(31) || hex(ifnull(c.fiducial, '')) || char(31) || ifnull(c.pose_correction_json, '') || char(31) || s.name";
+    || char(31) || hex(ifnull(c.fiducial, '')) || char(31) || ifnull(c.pose_correction_json, '')
+    || char(31) || CASE WHEN c.cov_xx_m2 IS NULL THEN '' ELSE printf('%!.17g', c.cov_xx_m2) END
+    || char(31) || CASE WHEN c.cov_xy_m2 IS NULL THEN '' ELSE printf('%!.17g', c.cov_xy_m2) END
+    || char(31) || CASE WHEN c.cov_xz_m2 IS NULL THEN '' ELSE printf('%!.17g', c.cov_xz_m2) END
+    || char(31) || CASE WHEN c.cov_yy_m2 IS NULL THEN '' ELSE printf('%!.17g', c.cov_yy_m2) END
+    || char(31) || CASE WHEN c.cov_yz_m2 IS NULL THEN '' ELSE printf('%!.17g', c.cov_yz_m2) END
+    || char(31) || CASE WHEN c.cov_zz_m2 IS NULL THEN '' ELSE printf('%!.17g', c.cov_zz_m2) END
+    || char(31) || s.name";
 
 /// The model tables every correction query joins to `c`.
 const JOIN_MODELS: &str =
@@ -138,7 +149,7 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
     text.split('\u{1e}')
         .map(|row| {
             let f: Vec<&str> = row.split('\u{1f}').collect();
-            if f.len() != 24 {
+            if f.len() != 30 {
                 return Err(corrupt(&format!("{} fields", f.len())));
             }
             let int = |i: usize| {
@@ -173,7 +184,19 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
                     "" => None,
                     text => Some(PoseCorrectionRecord::from_json(text)?),
                 },
-                stereo_pair_name: f[23].to_string(),
+                covariance_m2: if f[23..29].iter().all(|x| x.is_empty()) {
+                    None
+                } else {
+                    Some([
+                        real(23)?,
+                        real(24)?,
+                        real(25)?,
+                        real(26)?,
+                        real(27)?,
+                        real(28)?,
+                    ])
+                },
+                stereo_pair_name: f[29].to_string(),
             })
         })
         .collect()

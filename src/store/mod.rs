@@ -40,7 +40,7 @@ pub use placements::{
     EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
 };
 pub use queue::{AuditQueue, MAX_GROUP, PlacementQueue};
-pub use rovers::{ArmModelRecord, RoverRecord, StereoPairRecord};
+pub use rovers::{ArmModelRecord, NewPair, RoverRecord, StereoPairRecord};
 
 /// A storage failure.
 #[derive(Debug, Error)]

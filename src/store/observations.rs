@@ -55,6 +55,8 @@ pub struct NewObservation {
     pub pose_json: Option<String>,
     /// For a full-pose observation: the rotation part of its pose correction.
     pub pose_correction: Option<PoseCorrectionRecord>,
+    /// The correction's covariance, m², upper triangle `xx, xy, xz, yy, yz, zz`.
+    pub covariance_m2: Option<[f64; 6]>,
 }
 
 impl NewObservation {
@@ -98,6 +100,7 @@ impl NewObservation {
             gravity_rover: self.gravity_rover,
             fiducial: self.fiducial.clone(),
             pose_correction: self.pose_correction,
+            covariance_m2: self.covariance_m2,
         }
     }
 }
@@ -153,6 +156,12 @@ struct ObservationRow {
     temperatures_c_json: Option<String>,
     pose_json: Option<String>,
     pose_correction_json: Option<String>,
+    cov_xx_m2: Option<f64>,
+    cov_xy_m2: Option<f64>,
+    cov_xz_m2: Option<f64>,
+    cov_yy_m2: Option<f64>,
+    cov_yz_m2: Option<f64>,
+    cov_zz_m2: Option<f64>,
 }
 
 impl TryFrom<ObservationRow> for ObservationRecord {
@@ -201,6 +210,25 @@ impl TryFrom<ObservationRow> for ObservationRecord {
                     .as_deref()
                     .map(PoseCorrectionRecord::from_json)
                     .transpose()?,
+                covariance_m2: match [
+                    r.cov_xx_m2,
+                    r.cov_xy_m2,
+                    r.cov_xz_m2,
+                    r.cov_yy_m2,
+                    r.cov_yz_m2,
+                    r.cov_zz_m2,
+                ] {
+                    [Some(a), Some(b), Some(c), Some(d), Some(e), Some(f)] => {
+                        Some([a, b, c, d, e, f])
+                    }
+                    [None, None, None, None, None, None] => None,
+                    _ => {
+                        return Err(StoreError::Corrupt(format!(
+                            "observation {} has a partial covariance",
+                            r.id
+                        )));
+                    }
+                },
             },
             created_at: r.created_at,
             correction_id: r.correction_id,
@@ -274,8 +302,9 @@ pub(super) async fn insert_observation(
     let key = cell_key(&o.stereo_m);
     let correction_id: i64 = sqlx::query_scalar(
         "INSERT INTO corrections (rover_id, observation_id, sol, arm_model_id, stereo_pair_id, x_m, y_m, z_m, cx_m, cy_m, cz_m, norm_m, cell_key, accepted, created_at,
-            gravity_x_rover, gravity_y_rover, gravity_z_rover, fiducial, pose_correction_json)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            gravity_x_rover, gravity_y_rover, gravity_z_rover, fiducial, pose_correction_json,
+            cov_xx_m2, cov_xy_m2, cov_xz_m2, cov_yy_m2, cov_yz_m2, cov_zz_m2)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(id)
@@ -302,6 +331,12 @@ pub(super) async fn insert_observation(
             .map(PoseCorrectionRecord::to_json)
             .transpose()?,
     )
+    .bind(o.covariance_m2.map(|c| c[0]))
+    .bind(o.covariance_m2.map(|c| c[1]))
+    .bind(o.covariance_m2.map(|c| c[2]))
+    .bind(o.covariance_m2.map(|c| c[3]))
+    .bind(o.covariance_m2.map(|c| c[4]))
+    .bind(o.covariance_m2.map(|c| c[5]))
     .fetch_one(&mut **tx)
     .await?;
     sqlx::query("INSERT INTO corrections_rtree (id, min_x, max_x, min_y, max_y, min_z, max_z) VALUES (?, ?, ?, ?, ?, ?, ?)")
@@ -344,7 +379,7 @@ impl Store {
     /// [`StoreError::NotFound`].
     pub async fn observation(&self, id: i64) -> Result<ObservationRecord, StoreError> {
         let row = sqlx::query_as::<_, ObservationRow>(
-            "SELECT o.*, c.id AS correction_id, c.pose_correction_json FROM observations o JOIN corrections c ON c.observation_id = o.id WHERE o.id = ?",
+            "SELECT o.*, c.id AS correction_id, c.pose_correction_json, c.cov_xx_m2, c.cov_xy_m2, c.cov_xz_m2, c.cov_yy_m2, c.cov_yz_m2, c.cov_zz_m2 FROM observations o JOIN corrections c ON c.observation_id = o.id WHERE o.id = ?",
         )
         .bind(id)
         .fetch_optional(&self.pool)

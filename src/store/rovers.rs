@@ -53,10 +53,12 @@ pub struct StereoPairRecord {
     pub notes: String,
     /// RFC 3339.
     pub created_at: String,
+    /// σ of its fiducial detection, pixels.
+    pub pixel_sigma_px: f64,
 }
 
-/// A new stereo pair (name, left text, right text, notes).
-pub type NewPair<'a> = (&'a str, &'a str, &'a str, &'a str);
+/// A new stereo pair (name, left text, right text, notes, pixel σ).
+pub type NewPair<'a> = (&'a str, &'a str, &'a str, &'a str, f64);
 
 async fn insert_pair(
     tx: &mut Transaction<'_, Sqlite>,
@@ -64,10 +66,10 @@ async fn insert_pair(
     version: i64,
     pair: NewPair<'_>,
 ) -> Result<StereoPairRecord, StoreError> {
-    let (name, left, right, notes) = pair;
+    let (name, left, right, notes, pixel_sigma_px) = pair;
     sqlx::query_as::<_, StereoPairRecord>(
-        "INSERT INTO stereo_pairs (rover_id, name, version, left_model, right_model, notes, created_at)
-         VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING *",
+        "INSERT INTO stereo_pairs (rover_id, name, version, left_model, right_model, notes, created_at, pixel_sigma_px)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?) RETURNING *",
     )
     .bind(rover_id)
     .bind(name)
@@ -76,6 +78,7 @@ async fn insert_pair(
     .bind(right)
     .bind(notes)
     .bind(now())
+    .bind(pixel_sigma_px)
     .fetch_one(&mut **tx)
     .await
     .map_err(|e| StoreError::from_insert(e, &format!("stereo pair {name:?} version {version}")))
