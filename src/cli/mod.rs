@@ -151,6 +151,9 @@ pub struct ServeArgs {
     /// Degradation report: the recent level is the median over this many last sols.
     #[arg(long, env = "EPEC_REPORT_RECENT_SOLS", default_value_t = crate::report::degradation::DEFAULT_RECENT_SOLS)]
     pub report_recent_sols: i64,
+    /// Probability that the outlier test flags a good correction vector (1e-9 to 0.1).
+    #[arg(long, env = "EPEC_OUTLIER_FALSE_ALARM_PROBABILITY", default_value_t = crate::epec::outlier::DEFAULT_FALSE_ALARM_PROBABILITY)]
+    pub outlier_false_alarm_probability: f64,
 }
 
 fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
@@ -207,6 +210,7 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
             recent_sols: args.report_recent_sols,
             ..crate::report::degradation::Settings::default()
         },
+        outlier_false_alarm_probability: args.outlier_false_alarm_probability,
     }
     .validated()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -148,10 +148,17 @@ pub enum Flag {
         /// The bound it is under, `√χ²₃(0.95)`.
         bound: f64,
     },
-    /// The vector disagrees with its neighbours (rejects; set by the outlier test).
+    /// The vector disagrees with its neighbours (rejects; set by the calibrated outlier
+    /// test).
     Outlier {
-        /// Robust z-score against the neighbours.
-        score: f64,
+        /// Mahalanobis distance from the neighbours' centre, with the combined covariance.
+        mahalanobis: f64,
+        /// The distance a clean vector exceeds with `false_alarm_probability`.
+        threshold: f64,
+        /// The test's false-alarm probability.
+        false_alarm_probability: f64,
+        /// Neighbours in the centre.
+        neighbours: usize,
     },
 }
 
@@ -209,9 +216,14 @@ impl Flag {
             Flag::PointingImplausible { angle_rad, max_rad } => format!(
                 "the pose correction turns the fiducial by {angle_rad:.6} rad (bound {max_rad} rad): check the corner order"
             ),
-            Flag::Outlier { score } => {
-                format!("correction disagrees with its neighbours (robust z-score {score:.1})")
-            }
+            Flag::Outlier {
+                mahalanobis,
+                threshold,
+                false_alarm_probability,
+                neighbours,
+            } => format!(
+                "correction disagrees with its {neighbours} neighbours: {mahalanobis:.2} standard deviations from their centre, beyond {threshold:.2} (which a good vector passes with probability {false_alarm_probability})"
+            ),
         }
     }
 }

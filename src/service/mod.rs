@@ -169,6 +169,8 @@ pub struct ServiceSettings {
     pub durability: Durability,
     /// Default thresholds of the degradation report (a query may override each).
     pub report: crate::report::degradation::Settings,
+    /// Probability that the outlier test flags a good vector.
+    pub outlier_false_alarm_probability: f64,
 }
 
 impl Default for ServiceSettings {
@@ -177,6 +179,7 @@ impl Default for ServiceSettings {
             tracking_tolerance_rad: DEFAULT_TRACKING_TOLERANCE_RAD,
             durability: Durability::Full,
             report: crate::report::degradation::Settings::default(),
+            outlier_false_alarm_probability: crate::epec::outlier::DEFAULT_FALSE_ALARM_PROBABILITY,
         }
     }
 }
@@ -189,6 +192,12 @@ impl ServiceSettings {
     pub fn validated(self) -> Result<ServiceSettings, Problem> {
         crate::report::degradation::check_settings(&self.report)
             .map_err(|e| Problem::invalid(format!("report defaults: {e}")))?;
+        let p = self.outlier_false_alarm_probability;
+        if !(1e-9..=0.1).contains(&p) {
+            return Err(Problem::invalid(format!(
+                "the outlier test's false-alarm probability must be in [1e-9, 0.1], got {p}"
+            )));
+        }
         let t = self.tracking_tolerance_rad;
         if t.is_finite() && t > 0.0 && t <= std::f64::consts::PI {
             Ok(self)

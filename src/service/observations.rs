@@ -9,8 +9,9 @@ use nalgebra::Vector3;
 use super::input::{CorrectionFilter, ObservationInput, Pixel, Sighting};
 use super::records::{CornerResultDto, FlagDto, PoseCorrectionDto, PoseDetailDto};
 use super::{RoverModels, Service, internal, unknown};
+use crate::epec::locality::LocalityModel;
 use crate::epec::observation::{Flag, Observation, QualitySettings, observe};
-use crate::epec::outlier::{DEFAULT_MIN_MAD_M, DEFAULT_OUTLIER_THRESHOLD, outlier_test};
+use crate::epec::outlier::{CalibratedSettings, Neighbour, calibrated_outlier_test};
 use crate::epec::pose::{
     CornerPixels, PoseCorrection, PoseObservation, PoseObservationInput, observe_pose,
 };
@@ -69,6 +70,11 @@ pub(super) fn off_the_async_workers<T>(work: impl FnOnce() -> T) -> T {
     }
 }
 
+/// A stored upper triangle as the symmetric matrix.
+pub fn symmetric(c: &[f64; 6]) -> nalgebra::Matrix3<f64> {
+    nalgebra::Matrix3::new(c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5])
+}
+
 /// The upper triangle `xx, xy, xz, yy, yz, zz` of a symmetric matrix, as stored.
 pub fn upper_triangle(m: &nalgebra::Matrix3<f64>) -> [f64; 6] {
     [
@@ -84,7 +90,7 @@ pub fn upper_triangle(m: &nalgebra::Matrix3<f64>) -> [f64; 6] {
 /// A stored covariance as a row-major matrix, and the standard deviations along its
 /// principal axes, largest first, m.
 pub fn covariance_view(c: &[f64; 6]) -> ([[f64; 3]; 3], [f64; 3]) {
-    let m = nalgebra::Matrix3::new(c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5]);
+    let m = symmetric(c);
     let mut e: Vec<f64> = m
         .symmetric_eigenvalues()
         .iter()
@@ -197,19 +203,20 @@ fn flag_dto(f: &Flag) -> FlagDto {
 
 impl Service {
     /// Compute an observation with `models` and test it against its stored neighbours
-    /// (and `extra_neighbours`, the accepted `(anchor, vector)`s of earlier items of the
-    /// same batch).
+    /// (and `extra_neighbours`, the accepted `(anchor, vector, covariance)`s of earlier
+    /// items of the same batch).
     pub(super) async fn compute(
         &self,
         models: &RoverModels,
         input: &ObservationInput,
         purpose: &'static str,
-        extra_neighbours: &[(Vector3<f64>, Vector3<f64>)],
+        extra_neighbours: &[(Vector3<f64>, Vector3<f64>, nalgebra::Matrix3<f64>)],
     ) -> Result<Computed, Problem> {
         let pair = self
             .pair_models(models.rover.id, &input.stereo_pair)
             .await?;
-        self.compute_with(models, &pair, input, purpose, extra_neighbours)
+        let growth = self.locality_model(models.rover.id).await?;
+        self.compute_with(models, &pair, input, purpose, extra_neighbours, growth)
     }
 
     /// The CPU part of [`Service::compute`], with the stereo pair resolved.
@@ -219,7 +226,8 @@ impl Service {
         (pair, cams): &(StereoPairRecord, Arc<(CameraModel, CameraModel)>),
         input: &ObservationInput,
         purpose: &'static str,
-        extra_neighbours: &[(Vector3<f64>, Vector3<f64>)],
+        extra_neighbours: &[(Vector3<f64>, Vector3<f64>, nalgebra::Matrix3<f64>)],
+        growth: Option<LocalityModel>,
     ) -> Result<Computed, Problem> {
         let arm = &models.arm;
         let q = input.joints.as_slice();
@@ -320,24 +328,44 @@ impl Service {
                 OUTLIER_RADIUS_M,
                 OUTLIER_NEIGHBOURS,
             );
-            let mut neighbours: Vec<Vector3<f64>> = stored
+            // A vector stored before covariances were kept stands in with the new one's
+            // (the same place, so nearly the same stereo geometry).
+            let own = observation.covariance_m2;
+            let mut neighbours: Vec<Neighbour> = stored
                 .iter()
-                .map(|(c, _)| Vector3::from(c.correction_m))
+                .map(|(c, d)| Neighbour {
+                    correction_m: Vector3::from(c.correction_m),
+                    covariance_m2: c.covariance_m2.as_ref().map_or(own, symmetric),
+                    distance_m: *d,
+                })
                 .collect();
             neighbours.extend(
                 extra_neighbours
                     .iter()
-                    .filter(|(at, _)| (at - p).norm() <= OUTLIER_RADIUS_M)
-                    .map(|(_, c)| *c),
+                    .filter(|(at, _, _)| (at - p).norm() <= OUTLIER_RADIUS_M)
+                    .map(|(at, c, cov)| Neighbour {
+                        correction_m: *c,
+                        covariance_m2: *cov,
+                        distance_m: (at - p).norm(),
+                    }),
             );
-            let test = outlier_test(
+            let test = calibrated_outlier_test(
                 &observation.correction_m,
+                &own,
                 &neighbours,
-                DEFAULT_OUTLIER_THRESHOLD,
-                DEFAULT_MIN_MAD_M,
-            );
-            if let (true, Some(score)) = (test.is_outlier, test.score) {
-                observation.flags.push(Flag::Outlier { score });
+                &CalibratedSettings {
+                    false_alarm_probability: self.settings.outlier_false_alarm_probability,
+                    growth: growth.map(|m| (m.k1.max(0.0), m.k2.max(0.0))),
+                },
+            )
+            .map_err(|e| Problem::invalid(e.to_string()))?;
+            if let (true, Some(d2)) = (test.is_outlier, test.mahalanobis_squared) {
+                observation.flags.push(Flag::Outlier {
+                    mahalanobis: d2.sqrt(),
+                    threshold: test.threshold.sqrt(),
+                    false_alarm_probability: self.settings.outlier_false_alarm_probability,
+                    neighbours: test.neighbours_used,
+                });
             }
         }
         let flags: Vec<FlagDto> = observation.flags.iter().map(flag_dto).collect();
@@ -484,17 +512,22 @@ impl Service {
                 pairs.insert(o.stereo_pair.clone(), pair);
             }
         }
+        let growth = self.locality_model(models.rover.id).await?;
         // Up to a thousand triangulations with covariances: not on an async worker.
         let computed = off_the_async_workers(|| {
             let mut computed = Vec::with_capacity(inputs.len());
-            let mut earlier: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+            let mut earlier: Vec<(Vector3<f64>, Vector3<f64>, nalgebra::Matrix3<f64>)> = Vec::new();
             for (i, o) in inputs.iter().enumerate() {
                 let pair = &pairs[&o.stereo_pair];
                 let c = self
-                    .compute_with(&models, pair, o, "observation", &earlier)
+                    .compute_with(&models, pair, o, "observation", &earlier, growth)
                     .map_err(|e| e.at(&format!("observations[{i}]")))?;
                 if c.new.accepted {
-                    earlier.push((c.observation.stereo_position_m, c.observation.correction_m));
+                    earlier.push((
+                        c.observation.stereo_position_m,
+                        c.observation.correction_m,
+                        c.observation.covariance_m2,
+                    ));
                 }
                 computed.push(c);
             }
