@@ -908,6 +908,35 @@ components:
       - overall
       - cells
       type: object
+    DetectorDto:
+      additionalProperties: false
+      description: What the fiducial detector reported of one detection (every field optional).
+      properties:
+        contrast:
+          description: Michelson contrast of the fiducial against its surround, 0 to 1 (kept and shown).
+          format: double
+          maximum: 1
+          minimum: 0
+          type:
+          - number
+          - 'null'
+        saturation_fraction:
+          description: |-
+            Share of the fiducial's pixels that were saturated, 0 to 1; above 0 the vector is
+            rejected (`saturated`).
+          format: double
+          maximum: 1
+          minimum: 0
+          type:
+          - number
+          - 'null'
+        score:
+          description: The detector's own score, on its own scale (kept and shown).
+          format: double
+          type:
+          - number
+          - 'null'
+      type: object
     EventDto:
       description: One status change.
       properties:
@@ -1327,6 +1356,13 @@ components:
           type:
           - array
           - 'null'
+        detector:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/DetectorDto'
+            description: |-
+              What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
+              any saturated pixel in the fiducial rejects the vector (`saturated`).
         fiducial:
           description: Fiducial tool-frame name.
           type: string
@@ -1454,6 +1490,11 @@ components:
         created_at:
           description: RFC 3339.
           type: string
+        detector:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/DetectorDto'
+            description: What the fiducial detector reported, when given.
         fiducial:
           description: Fiducial.
           type: string
@@ -2775,6 +2816,13 @@ components:
           type:
           - array
           - 'null'
+        detector:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/DetectorDto'
+            description: |-
+              What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
+              any saturated pixel in the fiducial rejects the vector (`saturated`).
         fiducial:
           description: Fiducial tool-frame name.
           type: string

@@ -234,6 +234,44 @@ async fn vectors_carry_their_covariance_and_the_pair_sets_the_pixel_sigma() {
         .unwrap();
     assert_eq!(page["items"][0]["covariance_m2"], a["covariance_m2"]);
     assert_eq!(page["items"][1]["sigma_m"], b["sigma_m"]);
+    // The detector's report: any saturated pixel rejects the vector, with its reason.
+    let mut glint = common::observation(701);
+    glint["detector"] = json!({"saturation_fraction": 0.02, "contrast": 0.8, "score": 0.93});
+    let (st, g) = post("/v1/rovers/mer-b/observations", glint.clone()).await;
+    assert_eq!(st, StatusCode::CREATED, "{g}");
+    assert_eq!(g["accepted"], json!(false));
+    assert_eq!(g["flags"][0]["code"], json!("saturated"), "{}", g["flags"]);
+    assert_eq!(g["detector"], glint["detector"]);
+    let back: Value = api
+        .get(server.url(&format!("/v1/observations/{}", g["id"])))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(back["detector"], glint["detector"]);
+    let mut clean = common::observation(701);
+    clean["detector"] = json!({"saturation_fraction": 0.0, "contrast": 0.8});
+    let (st, c) = post("/v1/rovers/mer-b/observations", clean).await;
+    assert_eq!(st, StatusCode::CREATED, "{c}");
+    assert!(
+        c["flags"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|f| f["code"] != "saturated")
+    );
+    for bad in [
+        json!({"saturation_fraction": 1.5}),
+        json!({"contrast": -0.1}),
+        json!({"glare": 1}),
+    ] {
+        let mut o = common::observation(701);
+        o["detector"] = bad;
+        let (st, p) = post("/v1/rovers/mer-b/observations", o).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    }
     // A pair's σ out of range is refused.
     for bad in [0.0, -1.0, 11.0] {
         let (st, p) = post(

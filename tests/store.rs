@@ -63,6 +63,7 @@ fn obs(
         pose_json: None,
         pose_correction: None,
         covariance_m2: None,
+        detector_json: None,
     }
 }
 

@@ -81,6 +81,7 @@ fn observation_parts(
     left_pixel: Option<&[f64; 2]>,
     right_pixel: Option<&[f64; 2]>,
     corners: Option<&[super::dto::CornerPixelsInput]>,
+    detector: Option<&super::dto::DetectorDto>,
     gravity_rover: Option<&[f64; 3]>,
     temperatures_c: Option<&std::collections::BTreeMap<String, f64>>,
 ) -> Result<ObservationInput, ApiError> {
@@ -94,6 +95,15 @@ fn observation_parts(
         },
         sol: Sol::new(sol)?,
         joints: JointAngles::new(joints_rad, "joints_rad")?,
+        detector: match detector {
+            Some(d) => {
+                d.check().map_err(|m| {
+                    ApiError::from(Problem::invalid(m).with("field", serde_json::json!("detector")))
+                })?;
+                Some(*d)
+            }
+            None => None,
+        },
         sighting: Sighting::new(
             left_pixel,
             right_pixel,
@@ -121,6 +131,7 @@ pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiErro
         req.left_pixel.as_ref(),
         req.right_pixel.as_ref(),
         req.corners.as_deref(),
+        req.detector.as_ref(),
         req.gravity_rover.as_ref(),
         req.temperatures_c.as_ref(),
     )
@@ -232,6 +243,7 @@ pub fn verification(
             req.left_pixel.as_ref(),
             req.right_pixel.as_ref(),
             req.corners.as_deref(),
+            req.detector.as_ref(),
             req.gravity_rover.as_ref(),
             req.temperatures_c.as_ref(),
         )?,

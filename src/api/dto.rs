@@ -7,9 +7,9 @@ use serde_json::Value;
 use utoipa::ToSchema;
 
 pub use crate::service::records::{
-    CacheMemberDto, CachedDetailDto, CornerResultDto, CorrectionDto, FlagDto, PixelTarget, PlanDoc,
-    PointingDto, PoseCorrectionDto, PoseDetailDto, SourceDto, TargetPose, TriangulatedTarget,
-    WarningDto,
+    CacheMemberDto, CachedDetailDto, CornerResultDto, CorrectionDto, DetectorDto, FlagDto,
+    PixelTarget, PlanDoc, PointingDto, PoseCorrectionDto, PoseDetailDto, SourceDto, TargetPose,
+    TriangulatedTarget, WarningDto,
 };
 
 /// A placement target: a pose, or stereo pixels plus pointing.
@@ -249,6 +249,10 @@ pub struct ObservationRequest {
     #[serde(default)]
     #[schema(min_items = 1, max_items = 64)]
     pub corners: Option<Vec<CornerPixelsInput>>,
+    /// What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
+    /// any saturated pixel in the fiducial rejects the vector (`saturated`).
+    #[serde(default)]
+    pub detector: Option<DetectorDto>,
     /// The gravity direction in the rover frame when the images were taken (a unit
     /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
     /// tilt, so placements can prefer vectors measured at a similar attitude.
@@ -349,6 +353,9 @@ pub struct ObservationResponse {
     #[serde(default)]
     #[schema(min_items = 3, max_items = 3)]
     pub sigma_m: Option<[f64; 3]>,
+    /// What the fiducial detector reported, when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detector: Option<DetectorDto>,
     /// For a full-pose observation: each corner's pixels, triangulation and fit residual,
     /// in the layout's order (null for a point observation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -627,6 +634,10 @@ pub struct VerificationRequest {
     #[serde(default)]
     #[schema(min_items = 1, max_items = 64)]
     pub corners: Option<Vec<CornerPixelsInput>>,
+    /// What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
+    /// any saturated pixel in the fiducial rejects the vector (`saturated`).
+    #[serde(default)]
+    pub detector: Option<DetectorDto>,
     /// The gravity direction in the rover frame when the images were taken (a unit
     /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
     /// tilt, so placements can prefer vectors measured at a similar attitude.

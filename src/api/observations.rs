@@ -44,6 +44,13 @@ pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError>
         .map(crate::service::observations::covariance_view)
         .unzip();
     Ok(ObservationResponse {
+        detector: o
+            .data
+            .detector_json
+            .as_deref()
+            .map(serde_json::from_str)
+            .transpose()
+            .map_err(|e| ApiError::internal(&e))?,
         covariance_m2,
         sigma_m,
         corners,

@@ -327,6 +327,15 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
             t["maxProperties"] = json!(crate::service::input::MAX_TEMPERATURES);
         }
     }
+    for field in ["saturation_fraction", "contrast"] {
+        if let Some(t) = schemas
+            .get_mut("DetectorDto")
+            .and_then(|s| s.pointer_mut(&format!("/properties/{field}")))
+        {
+            t["minimum"] = json!(0);
+            t["maximum"] = json!(1);
+        }
+    }
     if let Some(t) = schemas
         .get_mut("StereoPairInput")
         .and_then(|s| s.pointer_mut("/properties/pixel_sigma_px"))

@@ -140,6 +140,13 @@ pub enum Flag {
         /// The bound, radians.
         max_rad: f64,
     },
+    /// The fiducial detector saw saturated pixels in the fiducial (rejects): a clipped
+    /// intensity profile moves a centroid or a corner by an amount the detector cannot
+    /// estimate; sun glint did this to EPEC's attempt 2 on Mars (Table 3).
+    Saturated {
+        /// Share of the fiducial's pixels that were saturated, 0 to 1.
+        fraction: f64,
+    },
     /// The vector is not significantly different from zero: applying it is no better
     /// than not (warns).
     NotSignificant {
@@ -180,6 +187,7 @@ impl Flag {
             Flag::CorrectionImplausible { .. } => "correction_implausible",
             Flag::FitResidualLarge { .. } => "fit_residual_large",
             Flag::NotSignificant { .. } => "not_significant",
+            Flag::Saturated { .. } => "saturated",
             Flag::PointingImplausible { .. } => "pointing_implausible",
             Flag::Outlier { .. } => "outlier",
         }
@@ -209,6 +217,10 @@ impl Flag {
                 max_m,
             } => format!(
                 "corner {corner} lies {residual_m:.6} m ({reprojection_px:.1} px) from the fitted layout (limit {max_m} m): check the corner pixels and their order"
+            ),
+            Flag::Saturated { fraction } => format!(
+                "the detector reports {:.1} % of the fiducial's pixels saturated: a clipped fiducial cannot be located (sun glint made EPEC's attempt 2 on Mars miss)",
+                fraction * 100.0
             ),
             Flag::NotSignificant { mahalanobis, bound } => format!(
                 "the correction is {mahalanobis:.2} of its own standard deviations from zero (under {bound:.2}, the 95 % bound of a zero vector): applying it is no better than not"

@@ -196,6 +196,7 @@ impl Service {
             fiducial: input.fiducial.clone(),
             joints: JointAngles::new(&li.encoders_rad, "the labels' joint encoders")?,
             stereo_pair,
+            detector: None,
             sighting: Sighting::Point {
                 left: input.left_pixel,
                 right: input.right_pixel,

@@ -319,6 +319,11 @@ impl Service {
         ] {
             finite_result(values.iter().copied(), quantity)?;
         }
+        if let Some(fraction) = input.detector.and_then(|d| d.saturation_fraction)
+            && fraction > 0.0
+        {
+            observation.flags.push(Flag::Saturated { fraction });
+        }
         if observation.accepted() {
             let p = observation.stereo_position_m;
             let stored = self.nearest_vectors(
@@ -407,6 +412,12 @@ impl Service {
                 pointing_correction_rad: d.pose_correction.pointing_correction_rad,
             }),
             covariance_m2: Some(upper_triangle(&observation.covariance_m2)),
+            detector_json: input
+                .detector
+                .as_ref()
+                .map(serde_json::to_string)
+                .transpose()
+                .map_err(|e| internal(&e))?,
             pose_json: pose
                 .as_ref()
                 .map(serde_json::to_string)

@@ -50,6 +50,47 @@ pub struct FlagDto {
     pub rejects: bool,
 }
 
+/// What the fiducial detector reported of one detection (every field optional).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DetectorDto {
+    /// Share of the fiducial's pixels that were saturated, 0 to 1; above 0 the vector is
+    /// rejected (`saturated`).
+    #[serde(default)]
+    pub saturation_fraction: Option<f64>,
+    /// Michelson contrast of the fiducial against its surround, 0 to 1 (kept and shown).
+    #[serde(default)]
+    pub contrast: Option<f64>,
+    /// The detector's own score, on its own scale (kept and shown).
+    #[serde(default)]
+    pub score: Option<f64>,
+}
+
+impl DetectorDto {
+    /// Check the values.
+    ///
+    /// # Errors
+    /// A message naming the field for a value out of range or not finite.
+    pub fn check(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("detector.saturation_fraction", self.saturation_fraction),
+            ("detector.contrast", self.contrast),
+        ] {
+            if let Some(x) = v
+                && !(0.0..=1.0).contains(&x)
+            {
+                return Err(format!("{name} must be in [0, 1], got {x}"));
+            }
+        }
+        if let Some(s) = self.score
+            && !s.is_finite()
+        {
+            return Err("detector.score must be finite".into());
+        }
+        Ok(())
+    }
+}
+
 /// A full-pose correction: the rigid map from a pose as the cameras see it to the pose to
 /// command, about the fiducial's seen origin `t_vis`:
 /// `x ↦ t_vis + translation_m + rotation·(x − t_vis)`.

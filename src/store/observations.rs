@@ -57,6 +57,8 @@ pub struct NewObservation {
     pub pose_correction: Option<PoseCorrectionRecord>,
     /// The correction's covariance, m², upper triangle `xx, xy, xz, yy, yz, zz`.
     pub covariance_m2: Option<[f64; 6]>,
+    /// What the fiducial detector reported, as JSON.
+    pub detector_json: Option<String>,
 }
 
 impl NewObservation {
@@ -155,6 +157,7 @@ struct ObservationRow {
     gravity_z_rover: Option<f64>,
     temperatures_c_json: Option<String>,
     pose_json: Option<String>,
+    detector_json: Option<String>,
     pose_correction_json: Option<String>,
     cov_xx_m2: Option<f64>,
     cov_xy_m2: Option<f64>,
@@ -205,6 +208,7 @@ impl TryFrom<ObservationRow> for ObservationRecord {
                 )?,
                 temperatures_c_json: r.temperatures_c_json,
                 pose_json: r.pose_json,
+                detector_json: r.detector_json,
                 pose_correction: r
                     .pose_correction_json
                     .as_deref()
@@ -259,8 +263,8 @@ pub(super) async fn insert_observation(
             left_x_px, left_y_px, right_x_px, right_y_px, kin_x_m, kin_y_m, kin_z_m, vis_x_m, vis_y_m, vis_z_m,
             ray_gap_m, convergence_angle_rad, range_left_m, range_right_m, reprojection_left_px, reprojection_right_px,
             predicted_sigma_m, flags_json, accepted, created_at, source_products_json,
-            gravity_x_rover, gravity_y_rover, gravity_z_rover, temperatures_c_json, pose_json)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            gravity_x_rover, gravity_y_rover, gravity_z_rover, temperatures_c_json, pose_json, detector_json)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(o.rover_id)
     .bind(o.sol)
@@ -295,6 +299,7 @@ pub(super) async fn insert_observation(
     .bind(o.gravity_rover.map(|g| g[2]))
     .bind(&o.temperatures_c_json)
     .bind(&o.pose_json)
+    .bind(&o.detector_json)
     .fetch_one(&mut **tx)
     .await?;
     let (c, norm) = o.correction();
