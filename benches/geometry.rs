@@ -128,5 +128,36 @@ fn kinematics(c: &mut Criterion) {
     let _ = Vector2::<f64>::zeros();
 }
 
-criterion_group!(benches, camera, stereo, poses, kinematics);
+/// An observation with its covariance, and the part of it that the covariance of the
+/// correction adds to what was computed before (the kinematic covariance and the
+/// significance test; the stereo covariance was already computed for the predicted σ).
+fn observations(c: &mut Criterion) {
+    use epec::epec::observation::mahalanobis_squared;
+    use epec::epec::{ObservationInput, QualitySettings, observe};
+    let arm = builtin_rover("mer-b").expect("built in").arm;
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
+    let q = [0.05, 0.45, 1.05, 0.05, 0.0];
+    let p = arm.forward("turret", &q).expect("fk").position_m + Vector3::new(0.005, 0.0047, 0.001);
+    let input = ObservationInput {
+        joints_rad: q.to_vec(),
+        fiducial: "turret".into(),
+        left_pixel: l.project_point(&p).expect("visible"),
+        right_pixel: r.project_point(&p).expect("visible"),
+    };
+    let settings = QualitySettings::default();
+    c.bench_function("epec/observe/point_hazcam", |b| {
+        b.iter(|| observe(&arm, &l, &r, black_box(&input), &settings))
+    });
+    let obs = observe(&arm, &l, &r, &input, &settings).expect("observes");
+    c.bench_function("epec/observe/covariance_added", |b| {
+        b.iter(|| {
+            let k = arm
+                .position_covariance("turret", black_box(&q))
+                .expect("fk");
+            mahalanobis_squared(&obs.correction_m, &(obs.covariance_m2 + k * 0.0))
+        })
+    });
+}
+
+criterion_group!(benches, camera, stereo, poses, kinematics, observations);
 criterion_main!(benches);
