@@ -1918,6 +1918,12 @@ components:
             format: double
             type: number
           type: array
+        locality_samples:
+          description: 'The verifications the locality model behind both was fitted to (null: none yet).'
+          minimum: 0
+          type:
+          - integer
+          - 'null'
         pointing:
           oneOf:
           - type: 'null'
@@ -1935,6 +1941,12 @@ components:
           type: number
         predicted_error_m:
           description: Predicted error of the reuse, metres (null without a locality model).
+          format: double
+          type:
+          - number
+          - 'null'
+        predicted_error_upper_m:
+          description: Its 95 % upper prediction bound, metres (null below 19 verifications).
           format: double
           type:
           - number

@@ -304,11 +304,16 @@ pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, 
     };
     let _ = write!(
         h,
-        "<h2>Predicted error</h2><p id=\"predicted\">{}; tolerance {} mm. Basis: {basis}.</p>",
+        "<h2>Predicted error</h2><p id=\"predicted\">{}{}; tolerance {} mm. Basis: {basis}.</p>",
         plan.predicted_error_m
             .map_or("no prediction".to_string(), |p| format!(
                 "<b>{} mm</b>",
                 mm(p)
+            )),
+        plan.predicted_error_upper_m
+            .map_or(String::new(), |u| format!(
+                " (95 % upper bound <b>{} mm</b>)",
+                mm(u)
             )),
         mm(plan.tolerance_m)
     );

@@ -19,7 +19,17 @@ pub struct LocalityModel {
     pub samples: usize,
     /// Root-mean-square misfit of the model, metres.
     pub rms_misfit_m: f64,
+    /// The misfit's scale against distance, `|r − ŷ| ≈ a + b·d` (`a, b ≥ 0`; metres and
+    /// metres per metre).
+    pub misfit_scale: (f64, f64),
+    /// The 95 % conformal quantile of `(r − ŷ)/(a + b·d)`; `None` below
+    /// [`MIN_BOUND_SAMPLES`].
+    pub bound_quantile: Option<f64>,
 }
+
+/// Fewest pairs for a 95 % bound: the conformal quantile is the ⌈0.95·(n + 1)⌉-th smallest
+/// standardized misfit, which exists for n ≥ 19.
+pub const MIN_BOUND_SAMPLES: usize = 19;
 
 /// Why a fit was refused.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -39,6 +49,18 @@ impl LocalityModel {
     /// Predicted residual of reusing a vector at distance `distance_m`, metres.
     pub fn predicted_error_m(&self, distance_m: f64) -> f64 {
         self.k1 * distance_m + self.k2 * distance_m * distance_m
+    }
+
+    /// The 95 % upper prediction bound for the residual of one new reuse at
+    /// `distance_m`: `ŷ(d) + q·(a + b·d)`, where `a + b·d` is the misfit's scale fitted to
+    /// `|r − ŷ|` against distance (the scatter grows with distance as the residual does)
+    /// and `q` the conformal quantile of the standardized misfits (`docs/method.md`).
+    /// `None` with fewer than [`MIN_BOUND_SAMPLES`] samples.
+    pub fn predicted_error_upper_m(&self, distance_m: f64) -> Option<f64> {
+        let q = self.bound_quantile?;
+        let (a, b) = self.misfit_scale;
+        let upper = self.predicted_error_m(distance_m) + q * (a + b * distance_m);
+        upper.is_finite().then_some(upper)
     }
 
     /// The largest distance at which the predicted residual stays within
@@ -99,11 +121,40 @@ pub fn fit_locality(pairs: &[(f64, f64)]) -> Result<LocalityModel, LocalityError
         .filter(|(a, b)| *a >= 0.0 && *b >= 0.0 && a.is_finite() && b.is_finite())
         .min_by(|x, y| sse(x.0, x.1).total_cmp(&sse(y.0, y.1)))
         .unwrap_or((0.0, 0.0));
+    // The misfit's scale: |r − ŷ| against d by least squares, clamped to a, b ≥ 0, with a
+    // floor of a thousandth of the mean misfit so that no standardized misfit divides by 0.
+    let abs: Vec<(f64, f64)> = pairs
+        .iter()
+        .map(|&(d, r)| (d, (r - k1 * d - k2 * d * d).abs()))
+        .collect();
+    let mean_abs = abs.iter().map(|p| p.1).sum::<f64>() / abs.len() as f64;
+    let (a, b) = match fit_line(&abs) {
+        Some(l) if l.slope >= 0.0 && l.intercept >= 0.0 => (l.intercept, l.slope),
+        Some(LineFit { slope, .. }) if slope >= 0.0 => {
+            // A negative intercept: the line through the origin instead.
+            let sdd: f64 = abs.iter().map(|p| p.0 * p.0).sum();
+            let sdr: f64 = abs.iter().map(|p| p.0 * p.1).sum();
+            (0.0, if sdd > 0.0 { sdr / sdd } else { 0.0 })
+        }
+        _ => (mean_abs, 0.0),
+    };
+    let a = a.max(mean_abs * 1e-3).max(f64::MIN_POSITIVE);
+    let bound_quantile = (pairs.len() >= MIN_BOUND_SAMPLES).then(|| {
+        let mut z: Vec<f64> = pairs
+            .iter()
+            .map(|&(d, r)| (r - k1 * d - k2 * d * d) / (a + b * d))
+            .collect();
+        z.sort_by(f64::total_cmp);
+        let rank = (0.95 * (pairs.len() as f64 + 1.0)).ceil() as usize;
+        z[rank.min(z.len()) - 1]
+    });
     Ok(LocalityModel {
         k1,
         k2,
         samples: pairs.len(),
         rms_misfit_m: (sse(k1, k2) / pairs.len() as f64).sqrt(),
+        misfit_scale: (a, b),
+        bound_quantile,
     })
 }
 
@@ -190,6 +241,8 @@ mod tests {
             k2: 0.2,
             samples: 1,
             rms_misfit_m: 0.0,
+            misfit_scale: (0.0, 0.0),
+            bound_quantile: None,
         };
         let r = m.reuse_radius_m(0.001);
         assert!((m.predicted_error_m(r) - 0.001).abs() < 1e-15);
@@ -198,6 +251,8 @@ mod tests {
             k2: 0.0,
             samples: 1,
             rms_misfit_m: 0.0,
+            misfit_scale: (0.0, 0.0),
+            bound_quantile: None,
         };
         assert!(flat.reuse_radius_m(0.001).is_infinite());
     }

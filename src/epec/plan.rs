@@ -91,6 +91,8 @@ pub struct Plan {
     pub pointing_residual_rad: f64,
     /// Expected error of the reuse from the locality model, metres.
     pub predicted_error_m: Option<f64>,
+    /// Its 95 % upper prediction bound, metres (the weighted bound of the sources).
+    pub predicted_error_upper_m: Option<f64>,
     /// Doubts for the reviewers.
     pub warnings: Vec<Warning>,
 }
@@ -210,6 +212,18 @@ pub fn plan_placement(req: &PlanRequest<'_>) -> Result<Plan, PlanError> {
         ),
         _ => None,
     };
+    let predicted_error_upper_m = match (&req.locality, correction.sources.is_empty()) {
+        (Some(model), false) => correction
+            .sources
+            .iter()
+            .map(|s| {
+                model
+                    .predicted_error_upper_m(s.distance_m)
+                    .map(|u| s.weight * u)
+            })
+            .sum::<Option<f64>>(),
+        _ => None,
+    };
     match predicted_error_m {
         Some(e) if e > req.tolerance_m => warnings.push(warn(
             "predicted_error_above_tolerance",
@@ -243,6 +257,7 @@ pub fn plan_placement(req: &PlanRequest<'_>) -> Result<Plan, PlanError> {
         position_residual_m: corrected.position_residual_m,
         pointing_residual_rad: corrected.pointing_residual_rad,
         predicted_error_m,
+        predicted_error_upper_m,
         warnings,
     })
 }

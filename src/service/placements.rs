@@ -468,6 +468,7 @@ impl Service {
             finite_result(values.iter().copied(), quantity)?;
         }
         finite_result(p.predicted_error_m, "predicted_error_m")?;
+        finite_result(p.predicted_error_upper_m, "predicted_error_upper_m")?;
         let mut warnings: Vec<WarningDto> = plan.warnings.iter().map(warning_dto).collect();
         warnings.extend(extra_warnings);
         let doc = PlanDoc {
@@ -507,6 +508,8 @@ impl Service {
             position_residual_m: plan.position_residual_m,
             pointing_residual_rad: plan.pointing_residual_rad,
             predicted_error_m: plan.predicted_error_m,
+            predicted_error_upper_m: plan.predicted_error_upper_m,
+            locality_samples: locality.map(|m| m.samples),
             tolerance_m,
             warnings,
         };
@@ -706,6 +709,8 @@ impl Service {
                             position_residual_m: sol_next.position_residual_m,
                             pointing_residual_rad: sol_next.pointing_residual_rad,
                             predicted_error_m: None,
+                            predicted_error_upper_m: None,
+                            locality_samples: None,
                             tolerance_m: plan.tolerance_m,
                             warnings: vec![WarningDto {
                                 code: "iteration".into(),

@@ -310,6 +310,12 @@ pub struct PlanDoc {
     pub pointing_residual_rad: f64,
     /// Predicted error of the reuse, metres (null without a locality model).
     pub predicted_error_m: Option<f64>,
+    /// Its 95 % upper prediction bound, metres (null below 19 verifications).
+    #[serde(default)]
+    pub predicted_error_upper_m: Option<f64>,
+    /// The verifications the locality model behind both was fitted to (null: none yet).
+    #[serde(default)]
+    pub locality_samples: Option<usize>,
     /// Accuracy required, metres.
     pub tolerance_m: f64,
     /// Whether the plan corrected the pointing, and from which source (absent in plans
