@@ -32,7 +32,10 @@ fn the_95_percent_bound_covers_held_out_final_errors() {
             }
         }
         let coverage = covered as f64 / total as f64;
-        eprintln!("{name}: {covered}/{total} = {coverage}");
+        // The floor. A conformal bound covers at least 95 % of exchangeable new
+        // errors; over about 2,000 held-out pairs (correlated within a member, so fewer
+        // independent ones) its coverage scatters by about half a percent, and 93 % leaves
+        // room for that and for the reuse pairs not being exactly exchangeable.
         assert!(coverage >= 0.93, "{name}: coverage {coverage}");
     }
 }
