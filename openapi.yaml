@@ -700,6 +700,14 @@ components:
           maxItems: 3
           minItems: 3
           type: array
+        weighting:
+          description: |-
+            How the sources were weighed: `distance`, `inverse_covariance` (`idw` with
+            `idw_weighting` `inverse_covariance`, when every source has a covariance) or
+            `equal` (a cached correction's members); absent in older plans.
+          type:
+          - string
+          - 'null'
       required:
       - vector_m
       - policy
@@ -1764,6 +1772,18 @@ components:
           type:
           - array
           - 'null'
+        idw_weighting:
+          description: |-
+            With `policy` `idw`: `distance` (default, weights 1/d) or `inverse_covariance`
+            (matrix weights Σ⁻¹/d, so each axis leans on the vectors that measured it best;
+            distance weights when a source has no covariance).
+          enum:
+          - distance
+          - inverse_covariance
+          - null
+          type:
+          - string
+          - 'null'
         k:
           description: Neighbours for `idw` (default 4).
           minimum: 0
@@ -1793,6 +1813,7 @@ components:
           - nearest
           - idw
           - none
+          - cached
           - null
           type:
           - string

@@ -272,6 +272,28 @@ async fn vectors_carry_their_covariance_and_the_pair_sets_the_pixel_sigma() {
         let (st, p) = post("/v1/rovers/mer-b/observations", o).await;
         assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
     }
+    // Placements may weigh idw sources by inverse covariance; the plan says which it did.
+    let mut plan = common::plan("idw by covariance");
+    plan["policy"] = json!("idw");
+    plan["idw_weighting"] = json!("inverse_covariance");
+    let (st, p) = post("/v1/rovers/mer-b/placements", plan.clone()).await;
+    assert_eq!(st, StatusCode::CREATED, "{p}");
+    assert_eq!(
+        p["correction"]["weighting"],
+        json!("inverse_covariance"),
+        "{}",
+        p["correction"]
+    );
+    let shares: f64 = p["correction"]["sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["weight"].as_f64().unwrap())
+        .sum();
+    assert!((shares - 1.0).abs() < 1e-12);
+    plan["policy"] = json!("nearest");
+    let (st, p) = post("/v1/rovers/mer-b/placements", plan).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
     // A pair's σ out of range is refused.
     for bad in [0.0, -1.0, 11.0] {
         let (st, p) = post(

@@ -181,6 +181,31 @@ pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInp
         req.k,
     )
     .map_err(|e| invalid(e.to_string()))?;
+    let policy = match (req.idw_weighting.as_deref(), policy) {
+        (None | Some("distance"), p) => p,
+        (
+            Some("inverse_covariance"),
+            Policy::Idw {
+                k, max_distance_m, ..
+            },
+        ) => Policy::Idw {
+            k,
+            max_distance_m,
+            by_covariance: true,
+        },
+        (Some("inverse_covariance"), _) => {
+            return Err(Problem::invalid("idw_weighting needs policy idw")
+                .with("field", serde_json::json!("idw_weighting"))
+                .into());
+        }
+        (Some(other), _) => {
+            return Err(Problem::invalid(format!(
+                "idw_weighting must be distance or inverse_covariance, got {other:?}"
+            ))
+            .with("field", serde_json::json!("idw_weighting"))
+            .into());
+        }
+    };
     let apply_pointing_correction = req.apply_pointing_correction.unwrap_or(false);
     if apply_pointing_correction && policy == Policy::None {
         return Err(Problem::invalid(

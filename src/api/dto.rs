@@ -523,6 +523,11 @@ pub struct PlacementRequest {
     /// correction only, pointing as designated).
     #[serde(default)]
     pub apply_pointing_correction: Option<bool>,
+    /// With `policy` `idw`: `distance` (default, weights 1/d) or `inverse_covariance`
+    /// (matrix weights Σ⁻¹/d, so each axis leans on the vectors that measured it best;
+    /// distance weights when a source has no covariance).
+    #[serde(default)]
+    pub idw_weighting: Option<String>,
 }
 
 /// One status change.

@@ -405,8 +405,15 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
         .get_mut("PlacementRequest")
         .and_then(|s| s.pointer_mut("/properties/policy"))
     {
-        // The reuse policies `Policy::parse` knows (null: the default, `nearest`).
-        policy["enum"] = json!(["nearest", "idw", "none", null]);
+        // The reuse policies `Policy::parse` knows, and `cached` (with
+        // `cached_correction_id`); null: the default, `nearest`.
+        policy["enum"] = json!(["nearest", "idw", "none", "cached", null]);
+    }
+    if let Some(w) = schemas
+        .get_mut("PlacementRequest")
+        .and_then(|s| s.pointer_mut("/properties/idw_weighting"))
+    {
+        w["enum"] = json!(["distance", "inverse_covariance", null]);
     }
     if let Some(name) = schemas
         .get_mut("CreateRoverRequest")

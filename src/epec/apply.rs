@@ -6,7 +6,7 @@
 //! by inverse distance; `none` applies nothing. The corrected target is `t + c`; pointing
 //! is kept as designated.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use thiserror::Error;
 
 /// Default reuse radius, metres (EPEC paper §5: at ≤ 10 cm arm- and camera-error growth
@@ -29,6 +29,8 @@ pub struct StoredCorrection {
     pub correction_m: Vector3<f64>,
     /// False for rejected vectors, which are never applied.
     pub accepted: bool,
+    /// Its covariance, m², when known.
+    pub covariance_m2: Option<Matrix3<f64>>,
 }
 
 /// How to pick a correction.
@@ -45,6 +47,9 @@ pub enum Policy {
         k: usize,
         /// Reuse radius, metres.
         max_distance_m: f64,
+        /// Weigh each vector by its inverse covariance over its distance,
+        /// `Wᵢ = Σᵢ⁻¹/dᵢ`, instead of `1/dᵢ` alone.
+        by_covariance: bool,
     },
     /// No correction.
     None,
@@ -85,6 +90,7 @@ impl Policy {
                 Ok(Policy::Idw {
                     k,
                     max_distance_m: radius,
+                    by_covariance: false,
                 })
             }
             "none" => Ok(Policy::None),
@@ -140,6 +146,9 @@ pub struct AppliedCorrection {
     /// Distance to the nearest accepted vector at all (within range or not), metres;
     /// `None` when there is none.
     pub nearest_accepted_distance_m: Option<f64>,
+    /// How the sources were weighed: `distance`, `inverse_covariance`, or `equal` (the
+    /// members of a cached correction).
+    pub weighting: &'static str,
 }
 
 /// Pick the correction for `target_m` from `candidates` (any order; rejected ones are
@@ -162,6 +171,7 @@ pub fn select_correction(
     });
     let nearest_accepted_distance_m = ranked.first().map(|(d, _)| *d);
     let none = |nearest| AppliedCorrection {
+        weighting: "distance",
         vector_m: Vector3::zeros(),
         sources: Vec::new(),
         nearest_accepted_distance_m: nearest,
@@ -169,7 +179,9 @@ pub fn select_correction(
     let (k, radius) = match policy {
         Policy::None => return none(nearest_accepted_distance_m),
         Policy::Nearest { max_distance_m } => (1, *max_distance_m),
-        Policy::Idw { k, max_distance_m } => (*k, *max_distance_m),
+        Policy::Idw {
+            k, max_distance_m, ..
+        } => (*k, *max_distance_m),
     };
     let in_range: Vec<(f64, &StoredCorrection)> = ranked
         .into_iter()
@@ -192,6 +204,15 @@ pub fn select_correction(
             }
         })
         .collect();
+    if let Policy::Idw {
+        by_covariance: true,
+        ..
+    } = policy
+        && !exact
+        && let Some(blend) = covariance_blend(&in_range)
+    {
+        return blend.with_nearest(nearest_accepted_distance_m);
+    }
     let total: f64 = raw.iter().sum();
     let mut vector_m = Vector3::zeros();
     let mut sources = Vec::with_capacity(in_range.len());
@@ -209,7 +230,52 @@ pub fn select_correction(
         vector_m,
         sources,
         nearest_accepted_distance_m,
+        weighting: "distance",
     }
+}
+
+impl AppliedCorrection {
+    fn with_nearest(self, nearest_accepted_distance_m: Option<f64>) -> AppliedCorrection {
+        AppliedCorrection {
+            nearest_accepted_distance_m,
+            ..self
+        }
+    }
+}
+
+/// The matrix-weighted blend `c = (Σ Wᵢ)⁻¹ Σ Wᵢ cᵢ` with `Wᵢ = Σᵢ⁻¹/dᵢ`; each source's
+/// reported weight is its share `tr((Σ W)⁻¹ Wᵢ)/3` (the shares sum to 1). `None` when a
+/// vector has no covariance or one is not invertible.
+fn covariance_blend(in_range: &[(f64, &StoredCorrection)]) -> Option<AppliedCorrection> {
+    let mut ws = Vec::with_capacity(in_range.len());
+    for (d, c) in in_range {
+        ws.push(c.covariance_m2?.try_inverse()? / *d);
+    }
+    let total = ws.iter().fold(Matrix3::zeros(), |a, w| a + w);
+    let m = total.try_inverse()?;
+    let vector_m = m * ws
+        .iter()
+        .zip(in_range)
+        .fold(Vector3::zeros(), |a, (w, (_, c))| a + w * c.correction_m);
+    let sources = ws
+        .iter()
+        .zip(in_range)
+        .map(|(w, (d, c))| CorrectionSource {
+            correction_id: c.id,
+            distance_m: *d,
+            sol: c.sol,
+            weight: (m * w).trace() / 3.0,
+        })
+        .collect();
+    vector_m
+        .iter()
+        .all(|x| x.is_finite())
+        .then_some(AppliedCorrection {
+            vector_m,
+            sources,
+            nearest_accepted_distance_m: None,
+            weighting: "inverse_covariance",
+        })
 }
 
 #[cfg(test)]
@@ -223,7 +289,51 @@ mod tests {
             location_m: Vector3::from(at),
             correction_m: Vector3::from(v),
             accepted,
+            covariance_m2: None,
         }
+    }
+
+    #[test]
+    fn covariance_weights_take_each_axis_from_the_vector_that_knows_it() {
+        // Equidistant vectors, one precise in x and vague in y, the other the reverse:
+        // with diagonal covariances the blend is the per-axis inverse-variance mean.
+        let (sx, sy) = (1e-4_f64, 5e-3_f64);
+        let mut a = c(1, 700, [0.01, 0.0, 0.0], [0.004, 0.001, 0.0], true);
+        let mut b = c(2, 700, [-0.01, 0.0, 0.0], [0.002, 0.003, 0.0], true);
+        a.covariance_m2 = Some(Matrix3::from_diagonal(&Vector3::new(
+            sx * sx,
+            sy * sy,
+            1e-6,
+        )));
+        b.covariance_m2 = Some(Matrix3::from_diagonal(&Vector3::new(
+            sy * sy,
+            sx * sx,
+            1e-6,
+        )));
+        let policy = Policy::Idw {
+            k: 4,
+            max_distance_m: 0.1,
+            by_covariance: true,
+        };
+        let got = select_correction(&Vector3::zeros(), &[a, b], &policy);
+        assert_eq!(got.weighting, "inverse_covariance");
+        let (wa, wb) = (1.0 / (sx * sx), 1.0 / (sy * sy));
+        let x = (wa * 0.004 + wb * 0.002) / (wa + wb);
+        let y = (wb * 0.001 + wa * 0.003) / (wa + wb);
+        assert!(
+            (got.vector_m - Vector3::new(x, y, 0.0)).norm() < 1e-15,
+            "{}",
+            got.vector_m
+        );
+        let shares: f64 = got.sources.iter().map(|s| s.weight).sum();
+        assert!((shares - 1.0).abs() < 1e-12);
+        // Without covariances the same request falls back to distance weights.
+        let (mut a2, mut b2) = (a, b);
+        a2.covariance_m2 = None;
+        b2.covariance_m2 = None;
+        let plain = select_correction(&Vector3::zeros(), &[a2, b2], &policy);
+        assert_eq!(plain.weighting, "distance");
+        assert!((plain.vector_m - Vector3::new(0.003, 0.002, 0.0)).norm() < 1e-15);
     }
 
     #[test]
@@ -278,6 +388,7 @@ mod tests {
             &Policy::Idw {
                 k: 4,
                 max_distance_m: 0.1,
+                by_covariance: false,
             },
         );
         assert!((a.vector_m - Vector3::new(0.003, 0.001, 0.0)).norm() < 1e-15);

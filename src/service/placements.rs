@@ -291,6 +291,7 @@ impl Service {
                     vector_m: Vector3::zeros(),
                     sources: Vec::new(),
                     nearest_accepted_distance_m: Some(d),
+                    weighting: "equal",
                 };
             }
             AppliedCorrection {
@@ -305,6 +306,7 @@ impl Service {
                     })
                     .collect(),
                 nearest_accepted_distance_m: Some(d),
+                weighting: "equal",
             }
         });
         // The pointing correction's source: the cached correction's rotation, or the
@@ -428,6 +430,7 @@ impl Service {
                 location_m: Vector3::from(c.location_m),
                 correction_m: Vector3::from(c.correction_m),
                 accepted: c.accepted,
+                covariance_m2: c.covariance_m2.as_ref().map(super::observations::symmetric),
             })
             .collect();
         let locality = self.locality_model(models.rover.id).await?;
@@ -499,6 +502,7 @@ impl Service {
                 gravity_rover: input.gravity_rover.map(|g| g.raw()),
                 max_gravity_angle_rad: input.max_gravity_angle_rad,
                 cached_correction_id: input.cached_correction_id,
+                weighting: Some(plan.correction.weighting.to_string()),
             },
             pointing: Some(pointing),
             joints_rad: plan.joints_rad,
@@ -695,6 +699,7 @@ impl Service {
                                 gravity_rover: input.observation.gravity_rover.map(|g| g.raw()),
                                 max_gravity_angle_rad: None,
                                 cached_correction_id: None,
+                                weighting: None,
                             },
                             pointing: plan.pointing.clone(),
                             joint_change_rad: sol_next

@@ -263,6 +263,11 @@ pub struct CorrectionDto {
     /// The cached correction applied (policy `cached`; its members are the sources).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cached_correction_id: Option<i64>,
+    /// How the sources were weighed: `distance`, `inverse_covariance` (`idw` with
+    /// `idw_weighting` `inverse_covariance`, when every source has a covariance) or
+    /// `equal` (a cached correction's members); absent in older plans.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weighting: Option<String>,
 }
 
 /// A warning for reviewers.
