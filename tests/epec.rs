@@ -1,7 +1,7 @@
 //! The EPEC engine: corrections from observations, quality flags, vision-estimated tools.
 
 use epec::epec::observation::vision_estimated_position;
-use epec::epec::{Flag, ObservationInput, QualitySettings, observe, outlier_test};
+use epec::epec::{Flag, ObservationInput, QualitySettings, observe};
 use epec::geometry::camera::CameraModel;
 use epec::geometry::kinematics::ArmModel;
 use epec::models::builtin::{builtin_pair, builtin_rover};
@@ -126,30 +126,4 @@ fn unknown_fiducials_and_bad_joints_are_errors() {
     input.fiducial = "turret".into();
     input.joints_rad.pop();
     assert!(observe(&arm, &l, &r, &input, &QualitySettings::default()).is_err());
-}
-
-#[test]
-fn table3_attempt_2_stands_out_against_vectors_like_attempts_1_and_3() {
-    // Attempt 2's image was saturated near the fiducial. Against neighbours resembling the
-    // good attempts 1 and 3 (each jittered by 0.2 mm), its vector is an outlier.
-    let a1 = Vector3::new(-0.00499736, -0.00470137, -0.00100508);
-    let a2 = Vector3::new(-0.00523693, -0.00310702, -0.0030674);
-    let jitter = [
-        Vector3::new(0.0002, 0.0, 0.0),
-        Vector3::new(0.0, 0.0002, 0.0),
-        Vector3::new(0.0, 0.0, -0.0002),
-        Vector3::zeros(),
-    ];
-    let neighbours: Vec<Vector3<f64>> = jitter.iter().map(|j| a1 + j).collect();
-    let t = outlier_test(&a2, &neighbours, 3.5, 0.0005);
-    assert!(t.is_outlier, "{t:?}");
-    assert!(
-        !outlier_test(
-            &(a1 + Vector3::new(0.0001, 0.0, 0.0)),
-            &neighbours,
-            3.5,
-            0.0005
-        )
-        .is_outlier
-    );
 }

@@ -8,7 +8,6 @@ use super::dto::{
 };
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery};
 use super::{Created, ProblemDoc, SharedState, created};
-use crate::problem::Problem;
 use crate::service::auth::{Roles, TokenInfo};
 use crate::store::AuditQuery;
 
@@ -83,12 +82,7 @@ pub async fn audit(
     State(state): State<SharedState>,
     ApiQuery(q): ApiQuery<AuditQueryParams>,
 ) -> Result<Json<AuditPage>, ApiError> {
-    let after_id = match q.cursor.as_deref() {
-        None => None,
-        Some(c) => Some(c.parse::<i64>().map_err(|_| {
-            Problem::invalid(format!("cursor {c:?} is not a cursor this service gave"))
-        })?),
-    };
+    let after_id = crate::service::input::cursor_id(q.cursor.as_deref())?;
     let query = AuditQuery {
         principal: q.principal,
         action: q.action,

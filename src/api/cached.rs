@@ -4,7 +4,6 @@ use axum::Json;
 use axum::extract::State;
 
 use super::auth::Caller;
-use super::convert::finite;
 use super::dto::{
     CacheRequest, CachedCorrectionList, CachedCorrectionResponse, CachedListQuery, VersionRef,
 };
@@ -12,7 +11,9 @@ use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::{Created, ProblemDoc, SharedState, created};
 use crate::problem::Problem;
 use crate::service::cache::CachedView;
-use crate::service::input::{CacheInput, DEFAULT_CACHE_JOINT_TOLERANCE_RAD, JointAngles};
+use crate::service::input::{
+    Actor, CacheInput, DEFAULT_CACHE_JOINT_TOLERANCE_RAD, JointAngles, finite,
+};
 
 /// Most cached corrections a page holds, and its default size.
 pub const MAX_CACHED_PAGE: i64 = 100;
@@ -42,11 +43,12 @@ pub fn cached_response(v: CachedView) -> CachedCorrectionResponse {
     }
 }
 
-/// The service input of a cache request.
+/// The service input of a cache request made by `actor` (the API's caller, or the
+/// command line's `--actor`).
 ///
 /// # Errors
 /// Invalid input for non-finite joints or tolerance.
-pub fn cache_input(req: &CacheRequest, caller: &Caller) -> Result<CacheInput, ApiError> {
+pub fn cache_input(req: &CacheRequest, actor: Actor) -> Result<CacheInput, Problem> {
     Ok(CacheInput {
         fiducial: req.fiducial.clone(),
         stereo_pair: req.stereo_pair.clone(),
@@ -55,7 +57,7 @@ pub fn cache_input(req: &CacheRequest, caller: &Caller) -> Result<CacheInput, Ap
             Some(t) => finite(t, "joint_tolerance_rad")?,
             None => DEFAULT_CACHE_JOINT_TOLERANCE_RAD,
         },
-        actor: caller.actor(req.actor.as_deref())?,
+        actor,
         comment: req.comment.clone().unwrap_or_default(),
     })
 }
@@ -74,7 +76,8 @@ pub async fn create_cached(
     body: LazyJson<CacheRequest>,
 ) -> Result<Created<CachedCorrectionResponse>, ApiError> {
     state.rover(&rover).await?;
-    let input = cache_input(&body.parse()?, &caller)?;
+    let req = body.parse()?;
+    let input = cache_input(&req, caller.actor(req.actor.as_deref())?)?;
     let view = state.cache_correction(&rover, &input).await?;
     let doc = cached_response(view);
     Ok(created(
@@ -98,14 +101,7 @@ pub async fn list_cached(
             Problem::invalid(format!("limit must be 1 to {MAX_CACHED_PAGE}, got {limit}")).into(),
         );
     }
-    let after = match q.cursor.as_deref() {
-        None => None,
-        Some(c) => Some(c.parse::<i64>().map_err(|_| {
-            ApiError::from(Problem::invalid(format!(
-                "cursor {c:?} is not one this service gave"
-            )))
-        })?),
-    };
+    let after = crate::service::input::cursor_id(q.cursor.as_deref())?;
     let (items, next) = state.cached_corrections(&rover, after, limit).await?;
     Ok(Json(CachedCorrectionList {
         items: items.into_iter().map(cached_response).collect(),

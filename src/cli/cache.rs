@@ -6,10 +6,10 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 
-use super::{Output, parse_json, read_stdin, with_service};
+use super::{Output, own, parse_json, read_stdin, with_service};
 use crate::api::dto::{CacheRequest, CachedCorrectionList, ObservationRequest};
-use crate::problem::{Category, Problem};
-use crate::service::input::{Actor, DEFAULT_CACHE_JOINT_TOLERANCE_RAD, JointAngles};
+use crate::problem::Problem;
+use crate::service::input::Actor;
 
 /// Arguments of `epec observe`.
 #[derive(Debug, Args)]
@@ -68,19 +68,6 @@ fn json(v: impl serde::Serialize) -> Result<Output, Problem> {
         .map_err(|e| crate::service::internal(&e))
 }
 
-/// Own the file for a write: the service keeps an index of every stored vector, which a
-/// vector written beside it would be missing from.
-fn own(db: &std::path::Path, instead: &str) -> Result<crate::store::DbLock, Problem> {
-    crate::store::DbLock::acquire(db).map_err(|e| {
-        Problem::new(
-            Category::Conflict,
-            "database-in-use",
-            "The database is served by another process",
-            format!("{e}; {instead} instead"),
-        )
-    })
-}
-
 /// Record an observation from the JSON of `POST /v1/rovers/{rover}/observations`.
 ///
 /// # Errors
@@ -119,17 +106,7 @@ pub fn run(command: CacheCommand) -> Result<Output, Problem> {
                     actor.name()
                 )));
             }
-            let input = crate::service::input::CacheInput {
-                fiducial: req.fiducial.clone(),
-                stereo_pair: req.stereo_pair.clone(),
-                joints: JointAngles::new(&req.joints_rad, "joints_rad")?,
-                joint_tolerance_rad: match req.joint_tolerance_rad {
-                    Some(t) => crate::service::input::finite(t, "joint_tolerance_rad")?,
-                    None => DEFAULT_CACHE_JOINT_TOLERANCE_RAD,
-                },
-                actor,
-                comment: req.comment.clone().unwrap_or_default(),
-            };
+            let input = crate::api::cached::cache_input(&req, actor)?;
             let _lock = own(
                 &db,
                 &format!("post it to the service (POST /v1/rovers/{rover}/cached-corrections)"),

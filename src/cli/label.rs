@@ -74,14 +74,13 @@ fn observe(a: ObserveArgs) -> Result<Output, Problem> {
     };
     // The service keeps an index of every stored vector: a vector written beside a
     // running service would be missing from it. Own the file for the write.
-    let _lock = crate::store::DbLock::acquire(&a.db).map_err(|e| {
-        Problem::new(
-            Category::Conflict,
-            "database-in-use",
-            "The database is served by another process",
-            format!("{e}; post the labels to the service (POST /v1/rovers/{}/observations/from-labels) instead", a.rover),
-        )
-    })?;
+    let _lock = super::own(
+        &a.db,
+        &format!(
+            "post the labels to the service (POST /v1/rovers/{}/observations/from-labels)",
+            a.rover
+        ),
+    )?;
     let recorded = super::with_service(&a.db, async |service| {
         service.record_from_labels(&a.rover, &input).await
     })?;

@@ -345,6 +345,23 @@ pub fn with_service<T>(
     })
 }
 
+/// Own a database file for a write from the command line: the service keeps an index of
+/// every stored vector, which a vector written beside it would be missing from. `instead`
+/// says what to do while a service owns the file.
+///
+/// # Errors
+/// Conflict (`database-in-use`) while another process holds the file's lock.
+pub fn own(db: &std::path::Path, instead: &str) -> Result<crate::store::DbLock, Problem> {
+    crate::store::DbLock::acquire(db).map_err(|e| {
+        Problem::new(
+            Category::Conflict,
+            "database-in-use",
+            "The database is served by another process",
+            format!("{e}; {instead} instead"),
+        )
+    })
+}
+
 /// Read a whole file as text.
 ///
 /// # Errors

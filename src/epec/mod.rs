@@ -18,4 +18,4 @@ pub mod waypoint;
 pub use apply::{AppliedCorrection, CorrectionSource, Policy, StoredCorrection, select_correction};
 pub use locality::{LocalityModel, fit_locality};
 pub use observation::{Flag, Observation, ObservationInput, QualitySettings, observe};
-pub use outlier::{OutlierTest, outlier_test};
+pub use outlier::{CalibratedOutlierTest, calibrated_outlier_test};

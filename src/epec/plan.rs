@@ -12,7 +12,7 @@ use super::apply::{AppliedCorrection, Policy, StoredCorrection, select_correctio
 use super::locality::LocalityModel;
 use super::observation::vision_estimated_position;
 use crate::geometry::kinematics::{
-    ArmModel, IkError, IkSettings, IkTarget, pointing_direction, wrap_angle,
+    ArmModel, IkError, IkSettings, IkTarget, azimuth_elevation_of, pointing_direction, wrap_angle,
 };
 
 /// A correction older than this many sols gets a warning.
@@ -132,10 +132,9 @@ pub fn plan_placement(req: &PlanRequest<'_>) -> Result<Plan, PlanError> {
     };
     let (azimuth_rad, elevation_rad) = match &req.pointing {
         None => (req.target.azimuth_rad, req.target.elevation_rad),
-        Some(rotation) => {
-            let d = rotation * pointing_direction(req.target.azimuth_rad, req.target.elevation_rad);
-            (d.y.atan2(d.x), d.z.atan2(d.x.hypot(d.y)))
-        }
+        Some(rotation) => azimuth_elevation_of(
+            &(rotation * pointing_direction(req.target.azimuth_rad, req.target.elevation_rad)),
+        ),
     };
     let corrected_target = IkTarget {
         position_m: req.target.position_m + correction.vector_m,

@@ -21,7 +21,10 @@ use super::observation::{
     Flag, Observation, ObservationError, QualitySettings, flag_implausible, sight_point,
 };
 use crate::geometry::camera::CameraModel;
-use crate::geometry::kinematics::{ArmModel, KinematicsError, pointing_direction, wrap_angle};
+use crate::geometry::kinematics::{
+    ArmModel, KinematicsError, azimuth_elevation, azimuth_elevation_of, pointing_direction,
+    wrap_angle,
+};
 use crate::geometry::registration::{RegistrationError, fit_rigid};
 use crate::geometry::se3::{hat, so3_log};
 
@@ -96,15 +99,8 @@ impl PoseCorrection {
     /// Apply the correction's rotation to a designated pointing: the azimuth and
     /// elevation to command so that the cameras see the tool point as designated.
     pub fn corrected_pointing(&self, azimuth_rad: f64, elevation_rad: f64) -> (f64, f64) {
-        let d = self.rotation * pointing_direction(azimuth_rad, elevation_rad);
-        (d.y.atan2(d.x), d.z.atan2(d.x.hypot(d.y)))
+        azimuth_elevation_of(&(self.rotation * pointing_direction(azimuth_rad, elevation_rad)))
     }
-}
-
-/// Azimuth and elevation of a rotation's z-axis (MER's definition).
-fn azimuth_elevation(r: &Matrix3<f64>) -> (f64, f64) {
-    let (x, y, z) = (r[(0, 2)], r[(1, 2)], r[(2, 2)]);
-    (y.atan2(x), z.atan2(x.hypot(y)))
 }
 
 /// A computed full-pose observation.

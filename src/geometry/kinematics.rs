@@ -218,9 +218,16 @@ pub fn pointing_direction(azimuth_rad: f64, elevation_rad: f64) -> Vector3<f64> 
     Vector3::new(ce * ca, ce * sa, se)
 }
 
-fn azimuth_elevation(r: &Matrix3<f64>) -> (f64, f64) {
-    let (x, y, z) = (r[(0, 2)], r[(1, 2)], r[(2, 2)]);
+/// The azimuth and elevation of a direction (the inverse of [`pointing_direction`]):
+/// `atan2(y, x)` and `atan2(z, hypot(x, y))`, radians.
+pub fn azimuth_elevation_of(direction: &Vector3<f64>) -> (f64, f64) {
+    let (x, y, z) = (direction.x, direction.y, direction.z);
     (y.atan2(x), z.atan2(x.hypot(y)))
+}
+
+/// The azimuth and elevation of a rotation's z-axis (MER's definition of a tool's pointing).
+pub fn azimuth_elevation(r: &Matrix3<f64>) -> (f64, f64) {
+    azimuth_elevation_of(&r.column(2).into_owned())
 }
 
 /// Frames along the chain for one joint vector: frame k's origin and z-axis in the rover

@@ -1,10 +1,10 @@
 //! Cached corrections (Ranger/EASE's caching step): the accepted observations of one arm
 //! pose averaged into one estimate, stored beside the history that keeps every member.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::input::{CacheInput, MAX_CACHE_JOINT_TOLERANCE_RAD};
-use super::observations::pose_correction_dto;
+use super::observations::{matrix_of_rows, pose_correction_dto, pose_correction_of_record};
 use super::records::{CacheMemberDto, CachedDetailDto, PoseCorrectionDto, PoseDetailDto};
 use super::{Service, internal};
 use crate::epec::cache::{CachedCorrection, average_points, average_poses};
@@ -25,14 +25,12 @@ pub struct CachedView {
     pub pose_correction: Option<PoseCorrectionDto>,
 }
 
-fn matrix(rows: &[[f64; 3]; 3]) -> Matrix3<f64> {
-    Matrix3::from_fn(|i, j| rows[i][j])
-}
-
 fn pose(position: [f64; 3], rotation: &[[f64; 3]; 3]) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::from(Vector3::from(position)),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(matrix(rotation))),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(matrix_of_rows(
+            rotation,
+        ))),
     )
 }
 
@@ -45,12 +43,7 @@ impl Service {
             .data
             .pose_correction
             .as_ref()
-            .map(|p| PoseCorrectionDto {
-                rotation: p.rotation,
-                translation_m: rec.data.correction_m,
-                pointing_correction_rad: p.pointing_correction_rad,
-                angle_rad: super::observations::angle_of_rows(&p.rotation),
-            });
+            .map(|p| pose_correction_of_record(p, rec.data.correction_m));
         Ok(CachedView {
             rec,
             rover,
@@ -259,5 +252,5 @@ impl Service {
 /// The rotation of a stored pose correction (stored as the fit's rotation, orthonormal
 /// to rounding).
 pub(super) fn rotation_of(p: &PoseCorrectionRecord) -> Rotation3<f64> {
-    Rotation3::from_matrix_unchecked(matrix(&p.rotation))
+    Rotation3::from_matrix_unchecked(matrix_of_rows(&p.rotation))
 }

@@ -655,6 +655,20 @@ impl StereoPairText {
     }
 }
 
+/// The id a page cursor stands for (`next_cursor` of a previous page).
+///
+/// # Errors
+/// Invalid input for a cursor that is not one this service gave.
+pub fn cursor_id(cursor: Option<&str>) -> Result<Option<i64>, Problem> {
+    cursor
+        .map(|c| {
+            c.parse::<i64>().map_err(|_| {
+                Problem::invalid(format!("cursor {c:?} is not one this service issued"))
+            })
+        })
+        .transpose()
+}
+
 /// A rover name: 1–64 of lowercase letters, digits, `-` and `_`, starting alphanumeric.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RoverName(String);
@@ -735,12 +749,7 @@ impl CorrectionFilter {
                 "limit must be between 1 and {MAX_PAGE}, got {limit}"
             )));
         }
-        let after_id = match cursor {
-            None => None,
-            Some(c) => Some(c.parse::<i64>().map_err(|_| {
-                Problem::invalid(format!("cursor {c:?} is not one this service issued"))
-            })?),
-        };
+        let after_id = cursor_id(cursor)?;
         let bound =
             |name: &str, s: Option<i64>| s.map(|s| Sol::new(s).map_err(|e| e.at(name))).transpose();
         Ok(CorrectionFilter {

@@ -129,21 +129,34 @@ pub(super) fn pose_correction_dto(c: &PoseCorrection) -> Result<PoseCorrectionDt
 
 /// The pose correction of a stored full-pose vector (its translation is the vector).
 pub fn stored_pose_correction(c: &CorrectionRecord) -> Option<PoseCorrectionDto> {
-    let p = c.pose_correction.as_ref()?;
-    Some(PoseCorrectionDto {
+    c.pose_correction
+        .as_ref()
+        .map(|p| pose_correction_of_record(p, c.correction_m))
+}
+
+/// The wire form of a stored pose correction whose translation is `translation_m`.
+pub(super) fn pose_correction_of_record(
+    p: &PoseCorrectionRecord,
+    translation_m: [f64; 3],
+) -> PoseCorrectionDto {
+    PoseCorrectionDto {
         rotation: p.rotation,
-        translation_m: c.correction_m,
+        translation_m,
         pointing_correction_rad: p.pointing_correction_rad,
         angle_rad: angle_of_rows(&p.rotation),
-    })
+    }
+}
+
+/// A row-major matrix as a matrix.
+pub(super) fn matrix_of_rows(r: &[[f64; 3]; 3]) -> nalgebra::Matrix3<f64> {
+    nalgebra::Matrix3::from_fn(|i, j| r[i][j])
 }
 
 /// The angle of a row-major rotation, radians: computed from the numbers as stored, so
 /// that an answer and every later read of it agree to the bit.
-pub(super) fn angle_of_rows(r: &[[f64; 3]; 3]) -> f64 {
-    let m = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
+fn angle_of_rows(r: &[[f64; 3]; 3]) -> f64 {
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(
-        &nalgebra::Rotation3::from_matrix_unchecked(m),
+        &nalgebra::Rotation3::from_matrix_unchecked(matrix_of_rows(r)),
     );
     crate::geometry::se3::so3_log(&q).norm()
 }
