@@ -677,3 +677,196 @@ fn simulate_prints_a_markdown_table_and_rejects_unknown_sets() {
     problem(&["simulate", "--sets", "Arm9"], None, 2);
     problem(&["simulate", "--members", "0"], None, 2);
 }
+
+#[test]
+fn simulate_studies_the_operators_own_models_error_sets_and_grid() {
+    let dir = tempdir().join("own-sim");
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    let errors = dir.join("errors.json");
+    std::fs::write(
+        &errors,
+        r#"{"sets": [{"name": "Exact"}, {"name": "Links 0.5 mm", "arm_length_mm": 0.5}]}"#,
+    )
+    .expect("write");
+    let grid = dir.join("grid.json");
+    std::fs::write(
+        &grid,
+        r#"{"x_m": [0.95, 1.05], "y_m": [-0.10, 0.0], "spacing_m": 0.05}"#,
+    )
+    .expect("write");
+    let arm = concat!(env!("CARGO_MANIFEST_DIR"), "/models/mer-b/arm.json");
+    let (e, g) = (
+        errors.to_str().expect("utf-8"),
+        grid.to_str().expect("utf-8"),
+    );
+    let files = ok_json(
+        &[
+            "simulate",
+            "--errors",
+            e,
+            "--grid",
+            g,
+            "--arm-model",
+            arm,
+            "--left",
+            HAZ_L,
+            "--right",
+            HAZ_R,
+            "--members",
+            "3",
+            "--json",
+        ],
+        None,
+    );
+    assert_eq!(files["models"]["source"], "files");
+    // A 3 × 3 lattice; the real CAHVORE hazcams see all of it 40 px inside the image.
+    let targets = files["grid_targets"].as_u64().expect("count");
+    assert!((1..=9).contains(&targets), "{targets}");
+    let sets = files["sets"].as_array().expect("sets");
+    assert_eq!(sets.len(), 2);
+    assert_eq!(sets[0]["name"], "Exact");
+    // No error in any model: nothing to correct, and the cameras see the tool exactly
+    // where it is (to the IK and triangulation tolerances, far below a micrometre).
+    assert!(
+        sets[0]["at_target"]["before_mm"]["mean"]
+            .as_f64()
+            .expect("mean")
+            < 1e-6
+    );
+    let before = sets[1]["at_target"]["before_mm"]["mean"]
+        .as_f64()
+        .expect("mean");
+    let after = sets[1]["at_target"]["after_mm"]["mean"]
+        .as_f64()
+        .expect("mean");
+    assert!(before > 0.1 && after < before, "{before} {after}");
+    let ci = &sets[1]["at_target"]["before_mm"]["ci95"];
+    assert!(ci[0].as_f64().expect("lo") <= before && before <= ci[1].as_f64().expect("hi"));
+
+    // The same models stored for a rover: a database seeded with the built-in rovers holds
+    // exactly these files as mer-b's current arm model and front hazcam pair.
+    let db = dir.join("ops.db");
+    let db_arg = db.to_str().expect("utf-8");
+    let made = run(
+        &[
+            "token", "create", "--db", db_arg, "--name", "sim", "--role", "viewer",
+        ],
+        None,
+    );
+    assert_eq!(made.status.code(), Some(0), "{made:?}");
+    let stored = ok_json(
+        &[
+            "simulate",
+            "--errors",
+            e,
+            "--grid",
+            g,
+            "--db",
+            db_arg,
+            "--rover",
+            "mer-b",
+            "--members",
+            "3",
+            "--json",
+        ],
+        None,
+    );
+    assert_eq!(stored["models"]["source"], "database");
+    assert_eq!(stored["models"]["arm_model_version"], 1);
+    assert_eq!(stored["models"]["stereo_pair"], "front_hazcam");
+    assert_eq!(stored["sets"], files["sets"]);
+
+    // Image noise over several seeds: the spread is reported, and it is not zero.
+    let noisy = ok_json(
+        &[
+            "simulate",
+            "--sets",
+            "Arm1",
+            "--members",
+            "5",
+            "--seeds",
+            "3",
+            "--pixel-sigma-px",
+            "0.3",
+            "--json",
+        ],
+        None,
+    );
+    assert_eq!(noisy["seeds"], 3);
+    assert_eq!(noisy["pixel_sigma_px"], 0.3);
+    let spread = &noisy["seed_spread"][0];
+    assert_eq!(spread["name"], "Arm1");
+    assert!(spread["after_mm"]["sd"].as_f64().expect("sd") > 0.0);
+    let floor = noisy["sets"][0]["at_target"]["noise_floor_rms_mm"]
+        .as_f64()
+        .expect("floor");
+    // Range noise at 0.58 m with f ≈ 455 px and a 0.10 m baseline: Z²/(f·b) ≈ 7.4 mm per
+    // pixel of disparity, and a disparity from two coordinates of σ = 0.3 px has
+    // σ ≈ 0.42 px: ≈ 3 mm, the dominant axis of the floor.
+    assert!((2.0..5.0).contains(&floor), "{floor}");
+    let s = noisy["disparity_sensitivity_mm_per_px"]
+        .as_f64()
+        .expect("s");
+    assert!((5.0..10.0).contains(&s), "{s}");
+}
+
+#[test]
+fn simulate_refuses_bad_files_and_settings_with_a_problem() {
+    let dir = tempdir().join("bad-sim");
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    let file = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).expect("write");
+        p.to_str().expect("utf-8").to_string()
+    };
+    let negative = file(
+        "neg.json",
+        r#"{"sets": [{"name": "N", "cam_scale_px": -1}]}"#,
+    );
+    let p = problem(&["simulate", "--errors", &negative], None, 2);
+    assert!(
+        p["detail"]
+            .as_str()
+            .expect("detail")
+            .contains("cam_scale_px"),
+        "{p}"
+    );
+    let huge = file(
+        "huge.json",
+        r#"{"sets": [{"name": "H", "arm_angle_deg": 45}]}"#,
+    );
+    problem(&["simulate", "--errors", &huge], None, 2);
+    let typo = file(
+        "typo.json",
+        r#"{"sets": [{"name": "T", "arm_lenght_mm": 1}]}"#,
+    );
+    problem(&["simulate", "--errors", &typo], None, 2);
+    let twice = file("twice.json", r#"{"sets": [{"name": "A"}, {"name": "a"}]}"#);
+    problem(&["simulate", "--errors", &twice], None, 2);
+    let empty = file("empty.json", r#"{"sets": []}"#);
+    problem(&["simulate", "--errors", &empty], None, 2);
+    let flat = file("flat.json", r#"{"spacing_m": 0}"#);
+    problem(&["simulate", "--grid", &flat], None, 2);
+    let backwards = file("back.json", r#"{"x_m": [1.3, 0.7]}"#);
+    problem(&["simulate", "--grid", &backwards], None, 2);
+    let nowhere = file("nowhere.json", r#"{"x_m": [5.0, 5.1], "y_m": [5.0, 5.1]}"#);
+    problem(&["simulate", "--grid", &nowhere, "--members", "1"], None, 3);
+    for sigma in ["-0.1", "NaN", "inf", "11"] {
+        problem(&["simulate", "--pixel-sigma-px", sigma], None, 2);
+    }
+    problem(&["simulate", "--seeds", "0"], None, 2);
+    problem(&["simulate", "--tool", "drill", "--members", "1"], None, 2);
+    let missing = dir.join("none.db");
+    problem(
+        &[
+            "simulate",
+            "--db",
+            missing.to_str().expect("utf-8"),
+            "--rover",
+            "mer-b",
+        ],
+        None,
+        2,
+    );
+    problem(&["simulate", "--left", HAZ_L], None, 2);
+}

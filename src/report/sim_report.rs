@@ -9,7 +9,9 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::sim::{Anchor, Grid, PAPER_TABLE2, SetResult};
+use crate::sim::{
+    Anchor, Grid, PAPER_TABLE2, SeedSpread, SetResult, Stats, paper_reduction_interval,
+};
 
 fn paper(name: &str) -> Option<[f64; 4]> {
     PAPER_TABLE2
@@ -18,36 +20,53 @@ fn paper(name: &str) -> Option<[f64; 4]> {
         .map(|(_, v)| *v)
 }
 
-/// The Markdown table: ours beside the paper's Table 2, plus the locality fits.
+/// `mean ± sd [lo, hi]` in millimetres from metres.
+fn mm_cell(s: &Stats, ci: Option<[f64; 2]>, digits: usize) -> String {
+    let ci = ci.map_or(String::new(), |[lo, hi]| {
+        format!(" [{:.digits$}, {:.digits$}]", lo * 1e3, hi * 1e3)
+    });
+    format!("{:.digits$} ± {:.digits$}{ci}", s.mean * 1e3, s.sd * 1e3)
+}
+
+/// `r× [lo, hi]`.
+fn reduction_cell(r: f64, ci: Option<[f64; 2]>) -> String {
+    let ci = ci.map_or(String::new(), |[lo, hi]| format!(" [{lo:.1}, {hi:.1}]"));
+    format!("{r:.1}×{ci}")
+}
+
+/// The Markdown table: ours beside the paper's Table 2 (mean ± sd over members, with the
+/// 95 % bootstrap interval of the mean in brackets), plus the locality fits.
 pub fn markdown_table(results: &[SetResult]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "| set | members | before (mm) | after 1 iter. (mm) | reduction | after 2 iter. (mm) | paper before (mm) | paper after (mm) | paper reduction | linear slope (mm/m, R²) | quadratic coeff. (mm/m², R²) | failed evaluations |"
+        "| set | members | before (mm) | after 1 iter. (mm) | reduction | after 2 iter. (mm) | reduction 2 iter. | paper before (mm) | paper after (mm) | paper reduction | linear slope (mm/m, R²) | quadratic coeff. (mm/m², R²) | failed evaluations |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in results {
-        let p = paper(r.set.name);
+        let p = paper(&r.set.name);
         let fmt_fit = |f: Option<crate::epec::locality::LineFit>| {
             f.map_or("–".to_string(), |f| {
                 format!("{:.1} ({:.2})", f.slope, f.r2)
             })
         };
+        let iv = &r.intervals;
         let _ = writeln!(
             out,
-            "| {} | {} | {:.2} ± {:.2} | {:.3} ± {:.3} | {:.1}× | {:.3} ± {:.3} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.set.name,
             r.before_m.n,
-            r.before_m.mean * 1e3,
-            r.before_m.sd * 1e3,
-            r.after_m.mean * 1e3,
-            r.after_m.sd * 1e3,
-            ratio(r.before_m.mean, r.after_m.mean),
-            r.after_two_m.mean * 1e3,
-            r.after_two_m.sd * 1e3,
+            mm_cell(&r.before_m, iv.before_m, 2),
+            mm_cell(&r.after_m, iv.after_m, 3),
+            reduction_cell(r.reduction(), iv.reduction),
+            mm_cell(&r.after_two_m, iv.after_two_m, 3),
+            reduction_cell(r.reduction_two(), iv.reduction_two),
             p.map_or("–".into(), |p| format!("{} ± {}", p[0], p[1])),
             p.map_or("–".into(), |p| format!("{} ± {}", p[2], p[3])),
-            p.map_or("–".into(), |p| format!("{:.1}×", p[0] / p[2])),
+            p.map_or("–".into(), |p| {
+                let (r, ci) = paper_reduction_interval(&p);
+                reduction_cell(r, Some(ci))
+            }),
             fmt_fit(r.linear_mm),
             fmt_fit(r.quadratic_mm),
             r.failures,
@@ -56,13 +75,31 @@ pub fn markdown_table(results: &[SetResult]) -> String {
     out
 }
 
-/// `before / after`, or infinity when after is zero.
-pub fn ratio(before: f64, after: f64) -> f64 {
-    if after > 0.0 {
-        before / after
-    } else {
-        f64::INFINITY
+/// The spread of a study repeated over seeds: mean ± sd over seeds of each study's mean.
+pub fn seeds_table(spread: &[SeedSpread], seeds: usize) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Over {seeds} seeds (mean ± sd over seeds of each study's figure):\n\n| set | before (mm) | after 1 iter. (mm) | reduction | after 2 iter. (mm) | reduction 2 iter. |\n|---|---|---|---|---|---|"
+    );
+    for s in spread {
+        let _ = writeln!(
+            out,
+            "| {} | {:.2} ± {:.2} | {:.3} ± {:.3} | {:.1} ± {:.1}× | {:.3} ± {:.3} | {:.1} ± {:.1}× |",
+            s.name,
+            s.before_m.mean * 1e3,
+            s.before_m.sd * 1e3,
+            s.after_m.mean * 1e3,
+            s.after_m.sd * 1e3,
+            s.reduction.mean,
+            s.reduction.sd,
+            s.after_two_m.mean * 1e3,
+            s.after_two_m.sd * 1e3,
+            s.reduction_two.mean,
+            s.reduction_two.sd,
+        );
     }
+    out
 }
 
 /// Locality samples as CSV: `set,anchor,member,target,distance_m,error_mm`.

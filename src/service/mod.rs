@@ -546,6 +546,28 @@ impl Service {
         })
     }
 
+    /// A rover's current arm model and the current cameras of one of its stereo pairs,
+    /// with their versions (what `epec simulate --db` studies).
+    ///
+    /// # Errors
+    /// Not found for an unknown rover or pair; internal when a stored model does not parse.
+    pub async fn current_arm_and_pair(
+        &self,
+        rover_name: &str,
+        pair_name: &str,
+    ) -> Result<
+        (
+            RoverModels,
+            StereoPairRecord,
+            Arc<(CameraModel, CameraModel)>,
+        ),
+        Problem,
+    > {
+        let models = self.current_models(rover_name).await?;
+        let (rec, cams) = self.pair_models(models.rover.id, pair_name).await?;
+        Ok((models, rec, cams))
+    }
+
     /// The current version of a rover's named stereo pair, with its cameras.
     async fn pair_models(
         &self,

@@ -15,31 +15,47 @@
 //! and the final error is `|t − perceived|`. The fiducial is the tool point (the paper's
 //! fiducial transform is error-free).
 //!
-//! Members are drawn from a ChaCha8 RNG seeded from `(seed, set, member)`, so a member is
-//! the same whatever the thread count; members run in parallel with rayon and results are
-//! gathered in member order.
+//! **Image noise.** With `pixel_sigma_px > 0` every perceived pixel (both eyes, every
+//! look) gets independent Gaussian noise of that σ. Corrections and look-and-move steps
+//! use the noisy perception, as the rover would; the *final error* is judged on the exact
+//! perception (`t` minus where noise-free cameras would see the tool), which is the
+//! positioning error itself, not that error plus one more look's noise. Iterations then
+//! converge to a noise floor: after two iterations the error is, to first order, the
+//! triangulation noise of the last look, whose mean square is `tr Σ` with
+//! `Σ = σ²·J·Jᵀ` the stereo covariance at the target ([`noise_floor_rms_m`]).
+//!
+//! Members are drawn from a ChaCha8 RNG seeded from `(seed, set, member)`, and their pixel
+//! noise from a second stream of the same seed, so a member is the same whatever the
+//! thread count and whatever the noise level (tables at different σ compare the same
+//! hardware); members run in parallel with rayon and results are gathered in member order.
 
+pub mod bootstrap;
 pub mod grid;
 pub mod perturb;
 
-use nalgebra::Vector3;
+use std::borrow::Cow;
+
+use nalgebra::{Vector2, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
 use crate::epec::locality::{LineFit, fit_line};
 use crate::geometry::camera::{CameraKind, CameraModel};
 use crate::geometry::kinematics::{ArmModel, IkSettings, IkTarget};
-use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
+use crate::geometry::stereo::{
+    StereoSettings, pixel_jacobian, position_covariance, triangulate_pixels,
+};
 
-pub use grid::{Grid, GridTarget, target_grid};
+pub use grid::{Grid, GridSpec, GridTarget, target_grid, target_grid_with};
 pub use perturb::{perturb_arm, perturb_camera};
 
 /// One row of the paper's Table 1: standard deviations of the injected errors.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ErrorSet {
-    /// `Arm1` … `All3`.
-    pub name: &'static str,
+    /// `Arm1` … `All3`, or a name from an error-set file.
+    pub name: Cow<'static, str>,
     /// DH a and d, millimetres.
     pub arm_length_mm: f64,
     /// DH α and θ offset, degrees.
@@ -56,7 +72,7 @@ pub struct ErrorSet {
 
 const fn set(name: &'static str, arm: (f64, f64), cam: (f64, f64, f64, f64)) -> ErrorSet {
     ErrorSet {
-        name,
+        name: Cow::Borrowed(name),
         arm_length_mm: arm.0,
         arm_angle_deg: arm.1,
         cam_center_mm: cam.0,
@@ -100,8 +116,54 @@ pub const PAPER_TABLE2: [(&str, [f64; 4]); 9] = [
 pub fn error_set(name: &str) -> Option<ErrorSet> {
     TABLE1
         .iter()
-        .copied()
         .find(|s| s.name.eq_ignore_ascii_case(name))
+        .cloned()
+}
+
+/// Largest σ an error-set file may give per class. Beyond these a member is no longer a
+/// "slightly wrong" model of the same hardware: a 10 mm or 10° σ draws 4σ link errors of
+/// 4 cm or 40°, and a 100 px scale σ moves a hazcam's 455 px focal length by 90 % at 4σ.
+pub const MAX_LENGTH_SIGMA_MM: f64 = 10.0;
+/// Largest angle σ, degrees (arm α, θ offset and camera pointing).
+pub const MAX_ANGLE_SIGMA_DEG: f64 = 10.0;
+/// Largest image-centre or scale σ, pixels.
+pub const MAX_PIXEL_SIGMA_PX: f64 = 100.0;
+
+impl ErrorSet {
+    /// Check a set from a file: a name of 1–32 characters, and every σ finite, ≥ 0 and
+    /// within the limits above.
+    ///
+    /// # Errors
+    /// A sentence naming the set and the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.name.trim().is_empty() || self.name.chars().count() > 32 {
+            return Err("an error set's name must have 1 to 32 characters".into());
+        }
+        for (field, value, max) in [
+            ("arm_length_mm", self.arm_length_mm, MAX_LENGTH_SIGMA_MM),
+            ("arm_angle_deg", self.arm_angle_deg, MAX_ANGLE_SIGMA_DEG),
+            ("cam_center_mm", self.cam_center_mm, MAX_LENGTH_SIGMA_MM),
+            (
+                "cam_pointing_deg",
+                self.cam_pointing_deg,
+                MAX_ANGLE_SIGMA_DEG,
+            ),
+            (
+                "cam_image_center_px",
+                self.cam_image_center_px,
+                MAX_PIXEL_SIGMA_PX,
+            ),
+            ("cam_scale_px", self.cam_scale_px, MAX_PIXEL_SIGMA_PX),
+        ] {
+            if !value.is_finite() || !(0.0..=max).contains(&value) {
+                return Err(format!(
+                    "error set {:?}: {field} must be a finite σ between 0 and {max}, got {value}",
+                    self.name
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The nominal models of the simulation.
@@ -111,15 +173,22 @@ pub struct SimModels {
     pub arm: ArmModel,
     /// The tool whose point is both the target and the fiducial.
     pub tool: String,
-    /// Nominal left camera (CAHV).
+    /// Nominal left camera.
     pub left: CameraModel,
-    /// Nominal right camera (CAHV).
+    /// Nominal right camera.
     pub right: CameraModel,
     /// Stereo settings for triangulation.
     pub stereo: StereoSettings,
     /// IK settings.
     pub ik: IkSettings,
+    /// σ of the Gaussian noise on every perceived pixel coordinate, pixels (0: exact).
+    pub pixel_sigma_px: f64,
 }
+
+/// Largest image noise the simulation accepts, pixels: 10 px is far beyond any fiducial
+/// detector (MER's were a few tenths of a pixel) and still keeps the noise small against
+/// the 40 px image margin of the grid.
+pub const MAX_SIM_PIXEL_SIGMA_PX: f64 = 10.0;
 
 impl SimModels {
     /// The paper's setup on Opportunity's models: the MER-B IDD with the MI as tool, and a
@@ -143,7 +212,53 @@ impl SimModels {
             right,
             stereo: StereoSettings::default(),
             ik: IkSettings::default(),
+            pixel_sigma_px: 0.0,
         }
+    }
+
+    /// An operator's own models (from files or a stored rover): `tool` must be one of the
+    /// arm's tools and both cameras must state their image size (a fiducial outside an
+    /// image is a failed sample, so the size must be known).
+    ///
+    /// # Errors
+    /// A sentence naming what is missing.
+    pub fn new(
+        arm: ArmModel,
+        tool: &str,
+        left: CameraModel,
+        right: CameraModel,
+    ) -> Result<SimModels, String> {
+        arm.tool(tool).map_err(|e| e.to_string())?;
+        for (eye, cam) in [("left", &left), ("right", &right)] {
+            if cam.dimensions_px().is_none() {
+                return Err(format!(
+                    "the {eye} camera has no image dimensions; the simulation needs them to tell whether the fiducial is in view"
+                ));
+            }
+        }
+        Ok(SimModels {
+            arm,
+            tool: tool.to_string(),
+            left,
+            right,
+            stereo: StereoSettings::default(),
+            ik: IkSettings::default(),
+            pixel_sigma_px: 0.0,
+        })
+    }
+
+    /// The same models with image noise of `sigma_px` on every perceived pixel.
+    ///
+    /// # Errors
+    /// When σ is not finite or outside `0..=MAX_SIM_PIXEL_SIGMA_PX`.
+    pub fn with_pixel_sigma(mut self, sigma_px: f64) -> Result<SimModels, String> {
+        if !sigma_px.is_finite() || !(0.0..=MAX_SIM_PIXEL_SIGMA_PX).contains(&sigma_px) {
+            return Err(format!(
+                "the pixel σ must be finite and between 0 and {MAX_SIM_PIXEL_SIGMA_PX} px, got {sigma_px}"
+            ));
+        }
+        self.pixel_sigma_px = sigma_px;
+        Ok(self)
     }
 }
 
@@ -158,22 +273,23 @@ pub struct Member {
     pub right: CameraModel,
 }
 
-/// Draw member `index` of `set`.
+/// Draw member `index` of `set`; `None` when the draw gives an invalid model (only for
+/// error sets far beyond the paper's, see [`perturb`]).
 pub fn draw_member(
     models: &SimModels,
     set: &ErrorSet,
     seed: u64,
     set_index: usize,
     index: usize,
-) -> Member {
+) -> Option<Member> {
     let mut rng = ChaCha8Rng::seed_from_u64(member_seed(seed, set_index, index));
-    let arm = perturb_arm(&models.arm, set, &mut rng);
-    let left = perturb_camera(&models.left, set, &mut rng);
-    Member {
+    let arm = perturb_arm(&models.arm, set, &mut rng)?;
+    let left = perturb_camera(&models.left, set, &mut rng)?;
+    Some(Member {
         arm,
         left,
         right: models.right.clone(),
-    }
+    })
 }
 
 /// SplitMix64 of the three indices: distinct, well-mixed seeds per member.
@@ -186,14 +302,61 @@ fn member_seed(seed: u64, set_index: usize, index: usize) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Where the cameras perceive the tool after commanding `commanded_m`, and `p_kin`.
-/// `None` when IK fails or the fiducial leaves an image.
+/// Stream tags that keep the pixel noise and the bootstrap independent of the member draw.
+const NOISE_STREAM: u64 = 0x6E6F_6973_655F_7078;
+const BOOTSTRAP_STREAM: u64 = 0x626F_6F74_7374_7270;
+
+/// Gaussian noise on perceived pixels, from its own deterministic stream.
+#[derive(Debug, Clone)]
+pub struct PixelNoise {
+    sigma_px: f64,
+    rng: ChaCha8Rng,
+}
+
+impl PixelNoise {
+    /// Noise of `sigma_px` per coordinate from a stream seeded by `seed`.
+    pub fn new(sigma_px: f64, seed: u64) -> PixelNoise {
+        PixelNoise {
+            sigma_px,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    /// The noise of member `index` of a set: a stream separate from the member's draw.
+    pub fn for_member(sigma_px: f64, seed: u64, set_index: usize, index: usize) -> PixelNoise {
+        PixelNoise::new(sigma_px, member_seed(seed, set_index, index) ^ NOISE_STREAM)
+    }
+
+    fn blur(&mut self, px: &Vector2<f64>) -> Vector2<f64> {
+        if self.sigma_px == 0.0 {
+            return *px;
+        }
+        let dx: f64 = StandardNormal.sample(&mut self.rng);
+        let dy: f64 = StandardNormal.sample(&mut self.rng);
+        px + Vector2::new(dx, dy) * self.sigma_px
+    }
+}
+
+/// One look at the tool.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Perception {
+    /// Where the nominal arm puts the tool for the commanded joints, metres.
+    pub p_kin_m: Vector3<f64>,
+    /// Where the cameras saw it, with the image noise, metres.
+    pub seen_m: Vector3<f64>,
+    /// Where noise-free cameras would see it, metres (equal to `seen_m` without noise).
+    pub exact_m: Vector3<f64>,
+}
+
+/// Look at the tool after commanding `commanded_m`. `noise` blurs the pixels of `seen_m`;
+/// without it `seen_m = exact_m`. `None` when IK fails or the fiducial leaves an image.
 pub fn perceive(
     models: &SimModels,
     member: &Member,
     target: &GridTarget,
     commanded_m: &Vector3<f64>,
-) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    noise: Option<&mut PixelNoise>,
+) -> Option<Perception> {
     let ik_target = IkTarget {
         position_m: *commanded_m,
         azimuth_rad: target.azimuth_rad,
@@ -209,26 +372,42 @@ pub fn perceive(
         )
         .ok()?
         .joints_rad;
-    let p_kin = models.arm.forward(&models.tool, &q).ok()?.position_m;
+    let p_kin_m = models.arm.forward(&models.tool, &q).ok()?.position_m;
     let truth = member.arm.forward(&models.tool, &q).ok()?.position_m;
     let lp = member.left.project_point(&truth).ok()?;
     let rp = member.right.project_point(&truth).ok()?;
     if !(member.left.contains(&lp) && member.right.contains(&rp)) {
         return None;
     }
-    let tri = triangulate_pixels(&models.left, &models.right, &lp, &rp, &models.stereo).ok()?;
-    Some((p_kin, tri.point_m))
+    let exact_m = triangulate_pixels(&models.left, &models.right, &lp, &rp, &models.stereo)
+        .ok()?
+        .point_m;
+    let seen_m = match noise {
+        Some(n) if n.sigma_px > 0.0 => {
+            let (nl, nr) = (n.blur(&lp), n.blur(&rp));
+            triangulate_pixels(&models.left, &models.right, &nl, &nr, &models.stereo)
+                .ok()?
+                .point_m
+        }
+        _ => exact_m,
+    };
+    Some(Perception {
+        p_kin_m,
+        seen_m,
+        exact_m,
+    })
 }
 
-/// The correction measured with the fiducial at `target` (stage 1), and the error without
-/// EPEC there.
+/// The correction measured with the fiducial at `target` (stage 1, from the noisy look),
+/// and the error without EPEC there (exact).
 pub fn measure(
     models: &SimModels,
     member: &Member,
     target: &GridTarget,
+    noise: Option<&mut PixelNoise>,
 ) -> Option<(Vector3<f64>, f64)> {
-    let (p_kin, p_vis) = perceive(models, member, target, &target.position_m)?;
-    Some((p_kin - p_vis, (target.position_m - p_vis).norm()))
+    let p = perceive(models, member, target, &target.position_m, noise)?;
+    Some((p.p_kin_m - p.seen_m, (target.position_m - p.exact_m).norm()))
 }
 
 /// Final error at `target` when commanding it corrected by `correction_m` (stage 2).
@@ -238,29 +417,66 @@ pub fn corrected_error(
     target: &GridTarget,
     correction_m: &Vector3<f64>,
 ) -> Option<f64> {
-    let (_, p_vis) = perceive(models, member, target, &(target.position_m + correction_m))?;
-    Some((target.position_m - p_vis).norm())
+    let p = perceive(
+        models,
+        member,
+        target,
+        &(target.position_m + correction_m),
+        None,
+    )?;
+    Some((target.position_m - p.exact_m).norm())
 }
 
 /// Errors at `target` after each of `iterations` look-and-move iterations: command
-/// `t₁ = t + c`, then `tₖ₊₁ = tₖ + (t − perceivedₖ)` (the target minus where the cameras saw
-/// the tool). `None` when any step fails.
+/// `t₁ = t + c`, then `tₖ₊₁ = tₖ + (t − seenₖ)` (the target minus where the cameras saw the
+/// tool, noise included); each error is the exact one. `None` when any step fails.
 pub fn iterate(
     models: &SimModels,
     member: &Member,
     target: &GridTarget,
     correction_m: &Vector3<f64>,
     iterations: usize,
+    mut noise: Option<&mut PixelNoise>,
 ) -> Option<Vec<f64>> {
     let mut commanded = target.position_m + correction_m;
     let mut errors = Vec::with_capacity(iterations);
     for _ in 0..iterations {
-        let (_, p_vis) = perceive(models, member, target, &commanded)?;
-        let miss = target.position_m - p_vis;
-        errors.push(miss.norm());
-        commanded += miss;
+        let p = perceive(models, member, target, &commanded, noise.as_deref_mut())?;
+        errors.push((target.position_m - p.exact_m).norm());
+        commanded += target.position_m - p.seen_m;
     }
     Some(errors)
+}
+
+/// Root-mean-square triangulation error at `target` (metres) for independent pixel noise
+/// of `sigma_px` on the four coordinates: `√tr Σ`, `Σ = σ²·J·Jᵀ` with J the analytic
+/// pixel Jacobian of the nominal pair. This is the floor the look-and-move iterations
+/// converge to. `None` when the target does not project into both images.
+pub fn noise_floor_rms_m(models: &SimModels, target: &GridTarget, sigma_px: f64) -> Option<f64> {
+    let lp = models.left.project_point(&target.position_m).ok()?;
+    let rp = models.right.project_point(&target.position_m).ok()?;
+    let cov = position_covariance(
+        &models.left,
+        &models.right,
+        &lp,
+        &rp,
+        sigma_px,
+        &models.stereo,
+    )
+    .ok()?;
+    let rms = cov.trace().max(0.0).sqrt();
+    rms.is_finite().then_some(rms)
+}
+
+/// How far the triangulated point moves per pixel of disparity at `target` (a shift of the
+/// right eye's column), metres per pixel: the ranging sensitivity that sets how much a
+/// one-eye camera error costs.
+pub fn disparity_sensitivity_m_per_px(models: &SimModels, target: &GridTarget) -> Option<f64> {
+    let lp = models.left.project_point(&target.position_m).ok()?;
+    let rp = models.right.project_point(&target.position_m).ok()?;
+    let jac = pixel_jacobian(&models.left, &models.right, &lp, &rp, &models.stereo).ok()?;
+    let s = jac.column(2).norm();
+    s.is_finite().then_some(s)
 }
 
 /// Mean and sample standard deviation.
@@ -337,6 +553,21 @@ pub struct LocalitySample {
     pub error_m: f64,
 }
 
+/// 95 % bootstrap intervals of a set's at-target figures (see [`bootstrap`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intervals {
+    /// Mean error without EPEC, metres.
+    pub before_m: Option<[f64; 2]>,
+    /// Mean error after one iteration, metres.
+    pub after_m: Option<[f64; 2]>,
+    /// Mean error after two iterations, metres.
+    pub after_two_m: Option<[f64; 2]>,
+    /// `mean(before) / mean(after one)`.
+    pub reduction: Option<[f64; 2]>,
+    /// `mean(before) / mean(after two)`.
+    pub reduction_two: Option<[f64; 2]>,
+}
+
 /// The results for one error set.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SetResult {
@@ -344,22 +575,50 @@ pub struct SetResult {
     pub set: ErrorSet,
     /// Members drawn.
     pub members: usize,
+    /// The image noise of the run, pixels.
+    pub pixel_sigma_px: f64,
     /// Error at the target without EPEC, over members, metres.
     pub before_m: Stats,
     /// Error at the target after one EPEC iteration, over members, metres.
     pub after_m: Stats,
     /// Error at the target after a second look-and-move iteration, metres.
     pub after_two_m: Stats,
+    /// Per evaluated member, in member order: (member, before, after one, after two), m.
+    pub at_target: Vec<(usize, [f64; 3])>,
+    /// Bootstrap intervals of the means and reductions.
+    pub intervals: Intervals,
+    /// RMS triangulation noise at the target for the run's pixel σ, metres.
+    pub noise_floor_rms_m: Option<f64>,
     /// Locality samples over all members and anchors.
     pub samples: Vec<LocalitySample>,
     /// Error (mm) against distance (m): linear fit.
     pub linear_mm: Option<LineFit>,
     /// Error (mm) against squared distance (m²): the quadratic fit.
     pub quadratic_mm: Option<LineFit>,
-    /// Evaluations that failed (IK or visibility), of all attempted.
+    /// Evaluations that failed (IK, visibility or an invalid draw), of all attempted.
     pub failures: usize,
     /// Correction vectors of member 0 at every grid target (the vector field).
     pub field: Vec<(usize, Vector3<f64>)>,
+}
+
+impl SetResult {
+    /// `mean(before) / mean(after one)` (infinite when after is zero).
+    pub fn reduction(&self) -> f64 {
+        ratio(self.before_m.mean, self.after_m.mean)
+    }
+
+    /// `mean(before) / mean(after two)`.
+    pub fn reduction_two(&self) -> f64 {
+        ratio(self.before_m.mean, self.after_two_m.mean)
+    }
+}
+
+fn ratio(before: f64, after: f64) -> f64 {
+    if after > 0.0 {
+        before / after
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Run one error set.
@@ -373,8 +632,9 @@ pub fn run_set(
 ) -> SetResult {
     let centre = &grid.targets[grid.workspace_centre];
     let anchors = [grid.workspace_centre, grid.fov_centre, grid.workspace_edge];
+    let sigma = models.pixel_sigma_px;
     struct MemberOut {
-        at_target: Option<(f64, f64, f64)>,
+        at_target: Option<[f64; 3]>,
         samples: Vec<LocalitySample>,
         failures: usize,
         field: Vec<(usize, Vector3<f64>)>,
@@ -382,18 +642,28 @@ pub fn run_set(
     let outs: Vec<MemberOut> = (0..members)
         .into_par_iter()
         .map(|m| {
-            let member = draw_member(models, set, seed, set_index, m);
+            let Some(member) = draw_member(models, set, seed, set_index, m) else {
+                return MemberOut {
+                    at_target: None,
+                    samples: Vec::new(),
+                    failures: 1 + anchors.len() * grid.targets.len(),
+                    field: Vec::new(),
+                };
+            };
+            let mut noise = PixelNoise::for_member(sigma, seed, set_index, m);
             let mut failures = 0;
-            let at_target = measure(models, &member, centre).and_then(|(c, before)| {
-                iterate(models, &member, centre, &c, 2).map(|e| (before, e[0], e[1]))
-            });
+            let at_target =
+                measure(models, &member, centre, Some(&mut noise)).and_then(|(c, before)| {
+                    iterate(models, &member, centre, &c, 2, Some(&mut noise))
+                        .map(|e| [before, e[0], e[1]])
+                });
             if at_target.is_none() {
                 failures += 1;
             }
             let mut samples = Vec::with_capacity(anchors.len() * grid.targets.len());
             for (anchor, &ai) in Anchor::ALL.iter().zip(&anchors) {
                 let a = &grid.targets[ai];
-                let Some((c, _)) = measure(models, &member, a) else {
+                let Some((c, _)) = measure(models, &member, a, Some(&mut noise)) else {
                     failures += grid.targets.len();
                     continue;
                 };
@@ -414,7 +684,9 @@ pub fn run_set(
                 grid.targets
                     .iter()
                     .enumerate()
-                    .filter_map(|(i, t)| measure(models, &member, t).map(|(c, _)| (i, c)))
+                    .filter_map(|(i, t)| {
+                        measure(models, &member, t, Some(&mut noise)).map(|(c, _)| (i, c))
+                    })
                     .collect()
             } else {
                 Vec::new()
@@ -427,17 +699,13 @@ pub fn run_set(
             }
         })
         .collect();
-    let mut before = Vec::with_capacity(members);
-    let mut after = Vec::with_capacity(members);
-    let mut after_two = Vec::with_capacity(members);
+    let mut at_target = Vec::with_capacity(members);
     let mut samples = Vec::new();
     let mut failures = 0;
     let mut field = Vec::new();
-    for o in outs {
-        if let Some((b, a, a2)) = o.at_target {
-            before.push(b);
-            after.push(a);
-            after_two.push(a2);
+    for (m, o) in outs.into_iter().enumerate() {
+        if let Some(v) = o.at_target {
+            at_target.push((m, v));
         }
         samples.extend(o.samples);
         failures += o.failures;
@@ -445,6 +713,17 @@ pub fn run_set(
             field = o.field;
         }
     }
+    let column = |k: usize| at_target.iter().map(|(_, v)| v[k]).collect::<Vec<f64>>();
+    let (before, after, after_two) = (column(0), column(1), column(2));
+    let mut boot =
+        ChaCha8Rng::seed_from_u64(member_seed(seed, set_index, usize::MAX) ^ BOOTSTRAP_STREAM);
+    let intervals = Intervals {
+        before_m: bootstrap::mean_interval(&before, &mut boot),
+        after_m: bootstrap::mean_interval(&after, &mut boot),
+        after_two_m: bootstrap::mean_interval(&after_two, &mut boot),
+        reduction: bootstrap::ratio_interval(&before, &after, &mut boot),
+        reduction_two: bootstrap::ratio_interval(&before, &after_two, &mut boot),
+    };
     let mm: Vec<(f64, f64)> = samples
         .iter()
         .map(|s| (s.distance_m, s.error_m * 1000.0))
@@ -454,17 +733,30 @@ pub fn run_set(
         .map(|s| (s.distance_m * s.distance_m, s.error_m * 1000.0))
         .collect();
     SetResult {
-        set: *set,
+        set: set.clone(),
         members,
+        pixel_sigma_px: sigma,
         before_m: stats(&before),
         after_m: stats(&after),
         after_two_m: stats(&after_two),
+        at_target,
+        intervals,
+        noise_floor_rms_m: noise_floor_rms_m(models, centre, sigma),
         linear_mm: fit_line(&mm),
         quadratic_mm: fit_line(&mm2),
         samples,
         failures,
         field,
     }
+}
+
+/// The index a set's RNG streams are keyed by: its place in Table 1, or past the table
+/// for sets of other names.
+pub fn set_index(set: &ErrorSet, position: usize) -> usize {
+    TABLE1
+        .iter()
+        .position(|t| t.name == set.name)
+        .unwrap_or(TABLE1.len() + position)
 }
 
 /// Run several sets; `progress` is called with the number of sets finished.
@@ -478,12 +770,60 @@ pub fn run(
 ) -> Vec<SetResult> {
     let mut out = Vec::with_capacity(sets.len());
     for (i, s) in sets.iter().enumerate() {
-        let index = TABLE1
-            .iter()
-            .position(|t| t.name == s.name)
-            .unwrap_or(TABLE1.len() + i);
-        out.push(run_set(models, grid, s, index, members, seed));
+        out.push(run_set(models, grid, s, set_index(s, i), members, seed));
         progress(i + 1);
     }
     out
+}
+
+/// How one set's figures vary over repeated studies with different seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeedSpread {
+    /// The set's name.
+    pub name: String,
+    /// Mean error without EPEC: mean and sd over seeds of each study's mean, metres.
+    pub before_m: Stats,
+    /// After one iteration, metres.
+    pub after_m: Stats,
+    /// After two iterations, metres.
+    pub after_two_m: Stats,
+    /// The one-iteration reduction over seeds.
+    pub reduction: Stats,
+    /// The two-iteration reduction over seeds.
+    pub reduction_two: Stats,
+}
+
+/// The spread over seeds: `runs[k]` is the study with the k-th seed, every study over the
+/// same sets in the same order.
+pub fn spread_over_seeds(runs: &[Vec<SetResult>]) -> Vec<SeedSpread> {
+    let Some(first) = runs.first() else {
+        return Vec::new();
+    };
+    (0..first.len())
+        .map(|i| {
+            let of = |f: &dyn Fn(&SetResult) -> f64| {
+                let v: Vec<f64> = runs.iter().filter_map(|r| r.get(i)).map(f).collect();
+                stats(&v)
+            };
+            SeedSpread {
+                name: first[i].set.name.to_string(),
+                before_m: of(&|r| r.before_m.mean),
+                after_m: of(&|r| r.after_m.mean),
+                after_two_m: of(&|r| r.after_two_m.mean),
+                reduction: of(&|r| r.reduction()),
+                reduction_two: of(&|r| r.reduction_two()),
+            }
+        })
+        .collect()
+}
+
+/// The paper's one-iteration reduction for a Table 2 row with a 95 % interval, assuming
+/// its 100 members: `r = b/a` with the delta method's relative standard error
+/// `√((s_b/b)² + (s_a/a)²)/√100` (before and after treated as independent, which widens
+/// the interval when they are positively correlated, as they are).
+pub fn paper_reduction_interval(row: &[f64; 4]) -> (f64, [f64; 2]) {
+    let [b, sb, a, sa] = *row;
+    let r = b / a;
+    let rel = ((sb / b).powi(2) + (sa / a).powi(2)).sqrt() / 10.0;
+    (r, [r * (1.0 - 1.96 * rel), r * (1.0 + 1.96 * rel)])
 }

@@ -4,14 +4,20 @@
 //! gets independent Gaussian noise. Camera (CAHV, one eye): C moves by Gaussian noise per
 //! axis; the whole camera turns by a rotation vector with Gaussian components (A, H, V
 //! rotate together); the image centre (hc, vc) and the scales (hs, vs) shift by Gaussian
-//! pixel noise, applied as `H += Δhc·A + Δhs·H'` and `V += Δvc·A + Δvs·V'`.
+//! pixel noise, applied as `H += Δhc·A + Δhs·H'` and `V += Δvc·A + Δvs·V'`. A CAHVOR or
+//! CAHVORE camera keeps its kind: O turns with A, and R, E (and the linearity) are left
+//! as they are.
+//!
+//! Both return `None` when a draw makes the model invalid (possible only with error sets
+//! far larger than the paper's, such as a scale error of the order of the focal length);
+//! the simulation counts such a member as failed.
 
 use nalgebra::Vector3;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::ErrorSet;
-use crate::geometry::camera::{CameraKind, CameraModel};
+use crate::geometry::camera::CameraModel;
 use crate::geometry::kinematics::{ArmModel, DhJoint};
 use crate::geometry::se3::so3_exp;
 
@@ -24,7 +30,7 @@ fn gauss<R: Rng>(rng: &mut R, sd: f64) -> f64 {
 }
 
 /// A perturbed copy of `nominal` for the error set.
-pub fn perturb_arm<R: Rng>(nominal: &ArmModel, set: &ErrorSet, rng: &mut R) -> ArmModel {
+pub fn perturb_arm<R: Rng>(nominal: &ArmModel, set: &ErrorSet, rng: &mut R) -> Option<ArmModel> {
     let len = set.arm_length_mm / 1000.0;
     let ang = set.arm_angle_deg.to_radians();
     let joints: Vec<DhJoint> = nominal
@@ -38,12 +44,15 @@ pub fn perturb_arm<R: Rng>(nominal: &ArmModel, set: &ErrorSet, rng: &mut R) -> A
             ..j.clone()
         })
         .collect();
-    ArmModel::new(joints, *nominal.rover_from_base(), nominal.tools().to_vec())
-        .unwrap_or_else(|e| unreachable!("a perturbed valid arm stays valid: {e}"))
+    ArmModel::new(joints, *nominal.rover_from_base(), nominal.tools().to_vec()).ok()
 }
 
-/// A perturbed copy of a CAHV camera for the error set.
-pub fn perturb_camera<R: Rng>(nominal: &CameraModel, set: &ErrorSet, rng: &mut R) -> CameraModel {
+/// A perturbed copy of a camera for the error set.
+pub fn perturb_camera<R: Rng>(
+    nominal: &CameraModel,
+    set: &ErrorSet,
+    rng: &mut R,
+) -> Option<CameraModel> {
     let mut v = nominal.vectors();
     let ip = nominal.internal();
     let c_sd = set.cam_center_mm / 1000.0;
@@ -61,8 +70,7 @@ pub fn perturb_camera<R: Rng>(nominal: &CameraModel, set: &ErrorSet, rng: &mut R
     v.a = r * v.a;
     v.h = r * v.h;
     v.v = r * v.v;
-    v.o = v.a;
+    v.o = r * v.o;
     v.c += dc;
-    CameraModel::new(CameraKind::Cahv, v, nominal.dimensions_px())
-        .unwrap_or_else(|e| unreachable!("a slightly perturbed valid camera stays valid: {e}"))
+    CameraModel::new(nominal.kind(), v, nominal.dimensions_px()).ok()
 }
