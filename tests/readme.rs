@@ -176,9 +176,9 @@ fn every_command_of_the_readme_cli_section_runs_as_written() {
             ran += 1;
         }
     }
-    // The section lists 3 camera, 1 stereo, 2 pose, 5 arm and 3 simulate commands; fewer
+    // The section lists 3 camera, 1 stereo, 2 pose, 5 arm and 5 simulate commands; fewer
     // means the parse lost some.
-    assert!(ran >= 14, "ran only {ran} commands");
+    assert!(ran >= 16, "ran only {ran} commands");
     assert!(
         cwd.join("sim-out").is_dir(),
         "simulate --out wrote its folder"
