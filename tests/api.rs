@@ -1309,6 +1309,80 @@ async fn verification_history_feeds_the_predicted_error_of_later_plans() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn plans_carry_the_95_percent_bound_once_19_verifications_exist() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
+    let c = Vector3::from(TABLE3_C);
+    let anchor = v3(&obs["stereo_position_m"]);
+    let next_plan = async |sol: i64| {
+        let (st, plan) = s
+            .post(
+                "/v1/rovers/mer-b/placements",
+                &placement_body(sol, anchor + Vector3::new(0.02, 0.0, 0.0)),
+            )
+            .await;
+        assert_eq!(st, StatusCode::CREATED, "{plan}");
+        plan
+    };
+    let mut pairs: Vec<(f64, f64)> = Vec::new();
+    for i in 0..19 {
+        if i == 18 {
+            // 18 verifications: a prediction, but too few for a 95 % conformal bound (the
+            // bound is the ⌈0.95·(n + 1)⌉-th smallest standardized misfit, which needs
+            // n ≥ 19).
+            let plan = next_plan(900).await;
+            assert_eq!(plan["locality_samples"], 18, "{plan}");
+            assert!(plan["predicted_error_m"].is_number());
+            assert!(plan["predicted_error_upper_m"].is_null(), "{plan}");
+        }
+        let sol = 699 + 2 * i as i64;
+        let offset = 0.004 * (i + 1) as f64;
+        // A miss that grows with distance, with a deterministic scatter of ±0.2 mm.
+        let miss = 0.0003 + 0.02 * offset + 0.0002 * (1.7 * i as f64).sin();
+        let (plan, id) = s
+            .uplinked(
+                &placement_body(sol, anchor + Vector3::new(0.0, offset, 0.0)),
+                sol,
+            )
+            .await;
+        let q = floats(&plan["joints_rad"]);
+        let (st, ver) = s
+            .post(
+                &format!("/v1/placements/{id}/verification"),
+                &observation_body(sol + 1, &q, c + Vector3::new(miss, 0.0, 0.0)),
+            )
+            .await;
+        assert_eq!(st, StatusCode::CREATED, "{ver}");
+        let distance = plan["correction"]["sources"][0]["distance_m"]
+            .as_f64()
+            .expect("d");
+        pairs.push((distance, ver["final_error_m"].as_f64().expect("e")));
+    }
+    let plan = next_plan(901).await;
+    assert_eq!(plan["locality_samples"], 19, "{plan}");
+    let d = plan["correction"]["sources"][0]["distance_m"]
+        .as_f64()
+        .expect("d");
+    let predicted = plan["predicted_error_m"].as_f64().expect("a prediction");
+    let upper = plan["predicted_error_upper_m"]
+        .as_f64()
+        .expect("a bound from 19 verifications");
+    let model = epec::epec::locality::fit_locality(&pairs).expect("fits");
+    assert!((predicted - model.predicted_error_m(d)).abs() < 1e-12);
+    let expected = model.predicted_error_upper_m(d).expect("bounded");
+    assert!((upper - expected).abs() < 1e-12, "{upper} vs {expected}");
+    assert!(upper > predicted, "{upper} {predicted}");
+    // With n = 19 the quantile is the largest standardized misfit, so the bound covers
+    // every verification it was fitted on, at that verification's own distance.
+    for &(dist, err) in &pairs {
+        let b = model.predicted_error_upper_m(dist).expect("bounded");
+        assert!(err <= b + 1e-15, "{err} above its bound {b} at {dist}");
+    }
+    s.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn concurrent_plans_are_committed_together_and_each_caller_gets_its_own() {
     let (_dir, db) = temp_db();
     let s = Server::start(&db).await;
