@@ -8,6 +8,7 @@
 
 pub mod apply;
 pub mod cache;
+pub mod identify;
 pub mod locality;
 pub mod observation;
 pub mod outlier;
