@@ -1,5 +1,15 @@
 components:
   schemas:
+    ActorRequest:
+      additionalProperties: false
+      description: Who makes a proposal or approves one.
+      properties:
+        actor:
+          description: Who (must be the token's name when given).
+          type:
+          - string
+          - 'null'
+      type: object
     Alert:
       description: An alert for operators.
       properties:
@@ -569,6 +579,24 @@ components:
       required:
       - candidates
       type: object
+    CombinationDto:
+      description: A combination of parameters the sightings cannot separate.
+      properties:
+        parameters:
+          description: The parameters involved (|loading| ≥ 0.2), largest first.
+          items:
+            $ref: '#/components/schemas/LoadingDto'
+          type: array
+        singular_value:
+          description: |-
+            Singular value of the data Jacobian along it, in prior-σ units (below 1: the data
+            know less of it than the prior does).
+          format: double
+          type: number
+      required:
+      - singular_value
+      - parameters
+      type: object
     CornerPixelsInput:
       additionalProperties: false
       description: One corner of a fiducial in both images.
@@ -945,6 +973,21 @@ components:
           - number
           - 'null'
       type: object
+    DiagnosisDto:
+      description: The field-shape diagnosis.
+      properties:
+        shares:
+          description: Shares by group, largest first.
+          items:
+            $ref: '#/components/schemas/ShareDto'
+          type: array
+        summary:
+          description: In words, for an operator.
+          type: string
+      required:
+      - summary
+      - shares
+      type: object
     EventDto:
       description: One status change.
       properties:
@@ -1140,6 +1183,232 @@ components:
       - status
       - version
       type: object
+    IdentificationList:
+      description: A page of identifications.
+      properties:
+        items:
+          description: By id.
+          items:
+            $ref: '#/components/schemas/IdentificationResponse'
+          type: array
+        next_cursor:
+          description: Cursor of the next page, if any.
+          type:
+          - string
+          - 'null'
+      required:
+      - items
+      type: object
+    IdentificationRequest:
+      additionalProperties: false
+      description: Fit a rover's models to its stored sightings.
+      properties:
+        actor:
+          description: Who asks (must be the token's name when given).
+          type:
+          - string
+          - 'null'
+        model:
+          description: |-
+            `arm` (DH-Tune: DH parameters and base), `camera` (HIPS-like: both eyes' centre,
+            rotation, image centre and scale) or `both`.
+          type: string
+        prior_scale:
+          description: 'Multiplies every prior σ (1: the EPEC paper''s Table 1 levels; 1e-3 to 1e6).'
+          format: double
+          type:
+          - number
+          - 'null'
+        sol_max:
+          description: 'Last sol (inclusive; none: to the last).'
+          format: int64
+          type:
+          - integer
+          - 'null'
+        sol_min:
+          description: 'First sol of the sightings (inclusive; none: from the first).'
+          format: int64
+          type:
+          - integer
+          - 'null'
+        stereo_pair:
+          description: The stereo pair whose sightings to use (default `front_hazcam`).
+          type:
+          - string
+          - 'null'
+      required:
+      - model
+      type: object
+    IdentificationResponse:
+      allOf:
+      - $ref: '#/components/schemas/IdentificationResultDto'
+        description: What the fit found.
+      - properties:
+          actor:
+            description: Who asked.
+            type: string
+          arm_model_version:
+            description: The arm-model version fitted (the nominal).
+            format: int64
+            type: integer
+          created_at:
+            description: RFC 3339.
+            type: string
+          id:
+            description: Id.
+            format: int64
+            type: integer
+          model:
+            description: '`arm`, `camera` or `both`.'
+            type: string
+          observation_ids:
+            description: The observations used.
+            items:
+              format: int64
+              type: integer
+            type: array
+          prior_scale:
+            description: Prior scale used.
+            format: double
+            type: number
+          rover:
+            description: Rover.
+            type: string
+          sol_max:
+            description: Sol range asked for.
+            format: int64
+            type:
+            - integer
+            - 'null'
+          sol_min:
+            description: Sol range asked for.
+            format: int64
+            type:
+            - integer
+            - 'null'
+          stereo_pair:
+            $ref: '#/components/schemas/VersionRef'
+            description: The stereo pair and version fitted.
+        required:
+        - id
+        - rover
+        - model
+        - prior_scale
+        - arm_model_version
+        - stereo_pair
+        - observation_ids
+        - actor
+        - created_at
+        type: object
+      description: An identification as stored.
+    IdentificationResultDto:
+      description: What an identification found (stored as it was computed).
+      properties:
+        chi2_per_dof:
+          description: Whitened χ² per degree of freedom at the estimate.
+          format: double
+          type: number
+        cross_validated_rms_m:
+          description: Leave-one-sol-out RMS disagreement, metres (null with one sol).
+          format: double
+          type:
+          - number
+          - 'null'
+        diagnosis:
+          $ref: '#/components/schemas/DiagnosisDto'
+          description: The field-shape diagnosis.
+        explained_fraction:
+          description: Fraction of the field's Σ|c|² the fit removes.
+          format: double
+          type: number
+        iterations:
+          description: Levenberg–Marquardt iterations.
+          minimum: 0
+          type: integer
+        parameters:
+          description: Every parameter fitted.
+          items:
+            $ref: '#/components/schemas/IdentifiedParameterDto'
+          type: array
+        proposed_arm_model:
+          description: The adjusted arm model as an epec-arm-model/1 document (scopes arm and both).
+          type:
+          - object
+          - 'null'
+        proposed_cameras:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/ProposedCamerasDto'
+            description: The adjusted cameras as JPL model texts (scopes camera and both).
+        residual_rms_after_m:
+          description: RMS of the disagreement at the estimate, metres.
+          format: double
+          type: number
+        residual_rms_before_m:
+          description: RMS of the correction vectors at the nominal models, metres.
+          format: double
+          type: number
+        sightings:
+          description: Sightings used.
+          minimum: 0
+          type: integer
+        sols:
+          description: Distinct sols among them.
+          minimum: 0
+          type: integer
+        unidentifiable:
+          description: Combinations the data cannot separate, weakest first.
+          items:
+            $ref: '#/components/schemas/CombinationDto'
+          type: array
+      required:
+      - parameters
+      - unidentifiable
+      - residual_rms_before_m
+      - residual_rms_after_m
+      - chi2_per_dof
+      - explained_fraction
+      - diagnosis
+      - sightings
+      - sols
+      - iterations
+      type: object
+    IdentifiedParameterDto:
+      description: One estimated model parameter of an identification.
+      properties:
+        delta:
+          description: Estimated minus nominal, in `unit`.
+          format: double
+          type: number
+        group:
+          description: The diagnosis group it belongs to.
+          type: string
+        name:
+          description: |-
+            Stable name: `joint1.theta_offset_rad`, `joint1.d_m`, `joint1.a_m`,
+            `joint1.alpha_rad`, … `base.translation_m.x`, `base.rotation_rad.z`, `left.c_m.x`,
+            `left.rotation_rad.x`, `left.hc_px`, `left.vc_px`, `left.hs_px`, `left.vs_px`, and
+            the same for `right`.
+          type: string
+        prior_sigma:
+          description: The prior's σ toward nominal, in `unit`.
+          format: double
+          type: number
+        standard_error:
+          description: Standard error of `delta`, in `unit`.
+          format: double
+          type: number
+        unit:
+          description: '`m`, `rad` or `px`.'
+          type: string
+      required:
+      - name
+      - delta
+      - standard_error
+      - unit
+      - prior_sigma
+      - group
+      type: object
     IkAllResponse:
       description: All IK solutions.
       properties:
@@ -1292,6 +1561,20 @@ components:
       - left_pixel
       - right_pixel
       type: object
+    LoadingDto:
+      description: A parameter's part in an unidentifiable combination.
+      properties:
+        loading:
+          description: Its component of the unit direction, in prior-σ units.
+          format: double
+          type: number
+        name:
+          description: Parameter name.
+          type: string
+      required:
+      - name
+      - loading
+      type: object
     MeasurementDto:
       additionalProperties: false
       description: One measured pose.
@@ -1322,6 +1605,74 @@ components:
           - 'null'
       required:
       - position_m
+      type: object
+    ModelProposalList:
+      description: The proposals made from an identification.
+      properties:
+        items:
+          description: One per model the identification adjusted.
+          items:
+            $ref: '#/components/schemas/ModelProposalResponse'
+          type: array
+      required:
+      - items
+      type: object
+    ModelProposalResponse:
+      description: A model version proposed from an identification.
+      properties:
+        approved_at:
+          description: RFC 3339.
+          type:
+          - string
+          - 'null'
+        approved_by:
+          description: Who approved it.
+          type:
+          - string
+          - 'null'
+        id:
+          description: Id.
+          format: int64
+          type: integer
+        identification_id:
+          description: The identification it came from.
+          format: int64
+          type: integer
+        kind:
+          description: '`arm_model` or `stereo_pair`.'
+          type: string
+        model:
+          description: |-
+            The model: an epec-arm-model/1 document, or `{name, left, right, pixel_sigma_px}`
+            with the cameras as JPL model texts.
+          type: object
+        proposed_at:
+          description: RFC 3339.
+          type: string
+        proposed_by:
+          description: Who proposed it.
+          type: string
+        rover:
+          description: Rover.
+          type: string
+        status:
+          description: '`proposed`, or `approved` once a second person approved it.'
+          type: string
+        version:
+          description: The version it became (current from its approval).
+          format: int64
+          type:
+          - integer
+          - 'null'
+      required:
+      - id
+      - rover
+      - identification_id
+      - kind
+      - status
+      - model
+      - proposed_by
+      - proposed_at
       type: object
     ObservationBatchRequest:
       additionalProperties: false
@@ -2201,6 +2552,19 @@ components:
       - in_image
       - warnings
       type: object
+    ProposedCamerasDto:
+      description: Adjusted cameras, as JPL model files.
+      properties:
+        left:
+          description: Left eye.
+          type: string
+        right:
+          description: Right eye.
+          type: string
+      required:
+      - left
+      - right
+      type: object
     Ready:
       description: '`GET /readyz`.'
       properties:
@@ -2354,6 +2718,37 @@ components:
       - sol
       - magnitude_mm
       - components_mm
+      type: object
+    ShareDto:
+      description: One group's share of the fitted correction field.
+      properties:
+        confounded_with:
+          description: Groups it shares an unidentifiable combination with.
+          items:
+            type: string
+          type: array
+        description:
+          description: The group in words.
+          type: string
+        group:
+          description: |-
+            `joint1_offset` … `joint5_offset`, `link_lengths`, `base`, `camera_pose`,
+            `ranging_intrinsics`.
+          type: string
+        share:
+          description: Share of the fitted field (shares add to 1; negative opposes the rest).
+          format: double
+          type: number
+        share_sd:
+          description: Its standard deviation over posterior draws within what the data determine.
+          format: double
+          type: number
+      required:
+      - group
+      - description
+      - share
+      - share_sd
+      - confounded_with
       type: object
     SolMedian:
       description: The medians of one sol.
@@ -5289,6 +5684,440 @@ paths:
         most 20,000).
       tags:
       - reports
+  /v1/rovers/{rover}/identifications:
+    get:
+      operationId: list_identifications
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: At most this many (1 to 50; default 50).
+        in: query
+        name: limit
+        required: false
+        schema:
+          format: int64
+          type: integer
+      - description: '`next_cursor` of the previous page.'
+        in: query
+        name: cursor
+        required: false
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/IdentificationList'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: A rover's identifications, by id.
+      tags:
+      - observations
+    post:
+      operationId: create_identification
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/IdentificationRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/IdentificationResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Fit the rover's current arm model and/or stereo pair to its accepted point sightings
+        (regularized Levenberg–Marquardt toward the nominal models), and store the result:
+        every parameter's delta with its standard error, the combinations the data cannot
+        separate, the residual before and after and on sols left out, and the field-shape
+        diagnosis.
+      tags:
+      - observations
+  /v1/rovers/{rover}/identifications/{id}:
+    get:
+      operationId: get_identification
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: Identification id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/IdentificationResponse'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: One identification.
+      tags:
+      - observations
+  /v1/rovers/{rover}/identifications/{id}/propose:
+    post:
+      operationId: propose
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: Identification id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/ActorRequest'
+        required: true
+      responses:
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ModelProposalList'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Propose the adjusted models of an identification as new model versions (one proposal
+        per model it adjusted). They become versions, and current, only when a second person
+        approves them.
+      tags:
+      - observations
+  /v1/rovers/{rover}/model-proposals/{id}/approve:
+    post:
+      operationId: approve_proposal
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: Proposal id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/ActorRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ModelProposalResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is over the size limit.
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The body has the wrong shape or a value out of range.
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Approve a proposed model version: it becomes the rover's newest version and current.
+        The person who proposed it may not approve it (the two-person rule).
+      tags:
+      - observations
   /v1/rovers/{rover}/observations:
     post:
       operationId: create_observation

@@ -109,6 +109,15 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
         }
         "/v1/rovers/{rover}/cached-corrections" if get => read("cached_correction.list"),
         "/v1/rovers/{rover}/cached-corrections/{id}" if get => read("cached_correction.read"),
+        "/v1/rovers/{rover}/identifications" if post => change("identification.create", Planner),
+        "/v1/rovers/{rover}/identifications" if get => read("identification.list"),
+        "/v1/rovers/{rover}/identifications/{id}" if get => read("identification.read"),
+        "/v1/rovers/{rover}/identifications/{id}/propose" if post => {
+            change("model_proposal.create", Planner)
+        }
+        "/v1/rovers/{rover}/model-proposals/{id}/approve" if post => {
+            change("model_proposal.approve", Reviewer)
+        }
         "/v1/rovers/{rover}/corrections" if get => read("correction.list"),
         "/v1/rovers/{rover}/corrections/field.svg" if get => read("correction.field_plot"),
         "/v1/rovers/{rover}/reports/degradation" if get => read("report.degradation"),

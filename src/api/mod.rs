@@ -13,6 +13,7 @@ pub mod dto;
 pub mod error;
 mod geometry;
 pub mod idempotency;
+pub mod identify;
 pub mod middleware;
 mod observations;
 pub mod openapi;
@@ -72,6 +73,7 @@ pub type SharedState = Arc<AppState>;
         rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
         observations::create_observation, observations::create_observation_batch, observations::create_observation_from_labels, observations::get_observation, observations::list_corrections,
         cached::create_cached, cached::list_cached, cached::get_cached,
+        identify::create_identification, identify::list_identifications, identify::get_identification, identify::propose, identify::approve_proposal,
         reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg, review::review,
         placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik, waypoints::waypoint_check,
@@ -216,6 +218,22 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .route(
             "/rovers/{rover}/cached-corrections/{id}",
             get(cached::get_cached),
+        )
+        .route(
+            "/rovers/{rover}/identifications",
+            get(identify::list_identifications).post(identify::create_identification),
+        )
+        .route(
+            "/rovers/{rover}/identifications/{id}",
+            get(identify::get_identification),
+        )
+        .route(
+            "/rovers/{rover}/identifications/{id}/propose",
+            post(identify::propose),
+        )
+        .route(
+            "/rovers/{rover}/model-proposals/{id}/approve",
+            post(identify::approve_proposal),
         )
         .route(
             "/rovers/{rover}/corrections",

@@ -11,6 +11,7 @@ mod cache;
 mod camera;
 mod healthcheck;
 mod history;
+mod identify;
 mod label;
 mod pose;
 mod report;
@@ -34,6 +35,7 @@ pub use cache::{CacheCommand, ObserveArgs};
 pub use camera::CameraCommand;
 pub use healthcheck::HealthcheckArgs;
 pub use history::HistoryArgs;
+pub use identify::IdentifyArgs;
 pub use label::LabelCommand;
 pub use pose::PoseCommand;
 pub use report::ReportCommand;
@@ -76,6 +78,10 @@ pub enum Command {
     /// arm pose), list, show.
     #[command(subcommand)]
     Cache(CacheCommand),
+    /// Which model is wrong: fit the arm model (DH-Tune), the cameras (HIPS-like) or
+    /// both to a database file's stored sightings, store the result and print it (the
+    /// same as `POST /v1/rovers/{rover}/identifications`).
+    Identify(IdentifyArgs),
     /// Waypoint completion by plane crossing: check.
     #[command(subcommand)]
     Waypoint(WaypointCommand),
@@ -266,6 +272,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Waypoint(c) => waypoint::run(c),
         Command::Observe(a) => cache::run_observe(a),
         Command::Cache(c) => cache::run(c),
+        Command::Identify(a) => identify::run(a),
         Command::Label(c) => label::run(c),
         Command::Simulate(a) => simulate::run_simulate(a),
         Command::Serve(a) => run_serve(a),

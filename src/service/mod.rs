@@ -15,6 +15,7 @@
 
 pub mod auth;
 pub mod cache;
+pub mod identify;
 pub mod input;
 pub mod labels;
 pub mod observations;

@@ -330,3 +330,108 @@ pub struct PlanDoc {
     /// Warnings.
     pub warnings: Vec<WarningDto>,
 }
+
+/// One estimated model parameter of an identification.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct IdentifiedParameterDto {
+    /// Stable name: `joint1.theta_offset_rad`, `joint1.d_m`, `joint1.a_m`,
+    /// `joint1.alpha_rad`, … `base.translation_m.x`, `base.rotation_rad.z`, `left.c_m.x`,
+    /// `left.rotation_rad.x`, `left.hc_px`, `left.vc_px`, `left.hs_px`, `left.vs_px`, and
+    /// the same for `right`.
+    pub name: String,
+    /// Estimated minus nominal, in `unit`.
+    pub delta: f64,
+    /// Standard error of `delta`, in `unit`.
+    pub standard_error: f64,
+    /// `m`, `rad` or `px`.
+    pub unit: String,
+    /// The prior's σ toward nominal, in `unit`.
+    pub prior_sigma: f64,
+    /// The diagnosis group it belongs to.
+    pub group: String,
+}
+
+/// A parameter's part in an unidentifiable combination.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct LoadingDto {
+    /// Parameter name.
+    pub name: String,
+    /// Its component of the unit direction, in prior-σ units.
+    pub loading: f64,
+}
+
+/// A combination of parameters the sightings cannot separate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CombinationDto {
+    /// Singular value of the data Jacobian along it, in prior-σ units (below 1: the data
+    /// know less of it than the prior does).
+    pub singular_value: f64,
+    /// The parameters involved (|loading| ≥ 0.2), largest first.
+    pub parameters: Vec<LoadingDto>,
+}
+
+/// One group's share of the fitted correction field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ShareDto {
+    /// `joint1_offset` … `joint5_offset`, `link_lengths`, `base`, `camera_pose`,
+    /// `ranging_intrinsics`.
+    pub group: String,
+    /// The group in words.
+    pub description: String,
+    /// Share of the fitted field (shares add to 1; negative opposes the rest).
+    pub share: f64,
+    /// Its standard deviation over posterior draws within what the data determine.
+    pub share_sd: f64,
+    /// Groups it shares an unidentifiable combination with.
+    pub confounded_with: Vec<String>,
+}
+
+/// The field-shape diagnosis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DiagnosisDto {
+    /// In words, for an operator.
+    pub summary: String,
+    /// Shares by group, largest first.
+    pub shares: Vec<ShareDto>,
+}
+
+/// What an identification found (stored as it was computed).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct IdentificationResultDto {
+    /// Every parameter fitted.
+    pub parameters: Vec<IdentifiedParameterDto>,
+    /// Combinations the data cannot separate, weakest first.
+    pub unidentifiable: Vec<CombinationDto>,
+    /// RMS of the correction vectors at the nominal models, metres.
+    pub residual_rms_before_m: f64,
+    /// RMS of the disagreement at the estimate, metres.
+    pub residual_rms_after_m: f64,
+    /// Leave-one-sol-out RMS disagreement, metres (null with one sol).
+    pub cross_validated_rms_m: Option<f64>,
+    /// Whitened χ² per degree of freedom at the estimate.
+    pub chi2_per_dof: f64,
+    /// Fraction of the field's Σ|c|² the fit removes.
+    pub explained_fraction: f64,
+    /// The field-shape diagnosis.
+    pub diagnosis: DiagnosisDto,
+    /// Sightings used.
+    pub sightings: usize,
+    /// Distinct sols among them.
+    pub sols: usize,
+    /// Levenberg–Marquardt iterations.
+    pub iterations: usize,
+    /// The adjusted arm model as an epec-arm-model/1 document (scopes arm and both).
+    #[schema(value_type = Option<Object>)]
+    pub proposed_arm_model: Option<serde_json::Value>,
+    /// The adjusted cameras as JPL model texts (scopes camera and both).
+    pub proposed_cameras: Option<ProposedCamerasDto>,
+}
+
+/// Adjusted cameras, as JPL model files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ProposedCamerasDto {
+    /// Left eye.
+    pub left: String,
+    /// Right eye.
+    pub right: String,
+}

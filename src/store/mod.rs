@@ -14,6 +14,7 @@ mod cached;
 mod corrections;
 mod files;
 mod idempotency;
+mod identify;
 mod observations;
 mod placements;
 mod queue;
@@ -35,6 +36,9 @@ pub use corrections::{
 };
 pub use files::{BackupReport, DbLock, LockError, backup, lock_path};
 pub use idempotency::{Claim, IDEMPOTENCY_TTL_S};
+pub use identify::{
+    IdentificationRecord, IdentificationSighting, NewIdentification, ProposalRecord,
+};
 pub use observations::{NewObservation, ObservationRecord};
 pub use placements::{
     EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,

@@ -57,6 +57,8 @@ pub fn who(method: &str, url: &str) -> &'static str {
         || path.ends_with("/observations/from-labels")
         || path.ends_with("/placements")
         || path.ends_with("/cached-corrections")
+        || path.ends_with("/identifications")
+        || path.ends_with("/propose")
     {
         "planner"
     } else {
