@@ -870,3 +870,63 @@ fn simulate_refuses_bad_files_and_settings_with_a_problem() {
     );
     problem(&["simulate", "--left", HAZ_L], None, 2);
 }
+
+#[test]
+fn simulate_compare_sets_epec_beside_dh_tune_and_hips() {
+    let dir = tempdir().join("compare");
+    let out = ok_json(
+        &[
+            "simulate",
+            "--compare",
+            "--sets",
+            "Arm2,Cam2",
+            "--members",
+            "3",
+            "--json",
+            "--out",
+            dir.to_str().expect("utf-8"),
+        ],
+        None,
+    );
+    let sets = out["compare"].as_array().expect("sets");
+    assert_eq!(sets.len(), 2);
+    let mean = |set: &Value, method: &str| {
+        set["methods"]
+            .as_array()
+            .expect("methods")
+            .iter()
+            .find(|m| m["method"] == method)
+            .and_then(|m| m["error_mm"]["mean"].as_f64())
+            .unwrap_or(f64::NAN)
+    };
+    for set in sets {
+        assert_eq!(set["sightings"], 12);
+        assert_eq!(set["pixel_sigma_px"], 0.3);
+        let names: Vec<&str> = set["methods"]
+            .as_array()
+            .expect("m")
+            .iter()
+            .filter_map(|m| m["method"].as_str())
+            .collect();
+        assert_eq!(names, ["none", "epec", "dh_tune", "hips", "both"]);
+    }
+    // Arm errors: re-estimating the arm removes most of them (Arm2's DH errors move the
+    // tool by ~1.5 cm; the tuned arm is left with the sightings' noise, a few mm at most);
+    // camera errors: re-estimating the cameras does. Either fit beats no correction.
+    let (arm, cam) = (&sets[0], &sets[1]);
+    assert!(mean(arm, "dh_tune") < 0.5 * mean(arm, "none"), "{arm}");
+    assert!(mean(cam, "hips") < 0.5 * mean(cam, "none"), "{cam}");
+    for file in [
+        "compare.json",
+        "compare.md",
+        "compare_arm2.svg",
+        "compare_cam2.svg",
+    ] {
+        assert!(dir.join(file).metadata().expect(file).len() > 100, "{file}");
+    }
+    problem(
+        &["simulate", "--compare", "--compare-sightings", "0"],
+        None,
+        2,
+    );
+}

@@ -37,10 +37,17 @@ pub struct SimulateArgs {
     /// σ per parameter class as in the paper's Table 1) instead of the built-in sets.
     #[arg(long)]
     pub errors: Option<PathBuf>,
-    /// Gaussian noise on every perceived pixel coordinate, pixels (0: exact images, as the
-    /// paper's Table 2 reads).
-    #[arg(long, default_value_t = 0.0)]
-    pub pixel_sigma_px: f64,
+    /// Gaussian noise on every perceived pixel coordinate, pixels (default 0: exact images,
+    /// as the paper's Table 2 reads; 0.3 with --compare, whose sightings carry noise).
+    #[arg(long)]
+    pub pixel_sigma_px: Option<f64>,
+    /// The comparison study instead of Table 2: EPEC (nearest vector), DH-Tune, HIPS and
+    /// both from the same sightings, judged by the true error at every grid target.
+    #[arg(long)]
+    pub compare: bool,
+    /// Sightings per member for --compare, spread over the workspace.
+    #[arg(long, default_value_t = 12)]
+    pub compare_sightings: usize,
     /// Repeat the study over this many seeds (seed, seed+1, …) and report the spread.
     #[arg(long, default_value_t = 1)]
     pub seeds: u64,
@@ -69,9 +76,9 @@ pub struct SimulateArgs {
     /// The stored rover's stereo pair (with --db).
     #[arg(long, default_value = "front_hazcam")]
     pub pair: String,
-    /// Members per set.
-    #[arg(long, default_value_t = 100)]
-    pub members: usize,
+    /// Members per set (default 100; 20 with --compare).
+    #[arg(long)]
+    pub members: Option<usize>,
     /// RNG seed; the same seed gives the same output.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -368,8 +375,17 @@ fn io_problem(what: &str, e: impl std::fmt::Display) -> Problem {
 }
 
 pub(super) fn run_simulate(args: SimulateArgs) -> Result<Output, Problem> {
-    if args.members == 0 || args.members > 100_000 {
+    let members = args.members.unwrap_or(if args.compare { 20 } else { 100 });
+    if members == 0 || members > 100_000 {
         return Err(Problem::invalid("--members must be between 1 and 100000"));
+    }
+    let pixel_sigma_px = args
+        .pixel_sigma_px
+        .unwrap_or(if args.compare { 0.3 } else { 0.0 });
+    if args.compare && !(1..=200).contains(&args.compare_sightings) {
+        return Err(Problem::invalid(
+            "--compare-sightings must be between 1 and 200",
+        ));
     }
     if args.seeds == 0 || args.seeds > 100 {
         return Err(Problem::invalid("--seeds must be between 1 and 100"));
@@ -388,7 +404,7 @@ pub(super) fn run_simulate(args: SimulateArgs) -> Result<Output, Problem> {
     };
     let (models, source) = load_models(&args)?;
     let models = models
-        .with_pixel_sigma(args.pixel_sigma_px)
+        .with_pixel_sigma(pixel_sigma_px)
         .map_err(|m| Problem::invalid(format!("--pixel-sigma-px: {m}")))?;
     let start = Instant::now();
     let grid = target_grid_with(&models, &spec);
@@ -399,6 +415,9 @@ pub(super) fn run_simulate(args: SimulateArgs) -> Result<Output, Problem> {
             "No simulation targets",
             "no grid target is both reachable by the arm and in view of both cameras",
         ));
+    }
+    if args.compare {
+        return run_compare(&args, &models, &grid, &sets, members, pixel_sigma_px, start);
     }
     let total = sets.len() as u64 * args.seeds;
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
@@ -411,27 +430,20 @@ pub(super) fn run_simulate(args: SimulateArgs) -> Result<Output, Problem> {
     let mut runs = Vec::with_capacity(args.seeds as usize);
     for k in 0..args.seeds {
         let done_before = k * sets.len() as u64;
-        runs.push(run(
-            &models,
-            &grid,
-            &sets,
-            args.members,
-            args.seed + k,
-            |done| {
-                // Show the bar only on a terminal and only once the run has taken a second.
-                if terminal && start.elapsed().as_secs_f64() > 1.0 && bar.is_hidden() {
-                    bar.set_draw_target(ProgressDrawTarget::stderr());
-                }
-                bar.set_position(done_before + done as u64);
-            },
-        ));
+        runs.push(run(&models, &grid, &sets, members, args.seed + k, |done| {
+            // Show the bar only on a terminal and only once the run has taken a second.
+            if terminal && start.elapsed().as_secs_f64() > 1.0 && bar.is_hidden() {
+                bar.set_draw_target(ProgressDrawTarget::stderr());
+            }
+            bar.set_position(done_before + done as u64);
+        }));
     }
     bar.finish_and_clear();
     let elapsed_s = start.elapsed().as_secs_f64();
     let info = RunInfo {
-        pixel_sigma_px: args.pixel_sigma_px,
+        pixel_sigma_px,
         seed: args.seed,
-        members: args.members,
+        members,
         models: source,
         disparity_sensitivity_m_per_px: disparity_sensitivity_m_per_px(
             &models,
@@ -479,20 +491,99 @@ pub(super) fn run_simulate(args: SimulateArgs) -> Result<Output, Problem> {
         print!(
             "EPEC simulation: {} grid targets, {} members per set, seed {}{}, image noise {} px{}, {:.2} s\n\n{}",
             grid.targets.len(),
-            args.members,
+            members,
             args.seed,
             if args.seeds > 1 {
                 format!(" (and {} more)", args.seeds - 1)
             } else {
                 String::new()
             },
-            args.pixel_sigma_px,
+            pixel_sigma_px,
             floor,
             elapsed_s,
             table
         );
         Ok(Output::Done)
     }
+}
+
+/// `epec simulate --compare`.
+fn run_compare(
+    args: &SimulateArgs,
+    models: &SimModels,
+    grid: &crate::sim::Grid,
+    sets: &[ErrorSet],
+    members: usize,
+    pixel_sigma_px: f64,
+    start: Instant,
+) -> Result<Output, Problem> {
+    use crate::sim::compare::compare_set;
+    let results: Vec<_> = sets
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            compare_set(
+                models,
+                grid,
+                s,
+                crate::sim::set_index(s, i),
+                members,
+                args.compare_sightings,
+                pixel_sigma_px,
+                args.seed,
+            )
+        })
+        .collect();
+    let elapsed_s = start.elapsed().as_secs_f64();
+    let doc = json!({
+        "compare": results.iter().map(|r| json!({
+            "name": r.set.name,
+            "members": r.members,
+            "sightings": r.sightings,
+            "pixel_sigma_px": r.pixel_sigma_px,
+            "methods": r.methods.iter().map(|m| json!({
+                "method": m.method,
+                "error_mm": stats_json(&m.error_m, m.ci95_m),
+                "failed_fits": m.failed_fits,
+                "samples": m.samples.len(),
+            })).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "grid_targets": grid.targets.len(),
+        "seed": args.seed,
+        "elapsed_s": elapsed_s,
+    });
+    let table = crate::report::sim_report::compare_table(&results);
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|e| io_problem(&dir.display().to_string(), e))?;
+        let write = |name: &str, text: &str| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|e| io_problem(&path.display().to_string(), e))
+        };
+        write(
+            "compare.json",
+            &serde_json::to_string_pretty(&doc).unwrap_or_default(),
+        )?;
+        write("compare.md", &table)?;
+        for r in &results {
+            let path = dir.join(format!("compare_{}.svg", file_stem(&r.set.name)));
+            crate::report::sim_report::compare_svg(r, &path)
+                .map_err(|e| io_problem("figure", e))?;
+        }
+    }
+    if args.json {
+        return Ok(Output::Json(doc));
+    }
+    print!(
+        "EPEC against DH-Tune and HIPS: {} grid targets, {} members per set, {} sightings each at {} px, seed {}, {:.2} s\n\n{}",
+        grid.targets.len(),
+        members,
+        args.compare_sightings,
+        pixel_sigma_px,
+        args.seed,
+        elapsed_s,
+        table
+    );
+    Ok(Output::Done)
 }
 
 /// A set's name as a file-name part: lower case, anything but letters and digits as `_`.

@@ -325,3 +325,132 @@ pub fn correction_field_svg(result: &SetResult, grid: &Grid, path: &Path) -> Res
     }
     root.present().map_err(|e| plot_err(path, e))
 }
+
+/// The comparison table: per set and method, the mean true error over the grid targets
+/// (mean ± sd over members, 95 % bootstrap interval of the mean), mm.
+pub fn compare_table(results: &[crate::sim::compare::SetComparison]) -> String {
+    let mut out = String::new();
+    let methods = crate::sim::compare::METHODS;
+    let _ = writeln!(
+        out,
+        "| set | members | sightings | {} |",
+        methods
+            .iter()
+            .map(|m| format!("{m} (mm)"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(out, "|---|---|---|{}", "---|".repeat(methods.len()));
+    for r in results {
+        let cells: Vec<String> = r
+            .methods
+            .iter()
+            .map(|m| {
+                let mut cell = mm_cell(&m.error_m, m.ci95_m, 2);
+                if m.failed_fits > 0 {
+                    cell.push_str(&format!(" ({} failed)", m.failed_fits));
+                }
+                cell
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} |",
+            r.set.name,
+            r.members,
+            r.sightings,
+            cells.join(" | ")
+        );
+    }
+    out
+}
+
+/// Error against distance to the nearest sighting, one line per method (mean in 5 cm
+/// bins with at least 10 samples).
+///
+/// # Errors
+/// [`PlotError`] when the file cannot be written.
+pub fn compare_svg(
+    result: &crate::sim::compare::SetComparison,
+    path: &Path,
+) -> Result<(), PlotError> {
+    const BIN_M: f64 = 0.05;
+    let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let lines: Vec<(&str, Vec<(f64, f64)>)> = result
+        .methods
+        .iter()
+        .map(|m| {
+            let mut bins: Vec<(f64, usize)> = Vec::new();
+            for &(d, e) in &m.samples {
+                if !d.is_finite() {
+                    continue;
+                }
+                let b = (d / BIN_M) as usize;
+                if bins.len() <= b {
+                    bins.resize(b + 1, (0.0, 0));
+                }
+                bins[b].0 += e * 1e3;
+                bins[b].1 += 1;
+            }
+            let pts = bins
+                .iter()
+                .enumerate()
+                .filter(|(_, (_, n))| *n >= 10)
+                .map(|(i, (s, n))| ((i as f64 + 0.5) * BIN_M, s / *n as f64))
+                .collect();
+            (m.method, pts)
+        })
+        .collect();
+    let max_d = lines
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|x| x.0))
+        .fold(BIN_M, f64::max);
+    let max_e = lines
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|x| x.1))
+        .fold(1e-3, f64::max);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "{}: true final error against distance to the nearest sighting",
+                result.set.name
+            ),
+            ("sans-serif", 20),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..max_d * 1.05, 0.0..max_e * 1.05)
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("distance to the nearest sighting (m)")
+        .y_desc("mean true error (mm)")
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    let colours = [
+        RGBColor(120, 120, 120),
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+    ];
+    for ((name, pts), colour) in lines.into_iter().zip(colours) {
+        chart
+            .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
+            .map_err(|e| plot_err(path, e))?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    root.present().map_err(|e| plot_err(path, e))?;
+    Ok(())
+}

@@ -30,6 +30,7 @@
 //! hardware); members run in parallel with rayon and results are gathered in member order.
 
 pub mod bootstrap;
+pub mod compare;
 pub mod grid;
 pub mod perturb;
 
