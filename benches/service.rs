@@ -102,5 +102,57 @@ fn record(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, record);
+/// `POST /v1/rovers/{rover}/identifications` below HTTP over 1,000 stored sightings (the
+/// issue's ≤ 2 s target): loading them, the fit (scope both, 46 parameters), the
+/// diagnosis's posterior draws, and storing the result.
+fn identify_1000(c: &mut Criterion) {
+    use epec::epec::identify::Scope;
+    use epec::service::identify::IdentifyInput;
+    use epec::service::input::Actor;
+    let dir = tempfile::tempdir().expect("temp dir");
+    let db = dir.path().join("bench.db");
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let service = rt.block_on(Service::open(&db)).expect("opens");
+    let inputs: Vec<_> = requests()
+        .iter()
+        .map(|r| observation(r).map_err(|e| e.problem).expect("converts"))
+        .collect();
+    let mut accepted = 0;
+    let mut i = 0;
+    while accepted < 1000 {
+        let rec = rt
+            .block_on(service.record_observation("mer-b", &inputs[i % inputs.len()]))
+            .expect("records");
+        if rec.data.accepted {
+            accepted += 1;
+        }
+        i += 1;
+        assert!(i < 5000, "too few sightings accepted");
+    }
+    let mut group = c.benchmark_group("service/identify");
+    group.sample_size(10);
+    for (scope, name) in [(Scope::Arm, "arm"), (Scope::Both, "both")] {
+        let input = IdentifyInput {
+            scope,
+            sol_min: None,
+            sol_max: None,
+            prior_scale: 1.0,
+            stereo_pair: "front_hazcam".into(),
+            actor: Actor::local("bench").expect("actor"),
+        };
+        group.bench_function(format!("1000_sightings_{name}"), |b| {
+            b.iter(|| {
+                rt.block_on(service.identify_models("mer-b", black_box(&input)))
+                    .expect("fits")
+            })
+        });
+    }
+    group.finish();
+    rt.block_on(service.store.close());
+}
+
+criterion_group!(benches, record, identify_1000);
 criterion_main!(benches);
