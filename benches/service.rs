@@ -46,7 +46,14 @@ fn requests() -> Vec<ObservationRequest> {
     out
 }
 
-fn record(c: &mut Criterion) {
+/// A service on a fresh database file in a temporary folder, its runtime, and the
+/// observation inputs of [`requests`].
+fn setup() -> (
+    tempfile::TempDir,
+    tokio::runtime::Runtime,
+    Service,
+    Vec<epec::service::input::ObservationInput>,
+) {
     let dir = tempfile::tempdir().expect("temp dir");
     let db = dir.path().join("bench.db");
     let rt = tokio::runtime::Builder::new_current_thread()
@@ -54,10 +61,15 @@ fn record(c: &mut Criterion) {
         .build()
         .expect("runtime");
     let service = rt.block_on(Service::open(&db)).expect("opens");
-    let inputs: Vec<_> = requests()
+    let inputs = requests()
         .iter()
         .map(|r| observation(r).map_err(|e| e.problem).expect("converts"))
         .collect();
+    (dir, rt, service, inputs)
+}
+
+fn record(c: &mut Criterion) {
+    let (_dir, rt, service, inputs) = setup();
     assert!(inputs.len() >= 100, "{} poses in view", inputs.len());
     let mut i = 0;
     c.bench_function("service/record_observation/point_hazcam", |b| {
@@ -109,17 +121,7 @@ fn identify_1000(c: &mut Criterion) {
     use epec::epec::identify::Scope;
     use epec::service::identify::IdentifyInput;
     use epec::service::input::Actor;
-    let dir = tempfile::tempdir().expect("temp dir");
-    let db = dir.path().join("bench.db");
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .expect("runtime");
-    let service = rt.block_on(Service::open(&db)).expect("opens");
-    let inputs: Vec<_> = requests()
-        .iter()
-        .map(|r| observation(r).map_err(|e| e.problem).expect("converts"))
-        .collect();
+    let (_dir, rt, service, inputs) = setup();
     let mut accepted = 0;
     let mut i = 0;
     while accepted < 1000 {

@@ -6,7 +6,7 @@ mod common;
 
 use std::process::{Command, Stdio};
 
-use common::{BIN, Serve};
+use common::{BIN, Serve, get_json as get, post_json as post};
 use epec::epec::pose::project_corners;
 use epec::models::arm_json::ArmModelDoc;
 use epec::models::builtin::builtin_pair;
@@ -56,29 +56,6 @@ fn corner_pixels(q: &[f64], noise: Option<(&Normal<f64>, &mut rand_chacha::ChaCh
 fn tag_observation(sol: i64, q: &[f64], corners: Value) -> Value {
     json!({"sol": sol, "fiducial": "tag", "joints_rad": q, "stereo_pair": "front_hazcam",
            "corners": corners})
-}
-
-async fn post(server: &Serve, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = server
-        .api()
-        .post(server.url(path))
-        .json(body)
-        .send()
-        .await
-        .expect("request");
-    let st = r.status();
-    (st, r.json().await.unwrap_or(Value::Null))
-}
-
-async fn get(server: &Serve, path: &str) -> (StatusCode, Value) {
-    let r = server
-        .api()
-        .get(server.url(path))
-        .send()
-        .await
-        .expect("request");
-    let st = r.status();
-    (st, r.json().await.unwrap_or(Value::Null))
 }
 
 async fn with_tag_arm(server: &Serve) {

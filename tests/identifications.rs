@@ -3,40 +3,17 @@
 
 mod common;
 
-use common::{BIN, Serve};
+use common::{BIN, Serve, get_json as get, post_json as post};
 use epec::geometry::kinematics::ArmModel;
 use epec::models::builtin::{builtin_pair, builtin_rover};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-
-async fn post(server: &Serve, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = server
-        .api()
-        .post(server.url(path))
-        .json(body)
-        .send()
-        .await
-        .expect("request");
-    let st = r.status();
-    (st, r.json().await.unwrap_or(Value::Null))
-}
 
 async fn post_as(server: &Serve, who: &str, path: &str, body: &Value) -> (StatusCode, Value) {
     let r = server
         .api()
         .post_as(who, server.url(path))
         .json(body)
-        .send()
-        .await
-        .expect("request");
-    let st = r.status();
-    (st, r.json().await.unwrap_or(Value::Null))
-}
-
-async fn get(server: &Serve, path: &str) -> (StatusCode, Value) {
-    let r = server
-        .api()
-        .get(server.url(path))
         .send()
         .await
         .expect("request");

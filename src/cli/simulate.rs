@@ -459,11 +459,7 @@ pub(super) fn run_simulate(args: SimulateArgs) -> Result<Output, Problem> {
         table.push_str(&seeds_table(s, runs.len()));
     }
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| io_problem(&dir.display().to_string(), e))?;
-        let write = |name: &str, text: &str| {
-            let path = dir.join(name);
-            std::fs::write(&path, text).map_err(|e| io_problem(&path.display().to_string(), e))
-        };
+        let write = out_writer(dir)?;
         write(
             "simulation.json",
             &serde_json::to_string_pretty(&doc).unwrap_or_default(),
@@ -554,11 +550,7 @@ fn run_compare(
     });
     let table = crate::report::sim_report::compare_table(&results);
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| io_problem(&dir.display().to_string(), e))?;
-        let write = |name: &str, text: &str| {
-            let path = dir.join(name);
-            std::fs::write(&path, text).map_err(|e| io_problem(&path.display().to_string(), e))
-        };
+        let write = out_writer(dir)?;
         write(
             "compare.json",
             &serde_json::to_string_pretty(&doc).unwrap_or_default(),
@@ -584,6 +576,16 @@ fn run_compare(
         table
     );
     Ok(Output::Done)
+}
+
+/// Create `dir` and return a writer of named text files in it (a problem naming the path
+/// on failure).
+fn out_writer(dir: &Path) -> Result<impl Fn(&str, &str) -> Result<(), Problem> + '_, Problem> {
+    std::fs::create_dir_all(dir).map_err(|e| io_problem(&dir.display().to_string(), e))?;
+    Ok(move |name: &str, text: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|e| io_problem(&path.display().to_string(), e))
+    })
 }
 
 /// A set's name as a file-name part: lower case, anything but letters and digits as `_`.

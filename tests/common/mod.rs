@@ -271,3 +271,33 @@ pub fn tag_arm_doc() -> serde_json::Value {
                              "rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]}}));
     doc
 }
+
+/// POST a JSON body as the principal `who` picks for the path; the status and the JSON
+/// answer (null when it is not JSON).
+pub async fn post_json(
+    server: &Serve,
+    path: &str,
+    body: &serde_json::Value,
+) -> (reqwest::StatusCode, serde_json::Value) {
+    let r = server
+        .api()
+        .post(server.url(path))
+        .json(body)
+        .send()
+        .await
+        .expect("request");
+    let st = r.status();
+    (st, r.json().await.unwrap_or(serde_json::Value::Null))
+}
+
+/// GET as a viewer; the status and the JSON answer (null when it is not JSON).
+pub async fn get_json(server: &Serve, path: &str) -> (reqwest::StatusCode, serde_json::Value) {
+    let r = server
+        .api()
+        .get(server.url(path))
+        .send()
+        .await
+        .expect("request");
+    let st = r.status();
+    (st, r.json().await.unwrap_or(serde_json::Value::Null))
+}
