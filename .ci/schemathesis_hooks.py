@@ -14,7 +14,12 @@ RULES = [
     (r"/approve$|/reject$", "POST", "EPEC_ST_REVIEWER"),
     (r"/uplink$", "POST", "EPEC_ST_OPERATOR"),
     (r"/verification$", "POST", "EPEC_ST_VERIFIER"),
-    (r"/observations(/batch)?$|/placements$", "POST", "EPEC_ST_PLANNER"),
+    (
+        r"/observations(/batch|/from-labels)?$|/placements$|/cached-corrections$"
+        r"|/identifications$|/propose$",
+        "POST",
+        "EPEC_ST_PLANNER",
+    ),
     (r"^/v1/geometry/", "POST", "EPEC_ST_VIEWER"),
     (r"^/v1/(tokens|audit)|^/v1/rovers$|/arm-models$|/stereo-pairs$", None, "EPEC_ST_ADMIN"),
 ]
