@@ -10,10 +10,10 @@ use super::dto::{
 };
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::{Created, ProblemDoc, SharedState, created};
-use crate::epec::identify::Scope;
+use crate::epec::identify::{PRIOR_SCALE_RANGE, Scope};
 use crate::problem::Problem;
 use crate::service::identify::{IdentificationView, IdentifyInput, ProposalView};
-use crate::service::input::{Actor, finite};
+use crate::service::input::{Actor, Sol, finite};
 
 /// Most identifications a page holds, and its default size (each carries its whole
 /// result).
@@ -48,7 +48,7 @@ pub fn proposal_response(v: ProposalView) -> ModelProposalResponse {
         identification_id: v.rec.identification_id,
         kind: v.rec.kind,
         status: v.rec.status,
-        model: serde_json::from_str(&v.rec.model_json).unwrap_or(serde_json::Value::Null),
+        model: v.model,
         proposed_by: v.rec.proposed_by,
         proposed_at: v.rec.proposed_at,
         approved_by: v.rec.approved_by,
@@ -68,26 +68,25 @@ pub fn identify_input(req: &IdentificationRequest, actor: Actor) -> Result<Ident
             req.model
         ))
     })?;
-    for (name, sol) in [("sol_min", req.sol_min), ("sol_max", req.sol_max)] {
-        if sol.is_some_and(|s| !(0..=1_000_000).contains(&s)) {
-            return Err(Problem::invalid(format!(
-                "{name} must be a sol from 0 to 1000000"
-            )));
-        }
-    }
+    let sol = |name: &str, s: Option<i64>| {
+        s.map(|s| Sol::new(s).map_err(|p| Problem::invalid(format!("{name}: {}", p.detail))))
+            .transpose()
+    };
     let prior_scale = match req.prior_scale {
         Some(p) => finite(p, "prior_scale")?,
         None => 1.0,
     };
-    if !(1e-3..=1e6).contains(&prior_scale) {
+    if !PRIOR_SCALE_RANGE.contains(&prior_scale) {
         return Err(Problem::invalid(format!(
-            "prior_scale must be between 1e-3 and 1e6, got {prior_scale}"
+            "prior_scale must be between {} and {}, got {prior_scale}",
+            PRIOR_SCALE_RANGE.start(),
+            PRIOR_SCALE_RANGE.end()
         )));
     }
     Ok(IdentifyInput {
         scope,
-        sol_min: req.sol_min,
-        sol_max: req.sol_max,
+        sol_min: sol("sol_min", req.sol_min)?,
+        sol_max: sol("sol_max", req.sol_max)?,
         prior_scale,
         stereo_pair: req
             .stereo_pair

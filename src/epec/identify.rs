@@ -32,7 +32,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::geometry::camera::{CameraModel, InternalParameters};
+use crate::geometry::camera::{CameraAdjustment, CameraModel};
 use crate::geometry::kinematics::{ArmModel, DhJoint};
 use crate::geometry::se3::so3_exp;
 use crate::geometry::stereo::{StereoSettings, position_covariance, triangulate_pixels};
@@ -366,6 +366,10 @@ pub enum IdentifyError {
     NonFinite(&'static str),
 }
 
+/// The prior scales a fit accepts: from a prior a thousand times tighter than Table 1's
+/// (the nominal models all but fixed) to a million times looser (the data alone).
+pub const PRIOR_SCALE_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=1e6;
+
 /// Fewest sightings a fit takes.
 pub const MIN_SIGHTINGS: usize = 3;
 /// Most LM iterations.
@@ -513,8 +517,6 @@ struct Problem<'a> {
     whiten: Vec<Matrix3<f64>>,
     /// Lᵢ, back from whitened units to metres.
     color: Vec<Matrix3<f64>>,
-    left_ip: InternalParameters,
-    right_ip: InternalParameters,
     stereo: StereoSettings,
 }
 
@@ -530,12 +532,7 @@ impl Problem<'_> {
         let mut joints: Vec<DhJoint> = self.models.arm.joints().to_vec();
         let mut base_t = Vector3::zeros();
         let mut base_w = Vector3::zeros();
-        let mut cams = [
-            (self.models.left.vectors(), &self.left_ip),
-            (self.models.right.vectors(), &self.right_ip),
-        ];
-        let mut cam_w = [Vector3::zeros(); 2];
-        let mut cam_c = [Vector3::zeros(); 2];
+        let mut cams = [CameraAdjustment::default(); 2];
         for (p, &d) in self.params.iter().zip(delta.iter()) {
             match p.target {
                 Target::Joint(j, f) => {
@@ -550,15 +547,14 @@ impl Problem<'_> {
                 Target::BaseTranslation(k) => base_t[k] += d,
                 Target::BaseRotation(k) => base_w[k] += d,
                 Target::Camera(eye, f) => {
-                    let e = eye as usize;
-                    let (v, ip) = &mut cams[e];
+                    let c = &mut cams[eye as usize];
                     match f {
-                        CameraField::Center(k) => cam_c[e][k] += d,
-                        CameraField::Rotation(k) => cam_w[e][k] += d,
-                        CameraField::Hc => v.h += v.a * d,
-                        CameraField::Vc => v.v += v.a * d,
-                        CameraField::Hs => v.h += ip.h_prime * d,
-                        CameraField::Vs => v.v += ip.v_prime * d,
+                        CameraField::Center(k) => c.center_m[k] += d,
+                        CameraField::Rotation(k) => c.rotation_rad[k] += d,
+                        CameraField::Hc => c.hc_px += d,
+                        CameraField::Vc => c.vc_px += d,
+                        CameraField::Hs => c.hs_px += d,
+                        CameraField::Vs => c.vs_px += d,
                     }
                 }
             }
@@ -573,26 +569,10 @@ impl Problem<'_> {
             );
         let arm = ArmModel::new(joints, base, self.models.arm.tools().to_vec())
             .map_err(|e| IdentifyError::InvalidModel(e.to_string()))?;
-        let mut out = Vec::with_capacity(2);
-        for (e, (mut v, _)) in cams.into_iter().enumerate() {
-            let r = so3_exp(&cam_w[e]);
-            v.a = r * v.a;
-            v.h = r * v.h;
-            v.v = r * v.v;
-            v.o = r * v.o;
-            v.c += cam_c[e];
-            let nominal = if e == 0 {
-                self.models.left
-            } else {
-                self.models.right
-            };
-            out.push(
-                CameraModel::new(nominal.kind(), v, nominal.dimensions_px())
-                    .map_err(|e| IdentifyError::InvalidModel(e.to_string()))?,
-            );
-        }
-        let right = out.pop().unwrap_or_else(|| unreachable!("two eyes"));
-        let left = out.pop().unwrap_or_else(|| unreachable!("two eyes"));
+        let invalid =
+            |e: crate::geometry::camera::CameraError| IdentifyError::InvalidModel(e.to_string());
+        let left = self.models.left.adjusted(&cams[0]).map_err(invalid)?;
+        let right = self.models.right.adjusted(&cams[1]).map_err(invalid)?;
         Ok(Adjusted { arm, left, right })
     }
 
@@ -714,7 +694,7 @@ pub fn identify(
             got: sightings.len(),
         });
     }
-    if !prior_scale.is_finite() || !(1e-3..=1e6).contains(&prior_scale) {
+    if !prior_scale.is_finite() || !PRIOR_SCALE_RANGE.contains(&prior_scale) {
         return Err(IdentifyError::PriorScale(prior_scale));
     }
     let stereo = StereoSettings::default();
@@ -754,8 +734,6 @@ pub fn identify(
         sightings,
         whiten,
         color,
-        left_ip: models.left.internal(),
-        right_ip: models.right.internal(),
         stereo,
     };
     let np = problem.params.len();

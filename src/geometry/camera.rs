@@ -129,6 +129,23 @@ pub enum CameraError {
     NonFinite(&'static str),
 }
 
+/// Errors of a camera model, for [`CameraModel::adjusted`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CameraAdjustment {
+    /// Shift of C, metres.
+    pub center_m: Vector3<f64>,
+    /// Rotation vector of the whole camera about C, radians.
+    pub rotation_rad: Vector3<f64>,
+    /// Image-centre shifts, pixels.
+    pub hc_px: f64,
+    /// Image-centre shifts, pixels.
+    pub vc_px: f64,
+    /// Scale changes, pixels.
+    pub hs_px: f64,
+    /// Scale changes, pixels.
+    pub vs_px: f64,
+}
+
 /// A ray in the rover frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ray {
@@ -394,6 +411,29 @@ impl CameraModel {
         let mut moved = self.clone();
         moved.c += self.internal().h_prime * distance_m;
         moved
+    }
+
+    /// The same model with the errors of `a` (the simulation's camera error model and the
+    /// identification's camera parameters): the image centre and scale first, as
+    /// `H += Δhc·A + Δhs·H'` and `V += Δvc·A + Δvs·V'` (H' and V' of this model), then a
+    /// rotation of the whole camera about C by the rotation vector `rotation_rad` (A, H, V
+    /// and O turn together), then C moved by `center_m`. R, E and the linearity are kept.
+    ///
+    /// # Errors
+    /// The errors of [`CameraModel::new`] when the adjusted vectors are degenerate (only
+    /// for errors of the order of the model's own scale).
+    pub fn adjusted(&self, a: &CameraAdjustment) -> Result<CameraModel, CameraError> {
+        let mut v = self.vectors();
+        let ip = self.internal();
+        v.h += v.a * a.hc_px + ip.h_prime * a.hs_px;
+        v.v += v.a * a.vc_px + ip.v_prime * a.vs_px;
+        let r = super::se3::so3_exp(&a.rotation_rad);
+        v.a = r * v.a;
+        v.h = r * v.h;
+        v.v = r * v.v;
+        v.o = r * v.o;
+        v.c += a.center_m;
+        CameraModel::new(self.kind, v, self.dimensions_px)
     }
 
     /// True when `pixel` lies on the image, `[-0.5, width - 0.5]` by `[-0.5, height - 0.5]`.

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector2;
 
-use super::input::Actor;
+use super::input::{Actor, Sol};
 use super::records::{
     CombinationDto, DiagnosisDto, IdentificationResultDto, IdentifiedParameterDto, LoadingDto,
     ProposedCamerasDto, ShareDto,
@@ -29,9 +29,9 @@ pub struct IdentifyInput {
     /// Which models.
     pub scope: Scope,
     /// First sol (inclusive).
-    pub sol_min: Option<i64>,
+    pub sol_min: Option<Sol>,
     /// Last sol (inclusive).
-    pub sol_max: Option<i64>,
+    pub sol_max: Option<Sol>,
     /// Multiplies every prior σ (1: Table 1's).
     pub prior_scale: f64,
     /// The stereo pair whose sightings to use.
@@ -60,6 +60,13 @@ pub struct ProposalView {
     pub rec: ProposalRecord,
     /// Rover name.
     pub rover: String,
+    /// The proposed model, parsed from the row.
+    pub model: serde_json::Value,
+}
+
+fn proposal_view(rec: ProposalRecord, rover: String) -> Result<ProposalView, Problem> {
+    let model = serde_json::from_str(&rec.model_json).map_err(|e| internal(&e))?;
+    Ok(ProposalView { rec, rover, model })
 }
 
 fn result_dto(id: &Identification) -> IdentificationResultDto {
@@ -162,7 +169,8 @@ impl Service {
         rover_name: &str,
         input: &IdentifyInput,
     ) -> Result<IdentificationView, Problem> {
-        if let (Some(a), Some(b)) = (input.sol_min, input.sol_max)
+        let (sol_min, sol_max) = (input.sol_min.map(Sol::get), input.sol_max.map(Sol::get));
+        if let (Some(a), Some(b)) = (sol_min, sol_max)
             && a > b
         {
             return Err(Problem::invalid(format!(
@@ -172,16 +180,17 @@ impl Service {
         let (models, pair, cams) = self
             .current_arm_and_pair(rover_name, &input.stereo_pair)
             .await?;
-        let (rows, ids) = self
+        let rows = self
             .store
             .identification_sightings(
                 models.rover.id,
                 &input.stereo_pair,
-                input.sol_min,
-                input.sol_max,
+                sol_min,
+                sol_max,
                 MAX_IDENTIFICATION_SIGHTINGS + 1,
             )
             .await?;
+        let ids: Vec<i64> = rows.iter().map(|r| r.id).collect();
         if rows.len() as i64 > MAX_IDENTIFICATION_SIGHTINGS {
             return Err(Problem::invalid(format!(
                 "more than {MAX_IDENTIFICATION_SIGHTINGS} sightings in the sol range; narrow it with sol_min and sol_max"
@@ -220,7 +229,7 @@ impl Service {
         .map_err(|e| internal(&e))?
         .map_err(|e| identify_problem(&e))?;
         let mut result = result_dto(&fitted);
-        let range = match (input.sol_min, input.sol_max) {
+        let range = match (sol_min, sol_max) {
             (None, None) => "all sols".to_string(),
             (a, b) => format!(
                 "sols {}–{}",
@@ -265,8 +274,8 @@ impl Service {
         let new = NewIdentification {
             rover_id: models.rover.id,
             scope: scope.name(),
-            sol_min: input.sol_min,
-            sol_max: input.sol_max,
+            sol_min,
+            sol_max,
             prior_scale: input.prior_scale,
             arm_model_id: models.arm_rec.id,
             stereo_pair_id: pair.id,
@@ -289,18 +298,13 @@ impl Service {
         id: i64,
     ) -> Result<IdentificationView, Problem> {
         let rover = self.rover(rover_name).await?;
-        let rec = match self.store.identification(id).await {
-            Ok(r) if r.data.rover_id == rover.id => r,
-            Ok(_) | Err(StoreError::NotFound(_)) => {
-                return Err(Problem::new(
-                    Category::NotFound,
-                    "not-found",
-                    "Not found",
-                    format!("rover {rover_name:?} has no identification {id}"),
-                ));
-            }
-            Err(e) => return Err(e.into()),
-        };
+        let rec = self.store.identification(id).await?;
+        if rec.data.rover_id != rover.id {
+            // Another rover's: not found for this one.
+            return Err(
+                StoreError::NotFound(format!("identification {id} of {rover_name:?}")).into(),
+            );
+        }
         self.identification_view(rec, rover.name)
     }
 
@@ -377,13 +381,9 @@ impl Service {
                 .await?;
             out.push(rec);
         }
-        Ok(out
-            .into_iter()
-            .map(|rec| ProposalView {
-                rec,
-                rover: view.rover.clone(),
-            })
-            .collect())
+        out.into_iter()
+            .map(|rec| proposal_view(rec, view.rover.clone()))
+            .collect()
     }
 
     /// Approve a proposal: the model becomes a new version and current. The approver
@@ -399,18 +399,13 @@ impl Service {
         actor: &Actor,
     ) -> Result<ProposalView, Problem> {
         let rover = self.rover(rover_name).await?;
-        let rec = match self.store.proposal(proposal_id).await {
-            Ok(r) if r.rover_id == rover.id => r,
-            Ok(_) | Err(StoreError::NotFound(_)) => {
-                return Err(Problem::new(
-                    Category::NotFound,
-                    "not-found",
-                    "Not found",
-                    format!("rover {rover_name:?} has no model proposal {proposal_id}"),
-                ));
-            }
-            Err(e) => return Err(e.into()),
-        };
+        let rec = self.store.proposal(proposal_id).await?;
+        if rec.rover_id != rover.id {
+            return Err(StoreError::NotFound(format!(
+                "model proposal {proposal_id} of {rover_name:?}"
+            ))
+            .into());
+        }
         if rec.proposed_by == actor.name() {
             return Err(Problem::new(
                 Category::Forbidden,
@@ -479,9 +474,6 @@ impl Service {
                 format!("model proposal {proposal_id} was approved meanwhile"),
             ));
         }
-        Ok(ProposalView {
-            rec: self.store.proposal(proposal_id).await?,
-            rover: rover.name,
-        })
+        proposal_view(self.store.proposal(proposal_id).await?, rover.name)
     }
 }

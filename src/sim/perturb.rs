@@ -17,9 +17,8 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::ErrorSet;
-use crate::geometry::camera::CameraModel;
+use crate::geometry::camera::{CameraAdjustment, CameraModel};
 use crate::geometry::kinematics::{ArmModel, DhJoint};
-use crate::geometry::se3::so3_exp;
 
 fn gauss<R: Rng>(rng: &mut R, sd: f64) -> f64 {
     if sd == 0.0 {
@@ -53,24 +52,23 @@ pub fn perturb_camera<R: Rng>(
     set: &ErrorSet,
     rng: &mut R,
 ) -> Option<CameraModel> {
-    let mut v = nominal.vectors();
-    let ip = nominal.internal();
     let c_sd = set.cam_center_mm / 1000.0;
     let a_sd = set.cam_pointing_deg.to_radians();
-    let dc = Vector3::new(gauss(rng, c_sd), gauss(rng, c_sd), gauss(rng, c_sd));
-    let w = Vector3::new(gauss(rng, a_sd), gauss(rng, a_sd), gauss(rng, a_sd));
-    let (dhc, dvc) = (
+    let center_m = Vector3::new(gauss(rng, c_sd), gauss(rng, c_sd), gauss(rng, c_sd));
+    let rotation_rad = Vector3::new(gauss(rng, a_sd), gauss(rng, a_sd), gauss(rng, a_sd));
+    let (hc_px, vc_px) = (
         gauss(rng, set.cam_image_center_px),
         gauss(rng, set.cam_image_center_px),
     );
-    let (dhs, dvs) = (gauss(rng, set.cam_scale_px), gauss(rng, set.cam_scale_px));
-    v.h += v.a * dhc + ip.h_prime * dhs;
-    v.v += v.a * dvc + ip.v_prime * dvs;
-    let r = so3_exp(&w);
-    v.a = r * v.a;
-    v.h = r * v.h;
-    v.v = r * v.v;
-    v.o = r * v.o;
-    v.c += dc;
-    CameraModel::new(nominal.kind(), v, nominal.dimensions_px()).ok()
+    let (hs_px, vs_px) = (gauss(rng, set.cam_scale_px), gauss(rng, set.cam_scale_px));
+    nominal
+        .adjusted(&CameraAdjustment {
+            center_m,
+            rotation_rad,
+            hc_px,
+            vc_px,
+            hs_px,
+            vs_px,
+        })
+        .ok()
 }

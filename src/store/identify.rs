@@ -165,8 +165,8 @@ impl Store {
         sol_min: Option<i64>,
         sol_max: Option<i64>,
         limit: i64,
-    ) -> Result<(Vec<IdentificationSighting>, Vec<i64>), StoreError> {
-        let rows = sqlx::query_as::<_, IdentificationSighting>(
+    ) -> Result<Vec<IdentificationSighting>, StoreError> {
+        Ok(sqlx::query_as::<_, IdentificationSighting>(
             "SELECT o.id, o.sol, o.fiducial, o.joints_json, o.left_x_px, o.left_y_px, o.right_x_px,
                     o.right_y_px, s.pixel_sigma_px
              FROM observations o JOIN stereo_pairs s ON s.id = o.stereo_pair_id
@@ -183,9 +183,7 @@ impl Store {
         .bind(sol_max)
         .bind(limit)
         .fetch_all(&self.pool)
-        .await?;
-        let ids = rows.iter().map(|r| r.id).collect();
-        Ok((rows, ids))
+        .await?)
     }
 
     /// Store an identification; returns its id and creation time.
