@@ -378,6 +378,9 @@ pub const MAX_ITERATIONS: usize = 100;
 pub const COST_TOLERANCE: f64 = 1e-12;
 /// …or the step, in prior σ units, is shorter than this.
 pub const STEP_TOLERANCE: f64 = 1e-9;
+/// When no step lowers the cost, the fit is at its minimum if the quadratic model
+/// predicts at most this fraction of the cost still to gain.
+pub const STUCK_DECREASE: f64 = 1e-9;
 
 /// One estimated parameter.
 #[derive(Debug, Clone, PartialEq)]
@@ -798,15 +801,13 @@ pub fn identify(
             lambda *= 10.0;
         }
         if !accepted {
-            // No step lowers the cost: a minimum if the gradient is negligible against
-            // the cost's own scale, checked below.
-            let gnorm = g
-                .iter()
-                .zip(&problem.params)
-                .map(|(gk, p)| (gk * p.prior_sigma).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            converged = gnorm <= 1e-6 * (1.0 + cost.sqrt());
+            // No step lowers the cost: this is the minimum to round-off when the
+            // Gauss–Newton model itself predicts no more than a negligible decrease,
+            // ½·gᵀH⁻¹g ≤ STUCK_DECREASE·cost (the cost's evaluation carries round-off of
+            // about 1e-16 of it per term, so a smaller predicted gain cannot be realized).
+            let decrease = h.clone().cholesky().map(|c| 0.5 * g.dot(&c.solve(&g)));
+            converged = decrease
+                .is_some_and(|d| d.is_finite() && d <= STUCK_DECREASE * cost + f64::MIN_POSITIVE);
             break;
         }
         jac = problem.jacobian(&delta)?;
