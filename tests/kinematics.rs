@@ -502,3 +502,62 @@ fn a_seed_at_a_wrist_singularity_gets_its_own_neighbour() {
         "moved {change} rad from a seed that already solves the target"
     );
 }
+
+/// The near-miss search only refines what is reported for a target out of reach: switched
+/// off, every reachable target gets the same answer, and a target just beyond the reach
+/// is still refused, with a best residual no better than the wider search's.
+#[test]
+fn switching_off_the_near_miss_search_changes_no_reachable_answer() {
+    let arm = mer_b();
+    let wide = IkSettings::default();
+    let narrow = IkSettings {
+        search_near_misses: false,
+        ..IkSettings::default()
+    };
+    let mut rng = Lcg(0x6E65_6172);
+    for _ in 0..200 {
+        let q = rng.joints();
+        let target = target_of(&arm, "mi", &q);
+        for seed in [None, Some(&q[..])] {
+            let a = arm.inverse("mi", &target, seed, &wide);
+            let b = arm.inverse("mi", &target, seed, &narrow);
+            assert_eq!(a.is_ok(), b.is_ok(), "{q:?}");
+            if let (Ok(a), Ok(b)) = (a, b) {
+                assert_eq!(a, b, "{q:?}");
+            }
+        }
+    }
+    // Just beyond the reach: push a reachable target away from the arm's base until IK
+    // refuses it (bisection to 1 µm), then 0.5 mm further. The miss is then at most
+    // 0.5 mm, inside the 1 mm that starts the wider search.
+    let q = [0.3, 0.6, -0.4, 0.8, 0.2];
+    let start = target_of(&arm, "mi", &q);
+    let out = (start.position_m - arm.rover_from_base().translation.vector).normalize();
+    let at = |s: f64| IkTarget {
+        position_m: start.position_m + out * s,
+        ..start
+    };
+    let (mut inside, mut outside) = (0.0, 1.0);
+    assert!(arm.inverse("mi", &at(inside), None, &wide).is_ok());
+    assert!(arm.inverse("mi", &at(outside), None, &wide).is_err());
+    while outside - inside > 1e-6 {
+        let mid = 0.5 * (inside + outside);
+        if arm.inverse("mi", &at(mid), None, &wide).is_ok() {
+            inside = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    let beyond = at(outside + 5e-4);
+    let residual = |settings: &IkSettings| match arm.inverse("mi", &beyond, None, settings) {
+        Err(IkError::Unreachable {
+            position_residual_m,
+            pointing_residual_rad,
+            ..
+        }) => position_residual_m + 0.1 * pointing_residual_rad,
+        other => panic!("expected Unreachable, got {other:?}"),
+    };
+    let (r_wide, r_narrow) = (residual(&wide), residual(&narrow));
+    assert!(r_wide > 0.0 && r_wide < 1e-3, "{r_wide}");
+    assert!(r_narrow >= r_wide, "{r_narrow} < {r_wide}");
+}

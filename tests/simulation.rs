@@ -1,6 +1,7 @@
 //! The paper's simulation: exactness without errors, the at-target reduction, growth with
 //! distance, determinism.
 
+use epec::geometry::kinematics::IkSettings;
 use epec::geometry::stereo::position_covariance;
 use epec::sim::{
     GridTarget, Member, SimModels, TABLE1, ZERO_SET, draw_member, error_set, iterate, perceive,
@@ -260,4 +261,26 @@ fn the_same_seed_gives_the_same_output_whatever_the_thread_count() {
     let e = single.install(|| run_set(&noisy, &grid, &set, 7, 12, 42));
     assert_eq!(d, e);
     assert_ne!(d.after_m, a.after_m);
+}
+
+/// The simulation's IK skips the near-miss search (`sim_ik_settings`); for the IDD-family
+/// arm that search can only change the residual reported for a target out of reach, which
+/// the simulation discards, so the results equal those with the default IK settings. Cam3
+/// is the set whose corrections most often command targets just beyond the reach.
+#[test]
+fn the_simulations_ik_settings_change_no_result() {
+    let models = SimModels::mer_b();
+    assert!(!models.ik.search_near_misses);
+    let grid = target_grid(&models);
+    let set = error_set("Cam3").expect("known set");
+    let fast = run_set(&models, &grid, &set, 5, 8, 1);
+    let wide = SimModels {
+        ik: IkSettings::default(),
+        ..models.clone()
+    };
+    assert_eq!(run_set(&wide, &target_grid(&wide), &set, 5, 8, 1), fast);
+    assert!(
+        fast.failures > 0,
+        "the set must exercise unreachable targets"
+    );
 }

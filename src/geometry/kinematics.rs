@@ -547,6 +547,14 @@ pub struct IkSettings {
     pub pointing_tolerance_rad: f64,
     /// Newton/LM iterations per start.
     pub max_iterations: usize,
+    /// When an arm of the IDD family misses the target by under 1 mm with every
+    /// closed-form candidate, also polish 48 spread-out starts: the best residual then
+    /// reported for the unreachable target is the best of a wider search, and a solution
+    /// the closed form missed by round-off would be found. A caller that only needs to
+    /// know whether the target is reachable (the simulation, which counts a miss as a
+    /// failed sample whatever its residual) may switch it off; arms outside the family
+    /// always use the spread-out starts.
+    pub search_near_misses: bool,
 }
 
 impl Default for IkSettings {
@@ -555,6 +563,7 @@ impl Default for IkSettings {
             position_tolerance_m: 1e-9,
             pointing_tolerance_rad: 1e-9,
             max_iterations: 60,
+            search_near_misses: true,
         }
     }
 }
@@ -713,7 +722,20 @@ struct Problem<'a> {
 
 impl Problem<'_> {
     fn evaluate(&self, q: &[f64; 5]) -> Evaluated {
+        self.evaluate_chain(&self.arm.chain(self.tool, q))
+    }
+
+    /// The residual, Jacobian and branch at `q` from one pass along the chain (the branch
+    /// needs the same frames as the residual, so a caller needing both computes them once).
+    fn evaluate_with_branch(&self, q: &[f64; 5]) -> (Evaluated, Branch) {
         let chain = self.arm.chain(self.tool, q);
+        (
+            self.evaluate_chain(&chain),
+            self.arm.branch_of_chain(&chain, q),
+        )
+    }
+
+    fn evaluate_chain(&self, chain: &Chain) -> Evaluated {
         let p = chain.tool.translation.vector;
         let z = chain.tool.rotation.matrix().column(2).into_owned();
         let dp = p - self.target;
@@ -746,8 +768,13 @@ impl Problem<'_> {
     /// Levenberg–Marquardt from `q0`: Newton steps while they reduce the residual, more
     /// damping when they do not.
     fn polish(&self, q0: [f64; 5]) -> Attempt {
+        self.polish_from(q0, self.evaluate(&q0))
+    }
+
+    /// [`Problem::polish`] from `q0` whose evaluation `e0` is already known.
+    fn polish_from(&self, q0: [f64; 5], e0: Evaluated) -> Attempt {
         let mut q = q0;
-        let mut e = self.evaluate(&q);
+        let mut e = e0;
         let mut cost = e.residual.norm_squared();
         let mut lambda = 1e-9;
         for _ in 0..self.settings.max_iterations {
@@ -1059,8 +1086,12 @@ impl ArmModel {
     }
 
     fn branch_of(&self, tool: &ToolFrame, q: &[f64]) -> Branch {
+        self.branch_of_chain(&self.chain(tool, q), q)
+    }
+
+    /// The branch of `q` from its chain (`chain` must be the chain of `q`).
+    fn branch_of_chain(&self, chain: &Chain, q: &[f64]) -> Branch {
         const EPS: f64 = 1e-9;
-        let chain = self.chain(tool, q);
         let sign = |x: f64| -> i8 {
             if x > EPS {
                 1
@@ -1180,7 +1211,7 @@ impl ArmModel {
         }
         let near_miss =
             found.is_empty() && best.as_ref().is_some_and(|b| b.position_residual_m < 1e-3);
-        if !idd || near_miss {
+        if !idd || (near_miss && problem.settings.search_near_misses) {
             for s in multistart_seeds(self, 48) {
                 consider(problem.polish(s), &mut found, &mut best);
             }
@@ -1213,12 +1244,23 @@ impl ArmModel {
         q: [f64; 5],
         seed: Option<&[f64; 5]>,
     ) -> IkSolution {
-        let e = problem.evaluate(&q);
+        let (e, branch) = problem.evaluate_with_branch(&q);
+        Self::solution_from(q, &e, branch, seed)
+    }
+
+    /// The answer for joints `q` whose evaluation `e` and branch were computed at exactly
+    /// `q`.
+    fn solution_from(
+        q: [f64; 5],
+        e: &Evaluated,
+        branch: Branch,
+        seed: Option<&[f64; 5]>,
+    ) -> IkSolution {
         IkSolution {
             joints_rad: q.to_vec(),
             position_residual_m: e.position_residual_m,
             pointing_residual_rad: e.pointing_residual_rad,
-            branch: self.branch_of(problem.tool, &q),
+            branch,
             joint_change_rad: seed.map(|s| q.iter().zip(s).map(|(a, b)| a - b).collect()),
         }
     }
@@ -1277,17 +1319,20 @@ impl ArmModel {
         if !is_idd_family(self, problem.tool) {
             return None;
         }
-        let seed_branch = self.branch_of(problem.tool, seed);
+        // One pass along the chain gives both the seed's branch and the polish's first
+        // evaluation; one more, at exactly the joints answered, gives their residuals and
+        // branch.
+        let (e0, seed_branch) = problem.evaluate_with_branch(seed);
         if seed_branch.shoulder == 0 || seed_branch.elbow == 0 || seed_branch.wrist == 0 {
             return None;
         }
-        let attempt = problem.polish(*seed);
+        let attempt = problem.polish_from(*seed, e0);
         if !attempt.converged {
             return None;
         }
         let q = fit_turns(self, &attempt.q, seed)?;
-        (self.branch_of(problem.tool, &q) == seed_branch)
-            .then(|| self.to_solution(problem, q, Some(seed)))
+        let (e, branch) = problem.evaluate_with_branch(&q);
+        (branch == seed_branch).then(|| Self::solution_from(q, &e, branch, Some(seed)))
     }
 
     /// Every distinct IK solution within the joint limits, sorted by distance from the

@@ -167,6 +167,17 @@ impl ErrorSet {
     }
 }
 
+/// The simulation's IK settings: the defaults without the near-miss search of
+/// [`IkSettings::search_near_misses`]. A commanded target IK cannot reach is a failed
+/// sample whatever its best residual, so the 48 extra starts would only refine a number
+/// the simulation discards (for an arm outside the IDD family they still run).
+pub fn sim_ik_settings() -> IkSettings {
+    IkSettings {
+        search_near_misses: false,
+        ..IkSettings::default()
+    }
+}
+
 /// The nominal models of the simulation.
 #[derive(Debug, Clone)]
 pub struct SimModels {
@@ -212,7 +223,7 @@ impl SimModels {
             left,
             right,
             stereo: StereoSettings::default(),
-            ik: IkSettings::default(),
+            ik: sim_ik_settings(),
             pixel_sigma_px: 0.0,
         }
     }
@@ -243,7 +254,7 @@ impl SimModels {
             left,
             right,
             stereo: StereoSettings::default(),
-            ik: IkSettings::default(),
+            ik: sim_ik_settings(),
             pixel_sigma_px: 0.0,
         })
     }
@@ -358,6 +369,24 @@ pub fn perceive(
     commanded_m: &Vector3<f64>,
     noise: Option<&mut PixelNoise>,
 ) -> Option<Perception> {
+    let (q, exact_m, seen_m) = sight(models, member, target, commanded_m, noise)?;
+    let p_kin_m = models.arm.forward(&models.tool, &q).ok()?.position_m;
+    Some(Perception {
+        p_kin_m,
+        seen_m,
+        exact_m,
+    })
+}
+
+/// The commanded joints and the exact and noisy sightings of [`perceive`], without the
+/// nominal arm's forward kinematics (which only the correction needs).
+fn sight(
+    models: &SimModels,
+    member: &Member,
+    target: &GridTarget,
+    commanded_m: &Vector3<f64>,
+    noise: Option<&mut PixelNoise>,
+) -> Option<(Vec<f64>, Vector3<f64>, Vector3<f64>)> {
     let ik_target = IkTarget {
         position_m: *commanded_m,
         azimuth_rad: target.azimuth_rad,
@@ -373,7 +402,6 @@ pub fn perceive(
         )
         .ok()?
         .joints_rad;
-    let p_kin_m = models.arm.forward(&models.tool, &q).ok()?.position_m;
     let truth = member.arm.forward(&models.tool, &q).ok()?.position_m;
     let lp = member.left.project_point(&truth).ok()?;
     let rp = member.right.project_point(&truth).ok()?;
@@ -392,11 +420,7 @@ pub fn perceive(
         }
         _ => exact_m,
     };
-    Some(Perception {
-        p_kin_m,
-        seen_m,
-        exact_m,
-    })
+    Some((q, exact_m, seen_m))
 }
 
 /// The correction measured with the fiducial at `target` (stage 1, from the noisy look),
@@ -418,14 +442,14 @@ pub fn corrected_error(
     target: &GridTarget,
     correction_m: &Vector3<f64>,
 ) -> Option<f64> {
-    let p = perceive(
+    let (_, exact_m, _) = sight(
         models,
         member,
         target,
         &(target.position_m + correction_m),
         None,
     )?;
-    Some((target.position_m - p.exact_m).norm())
+    Some((target.position_m - exact_m).norm())
 }
 
 /// Errors at `target` after each of `iterations` look-and-move iterations: command
