@@ -5232,6 +5232,8 @@ paths:
         required: false
         schema:
           format: int64
+          maximum: 100
+          minimum: 1
           type: integer
       - description: '`next_cursor` of the previous page.'
         in: query
@@ -5700,6 +5702,8 @@ paths:
         required: false
         schema:
           format: int64
+          maximum: 50
+          minimum: 1
           type: integer
       - description: '`next_cursor` of the previous page.'
         in: query

@@ -1089,6 +1089,7 @@ pub struct CachedCorrectionList {
 #[into_params(parameter_in = Query)]
 pub struct CachedListQuery {
     /// At most this many (1 to 100; default 100).
+    #[param(minimum = 1, maximum = 100)]
     pub limit: Option<i64>,
     /// `next_cursor` of the previous page.
     pub cursor: Option<String>,
@@ -1202,6 +1203,7 @@ pub struct ModelProposalList {
 #[into_params(parameter_in = Query)]
 pub struct IdentificationListQuery {
     /// At most this many (1 to 50; default 50).
+    #[param(minimum = 1, maximum = 50)]
     pub limit: Option<i64>,
     /// `next_cursor` of the previous page.
     pub cursor: Option<String>,
