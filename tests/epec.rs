@@ -127,3 +127,74 @@ fn unknown_fiducials_and_bad_joints_are_errors() {
     input.joints_rad.pop();
     assert!(observe(&arm, &l, &r, &input, &QualitySettings::default()).is_err());
 }
+
+/// The ray-gap gate scales with the gap's predicted σ: honest sightings at 0.5 px are
+/// rejected about once in a thousand (`RAY_GAP_SIGMAS` = 3.29), where a fixed 2 mm would
+/// reject the share of gaps over 2 mm that the same σ predicts.
+#[test]
+fn honest_noisy_sightings_pass_the_ray_gap_gate_at_the_stated_rate() {
+    use epec::epec::observation::RAY_GAP_SIGMAS;
+    use epec::geometry::stereo::{StereoSettings, ray_gap_sigma_m};
+    use statrs::distribution::{ContinuousCDF, Normal};
+    let (arm, l, r) = setup();
+    let (clean, _) = input_seen_at(&arm, &l, &r, Vector3::zeros());
+    let sigma_px = 0.5;
+    let settings = QualitySettings {
+        sigma_px,
+        ..QualitySettings::default()
+    };
+    let gap_sigma_m = ray_gap_sigma_m(
+        &l,
+        &r,
+        &clean.left_pixel,
+        &clean.right_pixel,
+        sigma_px,
+        &StereoSettings::default(),
+    )
+    .expect("ok");
+    // The case the gate is for: here noise alone, not the 2 mm floor, sets the limit.
+    assert!(
+        RAY_GAP_SIGMAS * gap_sigma_m > settings.max_ray_gap_m,
+        "{gap_sigma_m}"
+    );
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut uniform = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let mut gauss = || {
+        let (u1, u2) = (uniform(), uniform());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    };
+    let n = 4000;
+    let (mut rejected, mut over_2_mm) = (0u32, 0u32);
+    for _ in 0..n {
+        let mut input = clean.clone();
+        input.left_pixel += Vector2::new(gauss(), gauss()) * sigma_px;
+        input.right_pixel += Vector2::new(gauss(), gauss()) * sigma_px;
+        let obs = observe(&arm, &l, &r, &input, &settings).expect("observes");
+        if obs
+            .flags
+            .iter()
+            .any(|f| matches!(f, Flag::RayGapLarge { .. }))
+        {
+            rejected += 1;
+        }
+        if obs.ray_gap_m > 0.002 {
+            over_2_mm += 1;
+        }
+    }
+    // 0.1 % of 4,000 is 4: Poisson(4) exceeds 12 with probability 1e-3 (and the limit at
+    // each noisy sighting is within a percent of the clean one's).
+    assert!(rejected <= 12, "rejected {rejected} of {n}");
+    // What a fixed 2 mm would have rejected: P(|N(0, σ)| > 2 mm), within four binomial σ.
+    let g = Normal::new(0.0, 1.0).expect("standard normal");
+    let p = 2.0 * (1.0 - g.cdf(0.002 / gap_sigma_m));
+    let (expected, sd) = (p * n as f64, (p * (1.0 - p) * n as f64).sqrt());
+    assert!(
+        (f64::from(over_2_mm) - expected).abs() < 4.0 * sd,
+        "{over_2_mm} over 2 mm, expected {expected:.0} ± {sd:.0}"
+    );
+}

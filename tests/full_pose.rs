@@ -293,9 +293,10 @@ async fn cached_corrections_average_repeated_sightings_and_placements_reuse_them
         let (st, obs) = post(&server, "/v1/rovers/mer-b/observations", &body).await;
         assert_eq!(st, StatusCode::CREATED, "{obs}");
         // A corner's rays miss by about half a millimetre at 0.25 px (vertical
-        // disagreement of 0.25·√2 px at 0.7 m and 1.5 mrad/px), so the 2 mm ray-gap gate
-        // may still reject a sighting, as may the outlier test one whose scatter is large
-        // against its neighbours'; only accepted ones are averaged.
+        // disagreement of 0.25·√2 px at 0.7 m and 2.2 mrad/px), so the ray-gap gate (the
+        // larger of 2 mm and 3.29 σ of the gap) may still reject a sighting, if rarely, as
+        // may the outlier test one whose scatter is large against its neighbours'; only
+        // accepted ones are averaged.
         if obs["accepted"] == json!(true) {
             members.push(obs["id"].as_i64().unwrap());
             seen.push(v3(&obs["stereo_position_m"]));

@@ -1,7 +1,9 @@
 //! Stereo triangulation on synthetic pairs.
 
 use epec::geometry::camera::{CameraKind, CameraModel, CameraVectors};
-use epec::geometry::stereo::{StereoSettings, position_covariance, triangulate_pixels};
+use epec::geometry::stereo::{
+    StereoSettings, position_covariance, ray_gap_sigma_m, triangulate_pixels,
+};
 use epec::models::builtin::builtin_pair;
 use nalgebra::{Matrix3, Vector2, Vector3};
 
@@ -135,4 +137,76 @@ fn half_a_pixel_of_disparity_moves_a_hazcam_point_by_millimetres() {
         let d = (moved - p).norm();
         assert!((0.003..=0.006).contains(&d), "range {range}: moved {d} m");
     }
+}
+
+#[test]
+fn the_ray_gap_sigma_of_a_rectified_pair_is_root_two_sigma_range_over_focal_length() {
+    // Noise across the epipolar lines (image rows here) turns the two rays apart in the
+    // vertical plane by σ/f radians each, so the gap moves by R·(δv_L − δv_R)/f: σ·√2·R/f.
+    // Noise along the rows moves the closest points along the rays and leaves the gap
+    // unchanged to first order. The points sit at most 0.05/Z rad off either axis, where
+    // the per-pixel angle differs from 1/f by cos²θ ≥ 0.9975: 0.5 % covers it.
+    let (l, r) = cahv_pair();
+    let settings = StereoSettings::default();
+    let (sigma_px, f_px) = (0.3, 500.0);
+    for z in [1.0, 2.0, 4.0] {
+        let p = Vector3::new(z, 0.0, 0.0);
+        let lp = l.project_point(&p).expect("visible");
+        let rp = r.project_point(&p).expect("visible");
+        let s = ray_gap_sigma_m(&l, &r, &lp, &rp, sigma_px, &settings).expect("ok");
+        let range = (z * z + 0.05f64 * 0.05).sqrt();
+        let expected = std::f64::consts::SQRT_2 * sigma_px * range / f_px;
+        assert!(
+            (s / expected - 1.0).abs() < 0.005,
+            "Z {z}: {s} vs {expected}"
+        );
+    }
+    assert!(
+        ray_gap_sigma_m(
+            &l,
+            &r,
+            &Vector2::zeros(),
+            &Vector2::zeros(),
+            -1.0,
+            &settings
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn monte_carlo_ray_gaps_match_the_predicted_sigma() {
+    // E[gap²] = σ_gap² for a Gaussian signed gap; over 4,000 draws the RMS has a relative
+    // standard error of 1/√(2n) = 1.1 %, so 5 % is over four of them.
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
+    let settings = StereoSettings::default();
+    let p = Vector3::new(1.25, 0.05, 0.45);
+    let lp = l.project_point(&p).expect("visible");
+    let rp = r.project_point(&p).expect("visible");
+    let sigma_px = 0.5;
+    let predicted = ray_gap_sigma_m(&l, &r, &lp, &rp, sigma_px, &settings).expect("ok");
+    let mut state: u64 = 0x5DEECE66D;
+    let mut uniform = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let mut gauss = || {
+        let (u1, u2) = (uniform(), uniform());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    };
+    let n = 4000;
+    let mut sum_sq = 0.0;
+    for _ in 0..n {
+        let dl = Vector2::new(gauss(), gauss()) * sigma_px;
+        let dr = Vector2::new(gauss(), gauss()) * sigma_px;
+        let t = triangulate_pixels(&l, &r, &(lp + dl), &(rp + dr), &settings).expect("ok");
+        sum_sq += t.ray_gap_m * t.ray_gap_m;
+    }
+    let rms = (sum_sq / n as f64).sqrt();
+    assert!(
+        (rms / predicted - 1.0).abs() < 0.05,
+        "RMS {rms} vs predicted {predicted}"
+    );
 }

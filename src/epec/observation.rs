@@ -11,13 +11,25 @@ use thiserror::Error;
 use crate::geometry::camera::CameraModel;
 use crate::geometry::kinematics::{ArmModel, KinematicsError};
 use crate::geometry::stereo::{
-    StereoError, StereoSettings, Triangulation, position_covariance, triangulate_pixels,
+    StereoError, StereoSettings, Triangulation, position_covariance, ray_gap_sigma_m,
+    triangulate_pixels,
 };
+
+/// How many standard deviations of the predicted ray gap an honest sighting may reach
+/// before the gap rejects it: the signed gap is Gaussian to first order, and
+/// `P(|N(0, 1)| > 3.29) = 0.001`, so the noise alone rejects one sighting in a thousand
+/// wherever this, not the fixed floor, sets the limit. Far or noisy sightings need it: at
+/// 0.5 px a hazcam point 1 m away has a gap σ of about 1.55 mm (`√2·σ·R/f` with the
+/// hazcam's f ≈ 455 px), and a fixed 2 mm would reject one honest sighting in five.
+/// A fiducial mistaken in one eye is several pixels off across the epipolar line, many σ.
+pub const RAY_GAP_SIGMAS: f64 = 3.29;
 
 /// Thresholds for the quality flags.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QualitySettings {
-    /// A ray gap above this rejects the observation, metres.
+    /// A ray gap above this rejects the observation, metres, unless the pixel noise
+    /// (`sigma_px`) explains it: the limit of each sighting is the larger of this and
+    /// [`RAY_GAP_SIGMAS`] standard deviations of its gap.
     pub max_ray_gap_m: f64,
     /// A fiducial closer than this to an image border is flagged (not rejected), pixels.
     pub edge_margin_px: f64,
@@ -198,7 +210,7 @@ impl Flag {
         match self {
             Flag::RayGapLarge { ray_gap_m, max_m } => {
                 format!(
-                    "stereo rays miss by {ray_gap_m:.6} m (limit {max_m} m): check the fiducial pixels"
+                    "stereo rays miss by {ray_gap_m:.6} m (limit {max_m:.6} m at this range and pixel noise): check the fiducial pixels"
                 )
             }
             Flag::OutsideImage { eye } => format!("the {eye} pixel is outside the image"),
@@ -408,16 +420,19 @@ pub(super) fn sight_point(
     let p_vis = tri.point_m;
     let cov = position_covariance(left, right, lp, rp, settings.sigma_px, &settings.stereo)?;
     let predicted_sigma_m = cov.symmetric_eigenvalues().max().max(0.0).sqrt();
+    let gap_limit_m = settings.max_ray_gap_m.max(
+        RAY_GAP_SIGMAS * ray_gap_sigma_m(left, right, lp, rp, settings.sigma_px, &settings.stereo)?,
+    );
     let reproject = |cam: &CameraModel, px: &Vector2<f64>| {
         cam.project_point(&p_vis)
             .map_or(f64::INFINITY, |q| (q - px).norm())
     };
     let reprojection_residual_px = [reproject(left, lp), reproject(right, rp)];
     let mut flags = Vec::new();
-    if tri.ray_gap_m > settings.max_ray_gap_m {
+    if tri.ray_gap_m > gap_limit_m {
         flags.push(Flag::RayGapLarge {
             ray_gap_m: tri.ray_gap_m,
-            max_m: settings.max_ray_gap_m,
+            max_m: gap_limit_m,
         });
     }
     for (eye, cam, px) in [("left", left, lp), ("right", right, rp)] {

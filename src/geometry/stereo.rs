@@ -148,6 +148,17 @@ pub fn triangulate_pixels(
     right_pixel: &Vector2<f64>,
     settings: &StereoSettings,
 ) -> Result<Triangulation, StereoError> {
+    let (lr, rr) = rays_of(left, right, left_pixel, right_pixel)?;
+    triangulate(&lr, &rr, settings)
+}
+
+/// The two rays of a pixel pair.
+fn rays_of(
+    left: &CameraModel,
+    right: &CameraModel,
+    left_pixel: &Vector2<f64>,
+    right_pixel: &Vector2<f64>,
+) -> Result<(Ray, Ray), StereoError> {
     let lr = left
         .unproject(left_pixel)
         .map_err(|source| StereoError::Camera {
@@ -160,7 +171,7 @@ pub fn triangulate_pixels(
             eye: "right",
             source,
         })?;
-    triangulate(&lr, &rr, settings)
+    Ok((lr, rr))
 }
 
 /// Step used for the central differences of [`pixel_jacobian`], pixels.
@@ -213,6 +224,63 @@ pub fn position_covariance(
     }
     let jac = pixel_jacobian(left, right, left_pixel, right_pixel, settings)?;
     Ok(jac * jac.transpose() * (sigma_px * sigma_px))
+}
+
+/// Standard deviation of the ray gap (metres) when each of the four pixel coordinates has
+/// independent noise of `sigma_px`, to first order.
+///
+/// The gap is the length of the signed separation `s = (p₁ − p₂)·n` of the two closest
+/// points along the rays' common normal `n = d₁ × d₂ / |d₁ × d₂|` (taken at the given
+/// pixels), so `σ_gap = σ·|∇s|`, the gradient by central differences of the full
+/// unproject-and-triangulate chain (the step of [`pixel_jacobian`]). Pixel noise across
+/// the epipolar lines moves the rays apart; noise along them moves the closest points
+/// along the rays and leaves the gap unchanged to first order. For a rectified pair this
+/// is `√2·σ·R/f` (range `R` along the rays, focal length `f` in pixels).
+///
+/// # Errors
+/// [`StereoError::InvalidSetting`] for a negative or non-finite σ, and the errors of
+/// [`triangulate_pixels`] at any of the perturbed pixels.
+pub fn ray_gap_sigma_m(
+    left: &CameraModel,
+    right: &CameraModel,
+    left_pixel: &Vector2<f64>,
+    right_pixel: &Vector2<f64>,
+    sigma_px: f64,
+    settings: &StereoSettings,
+) -> Result<f64, StereoError> {
+    if !sigma_px.is_finite() || sigma_px < 0.0 {
+        return Err(StereoError::InvalidSetting(
+            "sigma_px must be finite and non-negative",
+        ));
+    }
+    let (l0, r0) = rays_of(left, right, left_pixel, right_pixel)?;
+    // triangulate() refuses rays closer to parallel than its minimum angle, so a ray pair
+    // that triangulates has a common normal.
+    triangulate(&l0, &r0, settings)?;
+    let normal = l0.direction.cross(&r0.direction).normalize();
+    let signed_gap = |lp: &Vector2<f64>, rp: &Vector2<f64>| -> Result<f64, StereoError> {
+        let (l, r) = rays_of(left, right, lp, rp)?;
+        let t = triangulate(&l, &r, settings)?;
+        Ok((l.at(t.range_left_m) - r.at(t.range_right_m)).dot(&normal))
+    };
+    let mut gradient_sq = 0.0;
+    for k in 0..4 {
+        let mut plus = [*left_pixel, *right_pixel];
+        let mut minus = plus;
+        plus[k / 2][k % 2] += PIXEL_STEP_PX;
+        minus[k / 2][k % 2] -= PIXEL_STEP_PX;
+        let d = (signed_gap(&plus[0], &plus[1])? - signed_gap(&minus[0], &minus[1])?)
+            / (2.0 * PIXEL_STEP_PX);
+        gradient_sq += d * d;
+    }
+    let sigma_m = sigma_px * gradient_sq.sqrt();
+    if sigma_m.is_finite() {
+        Ok(sigma_m)
+    } else {
+        Err(StereoError::InvalidSetting(
+            "the ray gap's sensitivity to the pixels is not finite",
+        ))
+    }
 }
 
 #[cfg(test)]
