@@ -112,6 +112,21 @@ fn record(c: &mut Criterion) {
             })
         },
     );
+    // The ray gap's σ for the noise-scaled gate (eight more unproject-and-triangulate
+    // evaluations).
+    c.bench_function("service/record_observation/ray_gap_sigma_alone", |b| {
+        b.iter(|| {
+            epec::geometry::stereo::ray_gap_sigma_m(
+                &l,
+                &r,
+                black_box(&lp),
+                black_box(&rp),
+                0.3,
+                &settings,
+            )
+            .expect("σ")
+        })
+    });
 }
 
 /// `POST /v1/rovers/{rover}/identifications` below HTTP over 1,000 stored sightings (the
