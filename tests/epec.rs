@@ -1,5 +1,7 @@
 //! The EPEC engine: corrections from observations, quality flags, vision-estimated tools.
 
+mod common;
+
 use epec::epec::observation::vision_estimated_position;
 use epec::epec::{Flag, ObservationInput, QualitySettings, observe};
 use epec::geometry::camera::CameraModel;
@@ -157,23 +159,13 @@ fn honest_noisy_sightings_pass_the_ray_gap_gate_at_the_stated_rate() {
         RAY_GAP_SIGMAS * gap_sigma_m > settings.max_ray_gap_m,
         "{gap_sigma_m}"
     );
-    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut uniform = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    };
-    let mut gauss = || {
-        let (u1, u2) = (uniform(), uniform());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut noise = common::Gaussian::new(0x9E37_79B9_7F4A_7C15);
     let n = 4000;
     let (mut rejected, mut over_2_mm) = (0u32, 0u32);
     for _ in 0..n {
         let mut input = clean.clone();
-        input.left_pixel += Vector2::new(gauss(), gauss()) * sigma_px;
-        input.right_pixel += Vector2::new(gauss(), gauss()) * sigma_px;
+        input.left_pixel += noise.pixel(sigma_px);
+        input.right_pixel += noise.pixel(sigma_px);
         let obs = observe(&arm, &l, &r, &input, &settings).expect("observes");
         if obs
             .flags

@@ -1,5 +1,7 @@
 //! Stereo triangulation on synthetic pairs.
 
+mod common;
+
 use epec::geometry::camera::{CameraKind, CameraModel, CameraVectors};
 use epec::geometry::stereo::{
     StereoSettings, position_covariance, ray_gap_sigma_m, triangulate_pixels,
@@ -88,22 +90,12 @@ fn monte_carlo_scatter_matches_the_predicted_covariance() {
     let rp = r.project_point(&p).expect("visible");
     let predicted = position_covariance(&l, &r, &lp, &rp, 0.3, &settings).expect("ok");
     // A deterministic Gaussian sampler (Box–Muller on a fixed LCG).
-    let mut state: u64 = 0x2545F4914F6CDD1D;
-    let mut uniform = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    };
-    let mut gauss = || {
-        let (u1, u2) = (uniform(), uniform());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut noise = common::Gaussian::new(0x2545F4914F6CDD1D);
     let n = 4000;
     let mut samples = Vec::with_capacity(n);
     for _ in 0..n {
-        let dl = Vector2::new(gauss(), gauss()) * 0.3;
-        let dr = Vector2::new(gauss(), gauss()) * 0.3;
+        let dl = noise.pixel(0.3);
+        let dr = noise.pixel(0.3);
         let t = triangulate_pixels(&l, &r, &(lp + dl), &(rp + dr), &settings).expect("ok");
         samples.push(t.point_m);
     }
@@ -185,22 +177,12 @@ fn monte_carlo_ray_gaps_match_the_predicted_sigma() {
     let rp = r.project_point(&p).expect("visible");
     let sigma_px = 0.5;
     let predicted = ray_gap_sigma_m(&l, &r, &lp, &rp, sigma_px, &settings).expect("ok");
-    let mut state: u64 = 0x5DEECE66D;
-    let mut uniform = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    };
-    let mut gauss = || {
-        let (u1, u2) = (uniform(), uniform());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut noise = common::Gaussian::new(0x5DEECE66D);
     let n = 4000;
     let mut sum_sq = 0.0;
     for _ in 0..n {
-        let dl = Vector2::new(gauss(), gauss()) * sigma_px;
-        let dr = Vector2::new(gauss(), gauss()) * sigma_px;
+        let dl = noise.pixel(sigma_px);
+        let dr = noise.pixel(sigma_px);
         let t = triangulate_pixels(&l, &r, &(lp + dl), &(rp + dr), &settings).expect("ok");
         sum_sq += t.ray_gap_m * t.ray_gap_m;
     }

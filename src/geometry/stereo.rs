@@ -190,17 +190,46 @@ pub fn pixel_jacobian(
     right_pixel: &Vector2<f64>,
     settings: &StereoSettings,
 ) -> Result<Matrix3x4<f64>, StereoError> {
-    let mut jac = Matrix3x4::zeros();
-    for k in 0..4 {
+    let columns = pixel_differences(left_pixel, right_pixel, |lp, rp| {
+        Ok(triangulate_pixels(left, right, lp, rp, settings)?.point_m)
+    })?;
+    Ok(Matrix3x4::from_columns(&columns))
+}
+
+/// Central differences (step [`PIXEL_STEP_PX`]) of `f` over the four pixel coordinates:
+/// left x, left y, right x, right y.
+fn pixel_differences<T>(
+    left_pixel: &Vector2<f64>,
+    right_pixel: &Vector2<f64>,
+    f: impl Fn(&Vector2<f64>, &Vector2<f64>) -> Result<T, StereoError>,
+) -> Result<[T; 4], StereoError>
+where
+    T: std::ops::Sub<Output = T> + std::ops::Div<f64, Output = T>,
+{
+    let derivative = |k: usize| {
         let mut plus = [*left_pixel, *right_pixel];
         let mut minus = plus;
         plus[k / 2][k % 2] += PIXEL_STEP_PX;
         minus[k / 2][k % 2] -= PIXEL_STEP_PX;
-        let fp = triangulate_pixels(left, right, &plus[0], &plus[1], settings)?.point_m;
-        let fm = triangulate_pixels(left, right, &minus[0], &minus[1], settings)?.point_m;
-        jac.set_column(k, &((fp - fm) / (2.0 * PIXEL_STEP_PX)));
+        Ok((f(&plus[0], &plus[1])? - f(&minus[0], &minus[1])?) / (2.0 * PIXEL_STEP_PX))
+    };
+    Ok([
+        derivative(0)?,
+        derivative(1)?,
+        derivative(2)?,
+        derivative(3)?,
+    ])
+}
+
+/// A pixel σ must be finite and non-negative.
+fn check_sigma_px(sigma_px: f64) -> Result<(), StereoError> {
+    if sigma_px.is_finite() && sigma_px >= 0.0 {
+        Ok(())
+    } else {
+        Err(StereoError::InvalidSetting(
+            "sigma_px must be finite and non-negative",
+        ))
     }
-    Ok(jac)
 }
 
 /// Position covariance (m²) of the triangulated point when each of the four pixel
@@ -217,11 +246,7 @@ pub fn position_covariance(
     sigma_px: f64,
     settings: &StereoSettings,
 ) -> Result<Matrix3<f64>, StereoError> {
-    if !sigma_px.is_finite() || sigma_px < 0.0 {
-        return Err(StereoError::InvalidSetting(
-            "sigma_px must be finite and non-negative",
-        ));
-    }
+    check_sigma_px(sigma_px)?;
     let jac = pixel_jacobian(left, right, left_pixel, right_pixel, settings)?;
     Ok(jac * jac.transpose() * (sigma_px * sigma_px))
 }
@@ -248,11 +273,7 @@ pub fn ray_gap_sigma_m(
     sigma_px: f64,
     settings: &StereoSettings,
 ) -> Result<f64, StereoError> {
-    if !sigma_px.is_finite() || sigma_px < 0.0 {
-        return Err(StereoError::InvalidSetting(
-            "sigma_px must be finite and non-negative",
-        ));
-    }
+    check_sigma_px(sigma_px)?;
     let (l0, r0) = rays_of(left, right, left_pixel, right_pixel)?;
     // triangulate() refuses rays closer to parallel than its minimum angle, so a ray pair
     // that triangulates has a common normal.
@@ -263,17 +284,8 @@ pub fn ray_gap_sigma_m(
         let t = triangulate(&l, &r, settings)?;
         Ok((l.at(t.range_left_m) - r.at(t.range_right_m)).dot(&normal))
     };
-    let mut gradient_sq = 0.0;
-    for k in 0..4 {
-        let mut plus = [*left_pixel, *right_pixel];
-        let mut minus = plus;
-        plus[k / 2][k % 2] += PIXEL_STEP_PX;
-        minus[k / 2][k % 2] -= PIXEL_STEP_PX;
-        let d = (signed_gap(&plus[0], &plus[1])? - signed_gap(&minus[0], &minus[1])?)
-            / (2.0 * PIXEL_STEP_PX);
-        gradient_sq += d * d;
-    }
-    let sigma_m = sigma_px * gradient_sq.sqrt();
+    let gradient = pixel_differences(left_pixel, right_pixel, signed_gap)?;
+    let sigma_m = sigma_px * gradient.iter().map(|d| d * d).sum::<f64>().sqrt();
     if sigma_m.is_finite() {
         Ok(sigma_m)
     } else {

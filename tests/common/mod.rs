@@ -301,3 +301,35 @@ pub async fn get_json(server: &Serve, path: &str) -> (reqwest::StatusCode, serde
     let st = r.status();
     (st, r.json().await.unwrap_or(serde_json::Value::Null))
 }
+
+/// Deterministic standard-normal draws for noise studies: Box–Muller on a 64-bit LCG, so a
+/// test draws the same noise on every machine.
+pub struct Gaussian(u64);
+
+impl Gaussian {
+    /// A stream from `seed`.
+    pub fn new(seed: u64) -> Gaussian {
+        Gaussian(seed)
+    }
+
+    fn uniform(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    /// One N(0, 1) draw.
+    pub fn draw(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Noise of `sigma_px` on both coordinates of a pixel.
+    pub fn pixel(&mut self, sigma_px: f64) -> nalgebra::Vector2<f64> {
+        let x = self.draw();
+        let y = self.draw();
+        nalgebra::Vector2::new(x, y) * sigma_px
+    }
+}
