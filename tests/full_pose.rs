@@ -380,6 +380,12 @@ async fn cached_corrections_average_repeated_sightings_and_placements_reuse_them
     assert_eq!(again, k);
     let (_, list) = get(&server, "/v1/rovers/mer-b/cached-corrections").await;
     assert_eq!(list["items"][0], k);
+    // A page exactly as long as what is left has no next page; sizes are 1–100.
+    let (_, one) = get(&server, "/v1/rovers/mer-b/cached-corrections?limit=1").await;
+    assert_eq!(one["items"].as_array().expect("items").len(), 1);
+    assert!(one["next_cursor"].is_null(), "{one}");
+    let (st, _) = get(&server, "/v1/rovers/mer-b/cached-corrections?limit=101").await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
     let (st, _) = get(
         &server,
         &format!("/v1/rovers/mer-a/cached-corrections/{kid}"),

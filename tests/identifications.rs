@@ -189,6 +189,31 @@ async fn an_identification_finds_a_joint_1_offset_and_its_proposal_needs_a_secon
     assert_eq!(st, StatusCode::NOT_FOUND);
     let (_, list) = get(&server, "/v1/rovers/mer-b/identifications").await;
     assert_eq!(list["items"].as_array().expect("items").len(), 1);
+    assert_eq!(list["next_cursor"], Value::Null);
+
+    // Paging: a second fit, then pages of one, by id; page sizes outside 1–50 refused.
+    let (st, second) = post(
+        &server,
+        "/v1/rovers/mer-b/identifications",
+        &json!({"model": "arm"}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{second}");
+    let (_, first_page) = get(&server, "/v1/rovers/mer-b/identifications?limit=1").await;
+    assert_eq!(first_page["items"][0]["id"], id["id"]);
+    let cursor = first_page["next_cursor"].as_str().expect("a next page");
+    let (_, second_page) = get(
+        &server,
+        &format!("/v1/rovers/mer-b/identifications?limit=1&cursor={cursor}"),
+    )
+    .await;
+    assert_eq!(second_page["items"].as_array().expect("items").len(), 1);
+    assert_eq!(second_page["items"][0]["id"], second["id"]);
+    assert_eq!(second_page["next_cursor"], Value::Null);
+    for bad in ["limit=0", "limit=51", "cursor=x"] {
+        let (st, p) = get(&server, &format!("/v1/rovers/mer-b/identifications?{bad}")).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{bad}: {p}");
+    }
 
     // Propose the adjusted arm; the proposer may not approve it; a reviewer may, once.
     // One person with both roles proposes, so that the two-person rule, not the role, is

@@ -266,7 +266,8 @@ fn the_same_seed_gives_the_same_output_whatever_the_thread_count() {
 /// The simulation's IK skips the near-miss search (`sim_ik_settings`); for the IDD-family
 /// arm that search can only change the residual reported for a target out of reach, which
 /// the simulation discards, so the results equal those with the default IK settings. Cam3
-/// is the set whose corrections most often command targets just beyond the reach.
+/// is the Table 1 set with the most failed evaluations (9,768 in the default run), the
+/// commanded targets IK cannot reach among them.
 #[test]
 fn the_simulations_ik_settings_change_no_result() {
     let models = SimModels::mer_b();

@@ -95,12 +95,8 @@ pub async fn list_cached(
     ApiPath(rover): ApiPath<String>,
     ApiQuery(q): ApiQuery<CachedListQuery>,
 ) -> Result<Json<CachedCorrectionList>, ApiError> {
-    let limit = q.limit.unwrap_or(MAX_CACHED_PAGE);
-    if !(1..=MAX_CACHED_PAGE).contains(&limit) {
-        return Err(
-            Problem::invalid(format!("limit must be 1 to {MAX_CACHED_PAGE}, got {limit}")).into(),
-        );
-    }
+    let limit =
+        crate::service::input::page_limit(q.limit.unwrap_or(MAX_CACHED_PAGE), MAX_CACHED_PAGE)?;
     let after = crate::service::input::cursor_id(q.cursor.as_deref())?;
     let (items, next) = state.cached_corrections(&rover, after, limit).await?;
     Ok(Json(CachedCorrectionList {

@@ -129,13 +129,10 @@ pub async fn list_identifications(
     ApiPath(rover): ApiPath<String>,
     ApiQuery(q): ApiQuery<IdentificationListQuery>,
 ) -> Result<Json<IdentificationList>, ApiError> {
-    let limit = q.limit.unwrap_or(MAX_IDENTIFICATION_PAGE);
-    if !(1..=MAX_IDENTIFICATION_PAGE).contains(&limit) {
-        return Err(Problem::invalid(format!(
-            "limit must be 1 to {MAX_IDENTIFICATION_PAGE}, got {limit}"
-        ))
-        .into());
-    }
+    let limit = crate::service::input::page_limit(
+        q.limit.unwrap_or(MAX_IDENTIFICATION_PAGE),
+        MAX_IDENTIFICATION_PAGE,
+    )?;
     let after = crate::service::input::cursor_id(q.cursor.as_deref())?;
     let (items, next) = state.identifications(&rover, after, limit).await?;
     Ok(Json(IdentificationList {

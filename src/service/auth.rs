@@ -372,12 +372,7 @@ impl Service {
         &self,
         mut query: AuditQuery,
     ) -> Result<(Vec<AuditRecord>, Option<i64>), Problem> {
-        if !(1..=1000).contains(&query.limit) {
-            return Err(Problem::invalid(format!(
-                "limit must be 1 to 1000, got {}",
-                query.limit
-            )));
-        }
+        super::input::page_limit(query.limit, super::input::MAX_PAGE)?;
         for t in [&mut query.since, &mut query.until].into_iter().flatten() {
             let parsed = humantime::parse_rfc3339_weak(t)
                 .map_err(|e| Problem::invalid(format!("{t:?} is not an RFC 3339 UTC time: {e}")))?;

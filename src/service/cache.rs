@@ -236,16 +236,12 @@ impl Service {
         limit: i64,
     ) -> Result<(Vec<CachedView>, Option<i64>), Problem> {
         let r = self.rover(rover).await?;
-        let mut recs = self.store.cached_list(r.id, after_id, limit + 1).await?;
-        let next = (recs.len() as i64 > limit).then(|| {
-            recs.truncate(limit as usize);
-            recs.last().map(|k| k.id)
-        });
+        let (recs, next) = self.store.cached_list(r.id, after_id, limit).await?;
         let views = recs
             .into_iter()
             .map(|k| self.cached_view(k, r.name.clone()))
             .collect::<Result<Vec<_>, Problem>>()?;
-        Ok((views, next.flatten()))
+        Ok((views, next))
     }
 }
 

@@ -319,16 +319,7 @@ impl Service {
         limit: i64,
     ) -> Result<(Vec<IdentificationView>, Option<i64>), Problem> {
         let rover = self.rover(rover_name).await?;
-        let mut recs = self
-            .store
-            .identifications(rover.id, after, limit + 1)
-            .await?;
-        let next = if recs.len() as i64 > limit {
-            recs.truncate(limit as usize);
-            recs.last().map(|r| r.id)
-        } else {
-            None
-        };
+        let (recs, next) = self.store.identifications(rover.id, after, limit).await?;
         let items = recs
             .into_iter()
             .map(|r| self.identification_view(r, rover.name.clone()))

@@ -669,6 +669,21 @@ pub fn cursor_id(cursor: Option<&str>) -> Result<Option<i64>, Problem> {
         .transpose()
 }
 
+/// A page size: 1 to `max`.
+///
+/// # Errors
+/// Invalid input naming the range.
+pub fn page_limit(limit: i64, max: i64) -> Result<i64, Problem> {
+    if (1..=max).contains(&limit) {
+        Ok(limit)
+    } else {
+        Err(
+            Problem::invalid(format!("limit must be between 1 and {max}, got {limit}"))
+                .with("field", serde_json::json!("limit")),
+        )
+    }
+}
+
 /// A rover name: 1–64 of lowercase letters, digits, `-` and `_`, starting alphanumeric.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RoverName(String);
@@ -743,12 +758,7 @@ impl CorrectionFilter {
                 )));
             }
         }
-        let limit = limit.unwrap_or(100);
-        if !(1..=MAX_PAGE).contains(&limit) {
-            return Err(Problem::invalid(format!(
-                "limit must be between 1 and {MAX_PAGE}, got {limit}"
-            )));
-        }
+        let limit = page_limit(limit.unwrap_or(100), MAX_PAGE)?;
         let after_id = cursor_id(cursor)?;
         let bound =
             |name: &str, s: Option<i64>| s.map(|s| Sol::new(s).map_err(|e| e.at(name))).transpose();

@@ -227,7 +227,8 @@ impl Store {
             .try_into()
     }
 
-    /// A rover's cached corrections by id, after `after_id`, at most `limit`.
+    /// A rover's cached corrections by id, after `after_id`, at most `limit`, and the
+    /// cursor of the next page.
     ///
     /// # Errors
     /// [`StoreError`].
@@ -236,18 +237,15 @@ impl Store {
         rover_id: i64,
         after_id: Option<i64>,
         limit: i64,
-    ) -> Result<Vec<CachedRecord>, StoreError> {
-        sqlx::query_as::<_, CachedRow>(&format!(
-            "{SELECT_CACHED} WHERE k.rover_id = ? AND (? IS NULL OR k.id > ?) ORDER BY k.id LIMIT ?"
-        ))
-        .bind(rover_id)
-        .bind(after_id)
-        .bind(after_id)
-        .bind(limit)
-        .fetch_all(&self.pool)
-        .await?
-        .into_iter()
-        .map(TryInto::try_into)
-        .collect()
+    ) -> Result<(Vec<CachedRecord>, Option<i64>), StoreError> {
+        self.rover_page::<CachedRow, CachedRecord>(
+            SELECT_CACHED,
+            "k",
+            rover_id,
+            after_id,
+            limit,
+            |k| k.id,
+        )
+        .await
     }
 }

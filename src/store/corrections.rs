@@ -297,14 +297,7 @@ impl Store {
             .bind(limit + 1)
             .fetch_one(&self.pool)
             .await?;
-        let mut items = parse_packed(packed)?;
-        let next = if items.len() as i64 > limit {
-            items.truncate(limit as usize);
-            items.last().map(|c| c.id)
-        } else {
-            None
-        };
-        Ok((items, next))
+        Ok(super::split_page(parse_packed(packed)?, limit, |c| c.id))
     }
 
     /// The `k` corrections nearest `point` within `max_radius_m` (nearest first; equal

@@ -231,7 +231,8 @@ impl Store {
             .try_into()
     }
 
-    /// A rover's identifications by id, after `after_id`, at most `limit`.
+    /// A rover's identifications by id, after `after_id`, at most `limit`, and the cursor
+    /// of the next page.
     ///
     /// # Errors
     /// [`StoreError`].
@@ -240,19 +241,16 @@ impl Store {
         rover_id: i64,
         after_id: Option<i64>,
         limit: i64,
-    ) -> Result<Vec<IdentificationRecord>, StoreError> {
-        sqlx::query_as::<_, IdentificationRow>(&format!(
-            "{SELECT_IDENTIFICATION} WHERE i.rover_id = ? AND (? IS NULL OR i.id > ?) ORDER BY i.id LIMIT ?"
-        ))
-        .bind(rover_id)
-        .bind(after_id)
-        .bind(after_id)
-        .bind(limit)
-        .fetch_all(&self.pool)
-        .await?
-        .into_iter()
-        .map(TryInto::try_into)
-        .collect()
+    ) -> Result<(Vec<IdentificationRecord>, Option<i64>), StoreError> {
+        self.rover_page::<IdentificationRow, IdentificationRecord>(
+            SELECT_IDENTIFICATION,
+            "i",
+            rover_id,
+            after_id,
+            limit,
+            |r| r.id,
+        )
+        .await
     }
 
     /// Store a proposal.

@@ -121,7 +121,50 @@ pub struct Store {
     write: SqlitePool,
 }
 
+/// Split a fetch of up to `limit + 1` rows into a page of at most `limit` and the cursor of
+/// the next page (the last id kept) when the extra row shows there is one.
+fn split_page<T>(mut rows: Vec<T>, limit: i64, id: impl Fn(&T) -> i64) -> (Vec<T>, Option<i64>) {
+    if rows.len() as i64 > limit {
+        rows.truncate(usize::try_from(limit).unwrap_or(0));
+        let next = rows.last().map(id);
+        (rows, next)
+    } else {
+        (rows, None)
+    }
+}
+
 impl Store {
+    /// One page of a rover's rows by id: `select` reads a table aliased `alias` with `id`
+    /// and `rover_id` columns; rows after `after_id`, at most `limit`, and the next page's
+    /// cursor.
+    async fn rover_page<Row, Rec>(
+        &self,
+        select: &str,
+        alias: &str,
+        rover_id: i64,
+        after_id: Option<i64>,
+        limit: i64,
+        id: fn(&Rec) -> i64,
+    ) -> Result<(Vec<Rec>, Option<i64>), StoreError>
+    where
+        Row: for<'r> sqlx::FromRow<'r, sqlx::sqlite::SqliteRow> + Send + Unpin,
+        Rec: TryFrom<Row, Error = StoreError>,
+    {
+        let rows = sqlx::query_as::<_, Row>(&format!(
+            "{select} WHERE {alias}.rover_id = ? AND (? IS NULL OR {alias}.id > ?) ORDER BY {alias}.id LIMIT ?"
+        ))
+        .bind(rover_id)
+        .bind(after_id)
+        .bind(after_id)
+        .bind(limit + 1)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(Rec::try_from)
+        .collect::<Result<Vec<Rec>, StoreError>>()?;
+        Ok(split_page(rows, limit, id))
+    }
+
     /// Open (creating if needed) and migrate the database at `path`.
     ///
     /// # Errors
