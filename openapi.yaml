@@ -1000,6 +1000,13 @@ components:
         comment:
           description: Why.
           type: string
+        content_sha256:
+          description: |-
+            SHA-256 of the uplink product this approval froze or this uplink sent (null for
+            the other steps).
+          type:
+          - string
+          - 'null'
         from_status:
           description: Before (null at creation).
           type:
@@ -2080,6 +2087,22 @@ components:
       - azimuth_rad
       - elevation_rad
       type: object
+    PlacementPage:
+      description: A page of a rover's placements, newest first.
+      properties:
+        items:
+          description: The placements.
+          items:
+            $ref: '#/components/schemas/PlacementResponse'
+          type: array
+        next_cursor:
+          description: Pass as `cursor` for the next (older) page; null on the last.
+          type:
+          - string
+          - 'null'
+      required:
+      - items
+      type: object
     PlacementRequest:
       additionalProperties: false
       description: '`POST /v1/rovers/{rover}/placements`.'
@@ -2207,6 +2230,13 @@ components:
             description: Arm-model version used.
             format: int64
             type: integer
+          content_sha256:
+            description: |-
+              SHA-256 (hex) of the uplink product frozen at approval (null before approval):
+              `GET /v1/placements/{id}/uplink-product` answers those bytes.
+            type:
+            - string
+            - 'null'
           created_at:
             description: RFC 3339.
             type: string
@@ -2568,6 +2598,10 @@ components:
     Ready:
       description: '`GET /readyz`.'
       properties:
+        frozen_plans_checked:
+          description: Approved plans whose frozen uplink product was recomputed and matched.
+          minimum: 0
+          type: integer
         rovers:
           description: Rovers in the database (read with a real query).
           format: int64
@@ -2578,6 +2612,7 @@ components:
       required:
       - status
       - rovers
+      - frozen_plans_checked
       type: object
     ReportSettingsDto:
       description: The settings a report was made with.
@@ -3318,7 +3353,10 @@ components:
           - object
           - 'null'
         tolerance_m:
-          description: Verified when the final error is within this, metres (default 0.001).
+          description: |-
+            Optional, metres. The verification is always judged against the tolerance the plan
+            was approved with; a value other than that one is refused (422
+            `tolerance-mismatch`) and nothing is stored.
           format: double
           type:
           - number
@@ -3670,7 +3708,9 @@ paths:
                 $ref: '#/components/schemas/ProblemDoc'
           description: ''
       security: []
-      summary: 'Readiness: the database answers a real query (the rovers it holds).'
+      summary: |-
+        Readiness: the database answers a real query (the rovers it holds), and every approved
+        plan's frozen uplink product still matches its plan (rechecked at most once a minute).
       tags:
       - service
   /v1/audit:
@@ -4778,6 +4818,65 @@ paths:
                 $ref: '#/components/schemas/ProblemDoc'
           description: The request took longer than the service's timeout.
       summary: Mark an approved placement as uplinked.
+      tags:
+      - placements
+  /v1/placements/{id}/uplink-product:
+    get:
+      operationId: uplink_product
+      parameters:
+      - description: Placement id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                type: object
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        The uplink product frozen at approval: canonical JSON (RFC 8785), the same bytes every
+        time, with `ETag: "sha256:<hex>"`. These are the bytes the sequencing tools receive.
       tags:
       - placements
   /v1/placements/{id}/verification:
@@ -6453,6 +6552,114 @@ paths:
       tags:
       - observations
   /v1/rovers/{rover}/placements:
+    get:
+      operationId: list_placements
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: |-
+          Only this status: proposed, approved, uplinked, verified, needs_iteration,
+          rejected or superseded.
+        in: query
+        name: status
+        required: false
+        schema:
+          type: string
+      - description: Only this tool.
+        in: query
+        name: tool
+        required: false
+        schema:
+          type: string
+      - description: Planned on this sol or later.
+        in: query
+        name: sol_min
+        required: false
+        schema:
+          format: int64
+          minimum: 0
+          type: integer
+      - description: Planned on this sol or earlier.
+        in: query
+        name: sol_max
+        required: false
+        schema:
+          format: int64
+          minimum: 0
+          type: integer
+      - description: Proposed by this token name.
+        in: query
+        name: proposed_by
+        required: false
+        schema:
+          type: string
+      - description: At most this many (1 to 100; default 50).
+        in: query
+        name: limit
+        required: false
+        schema:
+          format: int64
+          maximum: 100
+          minimum: 1
+          type: integer
+      - description: '`next_cursor` of the previous page.'
+        in: query
+        name: cursor
+        required: false
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PlacementPage'
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemDoc'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        A rover's placements, newest first, filtered and paged: the reviewer's queue. Check
+        it before repeating a request whose answer was lost.
+      tags:
+      - placements
     post:
       operationId: create_placement
       parameters:

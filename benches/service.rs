@@ -75,8 +75,12 @@ fn record(c: &mut Criterion) {
     c.bench_function("service/record_observation/point_hazcam", |b| {
         b.iter(|| {
             i += 1;
-            rt.block_on(service.record_observation("mer-b", black_box(&inputs[i % inputs.len()])))
-                .expect("records")
+            rt.block_on(service.record_observation(
+                "mer-b",
+                black_box(&inputs[i % inputs.len()]),
+                None,
+            ))
+            .expect("records")
         })
     });
     rt.block_on(service.store.close());
@@ -141,7 +145,7 @@ fn identify_1000(c: &mut Criterion) {
     let mut i = 0;
     while accepted < 1000 {
         let rec = rt
-            .block_on(service.record_observation("mer-b", &inputs[i % inputs.len()]))
+            .block_on(service.record_observation("mer-b", &inputs[i % inputs.len()], None))
             .expect("records");
         if rec.data.accepted {
             accepted += 1;
@@ -158,7 +162,7 @@ fn identify_1000(c: &mut Criterion) {
             sol_max: None,
             prior_scale: 1.0,
             stereo_pair: "front_hazcam".into(),
-            actor: Actor::local("bench").expect("actor"),
+            actor: Actor::local("bench", "placement.create").expect("actor"),
         };
         group.bench_function(format!("1000_sightings_{name}"), |b| {
             b.iter(|| {

@@ -33,7 +33,7 @@ impl Server {
                 let mut tokens = std::collections::HashMap::new();
                 for (name, role) in PRINCIPALS {
                     let roles = epec::service::auth::Roles::parse(&[role]).expect("role");
-                    let t = state.create_token(name, &roles).await.expect("token");
+                    let t = state.create_token(name, &roles, None).await.expect("token");
                     tokens.insert(name.to_string(), t.token);
                 }
                 std::fs::write(&side, serde_json::to_vec(&tokens).expect("json")).expect("write");

@@ -3,9 +3,7 @@
 
 mod common;
 
-use common::{BIN, Serve, get_json as get, post_json as post};
-use epec::geometry::kinematics::ArmModel;
-use epec::models::builtin::{builtin_pair, builtin_rover};
+use common::{BIN, Serve, THETA1_OFFSET_RAD, get_json as get, post_json as post, sighting_bodies};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
@@ -19,39 +17,6 @@ async fn post_as(server: &Serve, who: &str, path: &str, body: &Value) -> (Status
         .expect("request");
     let st = r.status();
     (st, r.json().await.unwrap_or(Value::Null))
-}
-
-/// The joint-1 offset of the "real" arm, radians.
-const THETA1_OFFSET_RAD: f64 = 0.004;
-
-/// Sightings of the turret by Opportunity's arm with a joint-1 offset, through the
-/// built-in hazcams: a lattice of arm poses, exact pixels, one sol each.
-fn sighting_bodies() -> Vec<Value> {
-    let nominal = builtin_rover("mer-b").expect("built in").arm;
-    let mut joints = nominal.joints().to_vec();
-    joints[0].theta_offset_rad += THETA1_OFFSET_RAD;
-    let real =
-        ArmModel::new(joints, *nominal.rover_from_base(), nominal.tools().to_vec()).expect("valid");
-    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
-    let mut out = Vec::new();
-    for q0 in [-0.15, -0.05, 0.05, 0.15, 0.25] {
-        for q1 in [0.35, 0.45, 0.55] {
-            for (q2, q3) in [(0.95, 0.05), (1.15, -0.15), (1.05, 0.25)] {
-                let q = [q0, q1, q2, q3, 0.3 * q0];
-                let p = real.forward("turret", &q).expect("fk").position_m;
-                let (Ok(lp), Ok(rp)) = (l.project_point(&p), r.project_point(&p)) else {
-                    continue;
-                };
-                if !(l.contains(&lp) && r.contains(&rp)) {
-                    continue;
-                }
-                out.push(json!({"sol": 300 + out.len() as i64, "fiducial": "turret",
-                    "joints_rad": q, "stereo_pair": "front_hazcam",
-                    "left_pixel": [lp.x, lp.y], "right_pixel": [rp.x, rp.y]}));
-            }
-        }
-    }
-    out
 }
 
 fn param<'a>(doc: &'a Value, name: &str) -> &'a Value {

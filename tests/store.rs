@@ -21,7 +21,14 @@ async fn store() -> (tempfile::TempDir, Store, i64, i64, i64) {
     let dir = tempfile::tempdir().expect("tempdir");
     let s = Store::open(&dir.path().join("t.db")).await.expect("open");
     let r = s
-        .create_rover("r1", "Rover one", "", "{}", &[("pair", "L", "R", "", 0.3)])
+        .create_rover(
+            "r1",
+            "Rover one",
+            "",
+            "{}",
+            &[("pair", "L", "R", "", 0.3)],
+            None,
+        )
         .await
         .expect("rover");
     let arm = s.current_arm_model(r.id).await.expect("arm").id;
@@ -71,16 +78,16 @@ fn obs(
 async fn model_versions_count_up_and_refuse_a_stale_expected_version() {
     let (_d, s, rover, _, _) = store().await;
     assert!(matches!(
-        s.create_rover("r1", "", "", "{}", &[]).await,
+        s.create_rover("r1", "", "", "{}", &[], None).await,
         Err(StoreError::Conflict(_))
     ));
     let v2 = s
-        .add_arm_model(rover, "{\"v\":2}", Some(1))
+        .add_arm_model(rover, "{\"v\":2}", Some(1), None)
         .await
         .expect("v2");
     assert_eq!(v2.version, 2);
     assert!(matches!(
-        s.add_arm_model(rover, "{}", Some(1)).await,
+        s.add_arm_model(rover, "{}", Some(1), None).await,
         Err(StoreError::Conflict(_))
     ));
     assert_eq!(
@@ -88,12 +95,12 @@ async fn model_versions_count_up_and_refuse_a_stale_expected_version() {
         2
     );
     let p2 = s
-        .add_stereo_pair(rover, ("pair", "L2", "R2", "", 0.3), None)
+        .add_stereo_pair(rover, ("pair", "L2", "R2", "", 0.3), None, None)
         .await
         .expect("pair v2");
     assert_eq!(p2.version, 2);
     let new = s
-        .add_stereo_pair(rover, ("other", "L", "R", "", 0.3), Some(0))
+        .add_stereo_pair(rover, ("other", "L", "R", "", 0.3), Some(0), None)
         .await
         .expect("new pair");
     assert_eq!(new.version, 1);
@@ -125,14 +132,18 @@ async fn a_batch_of_observations_is_stored_all_or_nothing() {
     );
     let mut bad = good.clone();
     bad.stereo_pair_id = 9999; // violates the foreign key
-    assert!(s.insert_observations(&[good.clone(), bad]).await.is_err());
+    assert!(
+        s.insert_observations(&[good.clone(), bad], None)
+            .await
+            .is_err()
+    );
     let q = CorrectionQuery {
         rover_id: rover,
         limit: 10,
         ..CorrectionQuery::default()
     };
     assert!(s.corrections(&q).await.expect("query").0.is_empty());
-    let ids = s.insert_observations(&[good]).await.expect("stored");
+    let ids = s.insert_observations(&[good], None).await.expect("stored");
     let rec = s.observation(ids[0].0).await.expect("read back");
     assert_eq!(rec.correction_id, ids[0].1);
     let c = s.correction(ids[0].1).await.expect("correction");
@@ -162,7 +173,7 @@ async fn the_nearest_search_matches_brute_force() {
             i % 5 != 0,
         ));
     }
-    s.insert_observations(&items).await.expect("stored");
+    s.insert_observations(&items, None).await.expect("stored");
     let (all, _) = s
         .corrections(&CorrectionQuery {
             rover_id: rover,
@@ -223,6 +234,7 @@ fn proposal(rover_id: i64, arm_model_id: i64, plan_json: &str) -> NewPlacement {
         plan_json: plan_json.into(),
         actor: "alice".into(),
         comment: "plan".into(),
+        audit: None,
     }
 }
 
@@ -239,21 +251,22 @@ async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_
         comment: "c",
     };
     assert!(matches!(
-        s.transition(id, &t(&["approved"], "uplinked")).await,
+        s.transition(id, &t(&["approved"], "uplinked"), None, None, None)
+            .await,
         Err(StoreError::Conflict(_))
     ));
-    s.transition(id, &t(&["proposed"], "approved"))
+    s.transition(id, &t(&["proposed"], "approved"), None, None, None)
         .await
         .expect("approve");
     let second = s
-        .create_placement(&p, Some(id))
+        .create_placement(&p, Some((id, "approved")))
         .await
         .expect("supersedes")
         .id;
     assert_eq!(s.placement(id).await.expect("old").status, "superseded");
     assert!(
         matches!(
-            s.create_placement(&p, Some(id)).await,
+            s.create_placement(&p, Some((id, "approved"))).await,
             Err(StoreError::Conflict(_))
         ),
         "a superseded plan cannot be superseded again"
@@ -273,7 +286,8 @@ async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_
     );
     assert_eq!(events[1].actor, "bob");
     assert!(matches!(
-        s.transition(9999, &t(&["proposed"], "approved")).await,
+        s.transition(9999, &t(&["proposed"], "approved"), None, None, None)
+            .await,
         Err(StoreError::NotFound(_))
     ));
     assert_eq!(s.placement(second).await.expect("new").status, "proposed");
@@ -328,7 +342,7 @@ async fn stored_coordinates_come_back_bit_for_bit() {
         }
         items.push(o);
     }
-    let ids = s.insert_observations(&items).await.expect("stored");
+    let ids = s.insert_observations(&items, None).await.expect("stored");
     let (back, _) = s
         .corrections(&CorrectionQuery {
             rover_id: rover,

@@ -3,6 +3,7 @@
 use axum::Json;
 use axum::extract::State;
 
+use super::auth::Caller;
 use super::dto::{
     AuditEntry, AuditPage, AuditQueryParams, IssuedTokenDto, TokenInfoDto, TokenList, TokenRequest,
 };
@@ -48,10 +49,12 @@ pub async fn get_token(
     responses((status = 201, body = IssuedTokenDto), (status = 409, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn create_token(
     State(state): State<SharedState>,
+    caller: Caller,
     ApiJson(req): ApiJson<TokenRequest>,
 ) -> Result<Created<IssuedTokenDto>, ApiError> {
+    let actor = caller.actor_at(None, &format!("/v1/tokens/{}", req.name))?;
     let roles = Roles::parse(&req.roles)?;
-    let t = state.create_token(&req.name, &roles).await?;
+    let t = state.create_token(&req.name, &roles, actor.audit()).await?;
     let location = format!("/v1/tokens/{}", t.name);
     Ok(created(
         location,
@@ -70,8 +73,10 @@ pub async fn create_token(
 pub async fn revoke_token(
     State(state): State<SharedState>,
     ApiPath(name): ApiPath<String>,
+    caller: Caller,
 ) -> Result<Json<TokenInfoDto>, ApiError> {
-    Ok(Json(info(state.revoke_token(&name).await?)))
+    let actor = caller.actor(None)?;
+    Ok(Json(info(state.revoke_token(&name, actor.audit()).await?)))
 }
 
 /// The audit trail: every mutation and every refused attempt, oldest first, filtered and

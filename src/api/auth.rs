@@ -27,7 +27,7 @@ use super::middleware::{Limits, RequestId};
 use crate::problem::{Category, Problem};
 use crate::service::auth::{Principal, Role, missing_role};
 use crate::service::input::Actor;
-use crate::store::NewAudit;
+use crate::store::{AuditContext, NewAudit};
 
 /// What a route needs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -135,7 +135,13 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
             ..read("token.list")
         },
         "/v1/tokens" if post => change("token.create", Admin),
+        "/v1/tokens/{name}" if get => Access {
+            need: Need::Role(Admin),
+            ..read("token.read")
+        },
         "/v1/tokens/{name}/revoke" if post => change("token.revoke", Admin),
+        "/v1/rovers/{rover}/placements" if get => read("placement.list"),
+        "/v1/placements/{id}/uplink-product" if get => read("placement.uplink_product"),
         "/v1/audit" if get => Access {
             need: Need::Role(Admin),
             ..read("audit.read")
@@ -146,13 +152,9 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
     }
 }
 
-/// What a change was done to: the created resource (`Location`) when there is one, else
-/// the path without its verb (`/v1/placements/12/approve` → `/v1/placements/12`).
-fn resource(path: &str, location: Option<&str>) -> String {
-    if let Some(l) = location {
-        return l.to_string();
-    }
-    for verb in [
+/// The path without its verb (`/v1/placements/12/approve` → `/v1/placements/12`).
+fn without_verb(path: &str) -> Option<&str> {
+    [
         "/approve",
         "/reject",
         "/uplink",
@@ -160,12 +162,42 @@ fn resource(path: &str, location: Option<&str>) -> String {
         "/revoke",
         "/arm-models",
         "/stereo-pairs",
-    ] {
-        if let Some(base) = path.strip_suffix(verb) {
-            return base.to_string();
-        }
+        "/propose",
+    ]
+    .iter()
+    .find_map(|verb| path.strip_suffix(verb))
+}
+
+/// What a change was done to: the created resource (`Location`) when there is one, else
+/// the path without its verb.
+fn resource(path: &str, location: Option<&str>) -> String {
+    if let Some(l) = location {
+        return l.to_string();
     }
-    path.to_string()
+    without_verb(path).unwrap_or(path).to_string()
+}
+
+/// What a successful change of `route` (at `path`) is done to, as the audit row written
+/// in its transaction names it (`{id}`: the row it creates; the same as the `Location`
+/// answered), and the status it answers.
+pub fn change_target(route: &str, path: &str) -> (String, u16) {
+    match route {
+        "/v1/rovers/{rover}/placements" => ("/v1/placements/{id}".into(), 201),
+        "/v1/rovers/{rover}/observations" | "/v1/rovers/{rover}/observations/from-labels" => {
+            ("/v1/observations/{id}".into(), 201)
+        }
+        "/v1/rovers/{rover}/cached-corrections" | "/v1/rovers/{rover}/identifications" => {
+            (format!("{path}/{{id}}"), 201)
+        }
+        r if r.ends_with("/approve")
+            || r.ends_with("/reject")
+            || r.ends_with("/uplink")
+            || r.ends_with("/revoke") =>
+        {
+            (resource(path, None), 200)
+        }
+        _ => (resource(path, None), 201),
+    }
 }
 
 /// One token bucket.
@@ -175,8 +207,12 @@ struct Bucket {
     at: Instant,
 }
 
-/// Per-token token buckets: each token may make `rate_per_s` requests a second
-/// sustained, and `burst` at once.
+/// Most buckets a limiter keeps (see [`RateLimiter::charge`]).
+const MAX_BUCKETS: usize = 10_000;
+
+/// Per-caller token buckets: each caller (a token's name, or a peer address for requests
+/// without a valid token) may make `rate_per_s` requests a second sustained, and `burst`
+/// at once.
 #[derive(Debug)]
 pub struct RateLimiter {
     rate_per_s: f64,
@@ -205,6 +241,16 @@ impl RateLimiter {
             .buckets
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if buckets.len() >= MAX_BUCKETS && !buckets.contains_key(name) {
+            // A bucket that has refilled to its burst is the same as no bucket: drop
+            // those, so that many callers (many peer addresses) cannot grow the map
+            // without end. If every one is still draining, the new caller waits.
+            let (rate, burst) = (self.rate_per_s, self.burst);
+            buckets.retain(|_, b| b.tokens + now.duration_since(b.at).as_secs_f64() * rate < burst);
+            if buckets.len() >= MAX_BUCKETS {
+                return Some(1.0 / self.rate_per_s);
+            }
+        }
         let b = buckets.entry(name.to_string()).or_insert(Bucket {
             tokens: self.burst,
             at: now,
@@ -221,21 +267,144 @@ impl RateLimiter {
     }
 }
 
-/// What the layer shares: the service and the rate buckets.
+/// Most (peer, route, window) keys of refusals held for coalescing; refusals beyond it
+/// are counted under one overflow key per route and window.
+const MAX_COALESCED: usize = 10_000;
+
+/// Refusals of requests without a valid token, coalesced: one audit row per peer
+/// address, route and window, with the count of requests it stands for. A flood of them
+/// then costs one row a minute per peer and route, not one row (and one trip through the
+/// single writer) a request.
+#[derive(Debug)]
+struct Refusals {
+    window_s: u64,
+    pending: Mutex<HashMap<(String, String, u64), NewAudit>>,
+}
+
+impl Refusals {
+    fn window_now(&self) -> u64 {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        secs / self.window_s.max(1)
+    }
+
+    fn add(&self, peer: &str, route: &str, row: NewAudit) {
+        let window = self.window_now();
+        let mut pending = self
+            .pending
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut key = (peer.to_string(), route.to_string(), window);
+        if pending.len() >= MAX_COALESCED && !pending.contains_key(&key) {
+            key.0 = "overflow".to_string();
+        }
+        pending
+            .entry(key)
+            .and_modify(|r| r.count += 1)
+            .or_insert(row);
+    }
+
+    /// The rows of windows that have closed (all of them with `all`).
+    fn take_due(&self, all: bool) -> Vec<NewAudit> {
+        let window = self.window_now();
+        let mut pending = self
+            .pending
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let due: Vec<_> = pending
+            .keys()
+            .filter(|k| all || k.2 < window)
+            .cloned()
+            .collect();
+        due.into_iter().filter_map(|k| pending.remove(&k)).collect()
+    }
+}
+
+/// What the layer shares: the service, the rate buckets and the coalesced refusals.
 #[derive(Debug)]
 pub struct AuthState {
     service: SharedState,
     limiter: RateLimiter,
+    anonymous: RateLimiter,
+    refusals: Arc<Refusals>,
 }
 
 impl AuthState {
-    /// The layer's state over `service` with the rate limit of `limits`.
+    /// The layer's state over `service` with the rate limits of `limits`. On a Tokio
+    /// runtime it starts the task that writes the coalesced refusals of each closed
+    /// window.
     pub fn new(service: SharedState, limits: &Limits) -> Arc<AuthState> {
+        let refusals = Arc::new(Refusals {
+            window_s: limits.audit_coalesce_s.max(1),
+            pending: Mutex::default(),
+        });
+        if let Ok(rt) = tokio::runtime::Handle::try_current() {
+            let weak = Arc::downgrade(&refusals);
+            let store = service.store.clone();
+            let tick = std::time::Duration::from_secs(limits.audit_coalesce_s.clamp(1, 5));
+            rt.spawn(async move {
+                loop {
+                    tokio::time::sleep(tick).await;
+                    // The router (and so the refusals) is gone: write what is left.
+                    let (rows, last) = match weak.upgrade() {
+                        Some(r) => (r.take_due(false), false),
+                        None => break,
+                    };
+                    if !rows.is_empty()
+                        && let Err(e) = store.append_audit(&rows).await
+                    {
+                        tracing::error!(error = %e, rows = rows.len(), "coalesced refusals not audited");
+                    }
+                    if last {
+                        break;
+                    }
+                }
+            });
+        }
         Arc::new(AuthState {
             service,
             limiter: RateLimiter::new(limits.rate_per_s, limits.rate_burst),
+            anonymous: RateLimiter::new(limits.anonymous_rate_per_s, limits.anonymous_rate_burst),
+            refusals,
         })
     }
+}
+
+impl Drop for AuthState {
+    fn drop(&mut self) {
+        let rows = self.refusals.take_due(true);
+        if rows.is_empty() {
+            return;
+        }
+        let store = self.service.store.clone();
+        if let Ok(rt) = tokio::runtime::Handle::try_current() {
+            rt.spawn(async move {
+                if let Err(e) = store.append_audit(&rows).await {
+                    tracing::error!(error = %e, "coalesced refusals not audited at shutdown");
+                }
+            });
+        }
+    }
+}
+
+/// A 429 with `Retry-After`.
+fn too_many(detail: String, wait_s: f64) -> Response {
+    let mut r = ApiError::from(
+        Problem::new(
+            Category::RateLimited,
+            "rate-limited",
+            "Too many requests",
+            detail,
+        )
+        .with("retry_after_s", serde_json::json!(wait_s)),
+    )
+    .into_response();
+    let secs = wait_s.ceil().max(1.0) as u64;
+    r.headers_mut()
+        .insert(header::RETRY_AFTER, HeaderValue::from(secs));
+    r
 }
 
 fn challenge(problem: Problem, error: Option<&str>) -> Response {
@@ -309,22 +478,13 @@ async fn admit(
         Err(p) => return Err((None, ApiError::from(p).into_response())),
     };
     if let Some(wait_s) = state.limiter.charge(&principal.name) {
-        let mut r = ApiError::from(
-            Problem::new(
-                Category::RateLimited,
-                "rate-limited",
-                "Too many requests",
-                format!(
-                    "token {:?} is over its limit of {} requests a second (burst {}); retry after the time in Retry-After",
-                    principal.name, state.limiter.rate_per_s, state.limiter.burst
-                ),
-            )
-            .with("retry_after_s", serde_json::json!(wait_s)),
-        )
-        .into_response();
-        let secs = wait_s.ceil().max(1.0) as u64;
-        r.headers_mut()
-            .insert(header::RETRY_AFTER, HeaderValue::from(secs));
+        let r = too_many(
+            format!(
+                "token {:?} is over its limit of {} requests a second (burst {}); retry after the time in Retry-After",
+                principal.name, state.limiter.rate_per_s, state.limiter.burst
+            ),
+            wait_s,
+        );
         return Err((Some(principal), r));
     }
     if let Need::Role(role) = access.need
@@ -336,71 +496,205 @@ async fn admit(
     Ok(principal)
 }
 
-/// The layer.
-pub async fn layer(State(state): State<Arc<AuthState>>, mut req: Request, next: Next) -> Response {
+/// The peer address of a request (`unknown` when the server was not told it).
+fn peer(req: &Request) -> String {
+    req.extensions()
+        .get::<axum::extract::ConnectInfo<std::net::SocketAddr>>()
+        .map(|c| c.0.ip().to_string())
+        .unwrap_or_else(|| "unknown".to_string())
+}
+
+/// The audit row of a request answered `response` that the handler's own transaction did
+/// not write.
+fn audit_row(
+    principal: Option<&Principal>,
+    access: Access,
+    method: &Method,
+    path: &str,
+    request_id: String,
+    response: &Response,
+) -> NewAudit {
+    let status = response.status();
+    let outcome = if response.headers().contains_key(REPLAYED) {
+        "replayed"
+    } else if status.is_success() {
+        "ok"
+    } else if status.is_server_error() {
+        "failed"
+    } else {
+        "refused"
+    };
+    let location = response
+        .headers()
+        .get(header::LOCATION)
+        .and_then(|v| v.to_str().ok());
+    NewAudit {
+        principal: principal.map(|p| p.name.clone()),
+        roles: principal.map(|p| p.roles.joined()).unwrap_or_default(),
+        action: access.action.to_string(),
+        method: method.to_string(),
+        path: crate::store::cut(path, crate::store::AUDIT_PATH_MAX_CHARS),
+        resource: resource(path, location),
+        request_id,
+        outcome: outcome.to_string(),
+        status: status.as_u16(),
+        detail: response
+            .extensions()
+            .get::<ProblemSlug>()
+            .map(|s| s.0.to_string()),
+        count: 1,
+    }
+}
+
+/// Run an admitted request and audit what its handler's transaction did not: a replayed
+/// answer, a refusal, a failure. A successful change wrote its own row with the change.
+async fn run_admitted(
+    state: Arc<AuthState>,
+    principal: Principal,
+    access: Access,
+    route: String,
+    mut req: Request,
+    next: Next,
+) -> Response {
+    let method = req.method().clone();
     let path = req.uri().path().to_string();
+    let request_id = req
+        .extensions()
+        .get::<RequestId>()
+        .map(|r| r.0.clone())
+        .unwrap_or_default();
+    let context = access.mutation.then(|| {
+        let (resource, status) = change_target(&route, &path);
+        AuditContext::http(
+            &principal.name,
+            &principal.roles.joined(),
+            access.action,
+            method.as_str(),
+            &path,
+            &resource,
+            &request_id,
+            status,
+        )
+    });
+    if let Some(c) = &context {
+        req.extensions_mut().insert(c.clone());
+    }
+    req.extensions_mut().insert(principal.clone());
+    let response = next.run(req).await;
+    let Some(context) = context else {
+        return response;
+    };
+    let replayed = response.headers().contains_key(REPLAYED);
+    if response.status().is_success() && !replayed && context.written() {
+        return response;
+    }
+    if response.status().is_success() && !replayed {
+        tracing::error!(%path, action = access.action, "a change answered success without its audit row in its transaction; audited after it");
+    }
+    let row = audit_row(
+        Some(&principal),
+        access,
+        &method,
+        &path,
+        request_id,
+        &response,
+    );
+    if let Err(p) = state.service.audit(row).await {
+        tracing::error!(detail = %p.detail, %path, "audit row not stored");
+    }
+    response
+}
+
+/// The layer.
+pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next) -> Response {
     let route = req
         .extensions()
         .get::<MatchedPath>()
         .map(|p| p.as_str().to_string())
         .unwrap_or_default();
     let method = req.method().clone();
-    let access = access(&method, &route, &path);
+    let access = access(&method, &route, req.uri().path());
     if access.need == Need::Public {
         return next.run(req).await;
     }
-    let request_id = req
-        .extensions()
-        .get::<RequestId>()
-        .map(|r| r.0.clone())
-        .unwrap_or_default();
-    let (principal, response) = match admit(&state, req.headers(), access).await {
-        Ok(p) => {
-            req.extensions_mut().insert(p.clone());
-            (Some(p), next.run(req).await)
+    match admit(&state, req.headers(), access).await {
+        Ok(principal) if access.mutation => {
+            // A change runs to completion on its own task, its in-memory follow-ups
+            // (index, caches) included, even when the client goes away or the request
+            // times out after the commit: the future dropped then is only this one.
+            let task = tokio::spawn(run_admitted(
+                state.clone(),
+                principal,
+                access,
+                route,
+                req,
+                next,
+            ));
+            match task.await {
+                Ok(r) => r,
+                Err(e) => {
+                    ApiError::internal(&format!("a change's task failed: {e}")).into_response()
+                }
+            }
         }
-        Err((p, r)) => (p, r),
-    };
-    let status = response.status();
-    let refused_by_auth = matches!(status.as_u16(), 401 | 403 | 429);
-    if access.mutation || refused_by_auth {
-        let outcome = if response.headers().contains_key(REPLAYED) {
-            "replayed"
-        } else if status.is_success() {
-            "ok"
-        } else if status.is_server_error() {
-            "failed"
-        } else {
-            "refused"
-        };
-        let location = response
-            .headers()
-            .get(header::LOCATION)
-            .and_then(|v| v.to_str().ok());
-        let row = NewAudit {
-            principal: principal.as_ref().map(|p| p.name.clone()),
-            roles: principal
-                .as_ref()
-                .map(|p| p.roles.joined())
-                .unwrap_or_default(),
-            action: access.action.to_string(),
-            method: method.to_string(),
-            path: path.clone(),
-            resource: resource(&path, location),
-            request_id,
-            outcome: outcome.to_string(),
-            status: status.as_u16(),
-            detail: response
+        Ok(principal) => run_admitted(state, principal, access, route, req, next).await,
+        Err((Some(principal), response)) => {
+            let request_id = req
                 .extensions()
-                .get::<ProblemSlug>()
-                .map(|s| s.0.to_string()),
-        };
-        if let Err(p) = state.service.audit(row).await {
-            // The change (if any) is done and cannot be taken back; the log says so.
-            tracing::error!(detail = %p.detail, %path, "audit row not stored");
+                .get::<RequestId>()
+                .map(|r| r.0.clone())
+                .unwrap_or_default();
+            let row = audit_row(
+                Some(&principal),
+                access,
+                &method,
+                req.uri().path(),
+                request_id,
+                &response,
+            );
+            if let Err(p) = state.service.audit(row).await {
+                tracing::error!(detail = %p.detail, "audit row not stored");
+            }
+            response
+        }
+        Err((None, response)) => {
+            // No valid token: limited per peer address, audited coalesced.
+            let peer = peer(&req);
+            let response = match state.anonymous.charge(&peer) {
+                None => response,
+                Some(wait_s) => too_many(
+                    format!(
+                        "{peer} sent more than {} requests a second without a valid token; retry after the time in Retry-After",
+                        state.anonymous.rate_per_s
+                    ),
+                    wait_s,
+                ),
+            };
+            let request_id = req
+                .extensions()
+                .get::<RequestId>()
+                .map(|r| r.0.clone())
+                .unwrap_or_default();
+            let mut row = audit_row(
+                None,
+                access,
+                &method,
+                req.uri().path(),
+                request_id,
+                &response,
+            );
+            row.resource = format!("peer:{peer}");
+            let key_route = if route.is_empty() {
+                "unmatched"
+            } else {
+                &route
+            };
+            state
+                .refusals
+                .add(&peer, &format!("{method} {key_route}"), row);
+            response
         }
     }
-    response
 }
 
 /// The caller of a handler: its principal, and the actor its headers claim.
@@ -409,6 +703,7 @@ pub struct Caller {
     /// Who the token says.
     pub principal: Principal,
     claimed: Option<String>,
+    audit: Option<AuditContext>,
 }
 
 impl Caller {
@@ -418,10 +713,24 @@ impl Caller {
     /// 403 `actor-mismatch` when the body or the `X-Epec-Actor` header names someone
     /// other than the token's holder.
     pub fn actor(&self, body: Option<&str>) -> Result<Actor, ApiError> {
-        Ok(Actor::of(
-            &self.principal,
-            &[body, self.claimed.as_deref()],
-        )?)
+        let actor = Actor::of(&self.principal, &[body, self.claimed.as_deref()])?;
+        Ok(match &self.audit {
+            Some(a) => actor.with_audit(a.clone()),
+            None => actor,
+        })
+    }
+
+    /// [`Caller::actor`] for a change whose audit row names `resource` (a creation whose
+    /// name is in its body: a rover, a token).
+    ///
+    /// # Errors
+    /// As [`Caller::actor`].
+    pub fn actor_at(&self, body: Option<&str>, resource: &str) -> Result<Actor, ApiError> {
+        let actor = Actor::of(&self.principal, &[body, self.claimed.as_deref()])?;
+        Ok(match &self.audit {
+            Some(a) => actor.with_audit(a.clone().with_resource(resource)),
+            None => actor,
+        })
     }
 }
 
@@ -442,7 +751,12 @@ impl<S: Send + Sync> FromRequestParts<S> for Caller {
                 // A header that is not text cannot be the token's name.
                 .unwrap_or_else(|_| "\u{fffd}".to_string())
         });
-        Ok(Caller { principal, claimed })
+        let audit = parts.extensions.get::<AuditContext>().cloned();
+        Ok(Caller {
+            principal,
+            claimed,
+            audit,
+        })
     }
 }
 

@@ -258,7 +258,10 @@ pub fn verification(
     caller: &Caller,
 ) -> Result<VerificationInput, ApiError> {
     let actor = caller.actor(req.actor.as_deref())?;
-    let tolerance_m = Tolerance::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
+    let tolerance_m = req
+        .tolerance_m
+        .map(|t| Tolerance::or(Some(t), DEFAULT_TOLERANCE_M, "tolerance_m"))
+        .transpose()?;
     Ok(VerificationInput {
         observation: observation_parts(
             req.sol,

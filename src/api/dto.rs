@@ -545,6 +545,10 @@ pub struct EventDto {
     pub comment: String,
     /// RFC 3339.
     pub at: String,
+    /// SHA-256 of the uplink product this approval froze or this uplink sent (null for
+    /// the other steps).
+    #[serde(default)]
+    pub content_sha256: Option<String>,
 }
 
 /// A verification summary in a placement.
@@ -589,6 +593,10 @@ pub struct PlacementResponse {
     /// The plan.
     #[serde(flatten)]
     pub plan: PlanDoc,
+    /// SHA-256 (hex) of the uplink product frozen at approval (null before approval):
+    /// `GET /v1/placements/{id}/uplink-product` answers those bytes.
+    #[serde(default)]
+    pub content_sha256: Option<String>,
     /// Status history, oldest first.
     pub history: Vec<EventDto>,
     /// Verifications, oldest first.
@@ -653,7 +661,9 @@ pub struct VerificationRequest {
     /// to 200 °C).
     #[serde(default)]
     pub temperatures_c: Option<std::collections::BTreeMap<String, f64>>,
-    /// Verified when the final error is within this, metres (default 0.001).
+    /// Optional, metres. The verification is always judged against the tolerance the plan
+    /// was approved with; a value other than that one is refused (422
+    /// `tolerance-mismatch`) and nothing is stored.
     #[serde(default)]
     pub tolerance_m: Option<f64>,
     /// Who (or the `X-Epec-Actor` header); required.
@@ -874,6 +884,8 @@ pub struct Ready {
     pub status: String,
     /// Rovers in the database (read with a real query).
     pub rovers: i64,
+    /// Approved plans whose frozen uplink product was recomputed and matched.
+    pub frozen_plans_checked: usize,
 }
 
 /// `GET /healthz`.
@@ -1204,6 +1216,40 @@ pub struct ModelProposalList {
 pub struct IdentificationListQuery {
     /// At most this many (1 to 50; default 50).
     #[param(minimum = 1, maximum = 50)]
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// A page of a rover's placements, newest first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlacementPage {
+    /// The placements.
+    pub items: Vec<PlacementResponse>,
+    /// Pass as `cursor` for the next (older) page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// Filters of the placement queue.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct PlacementListQuery {
+    /// Only this status: proposed, approved, uplinked, verified, needs_iteration,
+    /// rejected or superseded.
+    pub status: Option<String>,
+    /// Only this tool.
+    pub tool: Option<String>,
+    /// Planned on this sol or later.
+    #[param(minimum = 0)]
+    pub sol_min: Option<i64>,
+    /// Planned on this sol or earlier.
+    #[param(minimum = 0)]
+    pub sol_max: Option<i64>,
+    /// Proposed by this token name.
+    pub proposed_by: Option<String>,
+    /// At most this many (1 to 100; default 50).
+    #[param(minimum = 1, maximum = 100)]
     pub limit: Option<i64>,
     /// `next_cursor` of the previous page.
     pub cursor: Option<String>,

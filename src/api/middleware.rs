@@ -36,7 +36,25 @@ pub struct Limits {
     pub rate_per_s: f64,
     /// Requests one token may make at once above the sustained rate.
     pub rate_burst: f64,
+    /// Requests a second one peer address may make without a valid token, sustained
+    /// (0: no limit); beyond it they are answered 429 without being looked at.
+    pub anonymous_rate_per_s: f64,
+    /// Requests without a valid token one peer may make at once above that rate.
+    pub anonymous_rate_burst: f64,
+    /// Refusals without a valid token are audited as one row per peer, route and window
+    /// of this many seconds, with a count.
+    pub audit_coalesce_s: u64,
 }
+
+/// Default sustained requests a second without a valid token, per peer address: a person
+/// or script with a wrong token finds out at once; a flood is cut to this.
+pub const DEFAULT_ANONYMOUS_RATE_PER_S: f64 = 20.0;
+
+/// Default burst of requests without a valid token, per peer address.
+pub const DEFAULT_ANONYMOUS_RATE_BURST: f64 = 40.0;
+
+/// Default coalescing window of refusals without a valid token, seconds.
+pub const DEFAULT_AUDIT_COALESCE_S: u64 = 60;
 
 /// Default sustained requests a second per token: several times what an ops script
 /// sends (hundreds a second), well below what would starve other users of a 2-core
@@ -54,6 +72,9 @@ impl Default for Limits {
             concurrency: 256,
             rate_per_s: DEFAULT_RATE_PER_S,
             rate_burst: DEFAULT_RATE_BURST,
+            anonymous_rate_per_s: DEFAULT_ANONYMOUS_RATE_PER_S,
+            anonymous_rate_burst: DEFAULT_ANONYMOUS_RATE_BURST,
+            audit_coalesce_s: DEFAULT_AUDIT_COALESCE_S,
         }
     }
 }
@@ -138,7 +159,13 @@ pub async fn around(State(shared): State<Arc<Shared>>, req: Request, next: Next)
     };
     let status = response.status();
     let seconds = started.elapsed().as_secs_f64();
-    crate::metrics::global().record_request(&route, method.as_str(), status.as_u16(), seconds);
+    // The method label takes only the methods the router serves: any other word a
+    // client sends would be a new time series each.
+    let method_label = match method.as_str() {
+        m @ ("GET" | "HEAD" | "POST" | "OPTIONS") => m,
+        _ => "other",
+    };
+    crate::metrics::global().record_request(&route, method_label, status.as_u16(), seconds);
     span.in_scope(|| {
         tracing::info!(
             status = status.as_u16(),

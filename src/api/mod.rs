@@ -75,7 +75,7 @@ pub type SharedState = Arc<AppState>;
         cached::create_cached, cached::list_cached, cached::get_cached,
         identify::create_identification, identify::list_identifications, identify::get_identification, identify::propose, identify::approve_proposal,
         reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg, review::review,
-        placements::create_placement, placements::get_placement, placements::approve, placements::reject, placements::uplink, placements::verify,
+        placements::create_placement, placements::list_placements, placements::get_placement, placements::uplink_product, placements::approve, placements::reject, placements::uplink, placements::verify,
         geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik, waypoints::waypoint_check,
         admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
     ),
@@ -126,15 +126,17 @@ async fn health(
     }
 }
 
-/// Readiness: the database answers a real query (the rovers it holds).
+/// Readiness: the database answers a real query (the rovers it holds), and every approved
+/// plan's frozen uplink product still matches its plan (rechecked at most once a minute).
 #[utoipa::path(get, path = "/readyz", tag = "service", responses((status = 200, body = dto::Ready), (status = 503, body = ProblemDoc)))]
 async fn ready(
     axum::extract::State(state): axum::extract::State<SharedState>,
 ) -> Result<axum::Json<dto::Ready>, ApiError> {
     match state.ready().await {
-        Ok(rovers) => Ok(axum::Json(dto::Ready {
+        Ok((rovers, frozen_plans_checked)) => Ok(axum::Json(dto::Ready {
             status: "ready".into(),
             rovers,
+            frozen_plans_checked,
         })),
         Err(p) => Err(ApiError::with_status(
             StatusCode::SERVICE_UNAVAILABLE,
@@ -142,7 +144,7 @@ async fn ready(
                 Category::Internal,
                 "not-ready",
                 "Not ready",
-                format!("the database does not answer: {}", p.detail),
+                format!("not ready: {}", p.detail),
             ),
         )),
     }
@@ -255,7 +257,11 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .route("/placements/{id}/review", get(review::review))
         .route(
             "/rovers/{rover}/placements",
-            post(placements::create_placement),
+            get(placements::list_placements).post(placements::create_placement),
+        )
+        .route(
+            "/placements/{id}/uplink-product",
+            get(placements::uplink_product),
         )
         .route("/placements/{id}", get(placements::get_placement))
         .route("/placements/{id}/approve", post(placements::approve))
@@ -395,7 +401,8 @@ pub async fn serve(config: ServeConfig) -> Result<(), Problem> {
             tracing::debug!(error = %e, "TCP_NODELAY not set");
         }
     });
-    axum::serve(listener, app_with(state, config.limits))
+    let app = app_with(state, config.limits).into_make_service_with_connect_info::<SocketAddr>();
+    axum::serve(listener, app)
         .with_graceful_shutdown(shutdown_signal())
         .await
         .map_err(|e| failed(e.to_string()))?;

@@ -5,6 +5,7 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use nalgebra::Vector3;
 
+use super::auth::Caller;
 use super::convert::{corrections_filter, label_observation, observation};
 use super::dto::{
     CorrectionItem, CorrectionPage, CorrectionsQuery, LabelObservationRequest,
@@ -105,11 +106,15 @@ pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError>
 pub async fn create_observation(
     State(state): State<SharedState>,
     ApiPath(rover): ApiPath<String>,
+    caller: Caller,
     body: LazyJson<ObservationRequest>,
 ) -> Result<Created<ObservationResponse>, ApiError> {
     state.rover(&rover).await?;
+    let actor = caller.actor(None)?;
     let input = observation(&body.parse()?)?;
-    let recorded = state.record_observation(&rover, &input).await?;
+    let recorded = state
+        .record_observation(&rover, &input, actor.audit())
+        .await?;
     let doc = response(recorded)?;
     Ok(created(format!("/v1/observations/{}", doc.id), doc))
 }
@@ -123,11 +128,15 @@ pub async fn create_observation(
 pub async fn create_observation_from_labels(
     State(state): State<SharedState>,
     ApiPath(rover): ApiPath<String>,
+    caller: Caller,
     body: LazyJson<LabelObservationRequest>,
 ) -> Result<Created<ObservationResponse>, ApiError> {
     state.rover(&rover).await?;
+    let actor = caller.actor(None)?;
     let input = label_observation(&body.parse()?)?;
-    let recorded = state.record_from_labels(&rover, &input).await?;
+    let recorded = state
+        .record_from_labels(&rover, &input, actor.audit())
+        .await?;
     let doc = response(recorded)?;
     Ok(created(format!("/v1/observations/{}", doc.id), doc))
 }
@@ -140,9 +149,11 @@ pub async fn create_observation_from_labels(
 pub async fn create_observation_batch(
     State(state): State<SharedState>,
     ApiPath(rover): ApiPath<String>,
+    caller: Caller,
     body: LazyJson<ObservationBatchRequest>,
 ) -> Result<(StatusCode, Json<ObservationBatchResponse>), ApiError> {
     state.rover(&rover).await?;
+    let actor = caller.actor(None)?;
     let req = body.parse()?;
     let inputs = req
         .observations
@@ -151,7 +162,7 @@ pub async fn create_observation_batch(
         .map(|(i, o)| observation(o).map_err(|e| e.at(&format!("observations[{i}]"))))
         .collect::<Result<Vec<_>, _>>()?;
     let items = state
-        .record_batch(&rover, &inputs)
+        .record_batch(&rover, &inputs, actor.audit())
         .await?
         .into_iter()
         .map(response)

@@ -2,18 +2,19 @@
 
 use axum::Json;
 use axum::extract::State;
-use axum::http::StatusCode;
+use axum::http::{StatusCode, header};
+use axum::response::IntoResponse;
 
 use super::auth::Caller;
 use super::convert::{placement, transition as transition_input, verification};
 use super::dto::{
-    EventDto, PlacementRequest, PlacementResponse, TransitionRequest, VerificationRequest,
-    VerificationResponse, VerificationSummary,
+    EventDto, PlacementListQuery, PlacementPage, PlacementRequest, PlacementResponse,
+    TransitionRequest, VerificationRequest, VerificationResponse, VerificationSummary,
 };
-use super::error::{ApiError, ApiPath, LazyJson};
+use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::observations::response as observation_response;
 use super::{Created, ProblemDoc, SharedState, created};
-use crate::service::placements::PlacementView;
+use crate::service::placements::{PlacementFilter, PlacementView};
 
 /// The wire form of a placement.
 pub(super) fn placement_response(v: PlacementView) -> PlacementResponse {
@@ -27,6 +28,7 @@ pub(super) fn placement_response(v: PlacementView) -> PlacementResponse {
         previous_placement_id: v.rec.previous_placement_id,
         arm_model_version: v.arm_model_version,
         plan: v.plan,
+        content_sha256: v.rec.content_sha256,
         history: v
             .history
             .into_iter()
@@ -37,6 +39,7 @@ pub(super) fn placement_response(v: PlacementView) -> PlacementResponse {
                 sol: e.sol,
                 comment: e.comment,
                 at: e.at,
+                content_sha256: e.content_sha256,
             })
             .collect(),
         verifications: v
@@ -72,6 +75,50 @@ pub async fn create_placement(
     let view = state.plan(&rover, input).await?;
     let doc = placement_response(view);
     Ok(created(format!("/v1/placements/{}", doc.id), doc))
+}
+
+/// A rover's placements, newest first, filtered and paged: the reviewer's queue. Check
+/// it before repeating a request whose answer was lost.
+#[utoipa::path(get, path = "/v1/rovers/{rover}/placements", tag = "placements",
+    params(("rover" = String, Path, description = "Rover name"), PlacementListQuery),
+    responses((status = 200, body = PlacementPage), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
+pub async fn list_placements(
+    State(state): State<SharedState>,
+    ApiPath(rover): ApiPath<String>,
+    ApiQuery(q): ApiQuery<PlacementListQuery>,
+) -> Result<Json<PlacementPage>, ApiError> {
+    let filter = PlacementFilter {
+        status: q.status,
+        tool: q.tool,
+        sol_min: q.sol_min,
+        sol_max: q.sol_max,
+        proposed_by: q.proposed_by,
+        before_id: crate::service::input::cursor_id(q.cursor.as_deref())?,
+        limit: q.limit.unwrap_or(50),
+    };
+    let (items, next) = state.placement_page(&rover, filter).await?;
+    Ok(Json(PlacementPage {
+        items: items.into_iter().map(placement_response).collect(),
+        next_cursor: next.map(|n| n.to_string()),
+    }))
+}
+
+/// The uplink product frozen at approval: canonical JSON (RFC 8785), the same bytes every
+/// time, with `ETag: "sha256:<hex>"`. These are the bytes the sequencing tools receive.
+#[utoipa::path(get, path = "/v1/placements/{id}/uplink-product", tag = "placements", params(("id" = i64, Path, description = "Placement id")),
+    responses((status = 200, content_type = "application/json", body = Object), (status = 404, body = ProblemDoc), (status = 409, body = ProblemDoc)))]
+pub async fn uplink_product(
+    State(state): State<SharedState>,
+    ApiPath(id): ApiPath<i64>,
+) -> Result<impl IntoResponse, ApiError> {
+    let p = state.uplink_product(id).await?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/json".to_string()),
+            (header::ETAG, format!("\"sha256:{}\"", p.sha256)),
+        ],
+        p.json,
+    ))
 }
 
 /// One placement with its history and verifications.

@@ -4,6 +4,7 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
 
+use super::auth::Caller;
 use super::convert::{arm_model, new_rover, stereo_pair};
 use super::dto::{
     ArmModelRequest, ArmModelVersion, CreateRoverRequest, RoverDetail, RoverList, RoverSummary,
@@ -86,10 +87,12 @@ pub async fn get_rover(
     responses((status = 201, body = RoverDetail), (status = 409, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn create_rover(
     State(state): State<SharedState>,
+    caller: Caller,
     ApiJson(req): ApiJson<CreateRoverRequest>,
 ) -> Result<Created<RoverDetail>, ApiError> {
+    let actor = caller.actor_at(None, &format!("/v1/rovers/{}", req.name))?;
     let input = new_rover(&req)?;
-    let view = state.create_rover(&input).await?;
+    let view = state.create_rover(&input, actor.audit()).await?;
     let doc = detail(&view)?;
     Ok(created(format!("/v1/rovers/{}", doc.name), doc))
 }
@@ -102,13 +105,15 @@ pub async fn create_rover(
 pub async fn add_arm_model(
     State(state): State<SharedState>,
     ApiPath(name): ApiPath<String>,
+    caller: Caller,
     body: LazyJson<ArmModelRequest>,
 ) -> Result<(StatusCode, Json<ArmModelVersion>), ApiError> {
     state.rover(&name).await?;
+    let actor = caller.actor(None)?;
     let req = body.parse()?;
     let arm = arm_model(&req.arm_model)?;
     let rec = state
-        .add_arm_model(&name, &arm, req.expected_current_version)
+        .add_arm_model(&name, &arm, req.expected_current_version, actor.audit())
         .await?;
     Ok((StatusCode::CREATED, Json(arm_version(&rec)?)))
 }
@@ -120,13 +125,15 @@ pub async fn add_arm_model(
 pub async fn add_stereo_pair(
     State(state): State<SharedState>,
     ApiPath(name): ApiPath<String>,
+    caller: Caller,
     body: LazyJson<StereoPairInput>,
 ) -> Result<(StatusCode, Json<StereoPairVersion>), ApiError> {
     state.rover(&name).await?;
+    let actor = caller.actor(None)?;
     let req = body.parse()?;
     let pair = stereo_pair(&req, "")?;
     let rec = state
-        .add_stereo_pair(&name, &pair, req.expected_current_version)
+        .add_stereo_pair(&name, &pair, req.expected_current_version, actor.audit())
         .await?;
     Ok((StatusCode::CREATED, Json(pair_version(&rec))))
 }

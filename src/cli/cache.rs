@@ -83,7 +83,8 @@ pub fn run_observe(a: ObserveArgs) -> Result<Output, Problem> {
         ),
     )?;
     let recorded = with_service(&a.db, async |s| {
-        s.record_observation(&a.rover, &input).await
+        let audit = crate::store::AuditContext::cli("observation.create", "/v1/observations/{id}");
+        s.record_observation(&a.rover, &input, Some(&audit)).await
     })?;
     json(crate::api::observation_response(recorded).map_err(|e| e.problem)?)
 }
@@ -97,7 +98,7 @@ pub fn run(command: CacheCommand) -> Result<Output, Problem> {
     match command {
         CacheCommand::Create { db, rover, actor } => {
             let req: CacheRequest = parse_json(&read_stdin()?, "the cache request")?;
-            let actor = Actor::local(&actor)?;
+            let actor = Actor::local(&actor, "cached_correction.create")?;
             if let Some(named) = &req.actor
                 && named.trim() != actor.name()
             {

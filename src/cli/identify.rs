@@ -61,7 +61,7 @@ pub fn run(a: IdentifyArgs) -> Result<Output, Problem> {
         stereo_pair: Some(a.pair.clone()),
         actor: None,
     };
-    let input = identify_input(&req, Actor::local(&a.actor)?)?;
+    let input = identify_input(&req, Actor::local(&a.actor, "identification.create")?)?;
     let _lock = own(
         &a.db,
         &format!(

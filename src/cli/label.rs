@@ -82,7 +82,13 @@ fn observe(a: ObserveArgs) -> Result<Output, Problem> {
         ),
     )?;
     let recorded = super::with_service(&a.db, async |service| {
-        service.record_from_labels(&a.rover, &input).await
+        let audit = crate::store::AuditContext::cli(
+            "observation.create_from_labels",
+            "/v1/observations/{id}",
+        );
+        service
+            .record_from_labels(&a.rover, &input, Some(&audit))
+            .await
     })?;
     let doc = crate::api::observation_response(recorded).map_err(|e| e.problem)?;
     serde_json::to_value(doc)

@@ -13,6 +13,7 @@ mod healthcheck;
 mod history;
 mod identify;
 mod label;
+mod placement;
 mod pose;
 mod report;
 mod simulate;
@@ -104,6 +105,12 @@ pub enum Command {
     /// runs on it).
     #[command(subcommand)]
     Token(TokenCommand),
+    /// Recompute every approved plan's frozen uplink product and its hash (exit 0 when
+    /// all match, 2 naming each plan that does not).
+    Check(placement::CheckArgs),
+    /// Placements in a database file: export (the frozen uplink product, byte for byte).
+    #[command(subcommand)]
+    Placement(placement::PlacementCommand),
     /// Ask a running service for its health (exit 0 healthy, 1 not): for container
     /// health checks on machines without curl.
     Healthcheck(HealthcheckArgs),
@@ -141,6 +148,17 @@ pub struct ServeArgs {
     /// Requests one token may make at once above the sustained rate.
     #[arg(long, env = "EPEC_RATE_LIMIT_BURST", default_value_t = crate::api::middleware::DEFAULT_RATE_BURST)]
     pub rate_limit_burst: f64,
+    /// Requests a second one peer address may make without a valid token, sustained
+    /// (then 429); 0 turns the limit off.
+    #[arg(long, env = "EPEC_ANONYMOUS_RATE_LIMIT_PER_S", default_value_t = crate::api::middleware::DEFAULT_ANONYMOUS_RATE_PER_S)]
+    pub anonymous_rate_limit_per_s: f64,
+    /// Requests without a valid token one peer address may make at once.
+    #[arg(long, env = "EPEC_ANONYMOUS_RATE_LIMIT_BURST", default_value_t = crate::api::middleware::DEFAULT_ANONYMOUS_RATE_BURST)]
+    pub anonymous_rate_limit_burst: f64,
+    /// Refusals without a valid token are audited as one row per peer address, route and
+    /// window of this many seconds (1 to 3600), with a count.
+    #[arg(long, env = "EPEC_AUDIT_COALESCE_S", default_value_t = crate::api::middleware::DEFAULT_AUDIT_COALESCE_S)]
+    pub audit_coalesce_s: u64,
     /// Log lines as `text` or `json` (one JSON object a line, with the request id).
     #[arg(long, env = "EPEC_LOG_FORMAT", default_value = "text", value_parser = ["text", "json"])]
     pub log_format: String,
@@ -194,6 +212,16 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
             args.rate_limit_per_s, args.rate_limit_burst
         )));
     }
+    if !(rate_ok(args.anonymous_rate_limit_per_s)
+        && rate_ok(args.anonymous_rate_limit_burst)
+        && args.anonymous_rate_limit_burst >= 1.0)
+        || !(1..=3600).contains(&args.audit_coalesce_s)
+    {
+        return Err(Problem::invalid(format!(
+            "--anonymous-rate-limit-per-s must be finite and at least 0, --anonymous-rate-limit-burst at least 1, and --audit-coalesce-s in [1, 3600]; got {}, {} and {}",
+            args.anonymous_rate_limit_per_s, args.anonymous_rate_limit_burst, args.audit_coalesce_s
+        )));
+    }
     if args.concurrency == 0 || args.body_limit_bytes < 1024 {
         return Err(Problem::invalid(
             "--concurrency must be positive and --body-limit-bytes at least 1024",
@@ -205,6 +233,9 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
         concurrency: args.concurrency,
         rate_per_s: args.rate_limit_per_s,
         rate_burst: args.rate_limit_burst,
+        anonymous_rate_per_s: args.anonymous_rate_limit_per_s,
+        anonymous_rate_burst: args.anonymous_rate_limit_burst,
+        audit_coalesce_s: args.audit_coalesce_s,
     };
     let settings = crate::service::ServiceSettings {
         tracking_tolerance_rad: args.tracking_tolerance_rad,
@@ -281,6 +312,8 @@ pub fn run(command: Command) -> ExitCode {
         Command::Report(c) => report::run(c),
         Command::Backup(a) => backup::run(&a),
         Command::Token(c) => token::run(c),
+        Command::Check(a) => placement::run_check(&a),
+        Command::Placement(c) => placement::run(c),
         Command::Openapi => {
             print!("{}", crate::api::openapi_yaml());
             Ok(Output::Done)

@@ -10,6 +10,7 @@ use serde_json::json;
 use super::{Output, with_service};
 use crate::problem::{Category, Problem};
 use crate::service::auth::Roles;
+use crate::store::AuditContext;
 
 /// The token subcommands.
 #[derive(Debug, Subcommand)]
@@ -68,7 +69,10 @@ pub fn run(command: TokenCommand) -> Result<Output, Problem> {
     match command {
         TokenCommand::Create(a) => {
             let roles = Roles::parse(&a.roles)?;
-            let t = with_service(&a.db.db, async |s| s.create_token(&a.name, &roles).await)?;
+            let audit = AuditContext::cli("token.create", &format!("/v1/tokens/{}", a.name));
+            let t = with_service(&a.db.db, async |s| {
+                s.create_token(&a.name, &roles, Some(&audit)).await
+            })?;
             if a.raw {
                 let mut out = std::io::stdout().lock();
                 return writeln!(out, "{}", t.token)
@@ -85,7 +89,13 @@ pub fn run(command: TokenCommand) -> Result<Output, Problem> {
             })))
         }
         TokenCommand::List(a) => {
-            let items = with_service(&a.db, async |s| s.list_tokens().await)?;
+            // Listing names every holder: a read worth a row, like the admin route's.
+            let audit = AuditContext::cli("token.list", "/v1/tokens");
+            let items = with_service(&a.db, async |s| {
+                let items = s.list_tokens().await?;
+                s.audit(audit.row(None)).await?;
+                Ok(items)
+            })?;
             Ok(Output::Json(json!({
                 "items": items.into_iter().map(|t| json!({
                     "name": t.name,
@@ -96,7 +106,10 @@ pub fn run(command: TokenCommand) -> Result<Output, Problem> {
             })))
         }
         TokenCommand::Revoke(a) => {
-            let t = with_service(&a.db.db, async |s| s.revoke_token(&a.name).await)?;
+            let audit = AuditContext::cli("token.revoke", &format!("/v1/tokens/{}", a.name));
+            let t = with_service(&a.db.db, async |s| {
+                s.revoke_token(&a.name, Some(&audit)).await
+            })?;
             Ok(Output::Json(json!({
                 "name": t.name,
                 "roles": t.roles,

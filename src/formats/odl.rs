@@ -101,6 +101,18 @@ pub struct OdlError {
     pub message: String,
 }
 
+/// Deepest nesting of blocks and lists read. Real MER labels nest two or three levels
+/// (an `OBJECT` in a `GROUP`, a list of lists); 64 is far beyond any label and keeps the
+/// recursive reader's stack to a few kilobytes, whatever a hostile label holds.
+pub const MAX_DEPTH: usize = 64;
+
+fn too_deep<T>(line: usize) -> Result<T, OdlError> {
+    err(
+        line,
+        format!("the label nests blocks or lists more than {MAX_DEPTH} levels deep"),
+    )
+}
+
 fn err<T>(line: usize, message: impl Into<String>) -> Result<T, OdlError> {
     Err(OdlError {
         line,
@@ -263,7 +275,8 @@ impl Parser<'_> {
         }
     }
 
-    fn value(&mut self, key: &str, key_line: usize) -> Result<Value, OdlError> {
+    /// A value; `depth` counts the lists and blocks it is inside.
+    fn value(&mut self, key: &str, key_line: usize, depth: usize) -> Result<Value, OdlError> {
         let Some((token, line)) = self.take()? else {
             return err(
                 key_line,
@@ -283,6 +296,9 @@ impl Parser<'_> {
             }
             Token::Text(text) => Ok(Value::Text { text, line }),
             Token::Open(open) => {
+                if depth >= MAX_DEPTH {
+                    return too_deep(line);
+                }
                 let close = if open == '(' { ')' } else { '}' };
                 let mut items = Vec::new();
                 loop {
@@ -299,7 +315,7 @@ impl Parser<'_> {
                         }
                         _ => {}
                     }
-                    items.push(self.value(key, line)?);
+                    items.push(self.value(key, line, depth + 1)?);
                     match self.take()? {
                         Some((Token::Comma, _)) => {}
                         Some((Token::Close(c), _)) if c == close => break,
@@ -329,8 +345,13 @@ impl Parser<'_> {
         }
     }
 
-    /// Items until `END`, the end of the text, or the `END_GROUP`/`END_OBJECT` of `open`.
-    fn items(&mut self, open: Option<(BlockKind, &str, usize)>) -> Result<Vec<Item>, OdlError> {
+    /// Items until `END`, the end of the text, or the `END_GROUP`/`END_OBJECT` of `open`;
+    /// `depth` counts the blocks they are inside.
+    fn items(
+        &mut self,
+        open: Option<(BlockKind, &str, usize)>,
+        depth: usize,
+    ) -> Result<Vec<Item>, OdlError> {
         let mut items = Vec::new();
         loop {
             let Some((token, line)) = self.take()? else {
@@ -356,7 +377,7 @@ impl Parser<'_> {
                 Some((Token::Equals, _)) => {}
                 _ => return err(line, format!("{key} is not followed by '='")),
             }
-            let value = self.value(&key, line)?;
+            let value = self.value(&key, line, depth)?;
             match key.as_str() {
                 "GROUP" | "OBJECT" | "BEGIN_GROUP" | "BEGIN_OBJECT" => {
                     let kind = if key.ends_with("GROUP") {
@@ -367,7 +388,10 @@ impl Parser<'_> {
                     let Some(name) = value.as_text().map(str::to_string) else {
                         return err(line, format!("{key} needs a name"));
                     };
-                    let inner = self.items(Some((kind, &name, line)))?;
+                    if depth >= MAX_DEPTH {
+                        return too_deep(line);
+                    }
+                    let inner = self.items(Some((kind, &name, line)), depth + 1)?;
                     items.push(Item::Block {
                         kind,
                         name,
@@ -422,7 +446,7 @@ impl Label {
             },
             peeked: None,
         };
-        let items = p.items(None)?;
+        let items = p.items(None, 0)?;
         if items.is_empty() {
             return err(1, "the label holds no statements");
         }
@@ -493,6 +517,77 @@ mod tests {
         assert_eq!(items[2].line(), 7);
         let (s, _) = find(g, "S").expect("S");
         assert!(matches!(s, Value::List { items, .. } if items.len() == 2));
+    }
+
+    #[test]
+    fn nesting_is_read_to_the_limit_and_refused_beyond_it() {
+        let lists = |n: usize| format!("A = 1\nB = {}1{}\nEND\n", "(".repeat(n), ")".repeat(n));
+        assert!(Label::parse(&lists(MAX_DEPTH)).is_ok());
+        let e = Label::parse(&lists(MAX_DEPTH + 1)).expect_err("too deep");
+        assert_eq!(e.line, 2, "{e}");
+        assert!(e.message.contains("64 levels"), "{e}");
+        let groups = |n: usize| {
+            let mut t = String::from("A = 1\n");
+            for i in 0..n {
+                t.push_str(&format!("GROUP = G{i}\n"));
+            }
+            t.push_str("X = 2\n");
+            for i in (0..n).rev() {
+                t.push_str(&format!("END_GROUP = G{i}\n"));
+            }
+            t + "END\n"
+        };
+        assert!(Label::parse(&groups(MAX_DEPTH)).is_ok());
+        let e = Label::parse(&groups(MAX_DEPTH + 1)).expect_err("too deep");
+        // The block that would be one level too deep opens on line 2 + 64.
+        assert_eq!(e.line, 2 + MAX_DEPTH, "{e}");
+    }
+
+    proptest::proptest! {
+        /// Deep and adversarial nesting (lists, sets and blocks mixed, closed or not, in
+        /// any order, up to 3,000 levels): the reader answers without exhausting its stack,
+        /// and whatever it accepts nests no deeper than the limit.
+        #[test]
+        fn hostile_nesting_is_answered_and_never_read_past_the_limit(
+            openers in proptest::collection::vec(0u8..4, 0..3000),
+            close in proptest::bool::ANY,
+            junk in proptest::collection::vec(0u8..5, 0..50),
+        ) {
+            let mut t = String::from("A = 1\n");
+            let mut stack = Vec::new();
+            for o in &openers {
+                match o {
+                    0 => { t.push_str("B = ("); stack.push(")"); }
+                    1 => { t.push_str("B = {"); stack.push("}"); }
+                    2 => { t.push_str("GROUP = G\n"); stack.push("END_GROUP = G\n"); }
+                    _ => { t.push_str("OBJECT = O\n"); stack.push("END_OBJECT = O\n"); }
+                }
+            }
+            t.push('1');
+            for j in &junk {
+                t.push_str(["(", ")", "{", "}", ",\n"][*j as usize]);
+            }
+            if close {
+                while let Some(c) = stack.pop() {
+                    t.push_str(c);
+                }
+            }
+            fn depth(items: &[Item]) -> usize {
+                fn value(v: &Value) -> usize {
+                    match v {
+                        Value::List { items, .. } => 1 + items.iter().map(value).max().unwrap_or(0),
+                        _ => 0,
+                    }
+                }
+                items.iter().map(|i| match i {
+                    Item::Attribute { value: v, .. } => value(v),
+                    Item::Block { items, .. } => 1 + depth(items),
+                }).max().unwrap_or(0)
+            }
+            if let Ok(label) = Label::parse(&t) {
+                proptest::prop_assert!(depth(&label.items) <= MAX_DEPTH);
+            }
+        }
     }
 
     #[test]

@@ -15,7 +15,7 @@ use subtle::ConstantTimeEq;
 
 use super::{Service, read, write};
 use crate::problem::{Category, Problem};
-use crate::store::{AuditQuery, AuditRecord, NewAudit, TokenRecord};
+use crate::store::{AuditContext, AuditQuery, AuditRecord, NewAudit, TokenRecord};
 
 /// Longest a revoked token keeps working in a running service.
 pub const TOKEN_REFRESH: Duration = Duration::from_secs(1);
@@ -301,12 +301,17 @@ impl Service {
     /// # Errors
     /// Invalid input for a bad name; conflict when the name is taken (revoked names stay
     /// taken, so the audit trail names one holder).
-    pub async fn create_token(&self, name: &str, roles: &Roles) -> Result<IssuedToken, Problem> {
+    pub async fn create_token(
+        &self,
+        name: &str,
+        roles: &Roles,
+        audit: Option<&AuditContext>,
+    ) -> Result<IssuedToken, Problem> {
         check_token_name(name)?;
         let token = new_secret();
         let rec = self
             .store
-            .create_token(name, &roles.joined(), &sha256(&token))
+            .create_token(name, &roles.joined(), &sha256(&token), audit)
             .await?;
         self.reload_tokens().await?;
         Ok(IssuedToken {
@@ -335,9 +340,13 @@ impl Service {
     ///
     /// # Errors
     /// Not found for an unknown name; conflict when already revoked.
-    pub async fn revoke_token(&self, name: &str) -> Result<TokenInfo, Problem> {
+    pub async fn revoke_token(
+        &self,
+        name: &str,
+        audit: Option<&AuditContext>,
+    ) -> Result<TokenInfo, Problem> {
         check_token_name(name)?;
-        let rec = self.store.revoke_token(name).await?;
+        let rec = self.store.revoke_token(name, audit).await?;
         self.reload_tokens().await?;
         Ok(rec.into())
     }
@@ -353,7 +362,10 @@ impl Service {
             return Ok(None);
         }
         let roles = Roles(vec![Role::Admin]);
-        self.create_token(BOOTSTRAP_NAME, &roles).await.map(Some)
+        let audit = AuditContext::system("token.create", &format!("/v1/tokens/{BOOTSTRAP_NAME}"));
+        self.create_token(BOOTSTRAP_NAME, &roles, Some(&audit))
+            .await
+            .map(Some)
     }
 
     /// Append one audit row (group-committed with others); returns once it is stored.

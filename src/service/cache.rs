@@ -34,6 +34,11 @@ fn pose(position: [f64; 3], rotation: &[[f64; 3]; 3]) -> Isometry3<f64> {
     )
 }
 
+/// Most observations one cached correction averages. The mean's standard error falls as
+/// 1/√N: at 1,000 members it is 3 % of one sighting's, far below anything else in the
+/// error budget, and the review page lists every member.
+pub const MAX_CACHE_MEMBERS: usize = 1000;
+
 impl Service {
     /// The view of a stored cached correction.
     fn cached_view(&self, rec: CachedRecord, rover: String) -> Result<CachedView, Problem> {
@@ -103,6 +108,12 @@ impl Service {
                 joints.len() == q.len() && joints.iter().zip(q).all(|(a, b)| (a - b).abs() <= tol);
             if !same_pose {
                 continue;
+            }
+            if members.len() == MAX_CACHE_MEMBERS {
+                return Err(Problem::invalid(format!(
+                    "more than {MAX_CACHE_MEMBERS} stored observations match this pose; a cached correction averages at most {MAX_CACHE_MEMBERS} (the mean's error stops shrinking long before): narrow joint_tolerance_rad"
+                ))
+                .with("max_members", serde_json::json!(MAX_CACHE_MEMBERS)));
             }
             members.push(CacheMemberDto {
                 observation_id: c.id,
@@ -194,7 +205,7 @@ impl Service {
             detail_json: serde_json::to_string(&detail).map_err(|e| internal(&e))?,
             actor: input.actor.name().to_string(),
         };
-        let (id, created_at) = self.store.insert_cached(&new).await?;
+        let (id, created_at) = self.store.insert_cached(&new, input.actor.audit()).await?;
         Ok(CachedView {
             rec: CachedRecord {
                 id,

@@ -17,7 +17,9 @@ use crate::epec::identify::{Identification, Models, PriorSigmas, Scope, Sighting
 use crate::geometry::camera_file::write_model_file;
 use crate::models::arm_json::PoseDoc;
 use crate::problem::{Category, Problem};
-use crate::store::{IdentificationRecord, NewIdentification, ProposalRecord, StoreError};
+use crate::store::{
+    ApprovedModel, IdentificationRecord, NewIdentification, NewVersion, ProposalRecord, StoreError,
+};
 
 /// Most sightings one identification takes: 5,000 fit in a few seconds on two cores (the
 /// fit is linear in them); narrow the sol range for more.
@@ -180,6 +182,8 @@ impl Service {
         let (models, pair, cams) = self
             .current_arm_and_pair(rover_name, &input.stereo_pair)
             .await?;
+        // One fit per rover at a time: each takes a core for up to seconds.
+        let _running = self.identification_slot(models.rover.id, rover_name)?;
         let rows = self
             .store
             .identification_sightings(
@@ -283,9 +287,42 @@ impl Service {
             result_json: serde_json::to_string(&result).map_err(|e| internal(&e))?,
             actor: input.actor.name().to_string(),
         };
-        let (id, _) = self.store.insert_identification(&new).await?;
+        let (id, _) = self
+            .store
+            .insert_identification(&new, input.actor.audit())
+            .await?;
         let rec = self.store.identification(id).await?;
         self.identification_view(rec, models.rover.name.clone())
+    }
+
+    /// Claim the rover's identification slot; the claim ends when the guard is dropped
+    /// (the fit done, failed, or its request gone).
+    ///
+    /// # Errors
+    /// Conflict `identification-running` while another identification of the rover runs.
+    fn identification_slot(
+        &self,
+        rover_id: i64,
+        rover_name: &str,
+    ) -> Result<IdentificationSlot<'_>, Problem> {
+        let mut running = self
+            .identifications_running
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if !running.insert(rover_id) {
+            return Err(Problem::new(
+                Category::Conflict,
+                "identification-running",
+                "An identification is running",
+                format!(
+                    "an identification of {rover_name:?} is running; one runs per rover at a time: retry when it has finished"
+                ),
+            ));
+        }
+        Ok(IdentificationSlot {
+            set: &self.identifications_running,
+            rover_id,
+        })
     }
 
     /// One identification of a rover.
@@ -340,14 +377,10 @@ impl Service {
         actor: &Actor,
     ) -> Result<Vec<ProposalView>, Problem> {
         let view = self.identification(rover_name, id).await?;
-        let mut out = Vec::new();
+        let mut proposals: Vec<(&'static str, String)> = Vec::new();
         if let Some(doc) = &view.result.proposed_arm_model {
             let text = serde_json::to_string(doc).map_err(|e| internal(&e))?;
-            let rec = self
-                .store
-                .insert_proposal(id, view.rec.data.rover_id, "arm_model", &text, actor.name())
-                .await?;
-            out.push(rec);
+            proposals.push(("arm_model", text));
         }
         if let Some(cams) = &view.result.proposed_cameras {
             let pair = &view.rec.stereo_pair.0;
@@ -360,19 +393,19 @@ impl Service {
                 "name": pair, "left": cams.left, "right": cams.right, "pixel_sigma_px": sigma,
             }))
             .map_err(|e| internal(&e))?;
-            let rec = self
-                .store
-                .insert_proposal(
-                    id,
-                    view.rec.data.rover_id,
-                    "stereo_pair",
-                    &text,
-                    actor.name(),
-                )
-                .await?;
-            out.push(rec);
+            proposals.push(("stereo_pair", text));
         }
-        out.into_iter()
+        // The siblings are proposed together or not at all.
+        self.store
+            .insert_proposals(
+                id,
+                view.rec.data.rover_id,
+                &proposals,
+                actor.name(),
+                actor.audit(),
+            )
+            .await?
+            .into_iter()
             .map(|rec| proposal_view(rec, view.rover.clone()))
             .collect()
     }
@@ -409,32 +442,30 @@ impl Service {
             )
             .with("proposed_by", serde_json::json!(rec.proposed_by)));
         }
-        if rec.status != "proposed" {
-            return Err(Problem::new(
-                Category::Conflict,
-                "already-approved",
-                "Already approved",
-                format!(
-                    "model proposal {proposal_id} was approved already (version {:?})",
-                    rec.version
-                ),
-            ));
+        // The check of the status and of the base version, the new version and the
+        // proposal's change are one transaction in the store.
+        #[derive(serde::Deserialize)]
+        struct Pair {
+            name: String,
+            left: String,
+            right: String,
+            pixel_sigma_px: f64,
         }
-        let version = match rec.kind.as_str() {
+        let made = match rec.kind.as_str() {
             "arm_model" => {
                 let doc: crate::models::ArmModelDoc =
                     serde_json::from_str(&rec.model_json).map_err(|e| internal(&e))?;
                 let text = super::input::ArmModelText::new(&doc)?;
-                self.add_arm_model(rover_name, &text, None).await?.version
+                self.store
+                    .approve_proposal(
+                        proposal_id,
+                        actor.name(),
+                        ApprovedModel::Arm(text.text()),
+                        actor.audit(),
+                    )
+                    .await?
             }
             _ => {
-                #[derive(serde::Deserialize)]
-                struct Pair {
-                    name: String,
-                    left: String,
-                    right: String,
-                    pixel_sigma_px: f64,
-                }
                 let p: Pair = serde_json::from_str(&rec.model_json).map_err(|e| internal(&e))?;
                 let parse = |t: &str| {
                     crate::formats::camera_from_text(t)
@@ -450,21 +481,36 @@ impl Service {
                     &format!("Approved from model proposal {proposal_id}."),
                 )?
                 .with_pixel_sigma_px(p.pixel_sigma_px)?;
-                self.add_stereo_pair(rover_name, &text, None).await?.version
+                self.store
+                    .approve_proposal(
+                        proposal_id,
+                        actor.name(),
+                        ApprovedModel::Pair(text.parts()),
+                        actor.audit(),
+                    )
+                    .await?
             }
         };
-        if !self
-            .store
-            .approve_proposal(proposal_id, actor.name(), version)
-            .await?
-        {
-            return Err(Problem::new(
-                Category::Conflict,
-                "already-approved",
-                "Already approved",
-                format!("model proposal {proposal_id} was approved meanwhile"),
-            ));
+        // Committed: the current-model cache follows, newest version first.
+        match &made {
+            NewVersion::Arm(a) => self.set_current_arm(a),
+            NewVersion::Pair(p) => self.set_current_pair(p),
         }
         proposal_view(self.store.proposal(proposal_id).await?, rover.name)
+    }
+}
+
+/// A rover's claim on running an identification; released when dropped.
+struct IdentificationSlot<'a> {
+    set: &'a std::sync::Mutex<std::collections::HashSet<i64>>,
+    rover_id: i64,
+}
+
+impl Drop for IdentificationSlot<'_> {
+    fn drop(&mut self) {
+        self.set
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .remove(&self.rover_id);
     }
 }

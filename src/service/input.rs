@@ -8,11 +8,12 @@
 
 use nalgebra::Vector2;
 
-use super::auth::Principal;
+use super::auth::{Principal, Role, Roles};
 use super::records::PixelTarget;
 use crate::epec::apply::Policy;
 use crate::geometry::kinematics::IkTarget;
 use crate::problem::{Category, Problem};
+use crate::store::AuditContext;
 
 /// Largest sol accepted (MER's missions lasted about 2,200 and 5,100 sols).
 pub const MAX_SOL: i64 = 1_000_000;
@@ -231,8 +232,16 @@ pub fn ik_target(
 /// Who asks for a change: the name of the token the request was made with. A request
 /// may still say who it is (an `actor` body field, an `X-Epec-Actor` header), but only
 /// its own token's name is accepted.
+///
+/// It also carries what the change's audit row needs ([`AuditContext`]), which the store
+/// writes inside the change's own transaction, and the token's roles, for the rules that
+/// depend on them (superseding an approved plan needs a reviewer).
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Actor(String);
+pub struct Actor {
+    name: String,
+    roles: Option<Roles>,
+    audit: Option<AuditContext>,
+}
 
 impl Actor {
     /// The actor of a request by `principal` whose body or headers named `claimed`
@@ -255,28 +264,53 @@ impl Actor {
                 .with("token_name", serde_json::json!(principal.name)));
             }
         }
-        Ok(Actor(principal.name.clone()))
+        Ok(Actor {
+            name: principal.name.clone(),
+            roles: Some(principal.roles.clone()),
+            audit: None,
+        })
     }
 
     /// The actor of a command-line tool, named by its `--actor` (whoever may write the
-    /// database file acts there; the name is what the record keeps).
+    /// database file acts there; the name is what the record keeps). Its changes are
+    /// audited as `cli:<user>` doing `action`.
     ///
     /// # Errors
     /// Invalid input for an empty name, one over 64 characters or one with control
     /// characters.
-    pub fn local(name: &str) -> Result<Actor, Problem> {
+    pub fn local(name: &str, action: &str) -> Result<Actor, Problem> {
         let n = name.trim();
         if n.is_empty() || n.chars().count() > 64 || n.chars().any(char::is_control) {
             return Err(Problem::invalid(format!(
                 "--actor must be 1 to 64 characters without control characters, got {name:?}"
             )));
         }
-        Ok(Actor(n.to_string()))
+        Ok(Actor {
+            name: n.to_string(),
+            roles: None,
+            audit: Some(AuditContext::cli(action, "")),
+        })
+    }
+
+    /// The same actor, its changes audited with `audit`.
+    pub fn with_audit(mut self, audit: AuditContext) -> Actor {
+        self.audit = Some(audit);
+        self
     }
 
     /// The name.
     pub fn name(&self) -> &str {
-        &self.0
+        &self.name
+    }
+
+    /// The audit context of its change, if it is audited.
+    pub fn audit(&self) -> Option<&AuditContext> {
+        self.audit.as_ref()
+    }
+
+    /// Whether the actor holds `role` (a command-line actor holds none).
+    pub fn has(&self, role: Role) -> bool {
+        self.roles.as_ref().is_some_and(|r| r.has(role))
     }
 }
 
@@ -534,8 +568,10 @@ pub struct VerificationInput {
     pub observation: ObservationInput,
     /// Who verifies.
     pub actor: Actor,
-    /// Accuracy the placement had to reach.
-    pub tolerance_m: Tolerance,
+    /// The tolerance the client believes the plan has. The verification is always judged
+    /// against the tolerance that was approved; one that differs is refused, so that a
+    /// verification can never loosen what the reviewer approved.
+    pub tolerance_m: Option<Tolerance>,
     /// A comment for the history.
     pub comment: String,
 }

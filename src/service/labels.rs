@@ -85,6 +85,7 @@ impl Service {
         &self,
         rover: &str,
         input: &LabelObservationInput,
+        audit: Option<&crate::store::AuditContext>,
     ) -> Result<RecordedObservation, Problem> {
         let (l, r) = (&input.left, &input.right);
         for (eye, label) in [("left", l), ("right", r)] {
@@ -203,6 +204,6 @@ impl Service {
             },
             source_products: vec![l.product_id.clone(), r.product_id.clone()],
         };
-        self.record_observation(rover, &observation).await
+        self.record_observation(rover, &observation, audit).await
     }
 }

@@ -23,6 +23,7 @@ pub mod placements;
 pub mod records;
 pub mod reports;
 pub mod rovers;
+pub mod uplink;
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -92,6 +93,9 @@ impl From<StoreError> for Problem {
             ),
             StoreError::Conflict(msg) => {
                 Problem::new(Category::Conflict, "conflict", "Conflict", msg)
+            }
+            StoreError::Refused { slug, message } => {
+                Problem::new(Category::Conflict, slug, "Conflict", message)
             }
             other => internal(&other),
         }
@@ -231,7 +235,12 @@ pub struct Service {
     locality_generation: AtomicU64,
     tokens: RwLock<auth::TokenCache>,
     audit: AuditQueue,
+    identifications_running: std::sync::Mutex<std::collections::HashSet<i64>>,
+    integrity: std::sync::Mutex<Option<(std::time::Instant, uplink::IntegrityReport)>>,
 }
+
+/// How long `/readyz` keeps the integrity check's answer before it checks again.
+pub const INTEGRITY_RECHECK: std::time::Duration = std::time::Duration::from_secs(60);
 
 impl Service {
     /// The service over an opened store; starts the placement queue's task.
@@ -260,6 +269,8 @@ impl Service {
             vectors: RwLock::default(),
             locality: RwLock::default(),
             locality_generation: AtomicU64::new(0),
+            identifications_running: std::sync::Mutex::default(),
+            integrity: std::sync::Mutex::default(),
         }
     }
 
@@ -352,12 +363,49 @@ impl Service {
         read(&self.vectors).values().map(SpatialIndex::len).sum()
     }
 
-    /// Readiness: the number of rovers, read with a real query.
+    /// Readiness: the number of rovers, read with a real query, and the integrity check
+    /// of the frozen uplink products ([`Service::check_integrity`]), run at most every
+    /// [`INTEGRITY_RECHECK`] (its answer is kept in between).
     ///
     /// # Errors
-    /// From the database.
-    pub async fn ready(&self) -> Result<i64, Problem> {
-        Ok(self.store.count_rovers().await?)
+    /// From the database; conflict `integrity-check-failed` naming the plans whose
+    /// product does not match.
+    pub async fn ready(&self) -> Result<(i64, usize), Problem> {
+        let rovers = self.store.count_rovers().await?;
+        let cached = self
+            .integrity
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .as_ref()
+            .filter(|(at, _)| at.elapsed() < INTEGRITY_RECHECK)
+            .map(|(_, r)| r.clone());
+        let report = match cached {
+            Some(r) => r,
+            None => {
+                let r = self.check_integrity().await?;
+                *self
+                    .integrity
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) =
+                    Some((std::time::Instant::now(), r.clone()));
+                r
+            }
+        };
+        if let Some(first) = report.mismatches.first() {
+            return Err(Problem::new(
+                Category::Conflict,
+                "integrity-check-failed",
+                "Integrity check failed",
+                format!(
+                    "{} of {} frozen plans do not match what was approved (placement {}: {}); run epec check",
+                    report.mismatches.len(),
+                    report.checked,
+                    first.placement_id,
+                    first.detail
+                ),
+            ));
+        }
+        Ok((rovers, report.checked))
     }
 
     /// The rover's locality model from its verification history (`None` below
@@ -509,8 +557,16 @@ impl Service {
         Ok(r)
     }
 
+    /// Record a committed arm-model version as current unless a newer one is already
+    /// (two commits may report back in either order; the newest version is current).
     fn set_current_arm(&self, rec: &ArmModelRecord) {
-        write(&self.current_arms).insert(rec.rover_id, rec.clone());
+        let mut arms = write(&self.current_arms);
+        match arms.get(&rec.rover_id) {
+            Some(have) if have.version >= rec.version => {}
+            _ => {
+                arms.insert(rec.rover_id, rec.clone());
+            }
+        }
     }
 
     /// The current version of a named stereo pair.
@@ -528,8 +584,16 @@ impl Service {
         Ok(r)
     }
 
+    /// As [`Service::set_current_arm`], for a stereo pair.
     fn set_current_pair(&self, rec: &StereoPairRecord) {
-        write(&self.current_pairs).insert((rec.rover_id, rec.name.clone()), rec.clone());
+        let mut pairs = write(&self.current_pairs);
+        let key = (rec.rover_id, rec.name.clone());
+        match pairs.get(&key) {
+            Some(have) if have.version >= rec.version => {}
+            _ => {
+                pairs.insert(key, rec.clone());
+            }
+        }
     }
 
     /// A rover with its current arm model, parsed.
@@ -632,7 +696,17 @@ pub async fn seed_builtins(store: &Store) -> Result<Vec<String>, StoreError> {
             })
             .collect();
         store
-            .create_rover(b.id, b.name, b.notes, b.arm_text, &pairs)
+            .create_rover(
+                b.id,
+                b.name,
+                b.notes,
+                b.arm_text,
+                &pairs,
+                Some(&crate::store::AuditContext::system(
+                    "rover.seed",
+                    &format!("/v1/rovers/{}", b.id),
+                )),
+            )
             .await?;
         seeded.push(b.id.to_string());
     }

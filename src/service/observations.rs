@@ -18,7 +18,8 @@ use crate::epec::pose::{
 use crate::geometry::camera::CameraModel;
 use crate::problem::{Problem, finite_result};
 use crate::store::{
-    CorrectionQuery, CorrectionRecord, NewObservation, PoseCorrectionRecord, StereoPairRecord,
+    AuditContext, CorrectionQuery, CorrectionRecord, NewObservation, PoseCorrectionRecord,
+    StereoPairRecord,
 };
 
 /// Neighbours within this distance take part in the outlier test, metres.
@@ -466,9 +467,10 @@ impl Service {
         &self,
         models: &RoverModels,
         computed: Vec<Computed>,
+        audit: Option<&AuditContext>,
     ) -> Result<Vec<RecordedObservation>, Problem> {
         let news: Vec<NewObservation> = computed.iter().map(|c| c.new.clone()).collect();
-        let ids = self.store.insert_observations(&news).await?;
+        let ids = self.store.insert_observations(&news, audit).await?;
         self.commit_vectors(ids.iter().zip(&computed).map(|((oid, cid, created), c)| {
             Self::committed_vector(models, c, *oid, *cid, created)
         }));
@@ -499,10 +501,11 @@ impl Service {
         &self,
         rover: &str,
         input: &ObservationInput,
+        audit: Option<&AuditContext>,
     ) -> Result<RecordedObservation, Problem> {
         let models = self.current_models(rover).await?;
         let computed = self.compute(&models, input, "observation", &[]).await?;
-        self.store_computed(&models, vec![computed])
+        self.store_computed(&models, vec![computed], audit)
             .await?
             .pop()
             .ok_or_else(|| internal(&"no observation stored"))
@@ -519,6 +522,7 @@ impl Service {
         &self,
         rover: &str,
         inputs: &[ObservationInput],
+        audit: Option<&AuditContext>,
     ) -> Result<Vec<RecordedObservation>, Problem> {
         if inputs.is_empty() || inputs.len() > MAX_BATCH {
             return Err(Problem::invalid(format!(
@@ -557,7 +561,7 @@ impl Service {
             }
             Ok::<_, Problem>(computed)
         })?;
-        self.store_computed(&models, computed).await
+        self.store_computed(&models, computed, audit).await
     }
 
     /// One stored observation.

@@ -13,10 +13,45 @@ use crate::epec::plan::{PlanError, PlanRequest, Warning, look_and_move, plan_pla
 use crate::geometry::kinematics::{IkSettings, IkTarget};
 use crate::geometry::stereo::{StereoSettings, triangulate_pixels};
 use crate::problem::{Category, Problem, finite_result};
+use crate::service::auth::Role;
+use crate::service::input::Actor;
 use crate::store::{
-    CorrectionRecord, EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition,
-    VerificationRecord,
+    CorrectionRecord, Currency, EventRecord, Freeze, NewPlacement, NewVerification, PlacementQuery,
+    PlacementRecord, Transition, VerificationRecord,
 };
+
+/// Every status a placement can have.
+pub const PLACEMENT_STATUSES: [&str; 7] = [
+    "proposed",
+    "approved",
+    "uplinked",
+    "verified",
+    "needs_iteration",
+    "rejected",
+    "superseded",
+];
+
+/// Largest page of the placement queue (each item is a whole placement with its history).
+pub const MAX_PLACEMENT_PAGE: i64 = 100;
+
+/// Filters of the placement queue.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct PlacementFilter {
+    /// Only this status.
+    pub status: Option<String>,
+    /// Only this tool.
+    pub tool: Option<String>,
+    /// Planned on this sol or later.
+    pub sol_min: Option<i64>,
+    /// Planned on this sol or earlier.
+    pub sol_max: Option<i64>,
+    /// Proposed by this token name.
+    pub proposed_by: Option<String>,
+    /// Older than this placement id (the cursor).
+    pub before_id: Option<i64>,
+    /// Page size (1 to [`MAX_PLACEMENT_PAGE`]).
+    pub limit: i64,
+}
 
 /// Default accuracy a placement must reach, metres (MER placements are verified to about
 /// a millimetre).
@@ -528,11 +563,17 @@ impl Service {
             plan_json: serde_json::to_string(&doc).map_err(|e| internal(&e))?,
             actor: input.actor.name().to_string(),
             comment: input.comment.clone(),
+            audit: input.actor.audit().cloned(),
         };
         let (actor, comment) = (new.actor.clone(), new.comment.clone());
         let rec = match input.supersedes {
             None => self.placements.insert(new).await?,
-            Some(old) => self.store.create_placement(&new, Some(old)).await?,
+            Some(old) => {
+                let status = self.may_supersede(old, &input.actor).await?;
+                self.store
+                    .create_placement(&new, Some((old, status.as_str())))
+                    .await?
+            }
         };
         // Everything the answer holds is known here: build it without reading it back.
         let history = vec![EventRecord {
@@ -544,6 +585,7 @@ impl Service {
             sol: rec.sol,
             comment,
             at: rec.created_at.clone(),
+            content_sha256: None,
         }];
         Ok(PlacementView {
             rover: models.rover.name.clone(),
@@ -555,12 +597,46 @@ impl Service {
         })
     }
 
+    /// Whether `actor` may supersede placement `old`: only its proposer or a reviewer,
+    /// and only a reviewer when it is approved (superseding withdraws the approval).
+    /// Returns the status it was read in; the store supersedes it only if it still is.
+    async fn may_supersede(&self, old: i64, actor: &Actor) -> Result<String, Problem> {
+        let rec = self.store.placement(old).await?;
+        let reviewer = actor.has(Role::Reviewer);
+        let refuse = |why: String| {
+            Problem::new(
+                Category::Forbidden,
+                "supersede-forbidden",
+                "May not supersede",
+                why,
+            )
+            .with("proposed_by", serde_json::json!(rec.created_by))
+            .with("superseded_status", serde_json::json!(rec.status))
+        };
+        if rec.status == "approved" && !reviewer {
+            return Err(refuse(format!(
+                "placement {old} is approved: superseding it withdraws a reviewer's approval, so it needs the reviewer role (token {:?} has none)",
+                actor.name()
+            )));
+        }
+        if rec.created_by != actor.name() && !reviewer {
+            return Err(refuse(format!(
+                "placement {old} was proposed by {:?}: only its proposer or a reviewer may supersede it",
+                rec.created_by
+            )));
+        }
+        Ok(rec.status)
+    }
+
     /// A review step: move a placement from one of `from` to `to`, attributed to the
-    /// actor with its sol and comment.
+    /// actor with its sol and comment. Approval freezes the uplink product; approval
+    /// and uplink need the plan's models to be current and its sources accepted, and
+    /// uplink needs the plan to still yield the product that was approved.
     ///
     /// # Errors
     /// Not found for an unknown id; invalid input for a sol before the plan's; conflict
-    /// when the placement is not in one of `from`.
+    /// when the placement is not in one of `from`, `stale-model` when a model or source
+    /// changed, `content-mismatch` when what would fly is not what was approved.
     pub async fn transition(
         &self,
         id: i64,
@@ -588,20 +664,109 @@ impl Service {
                 current.sol
             )));
         }
-        let rec = self
-            .store
-            .transition(
-                id,
-                &Transition {
-                    from,
-                    to,
-                    actor: input.actor.name(),
-                    sol: decision_sol,
-                    comment: &input.comment,
-                },
-            )
-            .await?;
+        let transition = Transition {
+            from,
+            to,
+            actor: input.actor.name(),
+            sol: decision_sol,
+            comment: &input.comment,
+        };
+        let audit = input.actor.audit();
+        let rec = if TWO_PERSON_STEPS.contains(&to) {
+            let (product, _) = self.rebuild_product(&current).await?;
+            let plan: PlanDoc =
+                serde_json::from_str(&current.plan_json).map_err(|e| internal(&e))?;
+            let pairs: Vec<i64> = current.stereo_pair_id.into_iter().collect();
+            let sources = super::uplink::source_ids(&plan);
+            let currency = Currency {
+                arm_model_id: current.arm_model_id,
+                stereo_pair_ids: &pairs,
+                source_correction_ids: &sources,
+            };
+            if to == "uplinked" {
+                // What is stored must be what was approved, and what the plan yields now.
+                if let (Some(bytes), Some(hash)) =
+                    (&current.uplink_product, &current.content_sha256)
+                    && super::uplink::sha256_hex(bytes.as_bytes()) != *hash
+                {
+                    return Err(Problem::new(
+                        Category::Conflict,
+                        "content-mismatch",
+                        "Content mismatch",
+                        format!(
+                            "placement {id}'s stored uplink product no longer hashes to the {hash} its approval froze; nothing was uplinked"
+                        ),
+                    ));
+                }
+                let freeze = Freeze::Uplink {
+                    sha256: &product.sha256,
+                };
+                self.store
+                    .transition(id, &transition, Some(&currency), Some(&freeze), audit)
+                    .await?
+            } else {
+                let freeze = Freeze::Approve {
+                    product: &product.json,
+                    sha256: &product.sha256,
+                };
+                self.store
+                    .transition(id, &transition, Some(&currency), Some(&freeze), audit)
+                    .await?
+            }
+        } else {
+            self.store
+                .transition(id, &transition, None, None, audit)
+                .await?
+        };
         self.view(rec).await
+    }
+
+    /// A page of a rover's placements, newest first: the reviewer's queue, and what a
+    /// client whose answer was lost checks before repeating a request.
+    ///
+    /// # Errors
+    /// Not found for an unknown rover; invalid input for a bad filter or page size.
+    pub async fn placement_page(
+        &self,
+        rover: &str,
+        filter: PlacementFilter,
+    ) -> Result<(Vec<PlacementView>, Option<i64>), Problem> {
+        super::input::page_limit(filter.limit, MAX_PLACEMENT_PAGE)?;
+        if let Some(st) = &filter.status
+            && !PLACEMENT_STATUSES.contains(&st.as_str())
+        {
+            return Err(Problem::invalid(format!(
+                "status must be one of {}, got {st:?}",
+                PLACEMENT_STATUSES.join(", ")
+            ))
+            .with("field", serde_json::json!("status")));
+        }
+        if let (Some(a), Some(b)) = (filter.sol_min, filter.sol_max)
+            && a > b
+        {
+            return Err(Problem::invalid(format!(
+                "sol_min {a} is after sol_max {b}"
+            )));
+        }
+        let rover = self.rover(rover).await?;
+        let (recs, next) = self
+            .store
+            .placements_page(&PlacementQuery {
+                rover_id: rover.id,
+                status: filter.status,
+                tool: filter.tool,
+                sol_min: filter.sol_min,
+                sol_max: filter.sol_max,
+                proposed_by: filter.proposed_by,
+                before_id: filter.before_id,
+                limit: filter.limit,
+            })
+            .await?;
+        let mut items = Vec::with_capacity(recs.len());
+        for rec in recs {
+            items.push(self.view(rec).await?);
+        }
+        Ok((items, next))
     }
 
     /// Verify an uplinked placement from the fiducial seen after the move. Within the
@@ -624,8 +789,24 @@ impl Service {
                 rec.status
             )));
         }
-        let tolerance_m = input.tolerance_m.m();
         let plan: PlanDoc = serde_json::from_str(&rec.plan_json).map_err(|e| internal(&e))?;
+        // Judged against the approved tolerance, never one the verification brings.
+        let tolerance_m = plan.tolerance_m;
+        if let Some(sent) = input.tolerance_m
+            && sent.m() != tolerance_m
+        {
+            return Err(Problem::new(
+                Category::InvalidInput,
+                "tolerance-mismatch",
+                "Tolerance differs from the approved plan's",
+                format!(
+                    "tolerance_m {} differs from the {tolerance_m} m placement {id} was approved with; a verification is judged against the approved tolerance (omit tolerance_m, or send exactly that); nothing was stored",
+                    sent.m()
+                ),
+            )
+            .with("field", serde_json::json!("tolerance_m"))
+            .with("approved_tolerance_m", serde_json::json!(tolerance_m)));
+        }
         let obs_sol = input.observation.sol.get();
         if obs_sol < rec.sol {
             return Err(Problem::invalid(format!(
@@ -740,6 +921,8 @@ impl Service {
                             comment: format!(
                                 "next iteration proposed by the verification of placement {id}"
                             ),
+                            // The verification's own audit row covers the plan it makes.
+                            audit: None,
                         })
                     }
                     Err(e) => {
@@ -770,6 +953,7 @@ impl Service {
                 actor: input.actor.name().to_string(),
                 comment: input.comment.clone(),
                 joint_tracking_rad: joint_tracking_rad.clone(),
+                audit: input.actor.audit().cloned(),
             })
             .await?;
         // Committed: index the vector from what the transaction returned, before any

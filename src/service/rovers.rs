@@ -3,7 +3,7 @@
 use super::Service;
 use super::input::{ArmModelText, NewRoverInput, StereoPairText};
 use crate::problem::Problem;
-use crate::store::{ArmModelRecord, RoverRecord, StereoPairRecord};
+use crate::store::{ArmModelRecord, AuditContext, RoverRecord, StereoPairRecord};
 
 /// A rover with its current model versions.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,7 +48,11 @@ impl Service {
     ///
     /// # Errors
     /// Invalid input for a stereo-pair name given twice; conflict for an existing rover.
-    pub async fn create_rover(&self, input: &NewRoverInput) -> Result<RoverView, Problem> {
+    pub async fn create_rover(
+        &self,
+        input: &NewRoverInput,
+        audit: Option<&AuditContext>,
+    ) -> Result<RoverView, Problem> {
         for (i, p) in input.pairs.iter().enumerate() {
             let name = p.parts().0;
             if input.pairs[..i].iter().any(|q| q.parts().0 == name) {
@@ -66,7 +70,7 @@ impl Service {
         };
         let rover = self
             .store
-            .create_rover(name, display, &input.notes, input.arm.text(), &pairs)
+            .create_rover(name, display, &input.notes, input.arm.text(), &pairs, audit)
             .await?;
         self.rover_view(rover).await
     }
@@ -82,11 +86,12 @@ impl Service {
         rover: &str,
         arm: &ArmModelText,
         expected_current_version: Option<i64>,
+        audit: Option<&AuditContext>,
     ) -> Result<ArmModelRecord, Problem> {
         let rover = self.rover(rover).await?;
         let rec = self
             .store
-            .add_arm_model(rover.id, arm.text(), expected_current_version)
+            .add_arm_model(rover.id, arm.text(), expected_current_version, audit)
             .await?;
         self.set_current_arm(&rec);
         Ok(rec)
@@ -101,11 +106,12 @@ impl Service {
         rover: &str,
         pair: &StereoPairText,
         expected_current_version: Option<i64>,
+        audit: Option<&AuditContext>,
     ) -> Result<StereoPairRecord, Problem> {
         let rover = self.rover(rover).await?;
         let rec = self
             .store
-            .add_stereo_pair(rover.id, pair.parts(), expected_current_version)
+            .add_stereo_pair(rover.id, pair.parts(), expected_current_version, audit)
             .await?;
         self.set_current_pair(&rec);
         Ok(rec)

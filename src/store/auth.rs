@@ -4,9 +4,241 @@
 //! inserted: the `audit_log_no_update` and `audit_log_no_delete` triggers refuse anything
 //! else, and no function here issues an UPDATE or DELETE on `audit_log`.
 
-use sqlx::{FromRow, Sqlite};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use sqlx::{FromRow, Sqlite, SqliteConnection, Transaction};
 
 use super::{Store, StoreError, now};
+
+/// Longest request path an audit row keeps, characters (a longer one is cut, marked `…`).
+pub const AUDIT_PATH_MAX_CHARS: usize = 256;
+
+/// `s` cut to `max` characters, with `…` for what was cut.
+pub fn cut(s: &str, max: usize) -> String {
+    if s.chars().count() <= max {
+        s.to_string()
+    } else {
+        let mut t: String = s.chars().take(max.saturating_sub(1)).collect();
+        t.push('…');
+        t
+    }
+}
+
+/// Who is changing what: the audit row that a change writes inside its own transaction,
+/// so that no change is committed without its row and no row claims a change that was
+/// rolled back.
+///
+/// The entry point (the HTTP layer, a command-line tool) fills it in; the store writes
+/// it with the mutation and marks it [`AuditContext::written`] once the transaction has
+/// committed.
+#[derive(Debug, Clone)]
+pub struct AuditContext {
+    /// Who: a token's name, `cli:<user>` for a command-line tool, `system` for the
+    /// service itself.
+    pub principal: String,
+    /// Comma-separated roles (empty for the command line and the system).
+    pub roles: String,
+    /// What, e.g. `placement.approve`.
+    pub action: String,
+    /// HTTP method, or `CLI`.
+    pub method: String,
+    /// Request path or command line (cut to [`AUDIT_PATH_MAX_CHARS`]).
+    pub path: String,
+    /// What the change is done to; `{id}` stands for the id of the row it creates.
+    pub resource: String,
+    /// The request id (empty for the command line).
+    pub request_id: String,
+    /// The status a success answers: 201 for a creation, 200 otherwise; 0 off HTTP.
+    pub status: u16,
+    written: Arc<AtomicBool>,
+}
+
+impl PartialEq for AuditContext {
+    fn eq(&self, o: &Self) -> bool {
+        (
+            &self.principal,
+            &self.roles,
+            &self.action,
+            &self.method,
+            &self.path,
+            &self.resource,
+            &self.request_id,
+            self.status,
+        ) == (
+            &o.principal,
+            &o.roles,
+            &o.action,
+            &o.method,
+            &o.path,
+            &o.resource,
+            &o.request_id,
+            o.status,
+        )
+    }
+}
+
+impl Eq for AuditContext {}
+
+/// The name of the person running a command-line tool, from the environment.
+fn login_name() -> String {
+    ["USER", "LOGNAME", "USERNAME"]
+        .iter()
+        .find_map(|k| std::env::var(k).ok().filter(|v| !v.trim().is_empty()))
+        .unwrap_or_else(|| "unknown".to_string())
+}
+
+impl AuditContext {
+    /// A context for a change made over HTTP.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "one field each, named at the call"
+    )]
+    pub fn http(
+        principal: &str,
+        roles: &str,
+        action: &str,
+        method: &str,
+        path: &str,
+        resource: &str,
+        request_id: &str,
+        status: u16,
+    ) -> AuditContext {
+        AuditContext {
+            principal: principal.to_string(),
+            roles: roles.to_string(),
+            action: action.to_string(),
+            method: method.to_string(),
+            path: cut(path, AUDIT_PATH_MAX_CHARS),
+            resource: resource.to_string(),
+            request_id: request_id.to_string(),
+            status,
+            written: Arc::default(),
+        }
+    }
+
+    /// A context for a command-line tool run by the logged-in user (`cli:<user>`),
+    /// doing `action` to `resource`; the command line is the path.
+    pub fn cli(action: &str, resource: &str) -> AuditContext {
+        let line: Vec<String> = std::env::args().collect();
+        AuditContext {
+            principal: format!("cli:{}", login_name()),
+            roles: String::new(),
+            action: action.to_string(),
+            method: "CLI".to_string(),
+            path: cut(&line.join(" "), AUDIT_PATH_MAX_CHARS),
+            resource: resource.to_string(),
+            request_id: String::new(),
+            status: 0,
+            written: Arc::default(),
+        }
+    }
+
+    /// A context for what the service does by itself (the first token, say).
+    pub fn system(action: &str, resource: &str) -> AuditContext {
+        AuditContext {
+            principal: "system".to_string(),
+            roles: String::new(),
+            action: action.to_string(),
+            method: "SYSTEM".to_string(),
+            path: String::new(),
+            resource: resource.to_string(),
+            request_id: String::new(),
+            status: 0,
+            written: Arc::default(),
+        }
+    }
+
+    /// The same context for another resource (`{id}` allowed).
+    pub fn with_resource(mut self, resource: &str) -> AuditContext {
+        self.resource = resource.to_string();
+        self
+    }
+
+    /// Whether a committed transaction holds this context's row.
+    pub fn written(&self) -> bool {
+        self.written.load(Ordering::Acquire)
+    }
+
+    /// The row for the change, `{id}` in the resource replaced by `id`.
+    pub fn row(&self, id: Option<i64>) -> NewAudit {
+        let resource = match id {
+            Some(id) => self.resource.replace("{id}", &id.to_string()),
+            None => self.resource.clone(),
+        };
+        NewAudit {
+            principal: Some(self.principal.clone()),
+            roles: self.roles.clone(),
+            action: self.action.clone(),
+            method: self.method.clone(),
+            path: self.path.clone(),
+            resource,
+            request_id: self.request_id.clone(),
+            outcome: "ok".to_string(),
+            status: self.status,
+            detail: None,
+            count: 1,
+        }
+    }
+}
+
+/// Write `rows` on `conn` (inside the caller's transaction).
+pub(super) async fn insert_audit_rows(
+    conn: &mut SqliteConnection,
+    rows: &[NewAudit],
+) -> Result<(), StoreError> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let at = now();
+    let mut q = sqlx::QueryBuilder::<Sqlite>::new(
+        "INSERT INTO audit_log (at, principal, roles, action, method, path, resource, request_id, outcome, status, detail, count) ",
+    );
+    q.push_values(rows, |mut row, a| {
+        row.push_bind(at.clone())
+            .push_bind(&a.principal)
+            .push_bind(&a.roles)
+            .push_bind(&a.action)
+            .push_bind(&a.method)
+            .push_bind(cut(&a.path, AUDIT_PATH_MAX_CHARS))
+            .push_bind(cut(&a.resource, AUDIT_PATH_MAX_CHARS))
+            .push_bind(&a.request_id)
+            .push_bind(&a.outcome)
+            .push_bind(i64::from(a.status))
+            .push_bind(&a.detail)
+            .push_bind(a.count);
+    });
+    q.build().execute(&mut *conn).await?;
+    Ok(())
+}
+
+/// Write the change's audit row in `tx` (`id`: the created row, for `{id}`), commit, and
+/// mark the context written. Without a context the transaction is committed alone (only
+/// the service's own seeding and tests do that).
+///
+/// # Errors
+/// From the database: nothing is committed then, the change included.
+pub(super) async fn commit_audited(
+    mut tx: Transaction<'_, Sqlite>,
+    audit: Option<&AuditContext>,
+    id: Option<i64>,
+) -> Result<(), StoreError> {
+    if let Some(a) = audit {
+        insert_audit_rows(&mut tx, &[a.row(id)]).await?;
+    }
+    tx.commit().await?;
+    if let Some(a) = audit {
+        a.written.store(true, Ordering::Release);
+    }
+    Ok(())
+}
+
+/// Mark contexts whose rows a committed transaction held (group commits).
+pub(super) fn mark_written(audit: Option<&AuditContext>) {
+    if let Some(a) = audit {
+        a.written.store(true, Ordering::Release);
+    }
+}
 
 /// A stored token (its hash, not the token).
 #[derive(Debug, Clone, PartialEq, Eq, FromRow)]
@@ -48,6 +280,9 @@ pub struct NewAudit {
     pub status: u16,
     /// The problem type slug of a refusal or failure.
     pub detail: Option<String>,
+    /// How many requests the row stands for (refusals without a valid token are
+    /// coalesced per peer, route and minute); 1 otherwise.
+    pub count: i64,
 }
 
 /// A stored audit row.
@@ -77,6 +312,8 @@ pub struct AuditRecord {
     pub status: i64,
     /// Problem type slug.
     pub detail: Option<String>,
+    /// How many requests the row stands for.
+    pub count: i64,
 }
 
 /// A query of the audit trail; every filter is optional.
@@ -108,19 +345,23 @@ impl Store {
         name: &str,
         roles: &str,
         sha256: &[u8],
+        audit: Option<&AuditContext>,
     ) -> Result<TokenRecord, StoreError> {
-        sqlx::query_as::<_, TokenRecord>(
+        let mut tx = self.write.begin().await?;
+        let rec = sqlx::query_as::<_, TokenRecord>(
             "INSERT INTO tokens (name, roles, sha256, created_at) VALUES (?, ?, ?, ?) RETURNING *",
         )
         .bind(name)
         .bind(roles)
         .bind(sha256)
         .bind(now())
-        .fetch_all(&self.write)
+        .fetch_all(&mut *tx)
         .await
         .map_err(|e| StoreError::from_insert(e, &format!("a token named {name:?}")))?
         .pop()
-        .ok_or_else(|| StoreError::Corrupt("a token insert returned no row".into()))
+        .ok_or_else(|| StoreError::Corrupt("a token insert returned no row".into()))?;
+        commit_audited(tx, audit, Some(rec.id)).await?;
+        Ok(rec)
     }
 
     /// Every token, revoked ones too, by name.
@@ -140,7 +381,11 @@ impl Store {
     /// # Errors
     /// [`StoreError::NotFound`] for an unknown name, [`StoreError::Conflict`] when it is
     /// already revoked.
-    pub async fn revoke_token(&self, name: &str) -> Result<TokenRecord, StoreError> {
+    pub async fn revoke_token(
+        &self,
+        name: &str,
+        audit: Option<&AuditContext>,
+    ) -> Result<TokenRecord, StoreError> {
         let mut tx = self.write.begin().await?;
         let rec: Option<TokenRecord> = sqlx::query_as("SELECT * FROM tokens WHERE name = ?")
             .bind(name)
@@ -158,7 +403,7 @@ impl Store {
                 .bind(rec.id)
                 .fetch_one(&mut *tx)
                 .await?;
-        tx.commit().await?;
+        commit_audited(tx, audit, Some(rec.id)).await?;
         Ok(rec)
     }
 
@@ -166,29 +411,12 @@ impl Store {
     ///
     /// # Errors
     /// From the database; none is stored then.
-    pub async fn append_audit(&self, rows: &[&NewAudit]) -> Result<(), StoreError> {
+    pub async fn append_audit(&self, rows: &[NewAudit]) -> Result<(), StoreError> {
         if rows.is_empty() {
             return Ok(());
         }
-        let at = now();
-        let mut q = sqlx::QueryBuilder::<Sqlite>::new(
-            "INSERT INTO audit_log (at, principal, roles, action, method, path, resource, request_id, outcome, status, detail) ",
-        );
-        q.push_values(rows, |mut row, a| {
-            row.push_bind(at.clone())
-                .push_bind(&a.principal)
-                .push_bind(&a.roles)
-                .push_bind(&a.action)
-                .push_bind(&a.method)
-                .push_bind(&a.path)
-                .push_bind(&a.resource)
-                .push_bind(&a.request_id)
-                .push_bind(&a.outcome)
-                .push_bind(i64::from(a.status))
-                .push_bind(&a.detail);
-        });
-        q.build().execute(&self.write).await?;
-        Ok(())
+        let mut conn = self.write.acquire().await?;
+        insert_audit_rows(&mut conn, rows).await
     }
 
     /// A page of the audit trail, oldest first.

@@ -3,6 +3,7 @@
 
 use sqlx::FromRow;
 
+use super::auth::{AuditContext, commit_audited};
 use super::corrections::PoseCorrectionRecord;
 use super::{Store, StoreError, now};
 
@@ -178,9 +179,14 @@ impl Store {
     ///
     /// # Errors
     /// [`StoreError`].
-    pub async fn insert_cached(&self, k: &NewCached) -> Result<(i64, String), StoreError> {
+    pub async fn insert_cached(
+        &self,
+        k: &NewCached,
+        audit: Option<&AuditContext>,
+    ) -> Result<(i64, String), StoreError> {
         let created_at = now();
         let started = std::time::Instant::now();
+        let mut tx = self.write.begin().await?;
         let id: i64 = sqlx::query_scalar(
             "INSERT INTO cached_corrections (rover_id, fiducial, arm_model_id, stereo_pair_id, kind, count, sol,
                 x_m, y_m, z_m, cx_m, cy_m, cz_m, pose_correction_json, detail_json, actor, created_at)
@@ -208,8 +214,9 @@ impl Store {
         .bind(&k.detail_json)
         .bind(&k.actor)
         .bind(&created_at)
-        .fetch_one(&self.write)
+        .fetch_one(&mut *tx)
         .await?;
+        commit_audited(tx, audit, Some(id)).await?;
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok((id, created_at))
     }

@@ -47,7 +47,10 @@ impl Store {
         body_sha256: &str,
     ) -> Result<Claim, StoreError> {
         let mut tx = self.write.begin().await?;
-        sqlx::query("DELETE FROM idempotency_keys WHERE created_unix < ?")
+        // Only this key's expired rows, through the primary key: the others are removed
+        // off the request path by [`Store::prune_idempotency`].
+        sqlx::query("DELETE FROM idempotency_keys WHERE key = ? AND created_unix < ?")
+            .bind(key)
             .bind(unix_now() - IDEMPOTENCY_TTL_S)
             .execute(&mut *tx)
             .await?;
@@ -96,6 +99,24 @@ impl Store {
         };
         tx.commit().await?;
         Ok(claim)
+    }
+
+    /// Remove expired idempotency keys, at most `batch` of them, through the index on
+    /// their time; returns how many were removed (a background task calls it until it
+    /// returns less than `batch`).
+    ///
+    /// # Errors
+    /// From the database.
+    pub async fn prune_idempotency(&self, batch: i64) -> Result<u64, StoreError> {
+        let done = sqlx::query(
+            "DELETE FROM idempotency_keys WHERE rowid IN
+               (SELECT rowid FROM idempotency_keys WHERE created_unix < ? LIMIT ?)",
+        )
+        .bind(unix_now() - IDEMPOTENCY_TTL_S)
+        .bind(batch)
+        .execute(&self.write)
+        .await?;
+        Ok(done.rows_affected())
     }
 
     /// Store the answer to a claimed key.

@@ -2,7 +2,9 @@
 
 use sqlx::FromRow;
 
-use super::{Store, StoreError, now};
+use super::auth::{AuditContext, commit_audited};
+use super::rovers::{insert_arm, insert_pair};
+use super::{ArmModelRecord, NewPair, StereoPairRecord, Store, StoreError, now};
 
 /// An accepted point observation of a stereo pair, as the identification reads it.
 #[derive(Debug, Clone, PartialEq, FromRow)]
@@ -193,9 +195,11 @@ impl Store {
     pub async fn insert_identification(
         &self,
         k: &NewIdentification,
+        audit: Option<&AuditContext>,
     ) -> Result<(i64, String), StoreError> {
         let created_at = now();
         let started = std::time::Instant::now();
+        let mut tx = self.write.begin().await?;
         let id: i64 = sqlx::query_scalar(
             "INSERT INTO identifications (rover_id, scope, sol_min, sol_max, prior_scale, arm_model_id,
                 stereo_pair_id, observation_ids_json, result_json, actor, created_at)
@@ -212,8 +216,9 @@ impl Store {
         .bind(&k.result_json)
         .bind(&k.actor)
         .bind(&created_at)
-        .fetch_one(&self.write)
+        .fetch_one(&mut *tx)
         .await?;
+        commit_audited(tx, audit, Some(id)).await?;
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok((id, created_at))
     }
@@ -253,31 +258,39 @@ impl Store {
         .await
     }
 
-    /// Store a proposal.
+    /// Store the proposals of one identification (`(kind, model JSON)` each), all in one
+    /// transaction: either every sibling is proposed or none is.
     ///
     /// # Errors
-    /// [`StoreError`].
-    pub async fn insert_proposal(
+    /// [`StoreError`]; nothing is stored then.
+    pub async fn insert_proposals(
         &self,
         identification_id: i64,
         rover_id: i64,
-        kind: &'static str,
-        model_json: &str,
+        proposals: &[(&'static str, String)],
         proposed_by: &str,
-    ) -> Result<ProposalRecord, StoreError> {
-        let id: i64 = sqlx::query_scalar(
-            "INSERT INTO model_proposals (identification_id, rover_id, kind, model_json, proposed_by,
-                proposed_at, status) VALUES (?, ?, ?, ?, ?, ?, 'proposed') RETURNING id",
-        )
-        .bind(identification_id)
-        .bind(rover_id)
-        .bind(kind)
-        .bind(model_json)
-        .bind(proposed_by)
-        .bind(now())
-        .fetch_one(&self.write)
-        .await?;
-        self.proposal(id).await
+        audit: Option<&AuditContext>,
+    ) -> Result<Vec<ProposalRecord>, StoreError> {
+        let mut tx = self.write.begin().await?;
+        let at = now();
+        let mut out = Vec::with_capacity(proposals.len());
+        for (kind, model_json) in proposals {
+            let rec: ProposalRecord = sqlx::query_as(
+                "INSERT INTO model_proposals (identification_id, rover_id, kind, model_json, proposed_by,
+                    proposed_at, status) VALUES (?, ?, ?, ?, ?, ?, 'proposed') RETURNING *",
+            )
+            .bind(identification_id)
+            .bind(rover_id)
+            .bind(*kind)
+            .bind(model_json)
+            .bind(proposed_by)
+            .bind(&at)
+            .fetch_one(&mut *tx)
+            .await?;
+            out.push(rec);
+        }
+        commit_audited(tx, audit, None).await?;
+        Ok(out)
     }
 
     /// A proposal by id.
@@ -292,27 +305,132 @@ impl Store {
             .ok_or_else(|| StoreError::NotFound(format!("model proposal {id}")))
     }
 
-    /// Mark a proposal approved by `approved_by` as having become `version`. Returns
-    /// false when it was no longer `proposed` (approved meanwhile).
+    /// Approve a proposal, all in one transaction: check that it is still `proposed` and
+    /// that the model version its identification was fitted to is still the current one,
+    /// create the new version from `model`, and mark the proposal approved with it.
+    /// Two approvals at once: one succeeds, the other finds the proposal approved.
     ///
     /// # Errors
-    /// [`StoreError`]; the table's check refuses an approver who is the proposer.
+    /// [`StoreError::NotFound`] for an unknown proposal; [`StoreError::Refused`] with
+    /// `already-approved` or `model-changed` (nothing is stored then); the table's check
+    /// refuses an approver who is the proposer.
     pub async fn approve_proposal(
         &self,
-        id: i64,
+        proposal_id: i64,
         approved_by: &str,
-        version: i64,
-    ) -> Result<bool, StoreError> {
+        model: ApprovedModel<'_>,
+        audit: Option<&AuditContext>,
+    ) -> Result<NewVersion, StoreError> {
+        let mut tx = self.write.begin().await?;
+        let row: Option<(String, i64, i64, i64, Option<i64>)> = sqlx::query_as(
+            "SELECT p.status, p.rover_id, i.arm_model_id, i.stereo_pair_id, p.version
+             FROM model_proposals p JOIN identifications i ON i.id = p.identification_id WHERE p.id = ?",
+        )
+        .bind(proposal_id)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let (status, rover_id, base_arm, base_pair, version) =
+            row.ok_or_else(|| StoreError::NotFound(format!("model proposal {proposal_id}")))?;
+        if status != "proposed" {
+            return Err(StoreError::Refused {
+                slug: "already-approved",
+                message: format!(
+                    "model proposal {proposal_id} was approved already (version {version:?})"
+                ),
+            });
+        }
+        let made = match model {
+            ApprovedModel::Arm(json) => {
+                let (current_id, current): (i64, i64) = sqlx::query_as(
+                    "SELECT id, version FROM arm_models WHERE rover_id = ? ORDER BY version DESC LIMIT 1",
+                )
+                .bind(rover_id)
+                .fetch_one(&mut *tx)
+                .await?;
+                if current_id != base_arm {
+                    let base: i64 =
+                        sqlx::query_scalar("SELECT version FROM arm_models WHERE id = ?")
+                            .bind(base_arm)
+                            .fetch_one(&mut *tx)
+                            .await?;
+                    return Err(StoreError::Refused {
+                        slug: "model-changed",
+                        message: format!(
+                            "model proposal {proposal_id} was fitted to arm model version {base}, but version {current} is current now: identify again against it"
+                        ),
+                    });
+                }
+                NewVersion::Arm(insert_arm(&mut tx, rover_id, current + 1, json).await?)
+            }
+            ApprovedModel::Pair(pair) => {
+                let (name, base): (String, i64) =
+                    sqlx::query_as("SELECT name, version FROM stereo_pairs WHERE id = ?")
+                        .bind(base_pair)
+                        .fetch_one(&mut *tx)
+                        .await?;
+                if name != pair.0 {
+                    return Err(StoreError::Corrupt(format!(
+                        "model proposal {proposal_id} names stereo pair {:?}, its identification {name:?}",
+                        pair.0
+                    )));
+                }
+                let (current_id, current): (i64, i64) = sqlx::query_as(
+                    "SELECT id, version FROM stereo_pairs WHERE rover_id = ? AND name = ? ORDER BY version DESC LIMIT 1",
+                )
+                .bind(rover_id)
+                .bind(&name)
+                .fetch_one(&mut *tx)
+                .await?;
+                if current_id != base_pair {
+                    return Err(StoreError::Refused {
+                        slug: "model-changed",
+                        message: format!(
+                            "model proposal {proposal_id} was fitted to stereo pair {name:?} version {base}, but version {current} is current now: identify again against it"
+                        ),
+                    });
+                }
+                NewVersion::Pair(insert_pair(&mut tx, rover_id, current + 1, pair).await?)
+            }
+        };
+        let new_version = match &made {
+            NewVersion::Arm(a) => a.version,
+            NewVersion::Pair(p) => p.version,
+        };
         let done = sqlx::query(
             "UPDATE model_proposals SET status = 'approved', approved_by = ?, approved_at = ?, version = ?
              WHERE id = ? AND status = 'proposed'",
         )
         .bind(approved_by)
         .bind(now())
-        .bind(version)
-        .bind(id)
-        .execute(&self.write)
+        .bind(new_version)
+        .bind(proposal_id)
+        .execute(&mut *tx)
         .await?;
-        Ok(done.rows_affected() == 1)
+        if done.rows_affected() != 1 {
+            return Err(StoreError::Refused {
+                slug: "already-approved",
+                message: format!("model proposal {proposal_id} was approved meanwhile"),
+            });
+        }
+        commit_audited(tx, audit, None).await?;
+        Ok(made)
     }
+}
+
+/// The model an approved proposal becomes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ApprovedModel<'a> {
+    /// An arm model (its JSON).
+    Arm(&'a str),
+    /// A stereo pair.
+    Pair(NewPair<'a>),
+}
+
+/// The version an approval created.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NewVersion {
+    /// A new arm-model version.
+    Arm(ArmModelRecord),
+    /// A new stereo-pair version.
+    Pair(StereoPairRecord),
 }

@@ -28,7 +28,9 @@ use sqlx::SqlitePool;
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use thiserror::Error;
 
-pub use auth::{AuditQuery, AuditRecord, NewAudit, TokenRecord};
+pub use auth::{
+    AUDIT_PATH_MAX_CHARS, AuditContext, AuditQuery, AuditRecord, NewAudit, TokenRecord, cut,
+};
 pub use cached::{CacheCandidate, CachedRecord, NewCached};
 pub use corrections::{
     CELL_SIZE_M, CorrectionQuery, CorrectionRecord, ObservationQuality, PoseCorrectionRecord,
@@ -37,11 +39,13 @@ pub use corrections::{
 pub use files::{BackupReport, DbLock, LockError, backup, lock_path};
 pub use idempotency::{Claim, IDEMPOTENCY_TTL_S};
 pub use identify::{
-    IdentificationRecord, IdentificationSighting, NewIdentification, ProposalRecord,
+    ApprovedModel, IdentificationRecord, IdentificationSighting, NewIdentification, NewVersion,
+    ProposalRecord,
 };
 pub use observations::{NewObservation, ObservationRecord};
 pub use placements::{
-    EventRecord, NewPlacement, NewVerification, PlacementRecord, Transition, VerificationRecord,
+    Currency, EventRecord, Freeze, NewPlacement, NewVerification, PlacementQuery, PlacementRecord,
+    PlanVersions, Transition, VerificationRecord,
 };
 pub use queue::{AuditQueue, MAX_GROUP, PlacementQueue};
 pub use rovers::{ArmModelRecord, NewPair, RoverRecord, StereoPairRecord};
@@ -64,6 +68,15 @@ pub enum StoreError {
     /// A stored row could not be read back.
     #[error("corrupt row: {0}")]
     Corrupt(String),
+    /// The request conflicts with what is stored in a way that has its own name (the
+    /// problem type's slug, e.g. `model-changed`).
+    #[error("{message}")]
+    Refused {
+        /// The problem type's slug.
+        slug: &'static str,
+        /// What conflicts.
+        message: String,
+    },
 }
 
 impl StoreError {

@@ -3,6 +3,7 @@
 
 use sqlx::{FromRow, Sqlite, Transaction};
 
+use super::auth::{AuditContext, commit_audited};
 use super::corrections::{CorrectionRecord, PoseCorrectionRecord, cell_key};
 use super::{Store, StoreError, now};
 
@@ -366,6 +367,7 @@ impl Store {
     pub async fn insert_observations(
         &self,
         items: &[NewObservation],
+        audit: Option<&AuditContext>,
     ) -> Result<Vec<(i64, i64, String)>, StoreError> {
         let started = std::time::Instant::now();
         let mut tx = self.write.begin().await?;
@@ -373,7 +375,13 @@ impl Store {
         for o in items {
             out.push(insert_observation(&mut tx, o).await?);
         }
-        tx.commit().await?;
+        // One row for the request: a single observation is named by its id, a batch by
+        // the path it was posted to.
+        let id = match out.as_slice() {
+            [(id, _, _)] => Some(*id),
+            _ => None,
+        };
+        commit_audited(tx, audit, id).await?;
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok(out)
     }

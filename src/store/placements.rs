@@ -6,8 +6,30 @@
 
 use sqlx::{FromRow, Sqlite, Transaction};
 
+use super::auth::{AuditContext, NewAudit, commit_audited, insert_audit_rows, mark_written};
 use super::observations::{NewObservation, insert_observation};
 use super::{Store, StoreError, now};
+
+/// A query of a rover's placements (the reviewer's queue); filters are optional.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct PlacementQuery {
+    /// Rover row id.
+    pub rover_id: i64,
+    /// Only this status.
+    pub status: Option<String>,
+    /// Only this tool.
+    pub tool: Option<String>,
+    /// Planned on this sol or later.
+    pub sol_min: Option<i64>,
+    /// Planned on this sol or earlier.
+    pub sol_max: Option<i64>,
+    /// Proposed by this token name.
+    pub proposed_by: Option<String>,
+    /// Only placements older than this id (the previous page's last).
+    pub before_id: Option<i64>,
+    /// Page size.
+    pub limit: i64,
+}
 
 /// A plan to store.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +54,8 @@ pub struct NewPlacement {
     pub actor: String,
     /// Why.
     pub comment: String,
+    /// The audit row of the request that proposes it, written with it.
+    pub audit: Option<AuditContext>,
 }
 
 /// A stored placement.
@@ -64,6 +88,10 @@ pub struct PlacementRecord {
     /// Who proposed it (the two-person rule keeps this person from approving or
     /// uplinking it).
     pub created_by: String,
+    /// SHA-256 (hex) of the uplink product frozen at approval.
+    pub content_sha256: Option<String>,
+    /// The uplink product frozen at approval: canonical JSON (RFC 8785).
+    pub uplink_product: Option<String>,
 }
 
 /// One status change.
@@ -85,6 +113,8 @@ pub struct EventRecord {
     pub comment: String,
     /// RFC 3339.
     pub at: String,
+    /// The uplink product's SHA-256 an approval froze or an uplink sent.
+    pub content_sha256: Option<String>,
 }
 
 /// A verification row.
@@ -153,6 +183,123 @@ pub struct NewVerification {
     pub comment: String,
     /// Reported minus commanded joints, radians.
     pub joint_tracking_rad: Vec<f64>,
+    /// The request's audit row, written with the verification.
+    pub audit: Option<AuditContext>,
+}
+
+/// What a placement must still be for a review step: its models current and its source
+/// vectors accepted, checked inside the step's own transaction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Currency<'a> {
+    /// The plan's arm-model row.
+    pub arm_model_id: i64,
+    /// The stereo-pair rows the plan depends on beyond its sources' (its target's); the
+    /// pairs its source vectors were measured with are added from the vectors.
+    pub stereo_pair_ids: &'a [i64],
+    /// The correction vectors it applies.
+    pub source_correction_ids: &'a [i64],
+}
+
+/// The frozen product of an approval, or the product an uplink sends.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Freeze<'a> {
+    /// Approval: store this product and its hash.
+    Approve {
+        /// Canonical JSON.
+        product: &'a str,
+        /// Its SHA-256, hex.
+        sha256: &'a str,
+    },
+    /// Uplink: the stored hash must be this one.
+    Uplink {
+        /// SHA-256 recomputed from the plan, hex.
+        sha256: &'a str,
+    },
+}
+
+/// The versions a plan was made with and what is current now.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanVersions {
+    /// The plan's arm-model version and the rover's current one.
+    pub arm: (i64, i64),
+    /// Stereo pairs: (row id, name, version, current version).
+    pub pairs: Vec<(i64, String, i64, i64)>,
+    /// Source vectors: (correction id, still accepted).
+    pub sources: Vec<(i64, bool)>,
+}
+
+impl PlanVersions {
+    /// What is no longer current, in words (empty when everything is).
+    pub fn changes(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.arm.0 != self.arm.1 {
+            out.push(format!(
+                "the plan used arm model version {}, but version {} is current",
+                self.arm.0, self.arm.1
+            ));
+        }
+        for (_, name, v, current) in &self.pairs {
+            if v != current {
+                out.push(format!(
+                    "the plan used stereo pair {name:?} version {v}, but version {current} is current"
+                ));
+            }
+        }
+        for (id, accepted) in &self.sources {
+            if !accepted {
+                out.push(format!("source vector {id} has since been rejected"));
+            }
+        }
+        out
+    }
+}
+
+/// The versions of `c` now, read on `conn`.
+async fn versions_in(
+    conn: &mut sqlx::SqliteConnection,
+    rover_id: i64,
+    c: &Currency<'_>,
+) -> Result<PlanVersions, StoreError> {
+    let arm: (i64, i64) = sqlx::query_as(
+        "SELECT a.version, (SELECT MAX(version) FROM arm_models WHERE rover_id = ?) FROM arm_models a WHERE a.id = ?",
+    )
+    .bind(rover_id)
+    .bind(c.arm_model_id)
+    .fetch_optional(&mut *conn)
+    .await?
+    .ok_or_else(|| StoreError::Corrupt(format!("arm model {} is missing", c.arm_model_id)))?;
+    // The sources first: the stereo pairs their vectors were measured with count too.
+    let mut sources = Vec::with_capacity(c.source_correction_ids.len());
+    let mut pair_ids: Vec<i64> = c.stereo_pair_ids.to_vec();
+    for id in c.source_correction_ids {
+        let (accepted, pair): (i64, i64) =
+            sqlx::query_as("SELECT accepted, stereo_pair_id FROM corrections WHERE id = ?")
+                .bind(id)
+                .fetch_optional(&mut *conn)
+                .await?
+                .ok_or_else(|| StoreError::Corrupt(format!("correction {id} is missing")))?;
+        sources.push((*id, accepted == 1));
+        pair_ids.push(pair);
+    }
+    pair_ids.sort_unstable();
+    pair_ids.dedup();
+    let mut pairs = Vec::with_capacity(pair_ids.len());
+    for id in pair_ids {
+        let p: (String, i64, i64) = sqlx::query_as(
+            "SELECT s.name, s.version, (SELECT MAX(version) FROM stereo_pairs t WHERE t.rover_id = s.rover_id AND t.name = s.name)
+             FROM stereo_pairs s WHERE s.id = ?",
+        )
+        .bind(id)
+        .fetch_optional(&mut *conn)
+        .await?
+        .ok_or_else(|| StoreError::Corrupt(format!("stereo pair {id} is missing")))?;
+        pairs.push((id, p.0, p.1, p.2));
+    }
+    Ok(PlanVersions {
+        arm,
+        pairs,
+        sources,
+    })
 }
 
 async fn insert_event(
@@ -161,8 +308,9 @@ async fn insert_event(
     from: Option<&str>,
     t: &Transition<'_>,
     at: &str,
+    content_sha256: Option<&str>,
 ) -> Result<(), StoreError> {
-    sqlx::query("INSERT INTO placement_events (placement_id, from_status, to_status, actor, sol, comment, at) VALUES (?, ?, ?, ?, ?, ?, ?)")
+    sqlx::query("INSERT INTO placement_events (placement_id, from_status, to_status, actor, sol, comment, at, content_sha256) VALUES (?, ?, ?, ?, ?, ?, ?, ?)")
         .bind(placement_id)
         .bind(from)
         .bind(t.to)
@@ -170,13 +318,14 @@ async fn insert_event(
         .bind(t.sol)
         .bind(t.comment)
         .bind(at)
+        .bind(content_sha256)
         .execute(&mut **tx)
         .await?;
     Ok(())
 }
 
 /// Columns of a placement read back after an insert.
-const PLACEMENT_COLUMNS: &str = "id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by";
+const PLACEMENT_COLUMNS: &str = "id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, content_sha256, uplink_product";
 
 /// Insert proposed placements in one statement, returned in the order given; the
 /// `placement_created` trigger writes each one's creation event (actor, sol, comment, time)
@@ -235,6 +384,7 @@ async fn transition_in(
     tx: &mut Transaction<'_, Sqlite>,
     id: i64,
     t: &Transition<'_>,
+    content_sha256: Option<&str>,
 ) -> Result<(), StoreError> {
     let status: Option<String> = sqlx::query_scalar("SELECT status FROM placements WHERE id = ?")
         .bind(id)
@@ -255,7 +405,7 @@ async fn transition_in(
         .bind(id)
         .execute(&mut **tx)
         .await?;
-    insert_event(tx, id, Some(&status), t, &at).await
+    insert_event(tx, id, Some(&status), t, &at, content_sha256).await
 }
 
 fn one(mut rows: Vec<PlacementRecord>) -> Result<PlacementRecord, StoreError> {
@@ -279,28 +429,36 @@ impl Store {
         // twice.
         let mut tx = self.write.begin().await?;
         let rows = insert_placements(&mut *tx, batch).await?;
+        let audit: Vec<NewAudit> = batch
+            .iter()
+            .zip(&rows)
+            .filter_map(|(p, r)| p.audit.as_ref().map(|a| a.row(Some(r.id))))
+            .collect();
+        insert_audit_rows(&mut tx, &audit).await?;
         tx.commit().await?;
+        for p in batch {
+            mark_written(p.audit.as_ref());
+        }
         Ok(rows)
     }
 
-    /// Store a proposed plan; with `supersedes`, mark that plan superseded in the same
-    /// transaction (it must be proposed or approved). Its creation event has the record's
-    /// `created_at` as time, `p.actor`, `p.sol` and `p.comment`.
+    /// Store a proposed plan; with `supersedes` (a placement id and the status it was
+    /// read in), mark that plan superseded in the same transaction, provided it is still
+    /// in that status. Its creation event has the record's `created_at` as time,
+    /// `p.actor`, `p.sol` and `p.comment`; both plans get an audit row.
     ///
     /// # Errors
     /// [`StoreError::NotFound`] or [`StoreError::Conflict`] for the superseded plan.
     pub async fn create_placement(
         &self,
         p: &NewPlacement,
-        supersedes: Option<i64>,
+        supersedes: Option<(i64, &str)>,
     ) -> Result<PlacementRecord, StoreError> {
-        let Some(old) = supersedes else {
-            return one(insert_placements(&self.write, &[p]).await?);
-        };
         let mut tx = self.write.begin().await?;
         let rec = one(insert_placements(&mut *tx, &[p]).await?)?;
         let id = rec.id;
-        {
+        let mut audit: Vec<NewAudit> = p.audit.iter().map(|a| a.row(Some(id))).collect();
+        if let Some((old, status)) = supersedes {
             let rover: Option<i64> =
                 sqlx::query_scalar("SELECT rover_id FROM placements WHERE id = ?")
                     .bind(old)
@@ -320,17 +478,89 @@ impl Store {
                 &mut tx,
                 old,
                 &Transition {
-                    from: &["proposed", "approved"],
+                    from: &[status],
                     to: "superseded",
                     actor: &p.actor,
                     sol: p.sol,
                     comment: &comment,
                 },
+                None,
             )
             .await?;
+            if let Some(a) = &p.audit {
+                let mut row = a.row(Some(old));
+                row.action = "placement.supersede".to_string();
+                row.resource = format!("/v1/placements/{old}");
+                row.status = 200;
+                audit.push(row);
+            }
         }
+        insert_audit_rows(&mut tx, &audit).await?;
         tx.commit().await?;
+        mark_written(p.audit.as_ref());
         Ok(rec)
+    }
+
+    /// The versions a plan depends on, and what is current now.
+    ///
+    /// # Errors
+    /// [`StoreError::Corrupt`] when a referenced row is missing.
+    pub async fn plan_versions(
+        &self,
+        rover_id: i64,
+        c: &Currency<'_>,
+    ) -> Result<PlanVersions, StoreError> {
+        let mut conn = self.pool.acquire().await?;
+        versions_in(&mut conn, rover_id, c).await
+    }
+
+    /// A rover's placements, newest first, filtered, after the cursor `before_id`; at most
+    /// `limit`, and the next page's cursor.
+    ///
+    /// # Errors
+    /// From the database.
+    pub async fn placements_page(
+        &self,
+        q: &PlacementQuery,
+    ) -> Result<(Vec<PlacementRecord>, Option<i64>), StoreError> {
+        let mut b = sqlx::QueryBuilder::<Sqlite>::new("SELECT ");
+        b.push(PLACEMENT_COLUMNS)
+            .push(" FROM placements WHERE rover_id = ")
+            .push_bind(q.rover_id);
+        if let Some(st) = &q.status {
+            b.push(" AND status = ").push_bind(st.clone());
+        }
+        if let Some(t) = &q.tool {
+            b.push(" AND tool = ").push_bind(t.clone());
+        }
+        if let Some(x) = q.sol_min {
+            b.push(" AND sol >= ").push_bind(x);
+        }
+        if let Some(x) = q.sol_max {
+            b.push(" AND sol <= ").push_bind(x);
+        }
+        if let Some(who) = &q.proposed_by {
+            b.push(" AND created_by = ").push_bind(who.clone());
+        }
+        if let Some(before) = q.before_id {
+            b.push(" AND id < ").push_bind(before);
+        }
+        b.push(" ORDER BY id DESC LIMIT ").push_bind(q.limit + 1);
+        let rows: Vec<PlacementRecord> = b.build_query_as().fetch_all(&self.pool).await?;
+        Ok(super::split_page(rows, q.limit, |r| r.id))
+    }
+
+    /// Every frozen plan (id, rover, stored product and hash), for the integrity check.
+    ///
+    /// # Errors
+    /// From the database.
+    pub async fn frozen_placements(&self) -> Result<Vec<PlacementRecord>, StoreError> {
+        let q = format!(
+            "SELECT {PLACEMENT_COLUMNS} FROM placements WHERE content_sha256 IS NOT NULL OR status IN ('approved', 'uplinked') ORDER BY id"
+        );
+        Ok(sqlx::query_as::<_, PlacementRecord>(&q)
+            .fetch_all(&self.pool)
+            .await?)
     }
 
     /// A placement by id.
@@ -374,19 +604,80 @@ impl Store {
         .await?)
     }
 
-    /// Change a placement's status if it is in one of `t.from`.
+    /// Change a placement's status if it is in one of `t.from`. With `currency`, the
+    /// plan's models must still be current and its sources accepted (`stale-model`
+    /// otherwise); with `freeze`, an approval stores its product and hash, and an uplink
+    /// must carry the stored hash (`content-mismatch` otherwise). The event records the
+    /// hash. All of it, with the audit row, in one transaction.
     ///
     /// # Errors
-    /// [`StoreError::NotFound`], or [`StoreError::Conflict`] for an illegal transition.
+    /// [`StoreError::NotFound`], [`StoreError::Conflict`] for an illegal transition,
+    /// [`StoreError::Refused`] as above; nothing changes then.
     pub async fn transition(
         &self,
         id: i64,
         t: &Transition<'_>,
+        currency: Option<&Currency<'_>>,
+        freeze: Option<&Freeze<'_>>,
+        audit: Option<&AuditContext>,
     ) -> Result<PlacementRecord, StoreError> {
         let started = std::time::Instant::now();
         let mut tx = self.write.begin().await?;
-        transition_in(&mut tx, id, t).await?;
-        tx.commit().await?;
+        if let Some(c) = currency {
+            let rover_id: i64 = sqlx::query_scalar("SELECT rover_id FROM placements WHERE id = ?")
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?
+                .ok_or_else(|| StoreError::NotFound(format!("placement {id}")))?;
+            let changes = versions_in(&mut tx, rover_id, c).await?.changes();
+            if !changes.is_empty() {
+                return Err(StoreError::Refused {
+                    slug: "stale-model",
+                    message: format!(
+                        "placement {id} cannot become {}: {}; plan again (a plan that supersedes this one)",
+                        t.to,
+                        changes.join("; ")
+                    ),
+                });
+            }
+        }
+        let hash = match freeze {
+            None => None,
+            Some(Freeze::Approve { product, sha256 }) => {
+                sqlx::query(
+                    "UPDATE placements SET content_sha256 = ?, uplink_product = ? WHERE id = ?",
+                )
+                .bind(*sha256)
+                .bind(*product)
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+                Some(*sha256)
+            }
+            Some(Freeze::Uplink { sha256 }) => {
+                let stored: Option<Option<String>> =
+                    sqlx::query_scalar("SELECT content_sha256 FROM placements WHERE id = ?")
+                        .bind(id)
+                        .fetch_optional(&mut *tx)
+                        .await?;
+                let stored =
+                    stored.ok_or_else(|| StoreError::NotFound(format!("placement {id}")))?;
+                if stored.as_deref() != Some(*sha256) {
+                    return Err(StoreError::Refused {
+                        slug: "content-mismatch",
+                        message: format!(
+                            "placement {id}'s uplink content hashes to {sha256}, but its approval froze {}: what would fly is not what was approved; nothing was uplinked",
+                            stored
+                                .as_deref()
+                                .unwrap_or("no hash (approved before products were frozen)")
+                        ),
+                    });
+                }
+                Some(*sha256)
+            }
+        };
+        transition_in(&mut tx, id, t, hash).await?;
+        commit_audited(tx, audit, Some(id)).await?;
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         self.placement(id).await
     }
@@ -415,6 +706,7 @@ impl Store {
                 sol: placement_sol,
                 comment: &v.comment,
             },
+            None,
         )
         .await?;
         let (observation_id, correction_id, observed_at) =
@@ -439,7 +731,7 @@ impl Store {
         .bind(serde_json::to_string(&v.joint_tracking_rad).map_err(|e| StoreError::Corrupt(e.to_string()))?)
         .fetch_one(&mut *tx)
         .await?;
-        tx.commit().await?;
+        commit_audited(tx, v.audit.as_ref(), Some(rec.id)).await?;
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok((rec, correction_id, observed_at))
     }

@@ -128,12 +128,12 @@ async fn audit_loop(store: Store, mut rx: mpsc::Receiver<(NewAudit, AuditReply)>
     const MAX_AUDIT_GROUP: usize = 256;
     let mut group = Vec::with_capacity(MAX_AUDIT_GROUP);
     while rx.recv_many(&mut group, MAX_AUDIT_GROUP).await > 0 {
-        let rows: Vec<&NewAudit> = group.iter().map(|(r, _)| r).collect();
+        let (rows, replies): (Vec<NewAudit>, Vec<AuditReply>) = group.drain(..).unzip();
         let result = store.append_audit(&rows).await;
         if let Err(e) = &result {
             tracing::error!(error = %e, rows = rows.len(), "audit rows not stored");
         }
-        for (_, reply) in group.drain(..) {
+        for reply in replies {
             let _ = reply.send(match &result {
                 Ok(()) => Ok(()),
                 Err(e) => Err(StoreError::Corrupt(format!("audit append failed: {e}"))),

@@ -2,6 +2,7 @@
 
 use sqlx::{FromRow, Sqlite, Transaction};
 
+use super::auth::{AuditContext, commit_audited};
 use super::{Store, StoreError, now};
 
 /// A rover.
@@ -60,7 +61,7 @@ pub struct StereoPairRecord {
 /// A new stereo pair (name, left text, right text, notes, pixel σ).
 pub type NewPair<'a> = (&'a str, &'a str, &'a str, &'a str, f64);
 
-async fn insert_pair(
+pub(super) async fn insert_pair(
     tx: &mut Transaction<'_, Sqlite>,
     rover_id: i64,
     version: i64,
@@ -84,7 +85,7 @@ async fn insert_pair(
     .map_err(|e| StoreError::from_insert(e, &format!("stereo pair {name:?} version {version}")))
 }
 
-async fn insert_arm(
+pub(super) async fn insert_arm(
     tx: &mut Transaction<'_, Sqlite>,
     rover_id: i64,
     version: i64,
@@ -114,6 +115,7 @@ impl Store {
         notes: &str,
         arm_model_json: &str,
         pairs: &[NewPair<'_>],
+        audit: Option<&AuditContext>,
     ) -> Result<RoverRecord, StoreError> {
         let mut tx = self.write.begin().await?;
         let rover = sqlx::query_as::<_, RoverRecord>(
@@ -130,7 +132,7 @@ impl Store {
         for pair in pairs {
             insert_pair(&mut tx, rover.id, 1, *pair).await?;
         }
-        tx.commit().await?;
+        commit_audited(tx, audit, Some(rover.id)).await?;
         Ok(rover)
     }
 
@@ -206,6 +208,7 @@ impl Store {
         rover_id: i64,
         json: &str,
         expected_current_version: Option<i64>,
+        audit: Option<&AuditContext>,
     ) -> Result<ArmModelRecord, StoreError> {
         let mut tx = self.write.begin().await?;
         let current: i64 = sqlx::query_scalar(
@@ -222,7 +225,7 @@ impl Store {
             )));
         }
         let rec = insert_arm(&mut tx, rover_id, current + 1, json).await?;
-        tx.commit().await?;
+        commit_audited(tx, audit, Some(rec.id)).await?;
         Ok(rec)
     }
 
@@ -284,6 +287,7 @@ impl Store {
         rover_id: i64,
         pair: NewPair<'_>,
         expected_current_version: Option<i64>,
+        audit: Option<&AuditContext>,
     ) -> Result<StereoPairRecord, StoreError> {
         let mut tx = self.write.begin().await?;
         let current: i64 = sqlx::query_scalar(
@@ -302,7 +306,7 @@ impl Store {
             )));
         }
         let rec = insert_pair(&mut tx, rover_id, current + 1, pair).await?;
-        tx.commit().await?;
+        commit_audited(tx, audit, Some(rec.id)).await?;
         Ok(rec)
     }
 }
