@@ -1,27 +1,28 @@
-# Multi-stage build of the epec service. The build stage runs the README's release build
+# Multi-stage build of the epec service. The build stages run the README's release build
 # (`cargo build --release --locked`); the runtime stage holds only the stripped binary,
 # runs as an unprivileged user, and keeps its SQLite database on a volume.
-FROM rust:1.95-bookworm AS build
+#
+# The dependency layer is cargo-chef's: the planner writes a recipe of the manifest and
+# lock file (every target, benches and examples included, with stand-in sources), and the
+# build stage cooks the dependencies from it. Adding a bench, an example or a binary
+# changes the recipe, never breaks the build. `.ci/docker_replay.py` replays these stages
+# on a host without Docker.
+FROM rust:1.95-bookworm AS chef
+RUN cargo install cargo-chef --version 0.1.78 --locked
 WORKDIR /src
+
+FROM chef AS planner
+COPY . .
+RUN cargo chef prepare --recipe-path recipe.json
+
+FROM chef AS build
 # The symbol table is dropped at link time: the runtime image needs no symbols. Set before
 # the first build, because a profile change would rebuild the cached dependencies.
 ENV CARGO_PROFILE_RELEASE_STRIP=symbols
-# Dependencies first, built from the manifest and lock file alone with stand-in sources,
-# so that a change to the sources does not rebuild them. Cargo.toml names three benches;
-# stand-ins keep the manifest valid.
-COPY Cargo.toml Cargo.lock ./
-RUN mkdir -p src benches \
-    && echo 'fn main() {}' > src/main.rs \
-    && touch src/lib.rs \
-    && for b in geometry ik_latency simulation; do echo 'fn main() {}' > "benches/$b.rs"; done \
-    && cargo build --release --locked --bin epec
-COPY src ./src
-COPY migrations ./migrations
-COPY models ./models
-# COPY keeps the context's modification times, which can be older than the stand-ins':
-# touch the crate roots so cargo rebuilds the crate itself.
-RUN touch src/main.rs src/lib.rs \
-    && cargo build --release --locked --bin epec \
+COPY --from=planner /src/recipe.json recipe.json
+RUN cargo chef cook --release --locked --bin epec --recipe-path recipe.json
+COPY . .
+RUN cargo build --release --locked --bin epec \
     && ./target/release/epec --version
 
 FROM debian:bookworm-slim

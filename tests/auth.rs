@@ -151,7 +151,9 @@ fn endpoint_classes() -> Vec<(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_role_against_every_endpoint_class() {
-    let server = Serve::start();
+    // Requests without a token are limited per peer (tested in tests/integrity.rs); this
+    // test sends more of them than the default burst.
+    let server = Serve::start_args(&["--anonymous-rate-limit-per-s", "0"]);
     let api = server.api();
     let bare = reqwest::Client::new();
     for (method, path, body, needed) in endpoint_classes() {
@@ -316,7 +318,8 @@ async fn the_two_person_rule_binds_everyone_including_an_admin() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
-    let server = Serve::start();
+    // Refusals without a token are written per 1 s window here (60 s by default).
+    let server = Serve::start_args(&["--audit-coalesce-s", "1"]);
     let api = server.api();
     let r = api
         .post(server.url("/v1/rovers/mer-b/observations"))
@@ -376,9 +379,13 @@ async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
         (Some("viewer"), Some(403), Some("forbidden"))
     );
     assert_eq!(refused["resource"], "/v1/placements/1");
+    // Written once its window has closed: within 1 s, plus the flush tick of 1 s.
+    tokio::time::sleep(std::time::Duration::from_millis(2500)).await;
     let (_, _, page) = answer(audit("?action=rover.create")).await;
     assert_eq!(page["items"][0]["principal"], Value::Null);
     assert_eq!(page["items"][0]["status"], 401);
+    assert_eq!(page["items"][0]["count"], 1);
+    assert_eq!(page["items"][0]["resource"], "peer:127.0.0.1");
     let (_, _, page) = answer(audit("?resource=/v1/observations/1")).await;
     assert_eq!(page["items"].as_array().map(Vec::len), Some(1));
     // Paging: one row at a time walks every row once, in order.

@@ -14,6 +14,32 @@ use reqwest::StatusCode;
 use serde_json::{Value, json};
 use sha2::Digest;
 
+/// Every number in a JSON value, members in key order, as f64.
+fn numbers(v: &Value) -> Vec<(String, f64)> {
+    fn walk(v: &Value, at: String, out: &mut Vec<(String, f64)>) {
+        match v {
+            Value::Number(n) => out.push((at, n.as_f64().expect("f64"))),
+            Value::Array(xs) => {
+                for (i, x) in xs.iter().enumerate() {
+                    walk(x, format!("{at}[{i}]"), out);
+                }
+            }
+            Value::Object(m) => {
+                let mut keys: Vec<&String> = m.keys().collect();
+                keys.sort();
+                for k in keys {
+                    walk(&m[k], format!("{at}.{k}"), out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    walk(v, String::new(), &mut out);
+    assert!(!out.is_empty(), "no numbers in {v}");
+    out
+}
+
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -142,10 +168,10 @@ async fn a_verification_cannot_loosen_the_approved_tolerance() {
     )
     .await;
     assert_eq!(st, StatusCode::OK, "{u}");
-    let joints = a["joints_rad"].clone();
-    let mut body = common::observation(701);
-    body["joints_rad"] = joints;
-    body["tolerance_m"] = json!(0.05);
+    // The README's sol-701 verification of this plan, at its uplinked joints.
+    let mut body = json!({"sol": 701, "fiducial": "turret", "joints_rad": a["joints_rad"],
+        "stereo_pair": "front_hazcam", "left_pixel": [516.286, 526.998],
+        "right_pixel": [442.047, 526.966], "tolerance_m": 0.05});
     let (_, before) = get(&server, "/v1/rovers/mer-b/corrections").await;
     let (st, p) = post(&server, &format!("/v1/placements/{id}/verification"), &body).await;
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
@@ -334,13 +360,20 @@ async fn the_approved_product_is_frozen_hashed_served_exported_and_checked_at_up
     assert_eq!(product["rover"], "mer-b");
     assert_eq!(product["tool"], "apxs");
     assert_eq!(product["sol"], 699);
-    assert_eq!(product["joints_rad"], plan["joints_rad"]);
     assert_eq!(product["branch"], plan["branch"]);
     assert_eq!(product["tolerance_m"], plan["tolerance_m"]);
-    assert_eq!(product["corrected_target"], plan["corrected_target"]);
+    // Numbers compare as numbers: canonical JSON writes 0.0 as 0.
     assert_eq!(
-        product["correction"]["vector_m"],
-        plan["correction"]["vector_m"]
+        numbers(&product["joints_rad"]),
+        numbers(&plan["joints_rad"])
+    );
+    assert_eq!(
+        numbers(&product["corrected_target"]),
+        numbers(&plan["corrected_target"])
+    );
+    assert_eq!(
+        numbers(&product["correction"]["vector_m"]),
+        numbers(&plan["correction"]["vector_m"])
     );
     assert_eq!(
         product["correction"]["sources"][0]["correction_id"],
@@ -409,7 +442,10 @@ async fn the_approved_product_is_frozen_hashed_served_exported_and_checked_at_up
     let (st, p) = get(&server, "/readyz").await;
     assert_eq!(st, StatusCode::SERVICE_UNAVAILABLE, "{p}");
     assert!(
-        p["detail"].as_str().expect("d").contains("integrity"),
+        p["detail"]
+            .as_str()
+            .expect("d")
+            .contains("do not match what was approved"),
         "{p}"
     );
 
@@ -800,7 +836,8 @@ fn registered_routes() -> Vec<(String, String)> {
         .expect("router source");
     let start = src.find("pub fn app_with(").expect("app_with");
     let body = &src[start..];
-    let nest = body.find(".nest(\"/v1\", v1)").expect("nest");
+    let v1_start = body.find("let v1 = Router::new()").expect("the v1 router");
+    let v1_end = v1_start + body[v1_start..].find(';').expect("its end");
     let mut out = Vec::new();
     let mut at = 0;
     while let Some(i) = body[at..].find(".route(") {
@@ -826,7 +863,7 @@ fn registered_routes() -> Vec<(String, String)> {
             }
         }
         let handlers = &rest[q2..end];
-        let full = if pos < nest && body[..pos].contains("let v1 = Router::new()") {
+        let full = if (v1_start..v1_end).contains(&pos) {
             format!("/v1{path}")
         } else {
             path.to_string()

@@ -353,6 +353,25 @@ fn the_dockerfile_is_in_step_with_the_readme() {
     let readme = std::fs::read_to_string(Path::new(ROOT).join("README.md")).expect("README");
     assert!(readme.contains("cargo build --release --locked"));
     assert!(docker.contains("cargo build --release --locked --bin epec"));
+    // The dependency layer is cargo-chef's recipe, pinned and installed --locked, so it
+    // follows every target of the manifest; the README says so, and how CI replays it.
+    assert!(docker.contains("cargo install cargo-chef --version ") && docker.contains(" --locked"));
+    assert!(
+        docker.contains("FROM chef AS planner")
+            && docker.contains("cargo chef prepare --recipe-path recipe.json")
+    );
+    assert!(
+        docker.contains("FROM chef AS build")
+            && docker.contains("cargo chef cook --release --locked")
+    );
+    assert!(readme.contains("cargo-chef") && readme.contains(".ci/docker_replay.py"));
+    for line in ["docker build -t epec .", "-v epec-data:/var/lib/epec epec"] {
+        assert!(
+            readme.contains(line),
+            "the README's docker section lacks {line:?}"
+        );
+    }
+    assert!(docker.contains(r#"VOLUME ["/var/lib/epec"]"#) && docker.contains("USER 10001:10001"));
     // The log filter: the README's configuration table, the image, and the binary agree.
     let row = readme
         .lines()

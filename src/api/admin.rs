@@ -118,6 +118,7 @@ pub async fn audit(
             outcome: r.outcome,
             status: r.status,
             detail: r.detail,
+            count: r.count,
         })
         .collect();
     Ok(Json(AuditPage {

@@ -342,7 +342,7 @@ impl AuthState {
         });
         if let Ok(rt) = tokio::runtime::Handle::try_current() {
             let weak = Arc::downgrade(&refusals);
-            let store = service.store.clone();
+            let writer = service.clone();
             let tick = std::time::Duration::from_secs(limits.audit_coalesce_s.clamp(1, 5));
             rt.spawn(async move {
                 loop {
@@ -353,9 +353,9 @@ impl AuthState {
                         None => break,
                     };
                     if !rows.is_empty()
-                        && let Err(e) = store.append_audit(&rows).await
+                        && let Err(p) = writer.audit_rows(&rows).await
                     {
-                        tracing::error!(error = %e, rows = rows.len(), "coalesced refusals not audited");
+                        tracing::error!(detail = %p.detail, rows = rows.len(), "coalesced refusals not audited");
                     }
                     if last {
                         break;
@@ -378,11 +378,11 @@ impl Drop for AuthState {
         if rows.is_empty() {
             return;
         }
-        let store = self.service.store.clone();
+        let writer = self.service.clone();
         if let Ok(rt) = tokio::runtime::Handle::try_current() {
             rt.spawn(async move {
-                if let Err(e) = store.append_audit(&rows).await {
-                    tracing::error!(error = %e, "coalesced refusals not audited at shutdown");
+                if let Err(p) = writer.audit_rows(&rows).await {
+                    tracing::error!(detail = %p.detail, "coalesced refusals not audited at shutdown");
                 }
             });
         }

@@ -994,6 +994,9 @@ pub struct AuditEntry {
     pub status: i64,
     /// Problem type slug of a refusal or failure.
     pub detail: Option<String>,
+    /// How many requests the row stands for: refusals without a valid token are
+    /// coalesced to one row per peer address, route and minute; 1 for every other row.
+    pub count: i64,
 }
 
 /// `GET /v1/audit`.

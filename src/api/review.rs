@@ -104,23 +104,24 @@ fn pointing_section(p: Option<&crate::service::records::PointingDto>) -> String 
 pub async fn render(state: &crate::service::Service, id: i64) -> Result<String, ApiError> {
     let (view, history, model) = state.locality_data(id).await?;
     let plan = &view.plan;
-    let mut sources = Vec::new();
-    for s in &plan.correction.sources {
-        let record = state.correction(s.correction_id).await.ok();
-        let flags = match &record {
-            Some(r) => state
-                .observation(r.observation_id)
-                .await
-                .map(|o| o.flags)
-                .unwrap_or_default(),
-            None => Vec::new(),
-        };
-        sources.push(SourceRow {
+    // Two queries for every source, however many there are.
+    let ids: Vec<i64> = plan
+        .correction
+        .sources
+        .iter()
+        .map(|s| s.correction_id)
+        .collect();
+    let sources: Vec<SourceRow> = plan
+        .correction
+        .sources
+        .iter()
+        .zip(state.sources_with_flags(&ids).await?)
+        .map(|(s, (record, flags))| SourceRow {
             source: s.clone(),
             record,
             flags,
-        });
-    }
+        })
+        .collect();
     let radius = plan.correction.max_distance_m.unwrap_or(0.1).max(0.05);
     let near = crate::service::input::CorrectionFilter::new(
         Some((plan.target.position_m, radius)),

@@ -212,11 +212,11 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
             args.rate_limit_per_s, args.rate_limit_burst
         )));
     }
-    if !(rate_ok(args.anonymous_rate_limit_per_s)
+    let anonymous_ok = rate_ok(args.anonymous_rate_limit_per_s)
         && rate_ok(args.anonymous_rate_limit_burst)
-        && args.anonymous_rate_limit_burst >= 1.0)
-        || !(1..=3600).contains(&args.audit_coalesce_s)
-    {
+        && args.anonymous_rate_limit_burst >= 1.0
+        && (1..=3600).contains(&args.audit_coalesce_s);
+    if !anonymous_ok {
         return Err(Problem::invalid(format!(
             "--anonymous-rate-limit-per-s must be finite and at least 0, --anonymous-rate-limit-burst at least 1, and --audit-coalesce-s in [1, 3600]; got {}, {} and {}",
             args.anonymous_rate_limit_per_s, args.anonymous_rate_limit_burst, args.audit_coalesce_s

@@ -16,6 +16,7 @@ use rstar::primitives::GeomWithData;
 pub struct SpatialIndex<T> {
     tree: RTree<GeomWithData<[f64; 3], usize>>,
     items: Vec<T>,
+    points: Vec<[f64; 3]>,
     ids: HashSet<i64>,
 }
 
@@ -24,6 +25,7 @@ impl<T> Default for SpatialIndex<T> {
         SpatialIndex {
             tree: RTree::new(),
             items: Vec::new(),
+            points: Vec::new(),
             ids: HashSet::new(),
         }
     }
@@ -46,6 +48,7 @@ impl<T> SpatialIndex<T> {
             self.items.len(),
         ));
         self.items.push(payload);
+        self.points.push([point.x, point.y, point.z]);
         true
     }
 
@@ -85,6 +88,45 @@ impl<T> SpatialIndex<T> {
                 let t = &self.items[g.data];
                 keep(t).then(|| (t, distance_m(g.geom(), point)))
             })
+            .collect()
+    }
+
+    /// The at most `limit` items within `radius_m` of `point` that pass `keep` with the
+    /// smallest `key`, in increasing key: a page of a radius query, with the page size
+    /// pushed into the walk (a heap of `limit` items, never the whole match set).
+    pub fn within_first<'a>(
+        &'a self,
+        point: &Vector3<f64>,
+        radius_m: f64,
+        limit: usize,
+        key: impl Fn(&T) -> i64,
+        keep: impl Fn(&T) -> bool,
+    ) -> Vec<(&'a T, f64)> {
+        if !Self::valid_query(point, radius_m) || limit == 0 {
+            return Vec::new();
+        }
+        let mut heap: std::collections::BinaryHeap<(i64, usize)> =
+            std::collections::BinaryHeap::with_capacity(limit + 1);
+        for g in self
+            .tree
+            .locate_within_distance([point.x, point.y, point.z], radius_m * radius_m)
+        {
+            let t = &self.items[g.data];
+            if !keep(t) {
+                continue;
+            }
+            let k = key(t);
+            if heap.len() < limit {
+                heap.push((k, g.data));
+            } else if heap.peek().is_some_and(|top| k < top.0) {
+                heap.pop();
+                heap.push((k, g.data));
+            }
+        }
+        let mut out: Vec<(i64, usize)> = heap.into_vec();
+        out.sort_unstable();
+        out.into_iter()
+            .map(|(_, i)| (&self.items[i], distance_m(&self.points[i], point)))
             .collect()
     }
 
@@ -181,6 +223,40 @@ mod tests {
             brute.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
             let want: Vec<i64> = brute.iter().take(4).map(|(_, id)| *id).collect();
             assert_eq!(near, want);
+        }
+    }
+
+    #[test]
+    fn a_paged_radius_query_is_the_first_ids_of_the_brute_force_match() {
+        // Points on a 10 × 10 × 10 lattice of 1 cm, ids in a scrambled order: the first
+        // `limit` ids within the radius (and passing the filter) are those of a sort of
+        // every point by id, cut.
+        let mut idx = SpatialIndex::new();
+        let mut all = Vec::new();
+        for n in 0..1000_i64 {
+            let id = (n * 7919) % 1000;
+            let p = Vector3::new((n % 10) as f64, ((n / 10) % 10) as f64, (n / 100) as f64) * 0.01;
+            idx.insert(id, p, (id, p));
+            all.push((id, p));
+        }
+        let centre = Vector3::new(0.045, 0.045, 0.045);
+        for (radius, limit) in [(0.02, 5), (0.03, 50), (1.0, 1001), (0.0001, 3)] {
+            let got: Vec<i64> = idx
+                .within_first(&centre, radius, limit, |t| t.0, |t| t.0 % 3 != 0)
+                .into_iter()
+                .map(|(t, d)| {
+                    assert!((d - (t.1 - centre).norm()).abs() < 1e-15);
+                    t.0
+                })
+                .collect();
+            let mut want: Vec<i64> = all
+                .iter()
+                .filter(|(id, p)| (p - centre).norm() <= radius && id % 3 != 0)
+                .map(|(id, _)| *id)
+                .collect();
+            want.sort_unstable();
+            want.truncate(limit);
+            assert_eq!(got, want, "radius {radius}, limit {limit}");
         }
     }
 

@@ -376,6 +376,14 @@ impl Service {
         Ok(self.audit.append(row).await?)
     }
 
+    /// Append several audit rows in one transaction (the coalesced refusals of a window).
+    ///
+    /// # Errors
+    /// From the database; none is stored then.
+    pub async fn audit_rows(&self, rows: &[NewAudit]) -> Result<(), Problem> {
+        Ok(self.store.append_audit(rows).await?)
+    }
+
     /// A page of the audit trail, oldest first, and the cursor of the next page.
     ///
     /// # Errors

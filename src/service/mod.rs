@@ -256,6 +256,25 @@ impl Service {
     /// # Panics
     /// Outside a Tokio runtime.
     pub fn with_settings(store: Store, settings: ServiceSettings) -> Service {
+        // Expired idempotency keys go in the background, through the index on their
+        // time, in small batches: never on a request's path.
+        let pruner = store.clone();
+        tokio::spawn(async move {
+            const BATCH: i64 = 500;
+            loop {
+                loop {
+                    match pruner.prune_idempotency(BATCH).await {
+                        Ok(n) if n as i64 == BATCH => tokio::task::yield_now().await,
+                        Ok(_) => break,
+                        Err(e) => {
+                            tracing::warn!(error = %e, "expired idempotency keys not pruned");
+                            break;
+                        }
+                    }
+                }
+                tokio::time::sleep(std::time::Duration::from_secs(600)).await;
+            }
+        });
         Service {
             settings,
             placements: PlacementQueue::start(store.clone()),
@@ -513,25 +532,24 @@ impl Service {
             .collect()
     }
 
-    /// Vectors within `radius_m` of `point` passing `keep`, by id.
-    fn vectors_near(
+    /// The first `limit` vectors by id within `radius_m` of `point` passing `keep`.
+    fn vectors_near_first(
         &self,
         rover_id: i64,
         point: &[f64; 3],
         radius_m: f64,
+        limit: usize,
         keep: impl Fn(&CorrectionRecord) -> bool,
-    ) -> Vec<(CorrectionRecord, f64)> {
+    ) -> Vec<CorrectionRecord> {
         let m = read(&self.vectors);
         let Some(index) = m.get(&rover_id) else {
             return Vec::new();
         };
-        let mut out: Vec<(CorrectionRecord, f64)> = index
-            .within(&Vector3::from(*point), radius_m, keep)
+        index
+            .within_first(&Vector3::from(*point), radius_m, limit, |c| c.id, keep)
             .into_iter()
-            .map(|(c, d)| (c.clone(), d))
-            .collect();
-        out.sort_by_key(|(c, _)| c.id);
-        out
+            .map(|(c, _)| c.clone())
+            .collect()
     }
 
     /// A rover by name.

@@ -604,16 +604,16 @@ impl Service {
         match filter.near {
             // Near a point, the in-memory index answers (the same filters as the SQL below).
             Some((p, r)) => {
-                let mut found: Vec<CorrectionRecord> = self
-                    .vectors_near(rover.id, &p, r, |c| {
+                // The page size goes into the index's walk: one more than a page is
+                // kept (to know whether another follows), never every match.
+                let page = usize::try_from(filter.limit).unwrap_or(0).saturating_add(1);
+                let mut found: Vec<CorrectionRecord> =
+                    self.vectors_near_first(rover.id, &p, r, page, |c| {
                         (!filter.accepted_only || c.accepted)
                             && sol_min.is_none_or(|s| c.sol >= s)
                             && sol_max.is_none_or(|s| c.sol <= s)
                             && filter.after_id.is_none_or(|a| c.id > a)
-                    })
-                    .into_iter()
-                    .map(|(c, _)| c)
-                    .collect();
+                    });
                 let next = (found.len() as i64 > filter.limit).then(|| {
                     found.truncate(filter.limit as usize);
                     found.last().map(|c| c.id)

@@ -152,6 +152,46 @@ impl Service {
         Ok(self.store.correction(id).await?)
     }
 
+    /// The source vectors of a plan with their observations' flags, in two queries
+    /// whatever their number (a cached correction's sources are up to 1,000 members):
+    /// `(record, flags)` per id asked, the record `None` for a vector not found.
+    ///
+    /// # Errors
+    /// From the database; internal for a stored flag list that does not parse.
+    pub async fn sources_with_flags(
+        &self,
+        ids: &[i64],
+    ) -> Result<
+        Vec<(
+            Option<CorrectionRecord>,
+            Vec<crate::service::records::FlagDto>,
+        )>,
+        Problem,
+    > {
+        let records = self.store.corrections_by_id(ids).await?;
+        let obs_ids: Vec<i64> = records.iter().map(|r| r.observation_id).collect();
+        let quality = self.store.observation_quality(&obs_ids).await?;
+        let mut flags_of = std::collections::HashMap::new();
+        for q in quality {
+            let flags: Vec<crate::service::records::FlagDto> =
+                serde_json::from_str(&q.flags_json).map_err(|e| super::internal(&e))?;
+            flags_of.insert(q.id, flags);
+        }
+        let by_id: std::collections::HashMap<i64, CorrectionRecord> =
+            records.into_iter().map(|r| (r.id, r)).collect();
+        Ok(ids
+            .iter()
+            .map(|id| {
+                let rec = by_id.get(id).cloned();
+                let flags = rec
+                    .as_ref()
+                    .and_then(|r| flags_of.get(&r.observation_id).cloned())
+                    .unwrap_or_default();
+                (rec, flags)
+            })
+            .collect())
+    }
+
     /// The default report settings (`serve` flags).
     pub fn report_settings(&self) -> Settings {
         self.settings.report

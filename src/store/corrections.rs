@@ -381,6 +381,30 @@ impl Store {
         .await?)
     }
 
+    /// Corrections by id, in one query (ids not found are left out), by id.
+    ///
+    /// # Errors
+    /// [`StoreError::Sqlx`].
+    pub async fn corrections_by_id(
+        &self,
+        ids: &[i64],
+    ) -> Result<Vec<CorrectionRecord>, StoreError> {
+        if ids.is_empty() {
+            return Ok(Vec::new());
+        }
+        let ids = serde_json::to_string(ids).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        let sql = format!(
+            "SELECT group_concat(row, char(30) ORDER BY id) FROM (
+               SELECT {PACKED_ROW} AS row, c.id AS id FROM corrections c {JOIN_MODELS}
+               WHERE c.id IN (SELECT value FROM json_each(?)))"
+        );
+        let packed: Option<String> = sqlx::query_scalar(&sql)
+            .bind(ids)
+            .fetch_one(&self.pool)
+            .await?;
+        parse_packed(packed)
+    }
+
     /// A correction by id.
     ///
     /// # Errors

@@ -171,6 +171,15 @@ impl Serve {
         s
     }
 
+    /// A server on a fresh database in a temporary folder, with extra arguments.
+    pub fn start_args(extra: &[&str]) -> Serve {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let db = dir.path().join("epec.db");
+        let mut s = Serve::start_on(&db, extra).expect("serve starts");
+        s._dir = Some(dir);
+        s
+    }
+
     /// A server on `db` with extra arguments; `Err` with its stderr when it exits before
     /// it listens.
     pub fn start_on(db: &Path, extra: &[&str]) -> Result<Serve, String> {
