@@ -93,6 +93,12 @@ components:
         at:
           description: RFC 3339, when answered.
           type: string
+        count:
+          description: |-
+            How many requests the row stands for: refusals without a valid token are
+            coalesced to one row per peer address, route and minute; 1 for every other row.
+          format: int64
+          type: integer
         detail:
           description: Problem type slug of a refusal or failure.
           type:
@@ -142,6 +148,7 @@ components:
       - request_id
       - outcome
       - status
+      - count
       type: object
     AuditPage:
       description: '`GET /v1/audit`.'

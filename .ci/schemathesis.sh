@@ -18,9 +18,11 @@ EPEC_ST_VERIFIER=$(token st-verifier operator)
 EPEC_ST_ADMIN=$(token st-admin admin)
 export EPEC_ST_VIEWER EPEC_ST_PLANNER EPEC_ST_REVIEWER EPEC_ST_OPERATOR EPEC_ST_VERIFIER EPEC_ST_ADMIN
 port=${EPEC_ST_PORT:-18471}
-# The fuzzer sends thousands of requests a second from each token: lift the rate limit
-# (its 429 is tested in tests/auth.rs), keep everything else at its default.
-RUST_LOG=error "$bin" serve --db "$db" --bind "127.0.0.1:$port" --rate-limit-per-s 0 2>"$work/serve.log" &
+# The fuzzer sends thousands of requests a second from each token, and its auth checks
+# many without one: lift both rate limits (their 429s are tested in tests/auth.rs and
+# tests/integrity.rs), keep everything else at its default.
+RUST_LOG=error "$bin" serve --db "$db" --bind "127.0.0.1:$port" --rate-limit-per-s 0 \
+    --anonymous-rate-limit-per-s 0 2>"$work/serve.log" &
 server=$!
 for _ in $(seq 100); do
     "$bin" healthcheck --url "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break

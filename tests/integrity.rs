@@ -1053,3 +1053,54 @@ async fn two_approvals_of_a_proposal_at_once_make_one_version_and_a_changed_base
     let (_, rover) = get(&server, "/v1/rovers/mer-b").await;
     assert_eq!(rover["arm_model"]["version"], 2);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cached_correction_averages_at_most_1000_members() {
+    let server = Serve::start();
+    // 1,001 sightings of one arm pose (the README's), in two batches.
+    for n in [1000, 1] {
+        let batch: Vec<Value> = (0..n).map(|_| common::observation(698)).collect();
+        let (st, b) = post(
+            &server,
+            "/v1/rovers/mer-b/observations/batch",
+            &json!({ "observations": batch }),
+        )
+        .await;
+        assert_eq!(st, StatusCode::CREATED, "{b}");
+    }
+    let req = json!({"fiducial": "turret", "stereo_pair": "front_hazcam",
+                     "joints_rad": [0.05, 0.45, 1.05, 0.05, 0.0]});
+    let (st, p) = post(&server, "/v1/rovers/mer-b/cached-corrections", &req).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(p["max_members"], 1000);
+    let (_, list) = get(&server, "/v1/rovers/mer-b/cached-corrections").await;
+    assert_eq!(list["items"], json!([]), "nothing was stored");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_metrics_method_label_takes_only_the_methods_the_router_knows() {
+    let server = Serve::start();
+    let client = reqwest::Client::new();
+    for m in ["BREW", "PROPFIND", "X-ANYTHING-1"] {
+        let method = reqwest::Method::from_bytes(m.as_bytes()).expect("method");
+        let r = client
+            .request(method, server.url("/healthz"))
+            .send()
+            .await
+            .expect("request");
+        assert!(r.status().is_client_error(), "{m}: {}", r.status());
+    }
+    let text = server
+        .api()
+        .get(server.url("/metrics"))
+        .send()
+        .await
+        .expect("metrics")
+        .text()
+        .await
+        .expect("text");
+    for m in ["BREW", "PROPFIND", "X-ANYTHING-1"] {
+        assert!(!text.contains(m), "{m} became a label");
+    }
+    assert!(text.contains("method=\"other\""), "{text}");
+}

@@ -474,3 +474,44 @@ async fn row_counts(db: &std::path::Path, tables: &[&str]) -> Vec<i64> {
     }
     out
 }
+
+#[tokio::test]
+async fn expired_idempotency_keys_are_pruned_in_batches_through_their_time_index() {
+    use sqlx::Connection;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("t.db");
+    let s = Store::open(&path).await.expect("open");
+    for i in 0..7 {
+        s.claim_idempotent(&format!("k{i}"), "POST", "/v1/x", "h")
+            .await
+            .expect("claim");
+    }
+    let url = format!("sqlite://{}", path.display());
+    let mut c = sqlx::SqliteConnection::connect(&url).await.expect("open");
+    // Five keys older than the time they are kept.
+    sqlx::query("UPDATE idempotency_keys SET created_unix = created_unix - ? WHERE key IN ('k0','k1','k2','k3','k4')")
+        .bind(epec::store::IDEMPOTENCY_TTL_S + 10)
+        .execute(&mut c)
+        .await
+        .expect("age");
+    assert_eq!(s.prune_idempotency(3).await.expect("prune"), 3);
+    assert_eq!(s.prune_idempotency(3).await.expect("prune"), 2);
+    assert_eq!(s.prune_idempotency(3).await.expect("prune"), 0);
+    let left: i64 = sqlx::query_scalar("SELECT count(*) FROM idempotency_keys")
+        .fetch_one(&mut c)
+        .await
+        .expect("count");
+    assert_eq!(left, 2, "the fresh keys stay");
+    // The prune's search is the index on the keys' time, not a scan of the table.
+    let plan: Vec<(i64, i64, i64, String)> = sqlx::query_as(
+        "EXPLAIN QUERY PLAN SELECT rowid FROM idempotency_keys WHERE created_unix < 5 LIMIT 3",
+    )
+    .fetch_all(&mut c)
+    .await
+    .expect("plan");
+    assert!(
+        plan.iter()
+            .any(|r| r.3.contains("idempotency_keys_created")),
+        "{plan:?}"
+    );
+}

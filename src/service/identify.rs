@@ -514,3 +514,30 @@ impl Drop for IdentificationSlot<'_> {
             .remove(&self.rover_id);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn one_identification_runs_per_rover_at_a_time() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let service = Service::open(&dir.path().join("t.db")).await.expect("open");
+        let first = service.identification_slot(1, "mer-b").expect("free");
+        let refused = service
+            .identification_slot(1, "mer-b")
+            .err()
+            .expect("a second one of the same rover is refused");
+        assert_eq!(refused.slug, "identification-running");
+        assert_eq!(refused.category, Category::Conflict);
+        // Another rover's runs beside it.
+        let other = service
+            .identification_slot(2, "mer-a")
+            .expect("another rover");
+        drop(first);
+        let again = service
+            .identification_slot(1, "mer-b")
+            .expect("free once done");
+        drop((other, again));
+    }
+}
