@@ -2606,7 +2606,9 @@ components:
       description: '`GET /readyz`.'
       properties:
         frozen_plans_checked:
-          description: Approved plans whose frozen uplink product was recomputed and matched.
+          description: |-
+            Approved and uplinked plans (those that can still fly) whose frozen uplink product
+            was rebuilt and matched.
           minimum: 0
           type: integer
         rovers:
@@ -3716,8 +3718,9 @@ paths:
           description: ''
       security: []
       summary: |-
-        Readiness: the database answers a real query (the rovers it holds), and every approved
-        plan's frozen uplink product still matches its plan (rechecked at most once a minute).
+        Readiness: the database answers a real query (the rovers it holds), and the frozen
+        uplink product of every plan that can still fly (approved or uplinked) still matches its
+        plan (rechecked at most once a minute).
       tags:
       - service
   /v1/audit:
@@ -6582,20 +6585,22 @@ paths:
         required: false
         schema:
           type: string
-      - description: Planned on this sol or later.
+      - description: Planned on this sol or later (0 to 1,000,000).
         in: query
         name: sol_min
         required: false
         schema:
           format: int64
+          maximum: 1000000
           minimum: 0
           type: integer
-      - description: Planned on this sol or earlier.
+      - description: Planned on this sol or earlier (0 to 1,000,000).
         in: query
         name: sol_max
         required: false
         schema:
           format: int64
+          maximum: 1000000
           minimum: 0
           type: integer
       - description: Proposed by this token name.

@@ -3,30 +3,11 @@
 
 mod common;
 
-use common::{BIN, Serve, THETA1_OFFSET_RAD, get_json as get, post_json as post, sighting_bodies};
+use common::{
+    BIN, Serve, THETA1_OFFSET_RAD, get_json as get, post_as, post_json as post, sighting_bodies,
+};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-
-async fn post_as(server: &Serve, who: &str, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = server
-        .api()
-        .post_as(who, server.url(path))
-        .json(body)
-        .send()
-        .await
-        .expect("request");
-    let st = r.status();
-    (st, r.json().await.unwrap_or(Value::Null))
-}
-
-fn param<'a>(doc: &'a Value, name: &str) -> &'a Value {
-    doc["parameters"]
-        .as_array()
-        .expect("parameters")
-        .iter()
-        .find(|p| p["name"] == name)
-        .unwrap_or_else(|| panic!("no {name}"))
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_identification_finds_a_joint_1_offset_and_its_proposal_needs_a_second_person() {

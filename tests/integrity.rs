@@ -9,7 +9,7 @@ mod common;
 use std::io::Write;
 use std::process::Command;
 
-use common::{BIN, Serve, get_json as get, post_json as post};
+use common::{BIN, Serve, get_as, get_json as get, post_as, post_json as post};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use sha2::Digest;
@@ -44,31 +44,35 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-async fn post_as(server: &Serve, who: &str, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = server
-        .api()
-        .post_as(who, server.url(path))
-        .json(body)
-        .send()
-        .await
-        .expect("request");
-    let st = r.status();
-    (st, r.json().await.unwrap_or(Value::Null))
-}
-
-async fn get_as(server: &Serve, who: &str, path: &str) -> (StatusCode, Value) {
-    let r = server
-        .api()
-        .get_as(who, server.url(path))
-        .send()
-        .await
-        .expect("request");
-    let st = r.status();
-    (st, r.json().await.unwrap_or(Value::Null))
-}
-
 fn step(sol: i64, comment: &str) -> Value {
     json!({"sol": sol, "comment": comment})
+}
+
+/// A review step (`approve`, `uplink`) of placement `id` on sol 699, by whoever
+/// [`common::who`] names for it.
+async fn review(server: &Serve, id: i64, verb: &str) -> (StatusCode, Value) {
+    post(
+        server,
+        &format!("/v1/placements/{id}/{verb}"),
+        &step(699, verb),
+    )
+    .await
+}
+
+/// A token made with `epec token create --raw` on the file (any roles).
+fn raw_token(db: &std::path::Path, name: &str, roles: &[&str]) -> String {
+    let mut cmd = Command::new(BIN);
+    cmd.args(["token", "create", "--name", name, "--raw", "--db"])
+        .arg(db);
+    for r in roles {
+        cmd.args(["--role", r]);
+    }
+    let out = cmd.output().expect("epec token create");
+    assert!(out.status.success(), "{out:?}");
+    String::from_utf8(out.stdout)
+        .expect("utf8")
+        .trim()
+        .to_string()
 }
 
 /// The README's sighting, then its APXS plan, proposed by `planner`; returns the plan.
@@ -88,12 +92,7 @@ async fn planned(server: &Serve) -> Value {
 async fn approved(server: &Serve) -> (Value, i64) {
     let plan = planned(server).await;
     let id = plan["id"].as_i64().expect("id");
-    let (st, a) = post(
-        server,
-        &format!("/v1/placements/{id}/approve"),
-        &step(699, "ok"),
-    )
-    .await;
+    let (st, a) = review(server, id, "approve").await;
     assert_eq!(st, StatusCode::OK, "{a}");
     (a, id)
 }
@@ -161,12 +160,7 @@ async fn a_verification_cannot_loosen_the_approved_tolerance() {
     let server = Serve::start();
     let (a, id) = approved(&server).await;
     assert_eq!(a["tolerance_m"], 0.001);
-    let (st, u) = post(
-        &server,
-        &format!("/v1/placements/{id}/uplink"),
-        &step(699, "up"),
-    )
-    .await;
+    let (st, u) = review(&server, id, "uplink").await;
     assert_eq!(st, StatusCode::OK, "{u}");
     // The README's sol-701 verification of this plan, at its uplinked joints.
     let mut body = json!({"sol": 701, "fiducial": "turret", "joints_rad": a["joints_rad"],
@@ -201,19 +195,7 @@ async fn supersede_needs_the_proposer_or_a_reviewer_and_an_approved_plan_needs_a
     let db = dir.path().join("epec.db");
     let server = Serve::start_on(&db, &[]).expect("serve");
     // A lead who both plans and reviews.
-    let out = Command::new(BIN)
-        .args([
-            "token", "create", "--name", "lead", "--role", "planner", "--role", "reviewer",
-            "--raw", "--db",
-        ])
-        .arg(&db)
-        .output()
-        .expect("token");
-    assert!(out.status.success(), "{out:?}");
-    let lead = String::from_utf8(out.stdout)
-        .expect("utf8")
-        .trim()
-        .to_string();
+    let lead = raw_token(&db, "lead", &["planner", "reviewer"]);
     let as_lead = |path: &str, body: &Value| {
         server
             .api()
@@ -327,12 +309,7 @@ async fn the_approved_product_is_frozen_hashed_served_exported_and_checked_at_up
         .expect("get");
     assert_eq!(r.status(), StatusCode::CONFLICT);
 
-    let (st, a) = post(
-        &server,
-        &format!("/v1/placements/{id}/approve"),
-        &step(699, "ok"),
-    )
-    .await;
+    let (st, a) = review(&server, id, "approve").await;
     assert_eq!(st, StatusCode::OK, "{a}");
     let hash = a["content_sha256"].as_str().expect("hash").to_string();
     assert_eq!(a["history"][1]["content_sha256"], json!(hash));
@@ -417,12 +394,7 @@ async fn the_approved_product_is_frozen_hashed_served_exported_and_checked_at_up
         &format!("UPDATE placements SET plan_json = replace(plan_json, '\"tolerance_m\":0.001', '\"tolerance_m\":0.05') WHERE id = {id}"),
     )
     .await;
-    let (st, p) = post(
-        &server,
-        &format!("/v1/placements/{id}/uplink"),
-        &step(699, "up"),
-    )
-    .await;
+    let (st, p) = review(&server, id, "uplink").await;
     assert_eq!(st, StatusCode::CONFLICT, "{p}");
     assert_eq!(p["type"], "urn:epec:problem:content-mismatch", "{p}");
     let (_, placed) = get(&server, &format!("/v1/placements/{id}")).await;
@@ -455,12 +427,7 @@ async fn the_approved_product_is_frozen_hashed_served_exported_and_checked_at_up
         &format!("UPDATE placements SET plan_json = replace(plan_json, '\"tolerance_m\":0.05', '\"tolerance_m\":0.001') WHERE id = {id}"),
     )
     .await;
-    let (st, u) = post(
-        &server,
-        &format!("/v1/placements/{id}/uplink"),
-        &step(699, "up"),
-    )
-    .await;
+    let (st, u) = review(&server, id, "uplink").await;
     assert_eq!(st, StatusCode::OK, "{u}");
     assert_eq!(u["history"][2]["content_sha256"], json!(hash));
 }
@@ -481,12 +448,7 @@ async fn approve_and_uplink_refuse_a_plan_whose_models_or_sources_changed() {
         &format!("UPDATE corrections SET accepted = 0 WHERE id = {source}"),
     )
     .await;
-    let (st, p) = post(
-        &server,
-        &format!("/v1/placements/{id}/approve"),
-        &step(699, "ok"),
-    )
-    .await;
+    let (st, p) = review(&server, id, "approve").await;
     assert_eq!(st, StatusCode::CONFLICT, "{p}");
     assert_eq!(p["type"], "urn:epec:problem:stale-model");
     assert!(
@@ -503,12 +465,7 @@ async fn approve_and_uplink_refuse_a_plan_whose_models_or_sources_changed() {
     .await;
 
     // Approved with arm model version 1; version 2 registered before uplink.
-    let (st, a) = post(
-        &server,
-        &format!("/v1/placements/{id}/approve"),
-        &step(699, "ok"),
-    )
-    .await;
+    let (st, a) = review(&server, id, "approve").await;
     assert_eq!(st, StatusCode::OK, "{a}");
     let (_, rover) = get(&server, "/v1/rovers/mer-b").await;
     let (st, v2) = post_as(
@@ -520,12 +477,7 @@ async fn approve_and_uplink_refuse_a_plan_whose_models_or_sources_changed() {
     .await;
     assert_eq!(st, StatusCode::CREATED, "{v2}");
     assert_eq!(v2["version"], 2);
-    let (st, p) = post(
-        &server,
-        &format!("/v1/placements/{id}/uplink"),
-        &step(699, "up"),
-    )
-    .await;
+    let (st, p) = review(&server, id, "uplink").await;
     assert_eq!(st, StatusCode::CONFLICT, "{p}");
     assert_eq!(p["type"], "urn:epec:problem:stale-model");
     let detail = p["detail"].as_str().expect("d");
@@ -614,6 +566,8 @@ async fn the_reviewers_queue_lists_placements_newest_first_with_filters_and_a_cu
         "limit=0",
         "limit=101",
         "cursor=x",
+        "sol_min=-1",
+        "sol_max=-5",
         "sol_min=5&sol_max=4",
     ] {
         let (st, p) = get(&server, &format!("/v1/rovers/mer-b/placements?{bad}")).await;
@@ -996,25 +950,7 @@ async fn two_approvals_of_a_proposal_at_once_make_one_version_and_a_changed_base
         proposals.push(list["items"][0]["id"].as_i64().expect("proposal"));
     }
     // Two reviewers approve the first proposal at the same moment.
-    let out = Command::new(BIN)
-        .args([
-            "token",
-            "create",
-            "--name",
-            "reviewer2",
-            "--role",
-            "reviewer",
-            "--raw",
-            "--db",
-        ])
-        .arg(&db)
-        .output()
-        .expect("token");
-    assert!(out.status.success(), "{out:?}");
-    let second = String::from_utf8(out.stdout)
-        .expect("utf8")
-        .trim()
-        .to_string();
+    let second = raw_token(&db, "reviewer2", &["reviewer"]);
     let url = format!("/v1/rovers/mer-b/model-proposals/{}/approve", proposals[0]);
     let approve = |token: String| {
         let (client, url) = (server.api().client.clone(), server.url(&url));

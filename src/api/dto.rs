@@ -884,7 +884,8 @@ pub struct Ready {
     pub status: String,
     /// Rovers in the database (read with a real query).
     pub rovers: i64,
-    /// Approved plans whose frozen uplink product was recomputed and matched.
+    /// Approved and uplinked plans (those that can still fly) whose frozen uplink product
+    /// was rebuilt and matched.
     pub frozen_plans_checked: usize,
 }
 
@@ -1243,11 +1244,11 @@ pub struct PlacementListQuery {
     pub status: Option<String>,
     /// Only this tool.
     pub tool: Option<String>,
-    /// Planned on this sol or later.
-    #[param(minimum = 0)]
+    /// Planned on this sol or later (0 to 1,000,000).
+    #[param(minimum = 0, maximum = 1_000_000)]
     pub sol_min: Option<i64>,
-    /// Planned on this sol or earlier.
-    #[param(minimum = 0)]
+    /// Planned on this sol or earlier (0 to 1,000,000).
+    #[param(minimum = 0, maximum = 1_000_000)]
     pub sol_max: Option<i64>,
     /// Proposed by this token name.
     pub proposed_by: Option<String>,

@@ -126,8 +126,9 @@ async fn health(
     }
 }
 
-/// Readiness: the database answers a real query (the rovers it holds), and every approved
-/// plan's frozen uplink product still matches its plan (rechecked at most once a minute).
+/// Readiness: the database answers a real query (the rovers it holds), and the frozen
+/// uplink product of every plan that can still fly (approved or uplinked) still matches its
+/// plan (rechecked at most once a minute).
 #[utoipa::path(get, path = "/readyz", tag = "service", responses((status = 200, body = dto::Ready), (status = 503, body = ProblemDoc)))]
 async fn ready(
     axum::extract::State(state): axum::extract::State<SharedState>,

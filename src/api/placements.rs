@@ -14,6 +14,7 @@ use super::dto::{
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::observations::response as observation_response;
 use super::{Created, ProblemDoc, SharedState, created};
+use crate::service::input::Sol;
 use crate::service::placements::{PlacementFilter, PlacementView};
 
 /// The wire form of a placement.
@@ -87,11 +88,19 @@ pub async fn list_placements(
     ApiPath(rover): ApiPath<String>,
     ApiQuery(q): ApiQuery<PlacementListQuery>,
 ) -> Result<Json<PlacementPage>, ApiError> {
+    let sol = |s: Option<i64>, field: &str| {
+        s.map(|x| {
+            Sol::new(x)
+                .map(Sol::get)
+                .map_err(|p| p.with("field", serde_json::json!(field)))
+        })
+        .transpose()
+    };
     let filter = PlacementFilter {
         status: q.status,
         tool: q.tool,
-        sol_min: q.sol_min,
-        sol_max: q.sol_max,
+        sol_min: sol(q.sol_min, "sol_min")?,
+        sol_max: sol(q.sol_max, "sol_max")?,
         proposed_by: q.proposed_by,
         before_id: crate::service::input::cursor_id(q.cursor.as_deref())?,
         limit: q.limit.unwrap_or(50),

@@ -44,7 +44,7 @@ pub struct ExportArgs {
 /// # Errors
 /// As above; internal when the file cannot be read.
 pub fn run_check(a: &CheckArgs) -> Result<Output, Problem> {
-    let report = with_service(&a.db, async |s| s.check_integrity().await)?;
+    let report = with_service(&a.db, async |s| s.check_integrity(true).await)?;
     let mismatches: Vec<_> = report
         .mismatches
         .iter()

@@ -401,7 +401,7 @@ impl Service {
         let report = match cached {
             Some(r) => r,
             None => {
-                let r = self.check_integrity().await?;
+                let r = self.check_integrity(false).await?;
                 *self
                     .integrity
                     .lock()

@@ -170,13 +170,15 @@ impl Service {
         }
     }
 
-    /// Check every frozen plan: the stored product hashes to the stored hash, and the
-    /// product rebuilt from the plan row is the stored product, byte for byte.
+    /// Check frozen plans: the stored product hashes to the stored hash, and the product
+    /// rebuilt from the plan row is the stored product, byte for byte. With `all`, every
+    /// plan ever approved (`epec check`); otherwise the approved and uplinked ones, those
+    /// that can still fly (`/readyz`, whose work then stays with the live plans).
     ///
     /// # Errors
     /// From the database.
-    pub async fn check_integrity(&self) -> Result<IntegrityReport, Problem> {
-        let rows = self.store.frozen_placements().await?;
+    pub async fn check_integrity(&self, all: bool) -> Result<IntegrityReport, Problem> {
+        let rows = self.store.frozen_placements(all).await?;
         let mut mismatches = Vec::new();
         for rec in &rows {
             let id = rec.id;

@@ -117,16 +117,14 @@ impl AuditContext {
         }
     }
 
-    /// A context for a command-line tool run by the logged-in user (`cli:<user>`),
-    /// doing `action` to `resource`; the command line is the path.
-    pub fn cli(action: &str, resource: &str) -> AuditContext {
-        let line: Vec<String> = std::env::args().collect();
+    /// A context off HTTP: no roles, no request id, status 0.
+    fn off_http(principal: String, method: &str, path: &str, action: &str, resource: &str) -> Self {
         AuditContext {
-            principal: format!("cli:{}", login_name()),
+            principal,
             roles: String::new(),
             action: action.to_string(),
-            method: "CLI".to_string(),
-            path: cut(&line.join(" "), AUDIT_PATH_MAX_CHARS),
+            method: method.to_string(),
+            path: cut(path, AUDIT_PATH_MAX_CHARS),
             resource: resource.to_string(),
             request_id: String::new(),
             status: 0,
@@ -134,19 +132,17 @@ impl AuditContext {
         }
     }
 
+    /// A context for a command-line tool run by the logged-in user (`cli:<user>`),
+    /// doing `action` to `resource`; the command line is the path.
+    pub fn cli(action: &str, resource: &str) -> AuditContext {
+        let line: Vec<String> = std::env::args().collect();
+        let principal = format!("cli:{}", login_name());
+        Self::off_http(principal, "CLI", &line.join(" "), action, resource)
+    }
+
     /// A context for what the service does by itself (the first token, say).
     pub fn system(action: &str, resource: &str) -> AuditContext {
-        AuditContext {
-            principal: "system".to_string(),
-            roles: String::new(),
-            action: action.to_string(),
-            method: "SYSTEM".to_string(),
-            path: String::new(),
-            resource: resource.to_string(),
-            request_id: String::new(),
-            status: 0,
-            written: Arc::default(),
-        }
+        Self::off_http("system".to_string(), "SYSTEM", "", action, resource)
     }
 
     /// The same context for another resource (`{id}` allowed).

@@ -550,14 +550,20 @@ impl Store {
         Ok(super::split_page(rows, q.limit, |r| r.id))
     }
 
-    /// Every frozen plan (id, rover, stored product and hash), for the integrity check.
+    /// The plans whose frozen product the integrity check rebuilds: with `all`, every
+    /// plan that was ever approved; otherwise those that can still fly or are flying
+    /// (approved, uplinked). Approved or uplinked plans without a product are included
+    /// (so that the check reports them).
     ///
     /// # Errors
     /// From the database.
-    pub async fn frozen_placements(&self) -> Result<Vec<PlacementRecord>, StoreError> {
-        let q = format!(
-            "SELECT {PLACEMENT_COLUMNS} FROM placements WHERE content_sha256 IS NOT NULL OR status IN ('approved', 'uplinked') ORDER BY id"
-        );
+    pub async fn frozen_placements(&self, all: bool) -> Result<Vec<PlacementRecord>, StoreError> {
+        let which = if all {
+            "content_sha256 IS NOT NULL OR status IN ('approved', 'uplinked')"
+        } else {
+            "status IN ('approved', 'uplinked')"
+        };
+        let q = format!("SELECT {PLACEMENT_COLUMNS} FROM placements WHERE {which} ORDER BY id");
         Ok(sqlx::query_as::<_, PlacementRecord>(&q)
             .fetch_all(&self.pool)
             .await?)

@@ -383,3 +383,38 @@ pub fn sighting_bodies() -> Vec<serde_json::Value> {
     }
     out
 }
+
+/// POST `body` as the test principal `who`; the status and the JSON answer (null when it
+/// is not JSON).
+pub async fn post_as(
+    server: &Serve,
+    who: &str,
+    path: &str,
+    body: &serde_json::Value,
+) -> (reqwest::StatusCode, serde_json::Value) {
+    let r = server
+        .api()
+        .post_as(who, server.url(path))
+        .json(body)
+        .send()
+        .await
+        .expect("request");
+    let st = r.status();
+    (st, r.json().await.unwrap_or(serde_json::Value::Null))
+}
+
+/// GET as the test principal `who`.
+pub async fn get_as(
+    server: &Serve,
+    who: &str,
+    path: &str,
+) -> (reqwest::StatusCode, serde_json::Value) {
+    let r = server
+        .api()
+        .get_as(who, server.url(path))
+        .send()
+        .await
+        .expect("request");
+    let st = r.status();
+    (st, r.json().await.unwrap_or(serde_json::Value::Null))
+}
