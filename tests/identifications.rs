@@ -9,6 +9,16 @@ use common::{
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
+fn param<'a>(doc: &'a Value, name: &str) -> &'a Value {
+    doc["parameters"]
+        .as_array()
+        .expect("parameters")
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("no {name}"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_identification_finds_a_joint_1_offset_and_its_proposal_needs_a_second_person() {
     let dir = tempfile::tempdir().expect("tempdir");
