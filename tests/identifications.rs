@@ -19,7 +19,6 @@ fn param<'a>(doc: &'a Value, name: &str) -> &'a Value {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_identification_finds_a_joint_1_offset_and_its_proposal_needs_a_second_person() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = dir.path().join("epec.db");
