@@ -20,8 +20,9 @@ components:
           - integer
           - 'null'
         kind:
+          allOf:
+          - $ref: '#/components/schemas/AlertKind'
           description: '`level`, `trend` or `change`.'
-          type: string
         message:
           description: A sentence with the numbers.
           type: string
@@ -36,8 +37,9 @@ components:
           format: double
           type: number
         unit:
+          allOf:
+          - $ref: '#/components/schemas/AlertUnit'
           description: '`mm` or `mm_per_100_sols`.'
-          type: string
         value:
           description: The value that crossed, in `unit`.
           format: double
@@ -50,6 +52,35 @@ components:
       - unit
       - message
       type: object
+    AlertKind:
+      description: 'What a degradation alert is about: one of `level`, `trend`, `change`.'
+      enum:
+      - level
+      - trend
+      - change
+      type: string
+    AlertUnit:
+      description: 'The unit of an alert''s value and threshold: one of `mm`, `mm_per_100_sols`.'
+      enum:
+      - mm
+      - mm_per_100_sols
+      type: string
+    AppliedPolicy:
+      description: 'The policy a plan''s correction came from (`iteration` for a plan that follows a verification): one of `nearest`, `idw`, `none`, `cached`, `iteration`.'
+      enum:
+      - nearest
+      - idw
+      - none
+      - cached
+      - iteration
+      type: string
+    AppliedWeighting:
+      description: 'How a plan''s sources were weighed (`equal` for a cached correction''s members): one of `distance`, `inverse_covariance`, `equal`.'
+      enum:
+      - distance
+      - inverse_covariance
+      - equal
+      type: string
     ArmModelRequest:
       additionalProperties: false
       description: '`POST /v1/rovers/{rover}/arm-models`.'
@@ -112,8 +143,9 @@ components:
           description: HTTP method.
           type: string
         outcome:
+          allOf:
+          - $ref: '#/components/schemas/AuditOutcome'
           description: '`ok`, `replayed`, `refused` or `failed`.'
-          type: string
         path:
           description: Request path.
           type: string
@@ -150,6 +182,14 @@ components:
       - status
       - count
       type: object
+    AuditOutcome:
+      description: 'How a request ended: one of `ok`, `replayed`, `refused`, `failed`.'
+      enum:
+      - ok
+      - replayed
+      - refused
+      - failed
+      type: string
     AuditPage:
       description: '`GET /v1/audit`.'
       properties:
@@ -166,7 +206,7 @@ components:
       required:
       - items
       type: object
-    CacheMemberDto:
+    CacheMember:
       additionalProperties: false
       description: One observation a cached correction averages.
       properties:
@@ -284,7 +324,7 @@ components:
           description: RFC 3339.
           type: string
         detail:
-          $ref: '#/components/schemas/CachedDetailDto'
+          $ref: '#/components/schemas/CachedDetail'
           description: Members, spread, running spread and plateau.
         fiducial:
           description: The fiducial.
@@ -294,12 +334,13 @@ components:
           format: int64
           type: integer
         kind:
+          allOf:
+          - $ref: '#/components/schemas/CachedKind'
           description: '`pose` (an SE(3) mean of full-pose sightings) or `position` (a mean of positions).'
-          type: string
         pose_correction:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/PoseCorrectionDto'
+          - $ref: '#/components/schemas/PoseCorrection'
             description: The correction between the mean kinematic and mean seen poses (kind `pose`).
         rover:
           description: Rover name.
@@ -329,7 +370,7 @@ components:
       - actor
       - created_at
       type: object
-    CachedDetailDto:
+    CachedDetail:
       additionalProperties: false
       description: What a cached correction averaged and how spread it was (stored with it).
       properties:
@@ -357,7 +398,7 @@ components:
         members:
           description: The observations averaged, by id.
           items:
-            $ref: '#/components/schemas/CacheMemberDto'
+            $ref: '#/components/schemas/CacheMember'
           type: array
         note:
           description: |-
@@ -412,6 +453,12 @@ components:
       - running_spread_m
       - comment
       type: object
+    CachedKind:
+      description: 'A cached correction''s mean: SE(3) over full-pose sightings, or of positions: one of `pose`, `position`.'
+      enum:
+      - pose
+      - position
+      type: string
     CameraInput:
       description: |-
         A camera model: JPL text (as in a `.cahvore` file), a PDS image label (its
@@ -419,9 +466,16 @@ components:
       oneOf:
       - description: The JPL camera-model file text.
         type: string
-      - $ref: '#/components/schemas/CameraJson'
+      - $ref: '#/components/schemas/CameraVectors'
         description: JSON vectors.
-    CameraJson:
+    CameraModelKind:
+      description: 'A camera model''s kind: one of `cahv`, `cahvor`, `cahvore`.'
+      enum:
+      - cahv
+      - cahvor
+      - cahvore
+      type: string
+    CameraVectors:
       additionalProperties: false
       description: A camera model as JSON vectors.
       properties:
@@ -478,8 +532,9 @@ components:
           minItems: 3
           type: array
         kind:
+          allOf:
+          - $ref: '#/components/schemas/CameraModelKind'
           description: '`cahv`, `cahvor` or `cahvore`.'
-          type: string
         linearity:
           description: CAHVORE linearity (type 3 only; 1 for type 1, 0 for type 2).
           format: double
@@ -551,10 +606,10 @@ components:
           minimum: 0
           type: integer
         kind:
+          anyOf:
+          - $ref: '#/components/schemas/ChangeKind'
+          - type: 'null'
           description: '`step` (the level jumps) or `slope` (the trend bends), null without a change.'
-          type:
-          - string
-          - 'null'
         p_value:
           description: |-
             The best split's p-value against a straight line, multiplied by the number of
@@ -586,13 +641,19 @@ components:
       required:
       - candidates
       type: object
-    CombinationDto:
+    ChangeKind:
+      description: 'A change of the field: the level jumps (`step`) or the trend bends (`slope`): one of `step`, `slope`.'
+      enum:
+      - step
+      - slope
+      type: string
+    Combination:
       description: A combination of parameters the sightings cannot separate.
       properties:
         parameters:
           description: The parameters involved (|loading| ≥ 0.2), largest first.
           items:
-            $ref: '#/components/schemas/LoadingDto'
+            $ref: '#/components/schemas/Loading'
           type: array
         singular_value:
           description: |-
@@ -628,7 +689,7 @@ components:
       - left_pixel
       - right_pixel
       type: object
-    CornerResultDto:
+    CornerResult:
       additionalProperties: false
       description: One corner of a full-pose observation.
       properties:
@@ -682,7 +743,7 @@ components:
       - fit_residual_m
       - fit_reprojection_px
       type: object
-    CorrectionDto:
+    Correction:
       description: The correction a plan applies.
       properties:
         cached_correction_id:
@@ -720,12 +781,15 @@ components:
           - number
           - 'null'
         policy:
-          description: '`nearest`, `idw`, `none`, or `iteration` for a plan that follows a verification.'
-          type: string
+          allOf:
+          - $ref: '#/components/schemas/AppliedPolicy'
+          description: |-
+            `nearest`, `idw`, `none`, `cached`, or `iteration` for a plan that follows a
+            verification.
         sources:
           description: The vectors used, nearest first.
           items:
-            $ref: '#/components/schemas/SourceDto'
+            $ref: '#/components/schemas/Source'
           type: array
         vector_m:
           description: Added to the target position, metres.
@@ -736,13 +800,13 @@ components:
           minItems: 3
           type: array
         weighting:
+          anyOf:
+          - $ref: '#/components/schemas/AppliedWeighting'
+          - type: 'null'
           description: |-
             How the sources were weighed: `distance`, `inverse_covariance` (`idw` with
             `idw_weighting` `inverse_covariance`, when every source has a covariance) or
             `equal` (a cached correction's members); absent in older plans.
-          type:
-          - string
-          - 'null'
       required:
       - vector_m
       - policy
@@ -827,7 +891,7 @@ components:
         pose_correction:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/PoseCorrectionDto'
+          - $ref: '#/components/schemas/PoseCorrection'
             description: 'For a full-pose vector: its pose correction (null for a point vector).'
         sigma_m:
           description: Standard deviations along the covariance's principal axes, largest first, m.
@@ -921,7 +985,7 @@ components:
           description: Rover name.
           type: string
         settings:
-          $ref: '#/components/schemas/ReportSettingsDto'
+          $ref: '#/components/schemas/ReportSettings'
           description: Settings used.
         sol_max:
           description: Sol range asked for.
@@ -941,7 +1005,7 @@ components:
           - string
           - 'null'
         versions:
-          $ref: '#/components/schemas/VersionsDto'
+          $ref: '#/components/schemas/Versions'
           description: The versions of the vectors read.
       required:
       - rover
@@ -951,7 +1015,7 @@ components:
       - overall
       - cells
       type: object
-    DetectorDto:
+    Detector:
       additionalProperties: false
       description: What the fiducial detector reported of one detection (every field optional).
       properties:
@@ -980,13 +1044,13 @@ components:
           - number
           - 'null'
       type: object
-    DiagnosisDto:
+    Diagnosis:
       description: The field-shape diagnosis.
       properties:
         shares:
           description: Shares by group, largest first.
           items:
-            $ref: '#/components/schemas/ShareDto'
+            $ref: '#/components/schemas/Share'
           type: array
         summary:
           description: In words, for an operator.
@@ -995,7 +1059,7 @@ components:
       - summary
       - shares
       type: object
-    EventDto:
+    Event:
       description: One status change.
       properties:
         actor:
@@ -1015,10 +1079,10 @@ components:
           - string
           - 'null'
         from_status:
+          anyOf:
+          - $ref: '#/components/schemas/PlacementStatus'
+          - type: 'null'
           description: Before (null at creation).
-          type:
-          - string
-          - 'null'
         sol:
           description: Sol.
           format: int64
@@ -1026,8 +1090,9 @@ components:
           minimum: 0
           type: integer
         to_status:
+          allOf:
+          - $ref: '#/components/schemas/PlacementStatus'
           description: After.
-          type: string
       required:
       - to_status
       - actor
@@ -1106,7 +1171,7 @@ components:
       - azimuth_rad
       - elevation_rad
       type: object
-    FlagDto:
+    Flag:
       description: A quality flag.
       properties:
         code:
@@ -1197,6 +1262,13 @@ components:
       - status
       - version
       type: object
+    HistoryFormat:
+      description: 'A history answer''s format (default `json`, one page; `csv` and `jsonl` export the whole filtered history): one of `json`, `csv`, `jsonl`.'
+      enum:
+      - json
+      - csv
+      - jsonl
+      type: string
     IdentificationList:
       description: A page of identifications.
       properties:
@@ -1223,10 +1295,11 @@ components:
           - string
           - 'null'
         model:
+          allOf:
+          - $ref: '#/components/schemas/IdentifiedModel'
           description: |-
             `arm` (DH-Tune: DH parameters and base), `camera` (HIPS-like: both eyes' centre,
             rotation, image centre and scale) or `both`.
-          type: string
         prior_scale:
           description: 'Multiplies every prior σ (1: the EPEC paper''s Table 1 levels; 1e-3 to 1e6).'
           format: double
@@ -1255,7 +1328,7 @@ components:
       type: object
     IdentificationResponse:
       allOf:
-      - $ref: '#/components/schemas/IdentificationResultDto'
+      - $ref: '#/components/schemas/IdentificationResult'
         description: What the fit found.
       - properties:
           actor:
@@ -1315,7 +1388,7 @@ components:
         - created_at
         type: object
       description: An identification as stored.
-    IdentificationResultDto:
+    IdentificationResult:
       description: What an identification found (stored as it was computed).
       properties:
         chi2_per_dof:
@@ -1329,7 +1402,7 @@ components:
           - number
           - 'null'
         diagnosis:
-          $ref: '#/components/schemas/DiagnosisDto'
+          $ref: '#/components/schemas/Diagnosis'
           description: The field-shape diagnosis.
         explained_fraction:
           description: Fraction of the field's Σ|c|² the fit removes.
@@ -1342,7 +1415,7 @@ components:
         parameters:
           description: Every parameter fitted.
           items:
-            $ref: '#/components/schemas/IdentifiedParameterDto'
+            $ref: '#/components/schemas/IdentifiedParameter'
           type: array
         proposed_arm_model:
           description: The adjusted arm model as an epec-arm-model/1 document (scopes arm and both).
@@ -1352,7 +1425,7 @@ components:
         proposed_cameras:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/ProposedCamerasDto'
+          - $ref: '#/components/schemas/ProposedCameras'
             description: The adjusted cameras as JPL model texts (scopes camera and both).
         residual_rms_after_m:
           description: RMS of the disagreement at the estimate, metres.
@@ -1373,7 +1446,7 @@ components:
         unidentifiable:
           description: Combinations the data cannot separate, weakest first.
           items:
-            $ref: '#/components/schemas/CombinationDto'
+            $ref: '#/components/schemas/Combination'
           type: array
       required:
       - parameters
@@ -1387,7 +1460,14 @@ components:
       - sols
       - iterations
       type: object
-    IdentifiedParameterDto:
+    IdentifiedModel:
+      description: 'Which model an identification fits: one of `arm`, `camera`, `both`.'
+      enum:
+      - arm
+      - camera
+      - both
+      type: string
+    IdentifiedParameter:
       description: One estimated model parameter of an identification.
       properties:
         delta:
@@ -1413,8 +1493,9 @@ components:
           format: double
           type: number
         unit:
+          allOf:
+          - $ref: '#/components/schemas/ParameterUnit'
           description: '`m`, `rad` or `px`.'
-          type: string
       required:
       - name
       - delta
@@ -1423,13 +1504,19 @@ components:
       - prior_sigma
       - group
       type: object
+    IdwWeighting:
+      description: 'How `idw` weighs its sources (default `distance`): one of `distance`, `inverse_covariance`.'
+      enum:
+      - distance
+      - inverse_covariance
+      type: string
     IkAllResponse:
       description: All IK solutions.
       properties:
         solutions:
           description: Distinct solutions within limits.
           items:
-            $ref: '#/components/schemas/IkSolutionDto'
+            $ref: '#/components/schemas/IkSolution'
           type: array
       required:
       - solutions
@@ -1478,7 +1565,7 @@ components:
       - tool
       - target
       type: object
-    IkSolutionDto:
+    IkSolution:
       description: An IK solution.
       properties:
         branch:
@@ -1512,7 +1599,7 @@ components:
       - pointing_residual_rad
       - branch
       type: object
-    IssuedTokenDto:
+    IssuedToken:
       description: 'A token just made: `token` is shown this once and stored only as a hash.'
       properties:
         created_at:
@@ -1524,7 +1611,7 @@ components:
         roles:
           description: Roles.
           items:
-            type: string
+            $ref: '#/components/schemas/Role'
           type: array
         token:
           description: The bearer token.
@@ -1575,7 +1662,7 @@ components:
       - left_pixel
       - right_pixel
       type: object
-    LoadingDto:
+    Loading:
       description: A parameter's part in an unidentifiable combination.
       properties:
         loading:
@@ -1589,7 +1676,7 @@ components:
       - name
       - loading
       type: object
-    MeasurementDto:
+    Measurement:
       additionalProperties: false
       description: One measured pose.
       properties:
@@ -1653,8 +1740,9 @@ components:
           format: int64
           type: integer
         kind:
+          allOf:
+          - $ref: '#/components/schemas/ProposalKind'
           description: '`arm_model` or `stereo_pair`.'
-          type: string
         model:
           description: |-
             The model: an epec-arm-model/1 document, or `{name, left, right, pixel_sigma_px}`
@@ -1670,8 +1758,9 @@ components:
           description: Rover.
           type: string
         status:
+          allOf:
+          - $ref: '#/components/schemas/ProposalStatus'
           description: '`proposed`, or `approved` once a second person approved it.'
-          type: string
         version:
           description: The version it became (current from its approval).
           format: int64
@@ -1713,6 +1802,12 @@ components:
       required:
       - items
       type: object
+    ObservationPurpose:
+      description: 'Why a sighting was made: one of `observation`, `verification`.'
+      enum:
+      - observation
+      - verification
+      type: string
     ObservationRequest:
       additionalProperties: false
       description: A fiducial observation from one sol's stereo images.
@@ -1732,7 +1827,7 @@ components:
         detector:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/DetectorDto'
+          - $ref: '#/components/schemas/Detector'
             description: |-
               What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
               any saturated pixel in the fiducial rejects the vector (`saturated`).
@@ -1827,7 +1922,7 @@ components:
             For a full-pose observation: each corner's pixels, triangulation and fit residual,
             in the layout's order (null for a point observation).
           items:
-            $ref: '#/components/schemas/CornerResultDto'
+            $ref: '#/components/schemas/CornerResult'
           type:
           - array
           - 'null'
@@ -1866,7 +1961,7 @@ components:
         detector:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/DetectorDto'
+          - $ref: '#/components/schemas/Detector'
             description: What the fiducial detector reported, when given.
         fiducial:
           description: Fiducial.
@@ -1882,7 +1977,7 @@ components:
         flags:
           description: Quality flags.
           items:
-            $ref: '#/components/schemas/FlagDto'
+            $ref: '#/components/schemas/Flag'
           type: array
         gravity_rover:
           description: The gravity direction in the rover frame at image time (null when not given).
@@ -1937,15 +2032,16 @@ components:
         pose_correction:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/PoseCorrectionDto'
+          - $ref: '#/components/schemas/PoseCorrection'
             description: 'For a full-pose observation: the pose correction (null for a point observation).'
         predicted_sigma_m:
           description: Predicted stereo position σ along its worst axis for the pair's pixel σ, metres.
           format: double
           type: number
         purpose:
+          allOf:
+          - $ref: '#/components/schemas/ObservationPurpose'
           description: '`observation` or `verification`.'
-          type: string
         range_m:
           description: Distance along each ray, metres.
           items:
@@ -2054,6 +2150,13 @@ components:
       - source_products
       - temperatures_c
       type: object
+    ParameterUnit:
+      description: 'An identified parameter''s unit: one of `m`, `rad`, `px`.'
+      enum:
+      - m
+      - rad
+      - px
+      type: string
     PixelTarget:
       additionalProperties: false
       description: |-
@@ -2154,17 +2257,13 @@ components:
           - array
           - 'null'
         idw_weighting:
+          anyOf:
+          - $ref: '#/components/schemas/IdwWeighting'
+          - type: 'null'
           description: |-
             With `policy` `idw`: `distance` (default, weights 1/d) or `inverse_covariance`
             (matrix weights Σ⁻¹/d, so each axis leans on the vectors that measured it best;
             distance weights when a source has no covariance).
-          enum:
-          - distance
-          - inverse_covariance
-          - null
-          type:
-          - string
-          - 'null'
         k:
           description: Neighbours for `idw` (default 4).
           minimum: 0
@@ -2189,16 +2288,10 @@ components:
           - number
           - 'null'
         policy:
-          description: '`nearest` (default), `idw` or `none`.'
-          enum:
-          - nearest
-          - idw
-          - none
-          - cached
-          - null
-          type:
-          - string
-          - 'null'
+          anyOf:
+          - $ref: '#/components/schemas/Policy'
+          - type: 'null'
+          description: '`nearest` (default), `idw`, `none`, or `cached` with `cached_correction_id`.'
         sol:
           description: Sol the plan is made on.
           format: int64
@@ -2230,7 +2323,7 @@ components:
       type: object
     PlacementResponse:
       allOf:
-      - $ref: '#/components/schemas/PlanDoc'
+      - $ref: '#/components/schemas/Plan'
         description: The plan.
       - properties:
           arm_model_version:
@@ -2250,7 +2343,7 @@ components:
           history:
             description: Status history, oldest first.
             items:
-              $ref: '#/components/schemas/EventDto'
+              $ref: '#/components/schemas/Event'
             type: array
           id:
             description: Placement id.
@@ -2274,10 +2367,11 @@ components:
             format: int64
             type: integer
           status:
+            allOf:
+            - $ref: '#/components/schemas/PlacementStatus'
             description: |-
               `proposed`, `approved`, `uplinked`, `verified`, `needs_iteration`, `rejected` or
               `superseded`.
-            type: string
           tool:
             description: Tool.
             type: string
@@ -2303,7 +2397,18 @@ components:
         - updated_at
         type: object
       description: A placement.
-    PlanDoc:
+    PlacementStatus:
+      description: 'A placement''s status in the review workflow: one of `proposed`, `approved`, `uplinked`, `verified`, `needs_iteration`, `rejected`, `superseded`.'
+      enum:
+      - proposed
+      - approved
+      - uplinked
+      - verified
+      - needs_iteration
+      - rejected
+      - superseded
+      type: string
+    Plan:
       description: The immutable part of a placement (stored as it was computed).
       properties:
         branch:
@@ -2313,7 +2418,7 @@ components:
           $ref: '#/components/schemas/TargetPose'
           description: The target to command.
         correction:
-          $ref: '#/components/schemas/CorrectionDto'
+          $ref: '#/components/schemas/Correction'
           description: The correction.
         joint_change_rad:
           description: Corrected minus uncorrected, radians.
@@ -2336,7 +2441,7 @@ components:
         pointing:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/PointingDto'
+          - $ref: '#/components/schemas/Pointing'
             description: |-
               Whether the plan corrected the pointing, and from which source (absent in plans
               made before full-pose corrections existed).
@@ -2381,7 +2486,7 @@ components:
         warnings:
           description: Warnings.
           items:
-            $ref: '#/components/schemas/WarningDto'
+            $ref: '#/components/schemas/Warning'
           type: array
       required:
       - target
@@ -2396,7 +2501,7 @@ components:
       - tolerance_m
       - warnings
       type: object
-    PointingDto:
+    Pointing:
       additionalProperties: false
       description: Whether and how a plan corrected the pointing.
       properties:
@@ -2461,7 +2566,15 @@ components:
       - applied
       - pointing_change_rad
       type: object
-    PoseCorrectionDto:
+    Policy:
+      description: 'How a plan picks its correction (default `nearest`; `cached` needs `cached_correction_id`): one of `nearest`, `idw`, `none`, `cached`.'
+      enum:
+      - nearest
+      - idw
+      - none
+      - cached
+      type: string
+    PoseCorrection:
       additionalProperties: false
       description: |-
         A full-pose correction: the rigid map from a pose as the cameras see it to the pose to
@@ -2505,7 +2618,7 @@ components:
       - pointing_correction_rad
       - angle_rad
       type: object
-    ProblemDoc:
+    Problem:
       description: An RFC 9457 problem (extra members carry what was measured).
       properties:
         detail:
@@ -2580,7 +2693,7 @@ components:
         warnings:
           description: Warnings about the camera models as given (an axis that is not unit length).
           items:
-            $ref: '#/components/schemas/WarningDto'
+            $ref: '#/components/schemas/Warning'
           type: array
       required:
       - pixel
@@ -2589,7 +2702,19 @@ components:
       - in_image
       - warnings
       type: object
-    ProposedCamerasDto:
+    ProposalKind:
+      description: 'What a model proposal would add: one of `arm_model`, `stereo_pair`.'
+      enum:
+      - arm_model
+      - stereo_pair
+      type: string
+    ProposalStatus:
+      description: 'A model proposal''s status (`approved` once a second person approved it): one of `proposed`, `approved`.'
+      enum:
+      - proposed
+      - approved
+      type: string
+    ProposedCameras:
       description: Adjusted cameras, as JPL model files.
       properties:
         left:
@@ -2623,7 +2748,7 @@ components:
       - rovers
       - frozen_plans_checked
       type: object
-    ReportSettingsDto:
+    ReportSettings:
       description: The settings a report was made with.
       properties:
         cell_m:
@@ -2658,6 +2783,15 @@ components:
       - recent_sols
       - change_alpha
       type: object
+    Role:
+      description: 'A token''s role: one of `viewer`, `planner`, `reviewer`, `operator`, `admin`.'
+      enum:
+      - viewer
+      - planner
+      - reviewer
+      - operator
+      - admin
+      type: string
     RoverDetail:
       description: '`GET /v1/rovers/{rover}`.'
       properties:
@@ -2763,7 +2897,7 @@ components:
       - magnitude_mm
       - components_mm
       type: object
-    ShareDto:
+    Share:
       description: One group's share of the fitted correction field.
       properties:
         confounded_with:
@@ -2825,7 +2959,7 @@ components:
       - magnitude_mm
       - components_mm
       type: object
-    SourceDto:
+    Source:
       description: One vector that contributed to a correction.
       properties:
         correction_id:
@@ -2966,7 +3100,7 @@ components:
       - azimuth_rad
       - elevation_rad
       type: object
-    TokenInfoDto:
+    TokenInfo:
       description: A token as listed (never its secret).
       properties:
         created_at:
@@ -2983,7 +3117,7 @@ components:
         roles:
           description: Roles.
           items:
-            type: string
+            $ref: '#/components/schemas/Role'
           type: array
       required:
       - name
@@ -2996,7 +3130,7 @@ components:
         items:
           description: Every token, by name.
           items:
-            $ref: '#/components/schemas/TokenInfoDto'
+            $ref: '#/components/schemas/TokenInfo'
           type: array
       required:
       - items
@@ -3016,13 +3150,7 @@ components:
         roles:
           description: 'Its roles: viewer, planner, reviewer, operator, admin.'
           items:
-            enum:
-            - viewer
-            - planner
-            - reviewer
-            - operator
-            - admin
-            type: string
+            $ref: '#/components/schemas/Role'
           maxItems: 5
           minItems: 1
           type: array
@@ -3181,7 +3309,7 @@ components:
         warnings:
           description: Warnings about the camera models as given (an axis that is not unit length).
           items:
-            $ref: '#/components/schemas/WarningDto'
+            $ref: '#/components/schemas/Warning'
           type: array
       required:
       - point_m
@@ -3254,7 +3382,7 @@ components:
         warnings:
           description: Warnings about the camera models as given (an axis that is not unit length).
           items:
-            $ref: '#/components/schemas/WarningDto'
+            $ref: '#/components/schemas/Warning'
           type: array
       required:
       - origin_m
@@ -3291,7 +3419,7 @@ components:
         detector:
           oneOf:
           - type: 'null'
-          - $ref: '#/components/schemas/DetectorDto'
+          - $ref: '#/components/schemas/Detector'
             description: |-
               What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
               any saturated pixel in the fiducial rejects the vector (`saturated`).
@@ -3409,8 +3537,9 @@ components:
           format: int64
           type: integer
         status:
+          allOf:
+          - $ref: '#/components/schemas/VerificationStatus'
           description: '`verified` or `needs_iteration`.'
-          type: string
         tolerance_m:
           description: Tolerance used, metres.
           format: double
@@ -3426,7 +3555,7 @@ components:
         warnings:
           description: Warnings.
           items:
-            $ref: '#/components/schemas/WarningDto'
+            $ref: '#/components/schemas/Warning'
           type: array
       required:
       - id
@@ -3439,6 +3568,12 @@ components:
       - warnings
       - joint_tracking_rad
       type: object
+    VerificationStatus:
+      description: 'What a verification found: one of `verified`, `needs_iteration`.'
+      enum:
+      - verified
+      - needs_iteration
+      type: string
     VerificationSummary:
       description: A verification summary in a placement.
       properties:
@@ -3467,8 +3602,9 @@ components:
           minimum: 0
           type: integer
         status:
+          allOf:
+          - $ref: '#/components/schemas/VerificationStatus'
           description: '`verified` or `needs_iteration`.'
-          type: string
         tolerance_m:
           description: Tolerance, metres.
           format: double
@@ -3495,7 +3631,7 @@ components:
       - name
       - version
       type: object
-    VersionsDto:
+    Versions:
       description: The model versions of the vectors a report read.
       properties:
         arm_model_versions:
@@ -3513,7 +3649,7 @@ components:
       - arm_model_versions
       - stereo_pairs
       type: object
-    WarningDto:
+    Warning:
       description: A warning for reviewers.
       properties:
         code:
@@ -3526,52 +3662,7 @@ components:
       - code
       - message
       type: object
-    WaypointCheckRequest:
-      additionalProperties: false
-      description: A waypoint check.
-      properties:
-        consecutive:
-          description: Consecutive crossings that complete a waypoint (N, at least 1).
-          maximum: 10000
-          minimum: 1
-          type: integer
-        measurements:
-          description: The measured poses, in time order.
-          items:
-            $ref: '#/components/schemas/MeasurementDto'
-          type: array
-        start_m:
-          description: Where the motion starts (the first waypoint's approach runs from here), metres.
-          items:
-            format: double
-            type: number
-          maxItems: 3
-          minItems: 3
-          type: array
-        waypoints:
-          description: The waypoints, in order.
-          items:
-            $ref: '#/components/schemas/WaypointDto'
-          maxItems: 1000
-          type: array
-      required:
-      - waypoints
-      - start_m
-      - consecutive
-      - measurements
-      type: object
-    WaypointCheckResponse:
-      description: The answer of a waypoint check.
-      properties:
-        waypoints:
-          description: One per waypoint, in order.
-          items:
-            $ref: '#/components/schemas/WaypointResult'
-          type: array
-      required:
-      - waypoints
-      type: object
-    WaypointDto:
+    Waypoint:
       additionalProperties: false
       description: One waypoint.
       properties:
@@ -3611,6 +3702,51 @@ components:
           - 'null'
       required:
       - position_m
+      type: object
+    WaypointCheckRequest:
+      additionalProperties: false
+      description: A waypoint check.
+      properties:
+        consecutive:
+          description: Consecutive crossings that complete a waypoint (N, at least 1).
+          maximum: 10000
+          minimum: 1
+          type: integer
+        measurements:
+          description: The measured poses, in time order.
+          items:
+            $ref: '#/components/schemas/Measurement'
+          type: array
+        start_m:
+          description: Where the motion starts (the first waypoint's approach runs from here), metres.
+          items:
+            format: double
+            type: number
+          maxItems: 3
+          minItems: 3
+          type: array
+        waypoints:
+          description: The waypoints, in order.
+          items:
+            $ref: '#/components/schemas/Waypoint'
+          maxItems: 1000
+          type: array
+      required:
+      - waypoints
+      - start_m
+      - consecutive
+      - measurements
+      type: object
+    WaypointCheckResponse:
+      description: The answer of a waypoint check.
+      properties:
+        waypoints:
+          description: One per waypoint, in order.
+          items:
+            $ref: '#/components/schemas/WaypointResult'
+          type: array
+      required:
+      - waypoints
       type: object
     WaypointResult:
       description: What became of one waypoint.
@@ -3655,7 +3791,7 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
       security: []
       summary: Liveness and database check.
@@ -3675,25 +3811,25 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Prometheus text exposition of the process's metrics: requests and latency histograms
@@ -3714,7 +3850,7 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
       security: []
       summary: |-
@@ -3783,37 +3919,37 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         The audit trail: every mutation and every refused attempt, oldest first, filtered and
         paged.
       tags:
-      - tokens
+      - tokens and audit
   /v1/geometry/fk:
     post:
       operationId: fk
@@ -3853,61 +3989,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Forward kinematics of a tool.
       tags:
@@ -3947,68 +4083,68 @@ paths:
             application/json:
               schema:
                 oneOf:
-                - $ref: '#/components/schemas/IkSolutionDto'
+                - $ref: '#/components/schemas/IkSolution'
                 - $ref: '#/components/schemas/IkAllResponse'
           description: ''
         '400':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Inverse kinematics for `(x, y, z, azimuth, elevation)`; with a seed, the nearest
@@ -4068,55 +4204,55 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Project a rover-frame point through a camera.
       tags:
@@ -4151,55 +4287,55 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Triangulate a pixel pair, with the position covariance for a pixel σ.
       tags:
@@ -4234,55 +4370,55 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Unproject a pixel to a ray.
       tags:
@@ -4309,31 +4445,31 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: One observation.
       tags:
@@ -4360,31 +4496,31 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: One placement with its history and verifications.
       tags:
@@ -4441,61 +4577,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Approve a proposed placement after review.
       tags:
@@ -4522,31 +4658,31 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         A plan's predicted error against distance to its source vector, with the rover's
@@ -4593,61 +4729,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Reject a proposed or approved placement.
       tags:
@@ -4674,31 +4810,31 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         The review page of a placement: targets, the correction and its sources, joints and
@@ -4771,61 +4907,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Mark an approved placement as uplinked.
       tags:
@@ -4852,37 +4988,37 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         The uplink product frozen at approval: canonical JSON (RFC 8785), the same bytes every
@@ -4947,61 +5083,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Verify an uplinked placement from the fiducial seen after the move. Within the
@@ -5068,25 +5204,25 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: List the rovers with their current model versions.
       tags:
@@ -5125,55 +5261,55 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Register a rover with its arm model (version 1) and stereo pairs.
       tags:
@@ -5199,31 +5335,31 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: One rover with its current arm model and stereo pairs.
       tags:
@@ -5264,61 +5400,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Register a new arm-model version (history is kept; observations and plans record the
@@ -5361,41 +5497,41 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: A rover's cached corrections, by id.
       tags:
-      - observations
+      - cached corrections
     post:
       operationId: create_cached
       parameters:
@@ -5441,61 +5577,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Cache a correction: average the accepted observations of one arm pose (the fiducial,
@@ -5503,7 +5639,7 @@ paths:
         version) into one estimate; on SE(3) when every member is a full-pose sighting. The
         observations stay in history; caching again makes a new cached correction.
       tags:
-      - observations
+      - cached corrections
   /v1/rovers/{rover}/cached-corrections/{id}:
     get:
       operationId: get_cached
@@ -5532,35 +5668,35 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: One cached correction.
       tags:
-      - observations
+      - cached corrections
   /v1/rovers/{rover}/corrections:
     get:
       operationId: list_corrections
@@ -5625,7 +5761,8 @@ paths:
         name: format
         required: false
         schema:
-          type: string
+          allOf:
+          - $ref: '#/components/schemas/HistoryFormat'
       responses:
         '200':
           content:
@@ -5643,44 +5780,44 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Correction history: by location (`near` + `radius_m`), sol range, paged by id; or the
         whole filtered history as CSV (`format=csv` or `Accept: text/csv`) or JSON lines
         (`format=jsonl`), streamed.
       tags:
-      - observations
+      - corrections
   /v1/rovers/{rover}/corrections/field.svg:
     get:
       operationId: field_svg
@@ -5757,37 +5894,37 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         The stored correction field, from above and from the side, arrows coloured by sol:
@@ -5831,41 +5968,41 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: A rover's identifications, by id.
       tags:
-      - observations
+      - identifications
     post:
       operationId: create_identification
       parameters:
@@ -5901,61 +6038,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Fit the rover's current arm model and/or stereo pair to its accepted point sightings
@@ -5964,7 +6101,7 @@ paths:
         separate, the residual before and after and on sols left out, and the field-shape
         diagnosis.
       tags:
-      - observations
+      - identifications
   /v1/rovers/{rover}/identifications/{id}:
     get:
       operationId: get_identification
@@ -5993,35 +6130,35 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: One identification.
       tags:
-      - observations
+      - identifications
   /v1/rovers/{rover}/identifications/{id}/propose:
     post:
       operationId: propose
@@ -6065,68 +6202,68 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Propose the adjusted models of an identification as new model versions (one proposal
         per model it adjusted). They become versions, and current, only when a second person
         approves them.
       tags:
-      - observations
+      - identifications
   /v1/rovers/{rover}/model-proposals/{id}/approve:
     post:
       operationId: approve_proposal
@@ -6170,67 +6307,67 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body has the wrong shape or a value out of range.
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Approve a proposed model version: it becomes the rover's newest version and current.
         The person who proposed it may not approve it (the two-person rule).
       tags:
-      - observations
+      - identifications
   /v1/rovers/{rover}/observations:
     post:
       operationId: create_observation
@@ -6288,61 +6425,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Post a fiducial observation: computes `p_kin`, `p_vis`, the correction and its quality,
@@ -6402,61 +6539,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Post a sol's observations at once: all are stored, or none (the first invalid one is
@@ -6499,61 +6636,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Post an observation as two image labels and the fiducial's pixels: the joints, sol
@@ -6578,7 +6715,8 @@ paths:
         name: status
         required: false
         schema:
-          type: string
+          allOf:
+          - $ref: '#/components/schemas/PlacementStatus'
       - description: Only this tool.
         in: query
         name: tool
@@ -6635,37 +6773,37 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         A rover's placements, newest first, filtered and paged: the reviewer's queue. Check
@@ -6739,61 +6877,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Plan a corrected placement for review.
       tags:
@@ -6897,37 +7035,37 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Arm and camera degradation: per-sol medians of the correction magnitude and
@@ -7034,37 +7172,37 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         The degradation report as a plot: magnitude and each component against sol, with the
@@ -7107,61 +7245,61 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Register a stereo pair, or a new version of one. Cameras are JPL text or JSON vectors.
       tags:
@@ -7180,29 +7318,29 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Every token (revoked ones too), without secrets.
       tags:
-      - tokens
+      - tokens and audit
     post:
       operationId: create_token
       parameters:
@@ -7230,7 +7368,7 @@ paths:
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/IssuedTokenDto'
+                $ref: '#/components/schemas/IssuedToken'
           description: ''
           links:
             GetToken:
@@ -7245,59 +7383,59 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Make a token; its secret is in this answer only.
       tags:
-      - tokens
+      - tokens and audit
   /v1/tokens/{name}:
     get:
       operationId: get_token
@@ -7313,41 +7451,41 @@ paths:
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/TokenInfoDto'
+                $ref: '#/components/schemas/TokenInfo'
           description: ''
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: One token by name, without its secret.
       tags:
-      - tokens
+      - tokens and audit
   /v1/tokens/{name}/revoke:
     post:
       operationId: revoke_token
@@ -7372,53 +7510,53 @@ paths:
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/TokenInfoDto'
+                $ref: '#/components/schemas/TokenInfo'
           description: ''
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A value is out of range.
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: Revoke a token (within a second every request with it is refused).
       tags:
-      - tokens
+      - tokens and audit
   /v1/waypoints/check:
     post:
       operationId: waypoint_check
@@ -7473,55 +7611,55 @@ paths:
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not JSON.
         '401':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
         '403':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '409':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
         '413':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is over the size limit.
         '415':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The body is not sent as application/json.
         '422':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: ''
         '429':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The token is over its rate limit (with `Retry-After`).
         '503':
           content:
             application/problem+json:
               schema:
-                $ref: '#/components/schemas/ProblemDoc'
+                $ref: '#/components/schemas/Problem'
           description: The request took longer than the service's timeout.
       summary: |-
         Waypoint completion by plane crossing: each waypoint is achieved when N consecutive
@@ -7532,10 +7670,23 @@ paths:
 security:
 - bearer: []
 tags:
-- name: rovers
-- name: observations
-- name: placements
-- name: reports
-- name: geometry
-- name: tokens
-- name: service
+- description: Rovers and their arm-model and stereo-pair versions.
+  name: rovers
+- description: 'Fiducial sightings: each becomes a correction vector.'
+  name: observations
+- description: 'The stored correction vectors: history, near a place, exports.'
+  name: corrections
+- description: 'Corrected targets and the review workflow: propose, approve, uplink, verify.'
+  name: placements
+- description: 'Which model is wrong: arm and camera fits, their proposals and approval.'
+  name: identifications
+- description: Repeated sightings of one arm pose averaged into one estimate.
+  name: cached corrections
+- description: Degradation reports, plots and the plan review page.
+  name: reports
+- description: Stateless camera, stereo, kinematics and waypoint calculations.
+  name: geometry
+- description: Bearer tokens and the append-only audit log (admin).
+  name: tokens and audit
+- description: Health, readiness and metrics.
+  name: service

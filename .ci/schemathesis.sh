@@ -24,10 +24,25 @@ port=${EPEC_ST_PORT:-18471}
 RUST_LOG=error "$bin" serve --db "$db" --bind "127.0.0.1:$port" --rate-limit-per-s 0 \
     --anonymous-rate-limit-per-s 0 2>"$work/serve.log" &
 server=$!
-for _ in $(seq 100); do
-    "$bin" healthcheck --url "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break
+# Wait up to 30 s for /healthz; a server that exits or never answers fails the step.
+up=
+for _ in $(seq 300); do
+    if ! kill -0 "$server" 2>/dev/null; then
+        echo "the server exited before answering /healthz:" >&2
+        cat "$work/serve.log" >&2
+        exit 1
+    fi
+    if "$bin" healthcheck --url "http://127.0.0.1:$port/healthz" >/dev/null 2>&1; then
+        up=1
+        break
+    fi
     sleep 0.1
 done
+if [ -z "$up" ]; then
+    echo "the server did not answer /healthz within 30 s:" >&2
+    cat "$work/serve.log" >&2
+    exit 1
+fi
 st() {
     SCHEMATHESIS_HOOKS=schemathesis_hooks PYTHONPATH=.ci "$venv/bin/schemathesis" \
         --config-file .ci/schemathesis.toml run openapi.yaml \
@@ -42,8 +57,24 @@ st() {
 # authentication. (Revocation is tested end to end in tests/auth.rs.)
 st --exclude-operation-id revoke_token "$@"
 st --include-operation-id revoke_token --phases examples,coverage,fuzzing "$@"
-if grep -qi "panicked" "$work/serve.log"; then
-    echo "the server panicked during fuzzing:" >&2
+# The server must have lived through the fuzzing, logged no error and no panic, and
+# stop cleanly on SIGTERM (exit 0).
+if ! kill -0 "$server" 2>/dev/null; then
+    echo "the server died during fuzzing:" >&2
     cat "$work/serve.log" >&2
     exit 1
 fi
+kill -TERM "$server"
+status=0
+wait "$server" || status=$?
+if [ "$status" -ne 0 ]; then
+    echo "the server exited with status $status on SIGTERM:" >&2
+    cat "$work/serve.log" >&2
+    exit 1
+fi
+if grep -qiE "panicked|\"level\":\"ERROR\"| ERROR " "$work/serve.log"; then
+    echo "the server logged an error or a panic during fuzzing:" >&2
+    cat "$work/serve.log" >&2
+    exit 1
+fi
+echo "schemathesis: the server lived, logged no error, and stopped cleanly"

@@ -204,6 +204,11 @@ async fn the_review_page_renders_in_chromium_with_its_warnings_and_no_outside_re
     s.session = Some(attached["sessionId"].as_str().expect("session").to_string());
     s.call("Network.enable", json!({})).await;
     s.call("Page.enable", json!({})).await;
+    // The page's policy (`default-src 'none'`, checked above) would stop an injected
+    // script or image on its own, so the browser is told to ignore it: what the page
+    // shows below is then down to its escaping alone, and an unescaped comment would
+    // retitle the page and ask for the image.
+    s.call("Page.setBypassCSP", json!({"enabled": true})).await;
     // The page is the reviewer's: the browser sends the reviewer's token.
     let token = api.token("reviewer").to_string();
     s.call(
@@ -219,6 +224,7 @@ async fn the_review_page_renders_in_chromium_with_its_warnings_and_no_outside_re
     let title = s.eval("document.title").await;
     let svgs = s.eval("document.querySelectorAll('svg').length").await;
     let images = s.eval("document.images.length").await;
+    let scripts = s.eval("document.scripts.length").await;
     let warning_box = s
         .eval("document.getElementById('warnings').innerText")
         .await;
@@ -236,6 +242,7 @@ async fn the_review_page_renders_in_chromium_with_its_warnings_and_no_outside_re
     assert_eq!(requests, [url], "the page itself and nothing else");
     assert_eq!(title, format!("Placement {id} review"), "no script ran");
     assert_eq!(images, 0, "the comment's image is text, not an element");
+    assert_eq!(scripts, 0, "the comment's script is text, not an element");
     assert!(
         svgs.as_u64().is_some_and(|n| n >= 2),
         "locality and field plots: {svgs}"

@@ -22,14 +22,14 @@ fn info(t: TokenInfo) -> TokenInfoDto {
 }
 
 /// Every token (revoked ones too), without secrets.
-#[utoipa::path(get, path = "/v1/tokens", tag = "tokens", responses((status = 200, body = TokenList)))]
+#[utoipa::path(get, path = "/v1/tokens", tag = "tokens and audit", responses((status = 200, body = TokenList)))]
 pub async fn list_tokens(State(state): State<SharedState>) -> Result<Json<TokenList>, ApiError> {
     let items = state.list_tokens().await?.into_iter().map(info).collect();
     Ok(Json(TokenList { items }))
 }
 
 /// One token by name, without its secret.
-#[utoipa::path(get, path = "/v1/tokens/{name}", tag = "tokens", params(("name" = String, Path, description = "Token name")),
+#[utoipa::path(get, path = "/v1/tokens/{name}", tag = "tokens and audit", params(("name" = String, Path, description = "Token name")),
     responses((status = 200, body = TokenInfoDto), (status = 404, body = ProblemDoc)))]
 pub async fn get_token(
     State(state): State<SharedState>,
@@ -45,7 +45,7 @@ pub async fn get_token(
 }
 
 /// Make a token; its secret is in this answer only.
-#[utoipa::path(post, path = "/v1/tokens", tag = "tokens", request_body = TokenRequest,
+#[utoipa::path(post, path = "/v1/tokens", tag = "tokens and audit", request_body = TokenRequest,
     responses((status = 201, body = IssuedTokenDto), (status = 409, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn create_token(
     State(state): State<SharedState>,
@@ -68,7 +68,7 @@ pub async fn create_token(
 }
 
 /// Revoke a token (within a second every request with it is refused).
-#[utoipa::path(post, path = "/v1/tokens/{name}/revoke", tag = "tokens", params(("name" = String, Path, description = "Token name")),
+#[utoipa::path(post, path = "/v1/tokens/{name}/revoke", tag = "tokens and audit", params(("name" = String, Path, description = "Token name")),
     responses((status = 200, body = TokenInfoDto), (status = 404, body = ProblemDoc), (status = 409, body = ProblemDoc)))]
 pub async fn revoke_token(
     State(state): State<SharedState>,
@@ -81,7 +81,7 @@ pub async fn revoke_token(
 
 /// The audit trail: every mutation and every refused attempt, oldest first, filtered and
 /// paged.
-#[utoipa::path(get, path = "/v1/audit", tag = "tokens", params(AuditQueryParams),
+#[utoipa::path(get, path = "/v1/audit", tag = "tokens and audit", params(AuditQueryParams),
     responses((status = 200, body = AuditPage), (status = 422, body = ProblemDoc)))]
 pub async fn audit(
     State(state): State<SharedState>,

@@ -808,13 +808,19 @@ mod tests {
 
     #[test]
     fn buckets_allow_the_burst_then_refuse_with_a_wait() {
-        let limiter = RateLimiter::new(10.0, 3.0);
+        // At 0.1 requests a second one request refills in 10 s: however long this
+        // machine stalls between the calls below (measured), the wait is 10 s less that.
+        let limiter = RateLimiter::new(0.1, 3.0);
+        let started = Instant::now();
         for _ in 0..3 {
             assert!(limiter.charge("a").is_none());
         }
         let wait = limiter.charge("a").expect("over the burst");
-        // One request refills in 1/rate = 0.1 s, less the few microseconds that passed.
-        assert!(wait > 0.09 && wait <= 0.1, "{wait}");
+        let passed = started.elapsed().as_secs_f64();
+        assert!(
+            wait <= 10.0 && wait >= 10.0 - passed - 1e-9,
+            "{wait} after {passed} s"
+        );
         assert!(limiter.charge("b").is_none(), "buckets are per token");
         assert!(
             RateLimiter::new(0.0, 1.0).charge("a").is_none(),

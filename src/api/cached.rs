@@ -66,7 +66,7 @@ pub fn cache_input(req: &CacheRequest, actor: Actor) -> Result<CacheInput, Probl
 /// its joints within `joint_tolerance_rad`, the current arm model and the pair's current
 /// version) into one estimate; on SE(3) when every member is a full-pose sighting. The
 /// observations stay in history; caching again makes a new cached correction.
-#[utoipa::path(post, path = "/v1/rovers/{rover}/cached-corrections", tag = "observations", request_body = CacheRequest,
+#[utoipa::path(post, path = "/v1/rovers/{rover}/cached-corrections", tag = "cached corrections", request_body = CacheRequest,
     params(("rover" = String, Path, description = "Rover name")),
     responses((status = 201, body = CachedCorrectionResponse), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn create_cached(
@@ -87,7 +87,7 @@ pub async fn create_cached(
 }
 
 /// A rover's cached corrections, by id.
-#[utoipa::path(get, path = "/v1/rovers/{rover}/cached-corrections", tag = "observations",
+#[utoipa::path(get, path = "/v1/rovers/{rover}/cached-corrections", tag = "cached corrections",
     params(("rover" = String, Path, description = "Rover name"), CachedListQuery),
     responses((status = 200, body = CachedCorrectionList), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn list_cached(
@@ -106,7 +106,7 @@ pub async fn list_cached(
 }
 
 /// One cached correction.
-#[utoipa::path(get, path = "/v1/rovers/{rover}/cached-corrections/{id}", tag = "observations",
+#[utoipa::path(get, path = "/v1/rovers/{rover}/cached-corrections/{id}", tag = "cached corrections",
     params(("rover" = String, Path, description = "Rover name"), ("id" = i64, Path, description = "Cached correction id")),
     responses((status = 200, body = CachedCorrectionResponse), (status = 404, body = ProblemDoc)))]
 pub async fn get_cached(

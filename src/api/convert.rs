@@ -81,7 +81,7 @@ fn observation_parts(
     left_pixel: Option<&[f64; 2]>,
     right_pixel: Option<&[f64; 2]>,
     corners: Option<&[super::dto::CornerPixelsInput]>,
-    detector: Option<&super::dto::DetectorDto>,
+    detector: Option<&super::dto::Detector>,
     gravity_rover: Option<&[f64; 3]>,
     temperatures_c: Option<&std::collections::BTreeMap<String, f64>>,
 ) -> Result<ObservationInput, ApiError> {

@@ -7,9 +7,8 @@ use serde_json::Value;
 use utoipa::ToSchema;
 
 pub use crate::service::records::{
-    CacheMemberDto, CachedDetailDto, CornerResultDto, CorrectionDto, DetectorDto, FlagDto,
-    PixelTarget, PlanDoc, PointingDto, PoseCorrectionDto, PoseDetailDto, SourceDto, TargetPose,
-    TriangulatedTarget, WarningDto,
+    CacheMember, CachedDetail, CornerResult, Correction, Detector, FlagDto, PixelTarget, PlanDoc,
+    Pointing, PoseCorrectionDto, PoseDetail, Source, TargetPose, TriangulatedTarget, WarningDto,
 };
 
 /// A placement target: a pose, or stereo pixels plus pointing.
@@ -24,6 +23,7 @@ pub enum TargetInput {
 
 /// A camera model as JSON vectors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = CameraVectors)]
 #[serde(deny_unknown_fields)]
 pub struct CameraJson {
     /// `cahv`, `cahvor` or `cahvore`.
@@ -252,7 +252,7 @@ pub struct ObservationRequest {
     /// What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
     /// any saturated pixel in the fiducial rejects the vector (`saturated`).
     #[serde(default)]
-    pub detector: Option<DetectorDto>,
+    pub detector: Option<Detector>,
     /// The gravity direction in the rover frame when the images were taken (a unit
     /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
     /// tilt, so placements can prefer vectors measured at a similar attitude.
@@ -275,7 +275,7 @@ pub struct ObservationBatchRequest {
 
 /// The outlier test of a new vector against its stored neighbours.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct OutlierDto {
+pub struct Outlier {
     /// Neighbours within 0.10 m (same arm model, accepted).
     pub neighbours: usize,
     /// Robust z-score; null with fewer than 3 neighbours.
@@ -355,11 +355,11 @@ pub struct ObservationResponse {
     pub sigma_m: Option<[f64; 3]>,
     /// What the fiducial detector reported, when given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub detector: Option<DetectorDto>,
+    pub detector: Option<Detector>,
     /// For a full-pose observation: each corner's pixels, triangulation and fit residual,
     /// in the layout's order (null for a point observation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub corners: Option<Vec<CornerResultDto>>,
+    pub corners: Option<Vec<CornerResult>>,
     /// For a full-pose observation: the pose correction (null for a point observation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose_correction: Option<PoseCorrectionDto>,
@@ -482,7 +482,7 @@ pub struct PlacementRequest {
     pub tool: String,
     /// The designated target.
     pub target: TargetInput,
-    /// `nearest` (default), `idw` or `none`.
+    /// `nearest` (default), `idw`, `none`, or `cached` with `cached_correction_id`.
     #[serde(default)]
     pub policy: Option<String>,
     /// Reuse radius, metres (default 0.10).
@@ -532,7 +532,7 @@ pub struct PlacementRequest {
 
 /// One status change.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct EventDto {
+pub struct Event {
     /// Before (null at creation).
     pub from_status: Option<String>,
     /// After.
@@ -598,7 +598,7 @@ pub struct PlacementResponse {
     #[serde(default)]
     pub content_sha256: Option<String>,
     /// Status history, oldest first.
-    pub history: Vec<EventDto>,
+    pub history: Vec<Event>,
     /// Verifications, oldest first.
     pub verifications: Vec<VerificationSummary>,
     /// RFC 3339.
@@ -650,7 +650,7 @@ pub struct VerificationRequest {
     /// What the fiducial detector reported (`saturation_fraction`, `contrast`, `score`):
     /// any saturated pixel in the fiducial rejects the vector (`saturated`).
     #[serde(default)]
-    pub detector: Option<DetectorDto>,
+    pub detector: Option<Detector>,
     /// The gravity direction in the rover frame when the images were taken (a unit
     /// vector; its length may differ from 1 by at most 1e-3). Arm droop changes with
     /// tilt, so placements can prefer vectors measured at a similar attitude.
@@ -857,6 +857,7 @@ pub struct IkRequest {
 
 /// An IK solution.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = IkSolution)]
 pub struct IkSolutionDto {
     /// Joint angles, radians.
     pub joints_rad: Vec<f64>,
@@ -913,6 +914,7 @@ pub struct TokenRequest {
 
 /// A token as listed (never its secret).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = TokenInfo)]
 pub struct TokenInfoDto {
     /// Name.
     pub name: String,
@@ -926,6 +928,7 @@ pub struct TokenInfoDto {
 
 /// A token just made: `token` is shown this once and stored only as a hash.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = IssuedToken)]
 pub struct IssuedTokenDto {
     /// Name.
     pub name: String,
@@ -1083,7 +1086,7 @@ pub struct CachedCorrectionResponse {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose_correction: Option<PoseCorrectionDto>,
     /// Members, spread, running spread and plateau.
-    pub detail: CachedDetailDto,
+    pub detail: CachedDetail,
     /// Who made it.
     pub actor: String,
     /// RFC 3339.
@@ -1153,7 +1156,7 @@ pub struct IdentificationResponse {
     pub observation_ids: Vec<i64>,
     /// What the fit found.
     #[serde(flatten)]
-    pub result: crate::service::records::IdentificationResultDto,
+    pub result: crate::service::records::IdentificationResult,
     /// Who asked.
     pub actor: String,
     /// RFC 3339.

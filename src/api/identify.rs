@@ -101,7 +101,7 @@ pub fn identify_input(req: &IdentificationRequest, actor: Actor) -> Result<Ident
 /// every parameter's delta with its standard error, the combinations the data cannot
 /// separate, the residual before and after and on sols left out, and the field-shape
 /// diagnosis.
-#[utoipa::path(post, path = "/v1/rovers/{rover}/identifications", tag = "observations", request_body = IdentificationRequest,
+#[utoipa::path(post, path = "/v1/rovers/{rover}/identifications", tag = "identifications", request_body = IdentificationRequest,
     params(("rover" = String, Path, description = "Rover name")),
     responses((status = 201, body = IdentificationResponse), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn create_identification(
@@ -121,7 +121,7 @@ pub async fn create_identification(
 }
 
 /// A rover's identifications, by id.
-#[utoipa::path(get, path = "/v1/rovers/{rover}/identifications", tag = "observations",
+#[utoipa::path(get, path = "/v1/rovers/{rover}/identifications", tag = "identifications",
     params(("rover" = String, Path, description = "Rover name"), IdentificationListQuery),
     responses((status = 200, body = IdentificationList), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn list_identifications(
@@ -142,7 +142,7 @@ pub async fn list_identifications(
 }
 
 /// One identification.
-#[utoipa::path(get, path = "/v1/rovers/{rover}/identifications/{id}", tag = "observations",
+#[utoipa::path(get, path = "/v1/rovers/{rover}/identifications/{id}", tag = "identifications",
     params(("rover" = String, Path, description = "Rover name"), ("id" = i64, Path, description = "Identification id")),
     responses((status = 200, body = IdentificationResponse), (status = 404, body = ProblemDoc)))]
 pub async fn get_identification(
@@ -157,7 +157,7 @@ pub async fn get_identification(
 /// Propose the adjusted models of an identification as new model versions (one proposal
 /// per model it adjusted). They become versions, and current, only when a second person
 /// approves them.
-#[utoipa::path(post, path = "/v1/rovers/{rover}/identifications/{id}/propose", tag = "observations", request_body = ActorRequest,
+#[utoipa::path(post, path = "/v1/rovers/{rover}/identifications/{id}/propose", tag = "identifications", request_body = ActorRequest,
     params(("rover" = String, Path, description = "Rover name"), ("id" = i64, Path, description = "Identification id")),
     responses((status = 201, body = ModelProposalList), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn propose(
@@ -182,7 +182,7 @@ pub async fn propose(
 
 /// Approve a proposed model version: it becomes the rover's newest version and current.
 /// The person who proposed it may not approve it (the two-person rule).
-#[utoipa::path(post, path = "/v1/rovers/{rover}/model-proposals/{id}/approve", tag = "observations", request_body = ActorRequest,
+#[utoipa::path(post, path = "/v1/rovers/{rover}/model-proposals/{id}/approve", tag = "identifications", request_body = ActorRequest,
     params(("rover" = String, Path, description = "Rover name"), ("id" = i64, Path, description = "Proposal id")),
     responses((status = 200, body = ModelProposalResponse), (status = 403, body = ProblemDoc), (status = 404, body = ProblemDoc), (status = 409, body = ProblemDoc)))]
 pub async fn approve_proposal(

@@ -67,25 +67,64 @@ pub type SharedState = Arc<AppState>;
 /// The OpenAPI document.
 #[derive(OpenApi)]
 #[openapi(
-    info(title = "epec", description = "EPEC ground-operations planning for planetary rover arms: correction vectors from fiducial observations, corrected placements with a review workflow, and the geometry tools behind them. Units are in every field name; errors are RFC 9457 problem+json."),
-    paths(
-        health, ready, metrics_handler,
-        rovers::list_rovers, rovers::get_rover, rovers::create_rover, rovers::add_arm_model, rovers::add_stereo_pair,
-        observations::create_observation, observations::create_observation_batch, observations::create_observation_from_labels, observations::get_observation, observations::list_corrections,
-        cached::create_cached, cached::list_cached, cached::get_cached,
-        identify::create_identification, identify::list_identifications, identify::get_identification, identify::propose, identify::approve_proposal,
-        reports::degradation, reports::degradation_svg, reports::field_svg, reports::locality_svg, review::review,
-        placements::create_placement, placements::list_placements, placements::get_placement, placements::uplink_product, placements::approve, placements::reject, placements::uplink, placements::verify,
-        geometry::project, geometry::unproject, geometry::triangulate, geometry::fk, geometry::ik, waypoints::waypoint_check,
-        admin::list_tokens, admin::get_token, admin::create_token, admin::revoke_token, admin::audit,
+    info(
+        title = "epec",
+        description = "EPEC ground-operations planning for planetary rover arms: correction vectors from fiducial observations, corrected placements with a review workflow, and the geometry tools behind them. Units are in every field name; errors are RFC 9457 problem+json."
     ),
-    components(schemas(ProblemDoc, dto::IkAllResponse)),
-    tags((name = "rovers"), (name = "observations"), (name = "placements"), (name = "reports"), (name = "geometry"), (name = "tokens"), (name = "service"))
+    paths(
+        health,
+        ready,
+        metrics_handler,
+        rovers::list_rovers,
+        rovers::get_rover,
+        rovers::create_rover,
+        rovers::add_arm_model,
+        rovers::add_stereo_pair,
+        observations::create_observation,
+        observations::create_observation_batch,
+        observations::create_observation_from_labels,
+        observations::get_observation,
+        observations::list_corrections,
+        cached::create_cached,
+        cached::list_cached,
+        cached::get_cached,
+        identify::create_identification,
+        identify::list_identifications,
+        identify::get_identification,
+        identify::propose,
+        identify::approve_proposal,
+        reports::degradation,
+        reports::degradation_svg,
+        reports::field_svg,
+        reports::locality_svg,
+        review::review,
+        placements::create_placement,
+        placements::list_placements,
+        placements::get_placement,
+        placements::uplink_product,
+        placements::approve,
+        placements::reject,
+        placements::uplink,
+        placements::verify,
+        geometry::project,
+        geometry::unproject,
+        geometry::triangulate,
+        geometry::fk,
+        geometry::ik,
+        waypoints::waypoint_check,
+        admin::list_tokens,
+        admin::get_token,
+        admin::create_token,
+        admin::revoke_token,
+        admin::audit,
+    ),
+    components(schemas(ProblemDoc, dto::IkAllResponse))
 )]
 pub struct ApiDoc;
 
 /// An RFC 9457 problem (extra members carry what was measured).
 #[derive(utoipa::ToSchema, serde::Serialize)]
+#[schema(as = Problem)]
 pub struct ProblemDoc {
     /// URI naming the problem kind, `urn:epec:problem:<slug>`.
     #[serde(rename = "type")]

@@ -10,7 +10,7 @@ use super::convert::{corrections_filter, label_observation, observation};
 use super::dto::{
     CorrectionItem, CorrectionPage, CorrectionsQuery, LabelObservationRequest,
     ObservationBatchRequest, ObservationBatchResponse, ObservationRequest, ObservationResponse,
-    PoseDetailDto, VersionRef,
+    PoseDetail, VersionRef,
 };
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::reports::{HistoryFormat, export_stream};
@@ -20,7 +20,7 @@ use crate::service::observations::RecordedObservation;
 /// The wire form of a stored observation.
 pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError> {
     let (c, norm) = o.data.correction();
-    let pose: Option<PoseDetailDto> = o
+    let pose: Option<PoseDetail> = o
         .data
         .pose_json
         .as_deref()
@@ -186,7 +186,7 @@ pub async fn get_observation(
 /// Correction history: by location (`near` + `radius_m`), sol range, paged by id; or the
 /// whole filtered history as CSV (`format=csv` or `Accept: text/csv`) or JSON lines
 /// (`format=jsonl`), streamed.
-#[utoipa::path(get, path = "/v1/rovers/{rover}/corrections", tag = "observations",
+#[utoipa::path(get, path = "/v1/rovers/{rover}/corrections", tag = "corrections",
     params(("rover" = String, Path, description = "Rover name"), CorrectionsQuery),
     responses((status = 200, content((CorrectionPage = "application/json"), (String = "text/csv"), (String = "application/x-ndjson"))),
         (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]

@@ -51,7 +51,7 @@ const PROBLEM: &str = "application/problem+json";
 fn problem_response(description: &str) -> Value {
     json!({
         "description": description,
-        "content": {PROBLEM: {"schema": {"$ref": "#/components/schemas/ProblemDoc"}}}
+        "content": {PROBLEM: {"schema": {"$ref": "#/components/schemas/Problem"}}}
     })
 }
 
@@ -224,7 +224,7 @@ fn complete_operation(path: &str, method: &str, op: &mut Map<String, Value>) {
     for r in responses.values_mut() {
         if let Some(content) = r.get_mut("content").and_then(Value::as_object_mut)
             && let Some(schema) = content.get("application/json").cloned()
-            && schema["schema"]["$ref"] == "#/components/schemas/ProblemDoc"
+            && schema["schema"]["$ref"] == "#/components/schemas/Problem"
         {
             content.remove("application/json");
             content.insert(PROBLEM.to_string(), schema);
@@ -329,7 +329,7 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
     }
     for field in ["saturation_fraction", "contrast"] {
         if let Some(t) = schemas
-            .get_mut("DetectorDto")
+            .get_mut("Detector")
             .and_then(|s| s.pointer_mut(&format!("/properties/{field}")))
         {
             t["minimum"] = json!(0);
@@ -367,13 +367,13 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
         a["maxItems"] = json!(crate::api::waypoints::MAX_WAYPOINTS);
     }
     if let Some(t) = schemas
-        .get_mut("WaypointDto")
+        .get_mut("Waypoint")
         .and_then(|s| s.pointer_mut("/properties/rotation_tolerance_rad"))
     {
         t["minimum"] = json!(0);
         t["maximum"] = json!(std::f64::consts::PI);
     }
-    for name in ["WaypointDto", "MeasurementDto"] {
+    for name in ["Waypoint", "Measurement"] {
         if let Some(r) = schemas
             .get_mut(name)
             .and_then(|s| s.pointer_mut("/properties/rotation"))
@@ -394,26 +394,6 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
     {
         obs["minItems"] = json!(1);
         obs["maxItems"] = json!(MAX_BATCH);
-    }
-    if let Some(roles) = schemas
-        .get_mut("TokenRequest")
-        .and_then(|s| s.pointer_mut("/properties/roles"))
-    {
-        roles["items"] = json!({"type": "string", "enum": ["viewer", "planner", "reviewer", "operator", "admin"]});
-    }
-    if let Some(policy) = schemas
-        .get_mut("PlacementRequest")
-        .and_then(|s| s.pointer_mut("/properties/policy"))
-    {
-        // The reuse policies `Policy::parse` knows, and `cached` (with
-        // `cached_correction_id`); null: the default, `nearest`.
-        policy["enum"] = json!(["nearest", "idw", "none", "cached", null]);
-    }
-    if let Some(w) = schemas
-        .get_mut("PlacementRequest")
-        .and_then(|s| s.pointer_mut("/properties/idw_weighting"))
-    {
-        w["enum"] = json!(["distance", "inverse_covariance", null]);
     }
     if let Some(name) = schemas
         .get_mut("CreateRoverRequest")
@@ -441,6 +421,232 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
     }
 }
 
+/// A named string enumeration of the contract: its schema name, its values, what it is,
+/// and the fields (`Schema.property`, `Schema.property[]` for an array's items) and query
+/// parameters (`operation_id?name`) that take it.
+struct NamedEnum {
+    name: &'static str,
+    values: &'static [&'static str],
+    what: &'static str,
+    fields: &'static [&'static str],
+}
+
+/// Every enumeration of the contract, each one schema that its fields reference, so that a
+/// generated client has one type per enumeration (not one per field) and its description
+/// is written from its values.
+const ENUMS: &[NamedEnum] = &[
+    NamedEnum {
+        name: "Policy",
+        values: &["nearest", "idw", "none", "cached"],
+        what: "How a plan picks its correction (default `nearest`; `cached` needs `cached_correction_id`)",
+        fields: &["PlacementRequest.policy"],
+    },
+    NamedEnum {
+        name: "AppliedPolicy",
+        values: &["nearest", "idw", "none", "cached", "iteration"],
+        what: "The policy a plan's correction came from (`iteration` for a plan that follows a verification)",
+        fields: &["Correction.policy"],
+    },
+    NamedEnum {
+        name: "IdwWeighting",
+        values: &["distance", "inverse_covariance"],
+        what: "How `idw` weighs its sources (default `distance`)",
+        fields: &["PlacementRequest.idw_weighting"],
+    },
+    NamedEnum {
+        name: "AppliedWeighting",
+        values: &["distance", "inverse_covariance", "equal"],
+        what: "How a plan's sources were weighed (`equal` for a cached correction's members)",
+        fields: &["Correction.weighting"],
+    },
+    NamedEnum {
+        name: "Role",
+        values: &["viewer", "planner", "reviewer", "operator", "admin"],
+        what: "A token's role",
+        fields: &[
+            "TokenRequest.roles[]",
+            "TokenInfo.roles[]",
+            "IssuedToken.roles[]",
+        ],
+    },
+    NamedEnum {
+        name: "CameraModelKind",
+        values: &["cahv", "cahvor", "cahvore"],
+        what: "A camera model's kind",
+        fields: &["CameraVectors.kind"],
+    },
+    NamedEnum {
+        name: "IdentifiedModel",
+        values: &["arm", "camera", "both"],
+        what: "Which model an identification fits",
+        fields: &["IdentificationRequest.model"],
+    },
+    NamedEnum {
+        name: "PlacementStatus",
+        values: &crate::service::placements::PLACEMENT_STATUSES,
+        what: "A placement's status in the review workflow",
+        fields: &[
+            "PlacementResponse.status",
+            "Event.to_status",
+            "Event.from_status",
+            "list_placements?status",
+        ],
+    },
+    NamedEnum {
+        name: "VerificationStatus",
+        values: &["verified", "needs_iteration"],
+        what: "What a verification found",
+        fields: &["VerificationResponse.status", "VerificationSummary.status"],
+    },
+    NamedEnum {
+        name: "ObservationPurpose",
+        values: &["observation", "verification"],
+        what: "Why a sighting was made",
+        fields: &["ObservationResponse.purpose"],
+    },
+    NamedEnum {
+        name: "AlertKind",
+        values: &["level", "trend", "change"],
+        what: "What a degradation alert is about",
+        fields: &["Alert.kind"],
+    },
+    NamedEnum {
+        name: "AlertUnit",
+        values: &["mm", "mm_per_100_sols"],
+        what: "The unit of an alert's value and threshold",
+        fields: &["Alert.unit"],
+    },
+    NamedEnum {
+        name: "ChangeKind",
+        values: &["step", "slope"],
+        what: "A change of the field: the level jumps (`step`) or the trend bends (`slope`)",
+        fields: &["Change.kind"],
+    },
+    NamedEnum {
+        name: "CachedKind",
+        values: &["pose", "position"],
+        what: "A cached correction's mean: SE(3) over full-pose sightings, or of positions",
+        fields: &["CachedCorrectionResponse.kind"],
+    },
+    NamedEnum {
+        name: "ProposalKind",
+        values: &["arm_model", "stereo_pair"],
+        what: "What a model proposal would add",
+        fields: &["ModelProposalResponse.kind"],
+    },
+    NamedEnum {
+        name: "ProposalStatus",
+        values: &["proposed", "approved"],
+        what: "A model proposal's status (`approved` once a second person approved it)",
+        fields: &["ModelProposalResponse.status"],
+    },
+    NamedEnum {
+        name: "ParameterUnit",
+        values: &["m", "rad", "px"],
+        what: "An identified parameter's unit",
+        fields: &["IdentifiedParameter.unit"],
+    },
+    NamedEnum {
+        name: "AuditOutcome",
+        values: &["ok", "replayed", "refused", "failed"],
+        what: "How a request ended",
+        fields: &["AuditEntry.outcome"],
+    },
+    NamedEnum {
+        name: "HistoryFormat",
+        values: &["json", "csv", "jsonl"],
+        what: "A history answer's format (default `json`, one page; `csv` and `jsonl` export the whole filtered history)",
+        fields: &["list_corrections?format"],
+    },
+];
+
+/// The description of an enumeration, written from its values.
+fn enum_description(e: &NamedEnum) -> String {
+    let values: Vec<String> = e.values.iter().map(|v| format!("`{v}`")).collect();
+    format!("{}: one of {}.", e.what, values.join(", "))
+}
+
+/// A field's schema made a reference to `name`, keeping its description and whether it
+/// may be null.
+fn reference(field: &Value, name: &str) -> Value {
+    let target = json!({"$ref": format!("#/components/schemas/{name}")});
+    let nullable = field["type"]
+        .as_array()
+        .is_some_and(|t| t.contains(&json!("null")));
+    let mut out = if nullable {
+        json!({"anyOf": [target, {"type": "null"}]})
+    } else {
+        json!({"allOf": [target]})
+    };
+    if let Some(d) = field.get("description") {
+        out["description"] = d.clone();
+    }
+    out
+}
+
+/// A schema's property, in its own `properties` or in those of an `allOf` member (a
+/// flattened struct).
+fn property_mut<'a>(doc: &'a mut Value, schema: &str, property: &str) -> Option<&'a mut Value> {
+    let s = doc.pointer_mut(&format!("/components/schemas/{schema}"))?;
+    let at = if s.pointer(&format!("/properties/{property}")).is_some() {
+        format!("/properties/{property}")
+    } else {
+        let members = s.get("allOf")?.as_array()?;
+        let i = members
+            .iter()
+            .position(|m| m.pointer(&format!("/properties/{property}")).is_some())?;
+        format!("/allOf/{i}/properties/{property}")
+    };
+    s.pointer_mut(&at)
+}
+
+/// Put each [`ENUMS`] schema in the components and point its fields at it.
+fn name_enums(doc: &mut Value) {
+    for e in ENUMS {
+        doc["components"]["schemas"][e.name] = json!({
+            "type": "string", "enum": e.values, "description": enum_description(e)
+        });
+        for field in e.fields {
+            if let Some((operation, parameter)) = field.split_once('?') {
+                for item in doc["paths"]
+                    .as_object_mut()
+                    .into_iter()
+                    .flat_map(|p| p.values_mut())
+                {
+                    for op in item
+                        .as_object_mut()
+                        .into_iter()
+                        .flat_map(|i| i.values_mut())
+                    {
+                        if op["operationId"] != operation {
+                            continue;
+                        }
+                        for p in op["parameters"].as_array_mut().into_iter().flatten() {
+                            if p["name"] == parameter {
+                                p["schema"] = reference(&p["schema"], e.name);
+                            }
+                        }
+                    }
+                }
+                continue;
+            }
+            let (schema, property) = field.split_once('.').unwrap_or((field, ""));
+            let (property, items) = match property.strip_suffix("[]") {
+                Some(p) => (p, true),
+                None => (property, false),
+            };
+            let Some(slot) = property_mut(doc, schema, property) else {
+                continue;
+            };
+            if items {
+                slot["items"] = json!({"$ref": format!("#/components/schemas/{}", e.name)});
+            } else {
+                *slot = reference(slot, e.name);
+            }
+        }
+    }
+}
+
 /// The complete document as JSON.
 pub fn document() -> Value {
     use utoipa::OpenApi;
@@ -448,6 +654,12 @@ pub fn document() -> Value {
         json!({"openapi": "3.1.0", "info": {"title": "epec", "version": "", "description": format!("cannot render: {e}")}, "paths": {}})
     });
     doc["security"] = json!([{"bearer": []}]);
+    name_enums(&mut doc);
+    doc["tags"] = Value::Array(
+        TAGS.iter()
+            .map(|(name, description)| json!({"name": name, "description": description}))
+            .collect(),
+    );
     doc["components"]["securitySchemes"] = json!({
         "bearer": {"type": "http", "scheme": "bearer",
                    "description": "A token from `epec token create` or `POST /v1/tokens`."}
@@ -503,7 +715,7 @@ pub fn document() -> Value {
                     && let Some(media) = op.pointer_mut("/responses/200/content/application~1json")
                 {
                     media["schema"] = json!({"oneOf": [
-                        {"$ref": "#/components/schemas/IkSolutionDto"},
+                        {"$ref": "#/components/schemas/IkSolution"},
                         {"$ref": "#/components/schemas/IkAllResponse"}
                     ]});
                 }
@@ -513,8 +725,94 @@ pub fn document() -> Value {
     doc
 }
 
+/// One tag per resource, in the order a reader meets them; every operation has one of
+/// these (`tests/it/openapi.rs` checks it), so generated clients file each call under its
+/// resource.
+pub const TAGS: [(&str, &str); 10] = [
+    (
+        "rovers",
+        "Rovers and their arm-model and stereo-pair versions.",
+    ),
+    (
+        "observations",
+        "Fiducial sightings: each becomes a correction vector.",
+    ),
+    (
+        "corrections",
+        "The stored correction vectors: history, near a place, exports.",
+    ),
+    (
+        "placements",
+        "Corrected targets and the review workflow: propose, approve, uplink, verify.",
+    ),
+    (
+        "identifications",
+        "Which model is wrong: arm and camera fits, their proposals and approval.",
+    ),
+    (
+        "cached corrections",
+        "Repeated sightings of one arm pose averaged into one estimate.",
+    ),
+    (
+        "reports",
+        "Degradation reports, plots and the plan review page.",
+    ),
+    (
+        "geometry",
+        "Stateless camera, stereo, kinematics and waypoint calculations.",
+    ),
+    (
+        "tokens and audit",
+        "Bearer tokens and the append-only audit log (admin).",
+    ),
+    ("service", "Health, readiness and metrics."),
+];
+
 /// The document as YAML (the committed `openapi.yaml` is this).
 pub fn yaml() -> String {
     serde_norway::to_string(&document())
         .unwrap_or_else(|e| format!("# cannot render the OpenAPI document: {e}\n"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_named_enumeration_reaches_each_of_its_fields() {
+        let doc = document();
+        for e in ENUMS {
+            let want = format!("#/components/schemas/{}", e.name);
+            for field in e.fields {
+                let found = if let Some((operation, parameter)) = field.split_once('?') {
+                    doc["paths"]
+                        .as_object()
+                        .expect("paths")
+                        .values()
+                        .any(|item| {
+                            item.as_object().expect("item").values().any(|op| {
+                                op["operationId"] == operation
+                                    && op["parameters"].as_array().is_some_and(|ps| {
+                                        ps.iter().any(|p| {
+                                            p["name"] == parameter
+                                                && p["schema"].to_string().contains(&want)
+                                        })
+                                    })
+                            })
+                        })
+                } else {
+                    let (schema, property) = field.split_once('.').expect("Schema.field");
+                    let property = property.trim_end_matches("[]");
+                    let mut doc = doc.clone();
+                    property_mut(&mut doc, schema, property)
+                        .is_some_and(|f| f.to_string().contains(&want))
+                };
+                assert!(found, "{field} does not reference {}", e.name);
+            }
+            let d = enum_description(e);
+            for v in e.values {
+                assert!(d.contains(&format!("`{v}`")), "{d}");
+            }
+        }
+    }
 }

@@ -8,7 +8,7 @@ use axum::response::IntoResponse;
 use super::auth::Caller;
 use super::convert::{placement, transition as transition_input, verification};
 use super::dto::{
-    EventDto, PlacementListQuery, PlacementPage, PlacementRequest, PlacementResponse,
+    Event, PlacementListQuery, PlacementPage, PlacementRequest, PlacementResponse,
     TransitionRequest, VerificationRequest, VerificationResponse, VerificationSummary,
 };
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
@@ -33,7 +33,7 @@ pub(super) fn placement_response(v: PlacementView) -> PlacementResponse {
         history: v
             .history
             .into_iter()
-            .map(|e| EventDto {
+            .map(|e| Event {
                 from_status: e.from_status,
                 to_status: e.to_status,
                 actor: e.actor,

@@ -64,7 +64,7 @@ impl DegradationQuery {
 
 /// The settings a report was made with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ReportSettingsDto {
+pub struct ReportSettings {
     /// Cell edge, metres.
     pub cell_m: f64,
     /// Level threshold, mm.
@@ -81,7 +81,7 @@ pub struct ReportSettingsDto {
 
 /// The model versions of the vectors a report read.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct VersionsDto {
+pub struct Versions {
     /// Arm-model versions.
     pub arm_model_versions: Vec<i64>,
     /// Stereo pairs and versions.
@@ -96,7 +96,7 @@ pub struct DegradationResponse {
     /// Whether every model version was read (else only the current ones).
     pub all_versions: bool,
     /// The versions of the vectors read.
-    pub versions: VersionsDto,
+    pub versions: Versions,
     /// The fiducial filter, if any.
     pub tool: Option<String>,
     /// Sol range asked for.
@@ -104,7 +104,7 @@ pub struct DegradationResponse {
     /// Sol range asked for.
     pub sol_max: Option<i64>,
     /// Settings used.
-    pub settings: ReportSettingsDto,
+    pub settings: ReportSettings,
     /// The whole workspace.
     pub overall: Group,
     /// Each cell holding vectors, by key.
@@ -117,7 +117,7 @@ pub fn degradation_response(v: DegradationView) -> DegradationResponse {
     DegradationResponse {
         rover: v.rover,
         all_versions: v.selection.all_versions,
-        versions: VersionsDto {
+        versions: Versions {
             arm_model_versions: v.versions.arm_model_versions,
             stereo_pairs: v
                 .versions
@@ -129,7 +129,7 @@ pub fn degradation_response(v: DegradationView) -> DegradationResponse {
         tool: v.selection.tool,
         sol_min: v.selection.sol_min.map(|s| s.get()),
         sol_max: v.selection.sol_max.map(|s| s.get()),
-        settings: ReportSettingsDto {
+        settings: ReportSettings {
             cell_m: s.cell_m,
             threshold_mm: s.level_threshold_mm,
             trend_threshold_mm_per_100_sols: s.trend_threshold_mm_per_100_sols,

@@ -8,7 +8,7 @@ use axum::response::{IntoResponse, Response};
 
 use super::error::{ApiError, ApiPath};
 use super::{ProblemDoc, SharedState};
-use crate::service::records::{FlagDto, SourceDto};
+use crate::service::records::{FlagDto, Source};
 use crate::store::CorrectionRecord;
 
 /// Text made safe for HTML element content and quoted attribute values.
@@ -52,7 +52,7 @@ fn vec_m(v: &[f64; 3]) -> String {
 
 /// A source vector with what the page shows of it.
 struct SourceRow {
-    source: SourceDto,
+    source: Source,
     record: Option<CorrectionRecord>,
     flags: Vec<FlagDto>,
 }
@@ -69,7 +69,7 @@ fn pose_mrad(p: &crate::service::records::PoseCorrectionDto) -> String {
 
 /// The pointing section: whether the plan corrected the pointing, from which source,
 /// and by how much.
-fn pointing_section(p: Option<&crate::service::records::PointingDto>) -> String {
+fn pointing_section(p: Option<&crate::service::records::Pointing>) -> String {
     let Some(p) = p else {
         return "<h2>Pointing</h2><p id=\"pointing\">This plan predates pointing corrections: the pointing is as designated.</p>".into();
     };

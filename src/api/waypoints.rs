@@ -27,6 +27,7 @@ pub const MAX_CONSECUTIVE: usize = 10_000;
 
 /// One waypoint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Waypoint)]
 #[serde(deny_unknown_fields)]
 pub struct WaypointDto {
     /// Where the tool should get to, metres.
@@ -44,6 +45,7 @@ pub struct WaypointDto {
 
 /// One measured pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Measurement)]
 #[serde(deny_unknown_fields)]
 pub struct MeasurementDto {
     /// Measured tool position, metres.

@@ -63,6 +63,16 @@ pub enum WaypointError {
         /// Measurement index.
         measurement: usize,
     },
+    /// The plane test overflowed: positions so far apart that `u·w` is not a finite number.
+    #[error(
+        "waypoint {waypoint} against measurement {measurement}: u·w is not finite (positions too far apart)"
+    )]
+    NotFinite {
+        /// Waypoint index.
+        waypoint: usize,
+        /// Measurement index.
+        measurement: usize,
+    },
     /// N must be at least 1.
     #[error("consecutive must be at least 1, got {0}")]
     Consecutive(usize),
@@ -127,7 +137,14 @@ pub fn check_waypoints(
         if !lost {
             let mut run = 0usize;
             for (mi, m) in measurements.iter().enumerate().skip(next) {
-                let crossed = u.dot(&(w.position_m - m.position_m)) <= 0.0;
+                let uw = u.dot(&(w.position_m - m.position_m));
+                if !uw.is_finite() {
+                    return Err(WaypointError::NotFinite {
+                        waypoint: wi,
+                        measurement: mi,
+                    });
+                }
+                let crossed = uw <= 0.0;
                 let aligned = match (w.rotation_tolerance_rad, &m.rotation) {
                     (None, _) => true,
                     (Some(tol), Some(r)) => rotation_angle_rad(&w.rotation, r) <= tol,

@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::input::{CacheInput, MAX_CACHE_JOINT_TOLERANCE_RAD};
 use super::observations::{matrix_of_rows, pose_correction_dto, pose_correction_of_record};
-use super::records::{CacheMemberDto, CachedDetailDto, PoseCorrectionDto, PoseDetailDto};
+use super::records::{CacheMember, CachedDetail, PoseCorrectionDto, PoseDetail};
 use super::{Service, internal};
 use crate::epec::cache::{CachedCorrection, average_points, average_poses};
 use crate::geometry::se3::{DEFAULT_MEAN_MAX_ITERATIONS, DEFAULT_MEAN_TOLERANCE};
@@ -20,7 +20,7 @@ pub struct CachedView {
     /// Rover name.
     pub rover: String,
     /// What it averaged.
-    pub detail: CachedDetailDto,
+    pub detail: CachedDetail,
     /// Its pose correction (kind `pose`).
     pub pose_correction: Option<PoseCorrectionDto>,
 }
@@ -42,7 +42,7 @@ pub const MAX_CACHE_MEMBERS: usize = 1000;
 impl Service {
     /// The view of a stored cached correction.
     fn cached_view(&self, rec: CachedRecord, rover: String) -> Result<CachedView, Problem> {
-        let detail: CachedDetailDto =
+        let detail: CachedDetail =
             serde_json::from_str(&rec.data.detail_json).map_err(|e| internal(&e))?;
         let pose_correction = rec
             .data
@@ -99,7 +99,7 @@ impl Service {
             .cache_candidates(models.rover.id, &input.fiducial, models.arm_rec.id, pair.id)
             .await?;
         let mut members = Vec::new();
-        let mut poses: Vec<Option<PoseDetailDto>> = Vec::new();
+        let mut poses: Vec<Option<PoseDetail>> = Vec::new();
         let (mut kin, mut seen) = (Vec::new(), Vec::new());
         for c in candidates {
             let joints: Vec<f64> =
@@ -115,7 +115,7 @@ impl Service {
                 ))
                 .with("max_members", serde_json::json!(MAX_CACHE_MEMBERS)));
             }
-            members.push(CacheMemberDto {
+            members.push(CacheMember {
                 observation_id: c.id,
                 correction_id: c.correction_id,
                 sol: c.sol,
@@ -172,7 +172,7 @@ impl Service {
             .map(pose_correction_dto)
             .transpose()?;
         let n = a.count as f64;
-        let detail = CachedDetailDto {
+        let detail = CachedDetail {
             joints_rad: q.to_vec(),
             joint_tolerance_rad: tol,
             members: members.clone(),

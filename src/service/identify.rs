@@ -9,8 +9,8 @@ use nalgebra::Vector2;
 
 use super::input::{Actor, Sol};
 use super::records::{
-    CombinationDto, DiagnosisDto, IdentificationResultDto, IdentifiedParameterDto, LoadingDto,
-    ProposedCamerasDto, ShareDto,
+    CombinationDto, Diagnosis, IdentificationResult, IdentifiedParameter, Loading, ProposedCameras,
+    ShareDto,
 };
 use super::{Service, internal};
 use crate::epec::identify::{Identification, Models, PriorSigmas, Scope, Sighting, identify};
@@ -52,7 +52,7 @@ pub struct IdentificationView {
     /// The observations used.
     pub observation_ids: Vec<i64>,
     /// The result.
-    pub result: IdentificationResultDto,
+    pub result: IdentificationResult,
 }
 
 /// A proposed model version.
@@ -71,12 +71,12 @@ fn proposal_view(rec: ProposalRecord, rover: String) -> Result<ProposalView, Pro
     Ok(ProposalView { rec, rover, model })
 }
 
-fn result_dto(id: &Identification) -> IdentificationResultDto {
-    IdentificationResultDto {
+fn result_dto(id: &Identification) -> IdentificationResult {
+    IdentificationResult {
         parameters: id
             .estimates
             .iter()
-            .map(|e| IdentifiedParameterDto {
+            .map(|e| IdentifiedParameter {
                 name: e.parameter.name.clone(),
                 delta: e.delta,
                 standard_error: e.standard_error,
@@ -93,7 +93,7 @@ fn result_dto(id: &Identification) -> IdentificationResultDto {
                 parameters: c
                     .parameters
                     .iter()
-                    .map(|(name, loading)| LoadingDto {
+                    .map(|(name, loading)| Loading {
                         name: name.clone(),
                         loading: *loading,
                     })
@@ -105,7 +105,7 @@ fn result_dto(id: &Identification) -> IdentificationResultDto {
         cross_validated_rms_m: id.cross_validated_rms_m,
         chi2_per_dof: id.chi2_per_dof,
         explained_fraction: id.explained_fraction,
-        diagnosis: DiagnosisDto {
+        diagnosis: Diagnosis {
             summary: id.summary(),
             shares: id
                 .shares
@@ -148,7 +148,7 @@ impl Service {
         rec: IdentificationRecord,
         rover: String,
     ) -> Result<IdentificationView, Problem> {
-        let result: IdentificationResultDto =
+        let result: IdentificationResult =
             serde_json::from_str(&rec.data.result_json).map_err(|e| internal(&e))?;
         let observation_ids: Vec<i64> =
             serde_json::from_str(&rec.data.observation_ids_json).map_err(|e| internal(&e))?;
@@ -270,7 +270,7 @@ impl Service {
                 pair.name,
                 pair.version
             )];
-            result.proposed_cameras = Some(ProposedCamerasDto {
+            result.proposed_cameras = Some(ProposedCameras {
                 left: write_model_file(&fitted.left, &note),
                 right: write_model_file(&fitted.right, &note),
             });

@@ -462,7 +462,7 @@ pub struct ObservationInput {
     /// The fiducial's pixels, or its corners'.
     pub sighting: Sighting,
     /// What the fiducial detector said, when given (checked).
-    pub detector: Option<super::records::DetectorDto>,
+    pub detector: Option<super::records::Detector>,
     /// The product ids of the images' labels, when it was read from them.
     pub source_products: Vec<String>,
     /// The gravity direction in the rover frame at image time, when known.

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 
 use super::input::{CorrectionFilter, ObservationInput, Pixel, Sighting};
-use super::records::{CornerResultDto, FlagDto, PoseCorrectionDto, PoseDetailDto};
+use super::records::{CornerResult, FlagDto, PoseCorrectionDto, PoseDetail};
 use super::{RoverModels, Service, internal, unknown};
 use crate::epec::locality::LocalityModel;
 use crate::epec::observation::{Flag, Observation, QualitySettings, observe};
@@ -163,12 +163,12 @@ fn angle_of_rows(r: &[[f64; 3]; 3]) -> f64 {
 }
 
 /// What a full-pose fit found, as stored and answered.
-fn pose_detail(p: &PoseObservation, sent: &[[Pixel; 2]]) -> Result<PoseDetailDto, Problem> {
-    let corners: Vec<CornerResultDto> = p
+fn pose_detail(p: &PoseObservation, sent: &[[Pixel; 2]]) -> Result<PoseDetail, Problem> {
+    let corners: Vec<CornerResult> = p
         .corners
         .iter()
         .zip(sent)
-        .map(|(c, [l, r])| CornerResultDto {
+        .map(|(c, [l, r])| CornerResult {
             left_pixel: l.raw(),
             right_pixel: r.raw(),
             stereo_position_m: c.stereo_position_m.into(),
@@ -187,7 +187,7 @@ fn pose_detail(p: &PoseObservation, sent: &[[Pixel; 2]]) -> Result<PoseDetailDto
             "corners",
         )?;
     }
-    let detail = PoseDetailDto {
+    let detail = PoseDetail {
         corners,
         fit_rms_residual_m: p.fit_rms_residual_m,
         kinematic_rotation: rows(&p.kinematic_pose.rotation.to_rotation_matrix().into_inner()),

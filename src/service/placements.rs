@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use super::input::{PlacementInput, TargetSpec, TransitionInput, VerificationInput};
 use super::observations::RecordedObservation;
 use super::records::{
-    CorrectionDto, PlanDoc, PointingDto, SourceDto, TargetPose, TriangulatedTarget, WarningDto,
+    Correction, PlanDoc, Pointing, Source, TargetPose, TriangulatedTarget, WarningDto,
 };
 use super::{Service, internal};
 use crate::epec::apply::{AppliedCorrection, CorrectionSource, Policy, StoredCorrection};
@@ -346,7 +346,7 @@ impl Service {
         });
         // The pointing correction's source: the cached correction's rotation, or the
         // nearest accepted full-pose vector within the radius.
-        let mut pointing = PointingDto {
+        let mut pointing = Pointing {
             requested: input.apply_pointing_correction,
             applied: false,
             correction_id: None,
@@ -513,7 +513,7 @@ impl Service {
             target: target_doc(&plan.target),
             target_pixels,
             corrected_target: target_doc(&plan.corrected_target),
-            correction: CorrectionDto {
+            correction: Correction {
                 vector_m: plan.correction.vector_m.into(),
                 policy: if cached.is_some() {
                     "cached".into()
@@ -525,7 +525,7 @@ impl Service {
                     .correction
                     .sources
                     .iter()
-                    .map(|s| SourceDto {
+                    .map(|s| Source {
                         correction_id: s.correction_id,
                         distance_m: s.distance_m,
                         sol: s.sol,
@@ -871,7 +871,7 @@ impl Service {
                             target: plan.target,
                             target_pixels: plan.target_pixels.clone(),
                             corrected_target: target_doc(next_t),
-                            correction: CorrectionDto {
+                            correction: Correction {
                                 vector_m: vector.into(),
                                 policy: "iteration".into(),
                                 max_distance_m: None,

@@ -41,6 +41,7 @@ pub struct PixelTarget {
 
 /// A quality flag.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Flag)]
 pub struct FlagDto {
     /// Stable code.
     pub code: String,
@@ -53,7 +54,7 @@ pub struct FlagDto {
 /// What the fiducial detector reported of one detection (every field optional).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct DetectorDto {
+pub struct Detector {
     /// Share of the fiducial's pixels that were saturated, 0 to 1; above 0 the vector is
     /// rejected (`saturated`).
     #[serde(default)]
@@ -66,7 +67,7 @@ pub struct DetectorDto {
     pub score: Option<f64>,
 }
 
-impl DetectorDto {
+impl Detector {
     /// Check the values.
     ///
     /// # Errors
@@ -95,6 +96,7 @@ impl DetectorDto {
 /// command, about the fiducial's seen origin `t_vis`:
 /// `x ↦ t_vis + translation_m + rotation·(x − t_vis)`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = PoseCorrection)]
 #[serde(deny_unknown_fields)]
 pub struct PoseCorrectionDto {
     /// `R_kin·R_visᵀ` in the rover frame, row-major.
@@ -114,7 +116,7 @@ pub struct PoseCorrectionDto {
 /// One corner of a full-pose observation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct CornerResultDto {
+pub struct CornerResult {
     /// The corner in the left image, as sent.
     #[schema(min_items = 2, max_items = 2)]
     pub left_pixel: [f64; 2],
@@ -137,9 +139,9 @@ pub struct CornerResultDto {
 /// What the fit of a full-pose observation found (stored with the observation).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct PoseDetailDto {
+pub struct PoseDetail {
     /// Each corner, in the layout's order.
-    pub corners: Vec<CornerResultDto>,
+    pub corners: Vec<CornerResult>,
     /// Root mean square of the corners' fit residuals, metres.
     pub fit_rms_residual_m: f64,
     /// The fiducial's rotation by kinematics, rover frame, row-major.
@@ -153,7 +155,7 @@ pub struct PoseDetailDto {
 /// One observation a cached correction averages.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct CacheMemberDto {
+pub struct CacheMember {
     /// Observation id.
     pub observation_id: i64,
     /// Its correction vector's id.
@@ -165,13 +167,13 @@ pub struct CacheMemberDto {
 /// What a cached correction averaged and how spread it was (stored with it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct CachedDetailDto {
+pub struct CachedDetail {
     /// The arm pose asked for, radians.
     pub joints_rad: Vec<f64>,
     /// Largest difference per joint a member had from `joints_rad`, radians.
     pub joint_tolerance_rad: f64,
     /// The observations averaged, by id.
-    pub members: Vec<CacheMemberDto>,
+    pub members: Vec<CacheMember>,
     /// The mean kinematic position, metres.
     #[schema(min_items = 3, max_items = 3)]
     pub kinematic_position_m: [f64; 3],
@@ -200,7 +202,7 @@ pub struct CachedDetailDto {
 /// Whether and how a plan corrected the pointing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct PointingDto {
+pub struct Pointing {
     /// Whether the plan asked for a pointing correction.
     pub requested: bool,
     /// Whether it applied one.
@@ -224,7 +226,7 @@ pub struct PointingDto {
 
 /// One vector that contributed to a correction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct SourceDto {
+pub struct Source {
     /// Correction id.
     pub correction_id: i64,
     /// Distance from the target, metres.
@@ -241,16 +243,17 @@ pub struct SourceDto {
 
 /// The correction a plan applies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct CorrectionDto {
+pub struct Correction {
     /// Added to the target position, metres.
     #[schema(min_items = 3, max_items = 3)]
     pub vector_m: [f64; 3],
-    /// `nearest`, `idw`, `none`, or `iteration` for a plan that follows a verification.
+    /// `nearest`, `idw`, `none`, `cached`, or `iteration` for a plan that follows a
+    /// verification.
     pub policy: String,
     /// Reuse radius, metres.
     pub max_distance_m: Option<f64>,
     /// The vectors used, nearest first.
-    pub sources: Vec<SourceDto>,
+    pub sources: Vec<Source>,
     /// Distance to the nearest applicable vector, metres.
     pub nearest_distance_m: Option<f64>,
     /// The rover's gravity direction the plan was made for (null when not given).
@@ -272,6 +275,7 @@ pub struct CorrectionDto {
 
 /// A warning for reviewers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Warning)]
 pub struct WarningDto {
     /// Stable code.
     pub code: String,
@@ -292,6 +296,7 @@ pub struct TriangulatedTarget {
 
 /// The immutable part of a placement (stored as it was computed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Plan)]
 pub struct PlanDoc {
     /// The designated target.
     pub target: TargetPose,
@@ -300,7 +305,7 @@ pub struct PlanDoc {
     /// The target to command.
     pub corrected_target: TargetPose,
     /// The correction.
-    pub correction: CorrectionDto,
+    pub correction: Correction,
     /// Joints for the corrected target, radians.
     pub joints_rad: Vec<f64>,
     /// Joints for the uncorrected target, radians.
@@ -326,14 +331,14 @@ pub struct PlanDoc {
     /// Whether the plan corrected the pointing, and from which source (absent in plans
     /// made before full-pose corrections existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pointing: Option<PointingDto>,
+    pub pointing: Option<Pointing>,
     /// Warnings.
     pub warnings: Vec<WarningDto>,
 }
 
 /// One estimated model parameter of an identification.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct IdentifiedParameterDto {
+pub struct IdentifiedParameter {
     /// Stable name: `joint1.theta_offset_rad`, `joint1.d_m`, `joint1.a_m`,
     /// `joint1.alpha_rad`, … `base.translation_m.x`, `base.rotation_rad.z`, `left.c_m.x`,
     /// `left.rotation_rad.x`, `left.hc_px`, `left.vc_px`, `left.hs_px`, `left.vs_px`, and
@@ -353,7 +358,7 @@ pub struct IdentifiedParameterDto {
 
 /// A parameter's part in an unidentifiable combination.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct LoadingDto {
+pub struct Loading {
     /// Parameter name.
     pub name: String,
     /// Its component of the unit direction, in prior-σ units.
@@ -362,16 +367,18 @@ pub struct LoadingDto {
 
 /// A combination of parameters the sightings cannot separate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Combination)]
 pub struct CombinationDto {
     /// Singular value of the data Jacobian along it, in prior-σ units (below 1: the data
     /// know less of it than the prior does).
     pub singular_value: f64,
     /// The parameters involved (|loading| ≥ 0.2), largest first.
-    pub parameters: Vec<LoadingDto>,
+    pub parameters: Vec<Loading>,
 }
 
 /// One group's share of the fitted correction field.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Share)]
 pub struct ShareDto {
     /// `joint1_offset` … `joint5_offset`, `link_lengths`, `base`, `camera_pose`,
     /// `ranging_intrinsics`.
@@ -388,7 +395,7 @@ pub struct ShareDto {
 
 /// The field-shape diagnosis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct DiagnosisDto {
+pub struct Diagnosis {
     /// In words, for an operator.
     pub summary: String,
     /// Shares by group, largest first.
@@ -397,9 +404,9 @@ pub struct DiagnosisDto {
 
 /// What an identification found (stored as it was computed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct IdentificationResultDto {
+pub struct IdentificationResult {
     /// Every parameter fitted.
-    pub parameters: Vec<IdentifiedParameterDto>,
+    pub parameters: Vec<IdentifiedParameter>,
     /// Combinations the data cannot separate, weakest first.
     pub unidentifiable: Vec<CombinationDto>,
     /// RMS of the correction vectors at the nominal models, metres.
@@ -413,7 +420,7 @@ pub struct IdentificationResultDto {
     /// Fraction of the field's Σ|c|² the fit removes.
     pub explained_fraction: f64,
     /// The field-shape diagnosis.
-    pub diagnosis: DiagnosisDto,
+    pub diagnosis: Diagnosis,
     /// Sightings used.
     pub sightings: usize,
     /// Distinct sols among them.
@@ -424,12 +431,12 @@ pub struct IdentificationResultDto {
     #[schema(value_type = Option<Object>)]
     pub proposed_arm_model: Option<serde_json::Value>,
     /// The adjusted cameras as JPL model texts (scopes camera and both).
-    pub proposed_cameras: Option<ProposedCamerasDto>,
+    pub proposed_cameras: Option<ProposedCameras>,
 }
 
 /// Adjusted cameras, as JPL model files.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ProposedCamerasDto {
+pub struct ProposedCameras {
     /// Left eye.
     pub left: String,
     /// Right eye.

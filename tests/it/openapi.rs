@@ -4,7 +4,7 @@
 //! sends a spread of good and bad requests to a real server and checks that every status
 //! it answers is one the document lists for that operation.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -96,7 +96,7 @@ fn schemas_state_lengths_ranges_and_the_one_of_rules() {
         ("ObservationRequest", "right_pixel", 2),
         ("ObservationResponse", "correction_m", 3),
         ("TargetPose", "position_m", 3),
-        ("CameraJson", "c", 3),
+        ("CameraVectors", "c", 3),
         ("VerificationRequest", "left_pixel", 2),
     ] {
         let p = &s[schema]["properties"][field];
@@ -361,5 +361,162 @@ async fn every_status_the_server_answers_is_documented_for_its_operation() {
         "200", "201", "401", "403", "404", "409", "415", "400", "422",
     ] {
         assert!(seen.contains(s), "no request answered {s}: {seen:?}");
+    }
+}
+
+/// Every `(path, node)` of a JSON tree, depth first.
+fn nodes<'a>(v: &'a Value, path: String, out: &mut Vec<(String, &'a Value)>) {
+    out.push((path.clone(), v));
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                nodes(x, format!("{path}/{k}"), out);
+            }
+        }
+        Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                nodes(x, format!("{path}/{i}"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn one_tag_per_resource_and_names_without_implementation_suffixes() {
+    let doc = document();
+    let tags: Vec<&str> = doc["tags"]
+        .as_array()
+        .expect("tags")
+        .iter()
+        .map(|t| t["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(
+        tags,
+        [
+            "rovers",
+            "observations",
+            "corrections",
+            "placements",
+            "identifications",
+            "cached corrections",
+            "reports",
+            "geometry",
+            "tokens and audit",
+            "service"
+        ]
+    );
+    // The resource a path names decides its tag (the most specific match first).
+    let resource = |path: &str| -> &str {
+        for (part, tag) in [
+            ("/cached-corrections", "cached corrections"),
+            ("/identifications", "identifications"),
+            ("/model-proposals", "identifications"),
+            ("/reports/", "reports"),
+            (".svg", "reports"),
+            ("/review", "reports"),
+            ("/corrections", "corrections"),
+            ("/observations", "observations"),
+            ("/placements", "placements"),
+            ("/geometry/", "geometry"),
+            ("/waypoints/", "geometry"),
+            ("/tokens", "tokens and audit"),
+            ("/audit", "tokens and audit"),
+            ("/v1/rovers", "rovers"),
+        ] {
+            if path.contains(part) {
+                return tag;
+            }
+        }
+        "service"
+    };
+    for (path, method, op) in operations(&doc) {
+        let tags = op["tags"].as_array().expect("tags");
+        assert_eq!(tags.len(), 1, "{method} {path}: {tags:?}");
+        assert_eq!(tags[0], resource(&path), "{method} {path}");
+    }
+    for name in doc["components"]["schemas"]
+        .as_object()
+        .expect("schemas")
+        .keys()
+    {
+        for suffix in ["Dto", "Doc", "Record"] {
+            assert!(!name.ends_with(suffix), "schema {name}");
+        }
+    }
+}
+
+#[test]
+fn enumerations_are_named_schemas_whose_fields_list_all_their_values_or_none() {
+    let doc = document();
+    let schemas = doc["components"]["schemas"].as_object().expect("schemas");
+    let enums: Vec<(&String, Vec<&str>)> = schemas
+        .iter()
+        .filter_map(|(name, s)| {
+            s["enum"].as_array().map(|vs| {
+                (
+                    name,
+                    vs.iter()
+                        .map(|v| v.as_str().expect("a string value"))
+                        .collect(),
+                )
+            })
+        })
+        .collect();
+    assert!(enums.len() >= 19, "{} named enumerations", enums.len());
+    let mut all = Vec::new();
+    nodes(&doc, String::new(), &mut all);
+    // No enumeration is written out inside a field: each is a schema of its own.
+    for (path, node) in &all {
+        if node.get("enum").is_some() {
+            let top = path.split('/').take(4).collect::<Vec<_>>().join("/");
+            assert!(
+                path.starts_with("/components/schemas/") && path.matches('/').count() == 3,
+                "an inline enum at {path} (under {top})"
+            );
+        }
+    }
+    for (name, values) in &enums {
+        let description = schemas[name.as_str()]["description"]
+            .as_str()
+            .expect("description");
+        let want = format!("#/components/schemas/{name}");
+        let mut referenced = 0;
+        for (path, node) in &all {
+            let refers = node.get("$ref") == Some(&json!(want));
+            if !refers {
+                continue;
+            }
+            referenced += 1;
+            // The field is the node holding the reference, or the one holding its
+            // allOf/anyOf/items: its own description lists every value or none.
+            let parts: Vec<&str> = path.split('/').collect();
+            for up in 1..=3.min(parts.len() - 1) {
+                let field = doc.pointer(&parts[..parts.len() - up].join("/"));
+                let Some(text) = field
+                    .and_then(|f| f.get("description"))
+                    .and_then(Value::as_str)
+                else {
+                    continue;
+                };
+                let listed = values
+                    .iter()
+                    .filter(|v| text.contains(&format!("`{v}`")))
+                    .count();
+                assert!(
+                    listed == 0 || listed == values.len(),
+                    "{path}: its description lists {listed} of {name}'s {} values: {text}",
+                    values.len()
+                );
+                break;
+            }
+        }
+        assert!(referenced >= 1, "{name} is referenced by no field");
+        for v in values {
+            assert!(
+                description.contains(&format!("`{v}`")),
+                "{name}: {description}"
+            );
+        }
     }
 }

@@ -10,7 +10,7 @@ use reqwest::StatusCode;
 use serde_json::{Value, json};
 use tokio::sync::oneshot;
 
-mod common;
+use crate::common;
 
 use common::{Api, PRINCIPALS};
 
@@ -396,28 +396,39 @@ async fn everything_persists_across_a_restart() {
     let s = Server::start(&db).await;
     let obs = s.table3_observation().await;
     let target = v3(&obs["stereo_position_m"]) + Vector3::new(-0.01, 0.0, 0.0);
-    let (_, plan) = s
+    let (st, plan) = s
         .post("/v1/rovers/mer-b/placements", &placement_body(699, target))
         .await;
+    assert_eq!(st, StatusCode::CREATED, "{plan}");
     let id = plan["id"].as_i64().expect("id");
-    let (_, approved) = s
+    let (st, approved) = s
         .post(
             &format!("/v1/placements/{id}/approve"),
             &transition(699, "ok"),
         )
         .await;
-    let (_, rovers) = s.get("/v1/rovers").await;
-    let (_, page) = s.get("/v1/rovers/mer-b/corrections").await;
+    assert_eq!(st, StatusCode::OK, "{approved}");
+    assert_eq!(approved["status"], "approved");
+    let (st, rovers) = s.get("/v1/rovers").await;
+    assert_eq!(st, StatusCode::OK, "{rovers}");
+    let (st, page) = s.get("/v1/rovers/mer-b/corrections").await;
+    assert_eq!(st, StatusCode::OK, "{page}");
+    assert_eq!(page["items"].as_array().map(Vec::len), Some(1), "{page}");
     s.shutdown().await;
 
+    // Each answer after the restart is a 200 and equals the one before it.
     let s = Server::start(&db).await;
-    assert_eq!(s.get(&format!("/v1/placements/{id}")).await.1, approved);
+    let ok = |(st, body): (StatusCode, Value)| {
+        assert_eq!(st, StatusCode::OK, "{body}");
+        body
+    };
+    assert_eq!(ok(s.get(&format!("/v1/placements/{id}")).await), approved);
     assert_eq!(
-        s.get(&format!("/v1/observations/{}", obs["id"])).await.1,
+        ok(s.get(&format!("/v1/observations/{}", obs["id"])).await),
         obs
     );
-    assert_eq!(s.get("/v1/rovers").await.1, rovers, "no second seeding");
-    assert_eq!(s.get("/v1/rovers/mer-b/corrections").await.1, page);
+    assert_eq!(ok(s.get("/v1/rovers").await), rovers, "no second seeding");
+    assert_eq!(ok(s.get("/v1/rovers/mer-b/corrections").await), page);
     let (st, _) = s
         .post(
             &format!("/v1/placements/{id}/uplink"),

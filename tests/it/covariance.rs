@@ -2,7 +2,7 @@
 //! kinematics (joint-reading σ through the arm), checked against finite differences and
 //! Monte Carlo, and carried through the service.
 
-mod common;
+use crate::common;
 
 use epec::epec::pose::{PoseObservationInput, observe_pose, project_corners};
 use epec::epec::{Flag, ObservationInput, QualitySettings, observe};

@@ -435,7 +435,7 @@ fn label_info_and_camera_commands_read_a_label() {
     assert!(p["line"].as_u64().is_some(), "{p}");
 }
 
-mod common;
+use crate::common;
 
 /// A right-eye label made from the sol-4004 left label for the test: the same header,
 /// joints and sol, the eye and instrument renamed, a product id of its own, and the

@@ -203,12 +203,14 @@ fn fk_then_ik_round_trips_over_random_joint_vectors() {
 fn every_listed_solution_reaches_the_target_and_they_are_distinct() {
     let arm = mer_b();
     let mut rng = Lcg(5);
+    let mut listed = 0;
     for _ in 0..200 {
         let q = rng.joints();
         let target = target_of(&arm, "apxs", &q);
         let Ok(all) = arm.inverse_all("apxs", &target, &IkSettings::default()) else {
             continue;
         };
+        listed += 1;
         assert!(!all.is_empty() && all.len() <= 8);
         // The generating joint vector is among the solutions (mod 2π).
         let wrap = epec::geometry::kinematics::wrap_angle;
@@ -234,6 +236,13 @@ fn every_listed_solution_reaches_the_target_and_they_are_distinct() {
             }
         }
     }
+    // Every target is FK of a joint vector, so it is reachable; the solve-rate test above
+    // holds IK to ≥ 99.9 % on such targets, 0.2 expected misses in 200. Poisson(0.2) gives
+    // more than 2 misses with probability 1.1e-3, so at least 198 lists must be checked.
+    assert!(
+        listed >= 198,
+        "only {listed} of 200 targets listed solutions"
+    );
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Identifications through the service and the command line: a rover's stored sightings
 //! fitted, the result stored and read back, a proposal approved by a second person.
 
-mod common;
+use crate::common;
 
 use common::{
     BIN, Serve, THETA1_OFFSET_RAD, get_json as get, post_as, post_json as post, sighting_bodies,

@@ -1,6 +1,6 @@
 //! The EPEC engine: corrections from observations, quality flags, vision-estimated tools.
 
-mod common;
+use crate::common;
 
 use epec::epec::observation::vision_estimated_position;
 use epec::epec::{Flag, ObservationInput, QualitySettings, observe};

@@ -1,6 +1,6 @@
 //! `Idempotency-Key`: a retried POST is answered once, against a real `epec serve`.
 
-mod common;
+use crate::common;
 
 use common::{Api, Serve, observation, plan};
 use serde_json::{Value, json};

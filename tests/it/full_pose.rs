@@ -2,7 +2,7 @@
 //! a real `epec serve` on a real SQLite file, a 4 cm tag on Opportunity's turret (a new
 //! arm-model version), corner pixels made with the library's projection.
 
-mod common;
+use crate::common;
 
 use std::process::{Command, Stdio};
 
@@ -16,7 +16,7 @@ use rand_distr::{Distribution, Normal};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
-const Q: [f64; 5] = [0.05, 0.45, 1.05, 0.05, 0.0];
+pub(crate) const Q: [f64; 5] = [0.05, 0.45, 1.05, 0.05, 0.0];
 
 /// EPEC Table 3's attempt-1 vector: vision sees the fiducial at `p_kin − c`.
 const C: [f64; 3] = [-0.00499736, -0.00470137, -0.00100508];
@@ -27,7 +27,10 @@ fn turn() -> UnitQuaternion<f64> {
 }
 
 /// The tag's kinematic pose at `q` and the corner pixels of the true tag.
-fn corner_pixels(q: &[f64], noise: Option<(&Normal<f64>, &mut rand_chacha::ChaCha8Rng)>) -> Value {
+pub(crate) fn corner_pixels(
+    q: &[f64],
+    noise: Option<(&Normal<f64>, &mut rand_chacha::ChaCha8Rng)>,
+) -> Value {
     let doc: ArmModelDoc = serde_json::from_value(common::tag_arm_doc()).expect("doc");
     let arm = doc.to_model().expect("arm");
     let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("pair");
@@ -58,7 +61,7 @@ fn tag_observation(sol: i64, q: &[f64], corners: Value) -> Value {
            "corners": corners})
 }
 
-async fn with_tag_arm(server: &Serve) {
+pub(crate) async fn with_tag_arm(server: &Serve) {
     let (st, v) = post(
         server,
         "/v1/rovers/mer-b/arm-models",
@@ -276,11 +279,10 @@ async fn cached_corrections_average_repeated_sightings_and_placements_reuse_them
     let db = dir.path().join("epec.db");
     let server = Serve::start_on(&db, &[]).expect("serve");
     with_tag_arm(&server).await;
-    // 0.25 px of corner noise: a sub-pixel corner detector's. (At the 0.5 px the service
-    // assumes for its predicted σ, 7 of these 16 hazcam sightings fail: six the 2 mm
-    // ray-gap gate, which the worst of four corners passes less often than one point,
-    // and one the outlier test.)
-    let noise = Normal::new(0.0, 0.25).expect("normal");
+    // Corner noise at the σ the service assumes for a pair that states none (the
+    // built-in hazcams' `pixel_sigma_px`), so its gates see the noise they are scaled for.
+    let sigma_px = epec::service::input::DEFAULT_PIXEL_SIGMA_PX;
+    let noise = Normal::new(0.0, sigma_px).expect("normal");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let mut members = Vec::new();
     let mut seen = Vec::new();
@@ -292,11 +294,11 @@ async fn cached_corrections_average_repeated_sightings_and_placements_reuse_them
         let body = tag_observation(710 + i, &q, corner_pixels(&q, Some((&noise, &mut rng))));
         let (st, obs) = post(&server, "/v1/rovers/mer-b/observations", &body).await;
         assert_eq!(st, StatusCode::CREATED, "{obs}");
-        // A corner's rays miss by about half a millimetre at 0.25 px (vertical
-        // disagreement of 0.25·√2 px at 0.7 m and 2.2 mrad/px), so the ray-gap gate (the
-        // larger of 2 mm and 3.29 σ of the gap) may still reject a sighting, if rarely, as
-        // may the outlier test one whose scatter is large against its neighbours'; only
-        // accepted ones are averaged.
+        // An honest sighting is rejected only by chance: each of its four corners by the
+        // ray-gap gate (3.29 σ of the gap its pixel noise predicts, 0.1 % each) and the
+        // vector by the outlier test (false-alarm probability 0.001); the fit-residual gate
+        // (3 px) sits far above honest corners at this σ (within 1.8 px at 0.5 px). At
+        // most 0.5 % a sighting, so 0.08 expected in 16; only accepted ones are averaged.
         if obs["accepted"] == json!(true) {
             members.push(obs["id"].as_i64().unwrap());
             seen.push(v3(&obs["stereo_position_m"]));
@@ -310,8 +312,9 @@ async fn cached_corrections_average_repeated_sightings_and_placements_reuse_them
             );
         }
     }
+    // Binomial(16, 0.005) exceeds one rejection with probability 0.003.
     let n = members.len() as i64;
-    assert!(n >= 10, "{rejected} of 16 rejected");
+    assert!(rejected <= 1, "{rejected} of 16 rejected");
     // Not members: another arm pose, and a point sighting of another fiducial.
     let mut far = Q;
     far[0] += 0.02;
@@ -360,13 +363,13 @@ async fn cached_corrections_average_repeated_sightings_and_placements_reuse_them
     assert!((last - (ss_mean / (n as f64 - 1.0)).sqrt()).abs() < 1e-12);
     let plateau = k["detail"]["plateau_count"]
         .as_u64()
-        .expect("12 ≥ 10 members");
+        .expect("15 or more members, over the 10 a plateau needs");
     assert!((2..=n as u64).contains(&plateau));
     assert_eq!(k["detail"]["recommended_count"], json!(2 * plateau));
     assert!(k["detail"]["spread_rad"].as_f64().unwrap() > 0.0);
     // The mean's correction is kinematic minus seen: c, to the averaged noise (each
-    // sighting scatters by about 4 mm here; ten or more by at most 1.3 mm; 6 mm is over
-    // four times that).
+    // sighting scatters by about 4 mm here; fifteen by about 1 mm; 6 mm is over five
+    // times that).
     assert!((v3(&k["correction_m"]) - Vector3::from(C)).norm() < 6e-3);
     // The observations stay in history; the cache reads back.
     assert_eq!(history_len(&server).await, 16 + 2);

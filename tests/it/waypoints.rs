@@ -6,9 +6,13 @@ use std::process::{Command, Stdio};
 
 use serde_json::{Value, json};
 
-mod common;
+use crate::common;
 
 fn cli(input: &Value) -> (Option<i32>, Value, Value) {
+    cli_text(&input.to_string())
+}
+
+fn cli_text(input: &str) -> (Option<i32>, Value, Value) {
     let mut child = Command::new(common::BIN)
         .args(["waypoint", "check"])
         .stdin(Stdio::piped())
@@ -20,7 +24,7 @@ fn cli(input: &Value) -> (Option<i32>, Value, Value) {
         .stdin
         .take()
         .expect("stdin")
-        .write_all(input.to_string().as_bytes())
+        .write_all(input.as_bytes())
         .expect("write");
     let out = child.wait_with_output().expect("wait");
     let parse = |b: &[u8]| serde_json::from_slice(b).unwrap_or(Value::Null);
@@ -84,13 +88,20 @@ fn the_cli_reports_each_waypoint_by_the_plane_rule() {
     let mut reflect = bounded.clone();
     reflect["measurements"][0]["rotation"] =
         json!([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]);
+    // JSON has no NaN or infinity: a string stands for one and is refused by type, an
+    // exponent past f64 by range. Finite positions 2e308 apart overflow `u·w` to ∞ and
+    // are refused too, naming the pair (not answered as "not achieved").
     let mut nan = square();
     nan["start_m"] = json!([0.0, "NaN", 0.0]);
+    let mut far = square();
+    far["start_m"] = json!([-1e308, 0.0, 0.0]);
+    far["waypoints"][0]["position_m"] = json!([1e308, 0.0, 0.0]);
     for (bad, what) in [
         (zero, "approach"),
         (n0, "consecutive"),
         (reflect, "reflection"),
-        (nan, ""),
+        (nan, "expected f64"),
+        (far, "waypoint 0 against measurement 0: u·w is not finite"),
     ] {
         let (code, out, err) = cli(&bad);
         assert_eq!(code, Some(2), "{what}: {out}");
@@ -99,6 +110,20 @@ fn the_cli_reports_each_waypoint_by_the_plane_rule() {
             "{what}: {err}"
         );
     }
+    let huge = square().to_string().replacen(
+        "\"start_m\":[0.0,0.0,0.0]",
+        "\"start_m\":[0.0,1e999,0.0]",
+        1,
+    );
+    assert!(huge.contains("1e999"), "{huge}");
+    let (code, out, err) = cli_text(&huge);
+    assert_eq!(code, Some(2), "{out}");
+    assert!(
+        err["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("out of range")),
+        "{err}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -7,7 +7,7 @@ use epec::models::builtin::{builtin_pair, builtin_rover};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 
-mod common;
+use crate::common;
 
 /// Sol of the step put into the test data.
 const STEP_SOL: i64 = 130;
@@ -33,7 +33,7 @@ fn observation(sol: i64, i: usize, c: Vector3<f64>) -> Value {
 
 /// 3 vectors a sol on sols 100..160: Table 3's vector, then 2 mm longer from
 /// [`STEP_SOL`] on, with a deterministic ±0.2 mm wobble so the fits have residuals.
-fn drift_batch() -> Value {
+pub(crate) fn drift_batch() -> Value {
     let base = Vector3::new(-0.00499736, -0.00470137, -0.00100508);
     let unit = base.normalize();
     let mut items = Vec::new();

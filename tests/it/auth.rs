@@ -2,7 +2,7 @@
 //! endpoint class, the two-person rule (admin included), the audit trail, the per-token
 //! rate limit, the bootstrap token, and `epec token` beside a running server.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 use std::time::Duration;
@@ -146,7 +146,107 @@ fn endpoint_classes() -> Vec<(
         ("POST", "/v1/tokens", Some(json!({})), Some("admin")),
         ("POST", "/v1/tokens/nobody/revoke", None, Some("admin")),
         ("GET", "/v1/audit", None, Some("admin")),
+        ("GET", "/v1/tokens/nobody", None, Some("admin")),
+        ("GET", "/v1/rovers/mer-b/placements", None, None),
+        ("GET", "/v1/placements/999/uplink-product", None, None),
+        ("GET", "/v1/placements/999/review", None, None),
+        ("GET", "/v1/placements/999/locality.svg", None, None),
+        ("GET", "/v1/rovers/mer-b/corrections/field.svg", None, None),
+        ("GET", "/v1/rovers/mer-b/reports/degradation", None, None),
+        (
+            "GET",
+            "/v1/rovers/mer-b/reports/degradation.svg",
+            None,
+            None,
+        ),
+        ("GET", "/v1/rovers/mer-b/cached-corrections", None, None),
+        ("GET", "/v1/rovers/mer-b/cached-corrections/999", None, None),
+        (
+            "POST",
+            "/v1/rovers/mer-b/cached-corrections",
+            Some(json!({})),
+            Some("planner"),
+        ),
+        ("GET", "/v1/rovers/mer-b/identifications", None, None),
+        ("GET", "/v1/rovers/mer-b/identifications/999", None, None),
+        (
+            "POST",
+            "/v1/rovers/mer-b/identifications",
+            Some(json!({})),
+            Some("planner"),
+        ),
+        (
+            "POST",
+            "/v1/rovers/mer-b/identifications/999/propose",
+            Some(json!({})),
+            Some("planner"),
+        ),
+        (
+            "POST",
+            "/v1/rovers/mer-b/model-proposals/999/approve",
+            Some(json!({})),
+            Some("reviewer"),
+        ),
+        (
+            "POST",
+            "/v1/rovers/mer-b/observations/from-labels",
+            Some(json!({})),
+            Some("planner"),
+        ),
+        ("POST", "/v1/geometry/project", Some(json!({})), None),
+        ("POST", "/v1/geometry/unproject", Some(json!({})), None),
+        ("POST", "/v1/geometry/triangulate", Some(json!({})), None),
+        ("POST", "/v1/geometry/ik", Some(json!({})), None),
+        ("POST", "/v1/waypoints/check", Some(json!({})), None),
     ]
+}
+
+/// A concrete path of the matrix back to its template: rover `mer-b`, id `999`, token
+/// name `nobody`.
+fn template(path: &str) -> String {
+    path.split('/')
+        .enumerate()
+        .map(|(i, seg)| match seg {
+            "mer-b" => "{rover}".to_string(),
+            "999" => "{id}".to_string(),
+            "nobody" if i == 3 => "{name}".to_string(),
+            s => s.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+#[test]
+fn the_role_matrix_covers_every_operation_of_the_committed_document() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml"))
+        .expect("openapi.yaml");
+    let doc: Value = serde_norway::from_str(&text).expect("YAML");
+    let public = ["/healthz", "/readyz"];
+    let mut documented = std::collections::BTreeSet::new();
+    for (path, item) in doc["paths"].as_object().expect("paths") {
+        for method in item.as_object().expect("item").keys() {
+            if !public.contains(&path.as_str()) {
+                documented.insert((method.to_uppercase(), path.clone()));
+            }
+        }
+    }
+    let tested: std::collections::BTreeSet<(String, String)> = endpoint_classes()
+        .into_iter()
+        .map(|(m, p, _, _)| (m.to_string(), template(p)))
+        .collect();
+    let missing: Vec<_> = documented.difference(&tested).collect();
+    let extra: Vec<_> = tested.difference(&documented).collect();
+    assert!(
+        missing.is_empty(),
+        "operations the matrix omits: {missing:?}"
+    );
+    assert!(
+        extra.is_empty(),
+        "matrix rows the document lacks: {extra:?}"
+    );
+    // 45 operations less the two public ones at the time of writing; the count keeps a
+    // document that lost its paths from passing trivially.
+    assert!(documented.len() >= 43, "{}", documented.len());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -454,16 +554,26 @@ async fn the_audit_trail_records_changes_and_refusals_and_cannot_be_altered() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_rate_limit_refuses_one_token_with_retry_after_and_spares_the_others() {
     let (_dir, db) = fresh_db();
-    let server = Serve::start_on(&db, &["--rate-limit-per-s", "2", "--rate-limit-burst", "5"])
-        .expect("serve");
+    let server = Serve::start_on(
+        &db,
+        &["--rate-limit-per-s", "0.5", "--rate-limit-burst", "5"],
+    )
+    .expect("serve");
     let api = server.api();
     let url = server.url("/v1/rovers");
-    // The burst goes through; the next one, well inside the refill time of 0.5 s, does not.
+    // The burst goes through; the next one does not, unless the six loopback reads
+    // (milliseconds each) took longer than the 2 s one request takes to refill.
+    let started = std::time::Instant::now();
     for i in 0..5 {
         let (st, _, _) = answer(api.get_as("viewer", &url)).await;
         assert_eq!(st, 200, "request {i}");
     }
     let (st, h, p) = answer(api.get_as("viewer", &url)).await;
+    assert!(
+        started.elapsed() < Duration::from_secs(2),
+        "six requests took {:?}: the test cannot tell a refill from a leak",
+        started.elapsed()
+    );
     assert_eq!(
         (st, p["type"].as_str()),
         (429, Some("urn:epec:problem:rate-limited")),

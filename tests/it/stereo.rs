@@ -1,6 +1,6 @@
 //! Stereo triangulation on synthetic pairs.
 
-mod common;
+use crate::common;
 
 use epec::geometry::camera::{CameraKind, CameraModel, CameraVectors};
 use epec::geometry::stereo::{

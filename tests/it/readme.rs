@@ -2,7 +2,7 @@
 //! walkthrough against a real `epec serve` process, whose answers must match the JSON the
 //! README prints to the digits it prints.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -213,6 +213,20 @@ fn matches_printed(printed: &Value, actual: &Value, path: &str, misses: &mut Vec
                 }
             }
         }
+        (Value::Array(p), Value::Array(a)) if p.last() == Some(&Value::from("...")) => {
+            // A trimmed array: its first items as printed, and at least as many.
+            let shown = &p[..p.len() - 1];
+            if a.len() < shown.len() {
+                misses.push(format!(
+                    "{path}: {} items, README shows {} and more",
+                    a.len(),
+                    shown.len()
+                ));
+            }
+            for (i, (pv, av)) in shown.iter().zip(a).enumerate() {
+                matches_printed(pv, av, &format!("{path}[{i}]"), misses);
+            }
+        }
         (Value::Array(p), Value::Array(a)) => {
             if p.len() != a.len() {
                 misses.push(format!(
@@ -389,4 +403,174 @@ fn the_dockerfile_is_in_step_with_the_readme() {
     assert!(docker.contains(
         r#"CMD ["/usr/local/bin/epec", "healthcheck", "--url", "http://127.0.0.1:8080/healthz"]"#
     ));
+}
+
+/// The requests of a README block: a line `GET /path` or `POST /path` (a role may follow in
+/// parentheses) starts one, and the lines after it, up to the next request or command
+/// line, are its JSON body. Paths with a placeholder (`{id}`, `[/{id}]`) are left out.
+fn requests(block: &str) -> Vec<(String, String, Option<Value>)> {
+    let mut out: Vec<(String, String, String)> = Vec::new();
+    for line in block.lines() {
+        let head = line.split_whitespace().collect::<Vec<_>>();
+        match head.as_slice() {
+            [m @ ("GET" | "POST"), path, ..] => {
+                out.push((m.to_string(), path.to_string(), String::new()));
+            }
+            [first, ..] if first.starts_with("epec") => {
+                out.push((String::new(), String::new(), String::new()));
+            }
+            _ => {
+                if let Some(last) = out.last_mut() {
+                    last.2.push_str(line);
+                    last.2.push('\n');
+                }
+            }
+        }
+    }
+    out.into_iter()
+        .filter(|(m, path, _)| !m.is_empty() && !path.contains('{') && !path.contains('['))
+        .map(|(m, path, body)| {
+            let body = (!body.trim().is_empty()).then(|| {
+                serde_json::from_str(&body)
+                    .unwrap_or_else(|e| panic!("{m} {path}: the README's body ({e}): {body}"))
+            });
+            (m, path, body)
+        })
+        .collect()
+}
+
+/// Send the requests of the README section `heading` to `server` in order, each with the
+/// token of the role that makes it, and compare each answer with the JSON block printed
+/// after it (if any). Returns how many requests were sent and how many answers compared.
+async fn replay_section(server: &Serve, heading: &str) -> (usize, usize) {
+    let mut last: Option<(String, Value)> = None;
+    let (mut sent, mut compared) = (0, 0);
+    for (lang, text) in section_blocks(heading) {
+        match lang.as_str() {
+            "text" => {
+                for (method, path, body) in requests(&text) {
+                    let (st, answer) = if method == "GET" {
+                        common::get_json(server, &path).await
+                    } else {
+                        common::post_json(server, &path, body.as_ref().expect("a body")).await
+                    };
+                    assert!(st.is_success(), "{method} {path}: {st} {answer}");
+                    last = Some((format!("{method} {path}"), answer));
+                    sent += 1;
+                }
+            }
+            "json" => {
+                let printed: Value = serde_json::from_str(&text)
+                    .unwrap_or_else(|e| panic!("README JSON does not parse ({e}): {text}"));
+                let (request, actual) = last.take().expect("a JSON block follows a request");
+                let mut misses = Vec::new();
+                matches_printed(&printed, &actual, "", &mut misses);
+                assert!(
+                    misses.is_empty(),
+                    "{request}\nanswered {actual}\ndiffers from the README:\n{}",
+                    misses.join("\n")
+                );
+                compared += 1;
+            }
+            _ => {}
+        }
+    }
+    (sent, compared)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_degradation_report_answers_what_the_readme_shows_from_the_service_and_the_cli() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("epec.db");
+    let server = Serve::start_on(&db, &[]).expect("serve");
+    // The README's data: that of the reports test.
+    let (st, batch) = common::post_json(
+        &server,
+        "/v1/rovers/mer-b/observations/batch",
+        &crate::reports::drift_batch(),
+    )
+    .await;
+    assert_eq!(st, 201, "{batch}");
+    let (sent, compared) = replay_section(&server, "Degradation reports").await;
+    assert_eq!(
+        (sent, compared),
+        (1, 1),
+        "one report asked for and compared"
+    );
+    drop(server);
+    // The CLI line of the same block, on the file the service left, prints the same.
+    let blocks = section_blocks("Degradation reports");
+    let cli = blocks[0]
+        .1
+        .lines()
+        .find(|l| l.starts_with("epec report degradation") && !l.contains("--out"))
+        .expect("the CLI line");
+    let cmd = cli.replace("--db epec.db", &format!("--db '{}'", db.display()));
+    let out = bash(&[], &cmd, dir.path());
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{cmd}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let actual: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let printed: Value = serde_json::from_str(&blocks[1].1).expect("README JSON");
+    let mut misses = Vec::new();
+    matches_printed(&printed, &actual, "", &mut misses);
+    assert!(misses.is_empty(), "{cmd}:\n{}", misses.join("\n"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_full_pose_and_cached_correction_examples_answer_what_the_readme_shows() {
+    let server = Serve::start();
+    crate::full_pose::with_tag_arm(&server).await;
+    // The README's pixels are the library's projection of the tag it describes, to the
+    // three decimals printed.
+    let blocks = section_blocks("Full-pose fiducials");
+    let (_, _, body) = requests(&blocks[0].1)
+        .into_iter()
+        .next()
+        .expect("the observation");
+    let body = body.expect("a body");
+    let exact = crate::full_pose::corner_pixels(&crate::full_pose::Q, None);
+    let corners = body["corners"].as_array().expect("corners");
+    assert_eq!(corners.len(), 4);
+    for (shown, exact) in corners.iter().zip(exact.as_array().expect("corners")) {
+        for eye in ["left_pixel", "right_pixel"] {
+            for k in 0..2 {
+                let (a, b) = (
+                    shown[eye][k].as_f64().expect("px"),
+                    exact[eye][k].as_f64().expect("px"),
+                );
+                assert!(
+                    (a - b).abs() <= 0.0005 + 1e-12,
+                    "{eye}[{k}]: README {a}, projection {b}"
+                );
+            }
+        }
+    }
+    // The cache's example follows a first sighting of the same pose on sol 699, as the
+    // README says; then every request of the section, its answers compared.
+    let mut first = body.clone();
+    first["sol"] = 699.into();
+    let (st, obs) = common::post_json(&server, "/v1/rovers/mer-b/observations", &first).await;
+    assert_eq!(st, 201, "{obs}");
+    let (sent, compared) = replay_section(&server, "Full-pose fiducials").await;
+    assert_eq!(
+        (sent, compared),
+        (2, 2),
+        "the observation and the cache, each compared"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_identification_example_answers_what_the_readme_shows() {
+    let server = Serve::start();
+    // The README's sightings: Opportunity's arm with a joint-1 offset, sols from 300.
+    for body in common::sighting_bodies() {
+        let (st, obs) = common::post_json(&server, "/v1/rovers/mer-b/observations", &body).await;
+        assert_eq!(st, 201, "{obs}");
+    }
+    let (sent, compared) = replay_section(&server, "Which model is wrong").await;
+    assert_eq!((sent, compared), (1, 1), "one identification, compared");
 }

@@ -4,7 +4,7 @@
 //! approvals are atomic, every change has its audit row, and no request crashes the
 //! process or makes it do unbounded work.
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::process::Command;

@@ -88,8 +88,9 @@ proptest! {
                 prop_assert!((back - px).norm() <= 1e-6, "error {} px", (back - px).norm());
             }
             // A perspective-type lens cannot see past 90° from O; the corners of this
-            // 124° hazcam geometry are outside what linearity 1 can represent.
-            Err(CameraError::BehindCamera { .. } | CameraError::ThetaOutOfBounds { .. }) => {}
+            // 124° hazcam geometry are outside what linearity 1 can represent. The fisheye
+            // and general types (linearity below 1) reach past 90°, so they must not refuse.
+            Err(CameraError::BehindCamera { .. } | CameraError::ThetaOutOfBounds { .. }) if which == 0 => {}
             Err(e) => prop_assert!(false, "unexpected {e}"),
         }
     }
@@ -98,18 +99,29 @@ proptest! {
     fn points_project_onto_the_ray_of_their_pixel(
         x in -0.5..1.5f64, y in -1.0..1.0f64, z in 0.2..3.0f64,
     ) {
-        // Points in front of the hazcam, in a box 0.2–3 m along its axis.
-        for cam in [unit_o(hazcam_left()), navcam_left(), navcam_cahv()] {
+        // Points in front of each camera, in a box 0.2–3 m along its axis. A CAHV model
+        // projects every point in front of its A plane, so the navcam's CAHV model must
+        // always be checked; the distorted models may refuse points outside their field.
+        let mut checked = 0;
+        for (cam, always) in [(unit_o(hazcam_left()), false), (navcam_left(), false), (navcam_cahv(), true)] {
             let v = cam.vectors();
             let ip = cam.internal();
             let p = v.c + v.a * z + ip.h_prime * x * z * 0.5 + ip.v_prime * y * z * 0.5;
-            let Ok(px) = cam.project_point(&p) else { continue };
+            let px = match cam.project_point(&p) {
+                Ok(px) => px,
+                Err(e) => {
+                    prop_assert!(!always, "the CAHV model refused a point in front of it: {e}");
+                    continue;
+                }
+            };
+            checked += 1;
             let ray = cam.unproject(&px).expect("unproject");
             let along = (p - ray.origin_m).dot(&ray.direction);
             let off = (p - ray.at(along)).norm();
             prop_assert!(along > 0.0);
             prop_assert!(off <= 1e-9 * (1.0 + along), "point is {off} m off its ray");
         }
+        prop_assert!(checked >= 1);
     }
 }
 

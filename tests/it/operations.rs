@@ -1,7 +1,7 @@
 //! What an operations team watches and tunes, against real `epec serve` processes:
 //! request ids, the Prometheus metrics, JSON logs, and the request limits.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 
@@ -169,20 +169,46 @@ async fn body_size_timeout_and_concurrency_are_configurable() {
         .expect("413");
     assert_eq!(r.status(), 413);
     drop(small);
-    // A batch of 200 triangulations and a transaction takes longer than a millisecond.
+    // The timeout covers reading the body: a request whose body is held back 1 s, twenty
+    // times the 50 ms limit, is answered 503 before the body is sent.
     let (_d2, db2) = fresh_db();
-    let hasty = Serve::start_on(&db2, &["--request-timeout-s", "0.001"]).expect("serve");
-    let batch = json!({"observations": (0..200).map(observation).collect::<Vec<_>>()});
-    let r = hasty
-        .api()
-        .post(hasty.url("/v1/rovers/mer-b/observations/batch"))
-        .json(&batch)
-        .send()
-        .await
-        .expect("503");
-    assert_eq!(r.status(), 503);
-    let p: Value = r.json().await.expect("problem");
-    assert_eq!(p["type"], "urn:epec:problem:request-timeout");
+    let hasty = Serve::start_on(&db2, &["--request-timeout-s", "0.05"]).expect("serve");
+    let token = hasty.api().token("planner").to_string();
+    let body = observation(698).to_string();
+    let addr = hasty.url("").trim_start_matches("http://").to_string();
+    let answer = tokio::task::spawn_blocking(move || {
+        use std::io::{Read, Write};
+        let mut s = std::net::TcpStream::connect(&addr).expect("connect");
+        write!(
+            s,
+            "POST /v1/rovers/mer-b/observations HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {token}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+            body.len()
+        )
+        .expect("send the head");
+        std::thread::sleep(Duration::from_secs(1));
+        // The server may already have closed its side; the body is then refused.
+        let _ = s.write_all(body.as_bytes());
+        let mut out = String::new();
+        let _ = s.read_to_string(&mut out);
+        out
+    })
+    .await
+    .expect("client");
+    let text = answer;
+    assert!(text.starts_with("HTTP/1.1 503"), "{text}");
+    assert!(text.contains("urn:epec:problem:request-timeout"), "{text}");
+    // Nothing was stored.
+    let (st, page) = {
+        let r = hasty
+            .api()
+            .get(hasty.url("/v1/rovers/mer-b/corrections"))
+            .send()
+            .await
+            .expect("get");
+        (r.status(), r.json::<Value>().await.expect("json"))
+    };
+    assert_eq!(st, 200);
+    assert_eq!(page["items"], json!([]));
     drop(hasty);
     // One slot: concurrent requests wait for it and all succeed.
     let (_d3, db3) = fresh_db();

@@ -2,7 +2,7 @@
 //! one server per file, writes that survive SIGKILL exactly once, online backups, and
 //! readiness.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 use std::process::Command;

@@ -2,7 +2,7 @@
 //! tag against closed forms, the gates on a doubtful fit, the 1/√n shrink of an averaged
 //! pose under corner noise, and the running spread behind a cache's plateau count.
 
-mod common;
+use crate::common;
 
 use epec::epec::QualitySettings;
 use epec::epec::cache::{average_points, average_poses, plateau_count, running_spread};
