@@ -3148,12 +3148,13 @@ components:
           pattern: ^[A-Za-z0-9._@-]{1,64}$
           type: string
         roles:
-          description: 'Its roles: viewer, planner, reviewer, operator, admin.'
+          description: 'Its roles, each once: viewer, planner, reviewer, operator, admin.'
           items:
             $ref: '#/components/schemas/Role'
           maxItems: 5
           minItems: 1
           type: array
+          uniqueItems: true
       required:
       - name
       - roles

@@ -19,8 +19,8 @@ EPEC_ST_ADMIN=$(token st-admin admin)
 export EPEC_ST_VIEWER EPEC_ST_PLANNER EPEC_ST_REVIEWER EPEC_ST_OPERATOR EPEC_ST_VERIFIER EPEC_ST_ADMIN
 port=${EPEC_ST_PORT:-18471}
 # The fuzzer sends thousands of requests a second from each token, and its auth checks
-# many without one: lift both rate limits (their 429s are tested in tests/auth.rs and
-# tests/integrity.rs), keep everything else at its default.
+# many without one: lift both rate limits (their 429s are tested in tests/it/auth.rs and
+# tests/it/integrity.rs), keep everything else at its default.
 RUST_LOG=error "$bin" serve --db "$db" --bind "127.0.0.1:$port" --rate-limit-per-s 0 \
     --anonymous-rate-limit-per-s 0 2>"$work/serve.log" &
 server=$!
@@ -54,7 +54,7 @@ st() {
 }
 # Revocation last and alone: schemathesis reuses the token names it has seen in answers,
 # so revoking during the main run would revoke the run's own tokens and end its
-# authentication. (Revocation is tested end to end in tests/auth.rs.)
+# authentication. (Revocation is tested end to end in tests/it/auth.rs.)
 st --exclude-operation-id revoke_token "$@"
 st --include-operation-id revoke_token --phases examples,coverage,fuzzing "$@"
 # The server must have lived through the fuzzing, logged no error and no panic, and

@@ -7,11 +7,11 @@
 //! neighbourhood rather than against thousands of copies of one vector.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use epec::api::convert::observation;
-use epec::api::dto::ObservationRequest;
 use epec::models::builtin::builtin_pair;
 use epec::models::builtin_rover;
 use epec::service::Service;
+use epec::wire::ObservationRequest;
+use epec::wire::convert::observation;
 use nalgebra::Vector3;
 use std::hint::black_box;
 
@@ -63,7 +63,7 @@ fn setup() -> (
     let service = rt.block_on(Service::open(&db)).expect("opens");
     let inputs = requests()
         .iter()
-        .map(|r| observation(r).map_err(|e| e.problem).expect("converts"))
+        .map(|r| observation(r).expect("converts"))
         .collect();
     (dir, rt, service, inputs)
 }

@@ -65,10 +65,15 @@ impl Histogram {
     }
 }
 
+/// A route's request histograms, by method and status.
+type ByMethodAndStatus = BTreeMap<(&'static str, u16), Histogram>;
+
 /// The registry.
 #[derive(Debug)]
 pub struct Metrics {
-    requests: Mutex<BTreeMap<(String, String, u16), Histogram>>,
+    /// By route, then (method, status): a request of a route already seen allocates
+    /// nothing.
+    requests: Mutex<BTreeMap<String, ByMethodAndStatus>>,
     db_writes: Mutex<Histogram>,
     groups: Mutex<Histogram>,
 }
@@ -91,9 +96,14 @@ fn escape(v: &str) -> String {
 
 impl Metrics {
     /// One answered request.
-    pub fn record_request(&self, route: &str, method: &str, status: u16, seconds: f64) {
+    pub fn record_request(&self, route: &str, method: &'static str, status: u16, seconds: f64) {
         let mut m = self.requests.lock().unwrap_or_else(|p| p.into_inner());
-        m.entry((route.to_string(), method.to_string(), status))
+        let by_status = match m.get_mut(route) {
+            Some(b) => b,
+            None => m.entry(route.to_string()).or_default(),
+        };
+        by_status
+            .entry((method, status))
             .or_insert_with(|| Histogram::new(LATENCY_BOUNDS_S))
             .observe(seconds);
     }
@@ -117,11 +127,16 @@ impl Metrics {
     /// The text exposition, with the gauges the caller knows.
     pub fn render(&self, stored_vectors: usize) -> String {
         let mut out = String::new();
-        let requests = self
+        let requests: Vec<((String, &str, u16), Histogram)> = self
             .requests
             .lock()
             .unwrap_or_else(|p| p.into_inner())
-            .clone();
+            .iter()
+            .flat_map(|(route, b)| {
+                b.iter()
+                    .map(|(&(method, status), h)| ((route.clone(), method, status), h.clone()))
+            })
+            .collect();
         out.push_str("# HELP epec_http_requests_total HTTP requests answered, by route, method and status.\n");
         out.push_str("# TYPE epec_http_requests_total counter\n");
         for ((route, method, status), h) in &requests {

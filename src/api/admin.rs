@@ -4,13 +4,13 @@ use axum::Json;
 use axum::extract::State;
 
 use super::auth::Caller;
-use super::dto::{
-    AuditEntry, AuditPage, AuditQueryParams, IssuedTokenDto, TokenInfoDto, TokenList, TokenRequest,
-};
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery};
 use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::auth::{Roles, TokenInfo};
-use crate::store::AuditQuery;
+use crate::wire::{
+    AuditPage, AuditQueryParams, IssuedTokenDto, TokenInfoDto, TokenList, TokenRequest, audit_page,
+    audit_query,
+};
 
 fn info(t: TokenInfo) -> TokenInfoDto {
     TokenInfoDto {
@@ -87,42 +87,6 @@ pub async fn audit(
     State(state): State<SharedState>,
     ApiQuery(q): ApiQuery<AuditQueryParams>,
 ) -> Result<Json<AuditPage>, ApiError> {
-    let after_id = crate::service::input::cursor_id(q.cursor.as_deref())?;
-    let query = AuditQuery {
-        principal: q.principal,
-        action: q.action,
-        resource: q.resource,
-        since: q.since,
-        until: q.until,
-        after_id,
-        limit: q.limit.unwrap_or(100),
-    };
-    let (rows, next) = state.audit_page(query).await?;
-    let items = rows
-        .into_iter()
-        .map(|r| AuditEntry {
-            id: r.id,
-            at: r.at,
-            principal: r.principal,
-            roles: r
-                .roles
-                .split(',')
-                .filter(|s| !s.is_empty())
-                .map(str::to_string)
-                .collect(),
-            action: r.action,
-            method: r.method,
-            path: r.path,
-            resource: r.resource,
-            request_id: r.request_id,
-            outcome: r.outcome,
-            status: r.status,
-            detail: r.detail,
-            count: r.count,
-        })
-        .collect();
-    Ok(Json(AuditPage {
-        items,
-        next_cursor: next.map(|n| n.to_string()),
-    }))
+    let (rows, next) = state.audit_page(audit_query(q)?).await?;
+    Ok(Json(audit_page(rows, next)))
 }

@@ -20,14 +20,18 @@ use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
 use super::SharedState;
-use super::convert::ACTOR_HEADER;
 use super::error::{ApiError, ProblemSlug};
 use super::idempotency::REPLAYED;
-use super::middleware::{Limits, RequestId};
+use super::middleware::RequestId;
+use crate::config::Limits;
 use crate::problem::{Category, Problem};
 use crate::service::auth::{Principal, Role, missing_role};
 use crate::service::input::Actor;
 use crate::store::{AuditContext, NewAudit};
+
+/// The header that can name the actor of a request (only the token's own name is
+/// accepted).
+pub const ACTOR_HEADER: &str = "x-epec-actor";
 
 /// What a route needs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -4,63 +4,12 @@ use axum::Json;
 use axum::extract::State;
 
 use super::auth::Caller;
-use super::dto::{
-    CacheRequest, CachedCorrectionList, CachedCorrectionResponse, CachedListQuery, VersionRef,
-};
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::{Created, ProblemDoc, SharedState, created};
-use crate::problem::Problem;
-use crate::service::cache::CachedView;
-use crate::service::input::{
-    Actor, CacheInput, DEFAULT_CACHE_JOINT_TOLERANCE_RAD, JointAngles, finite,
+use crate::wire::{
+    CacheRequest, CachedCorrectionList, CachedCorrectionResponse, CachedListQuery, MAX_CACHED_PAGE,
+    cache_input, cached_response,
 };
-
-/// Most cached corrections a page holds, and its default size.
-pub const MAX_CACHED_PAGE: i64 = 100;
-
-/// The wire form of a cached correction. The CLI's `epec cache` prints the same.
-pub fn cached_response(v: CachedView) -> CachedCorrectionResponse {
-    let c = v.rec.data.correction_m;
-    CachedCorrectionResponse {
-        id: v.rec.id,
-        rover: v.rover,
-        fiducial: v.rec.data.fiducial,
-        kind: v.rec.data.kind.to_string(),
-        count: v.rec.data.count,
-        sol: v.rec.data.sol,
-        arm_model_version: v.rec.arm_model_version,
-        stereo_pair: VersionRef {
-            name: v.rec.stereo_pair.0,
-            version: v.rec.stereo_pair.1,
-        },
-        anchor_m: v.rec.data.anchor_m,
-        correction_m: c,
-        correction_norm_m: (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt(),
-        pose_correction: v.pose_correction,
-        detail: v.detail,
-        actor: v.rec.data.actor,
-        created_at: v.rec.created_at,
-    }
-}
-
-/// The service input of a cache request made by `actor` (the API's caller, or the
-/// command line's `--actor`).
-///
-/// # Errors
-/// Invalid input for non-finite joints or tolerance.
-pub fn cache_input(req: &CacheRequest, actor: Actor) -> Result<CacheInput, Problem> {
-    Ok(CacheInput {
-        fiducial: req.fiducial.clone(),
-        stereo_pair: req.stereo_pair.clone(),
-        joints: JointAngles::new(&req.joints_rad, "joints_rad")?,
-        joint_tolerance_rad: match req.joint_tolerance_rad {
-            Some(t) => finite(t, "joint_tolerance_rad")?,
-            None => DEFAULT_CACHE_JOINT_TOLERANCE_RAD,
-        },
-        actor,
-        comment: req.comment.clone().unwrap_or_default(),
-    })
-}
 
 /// Cache a correction: average the accepted observations of one arm pose (the fiducial,
 /// its joints within `joint_tolerance_rad`, the current arm model and the pair's current

@@ -5,12 +5,6 @@ use std::sync::Arc;
 use axum::Json;
 use axum::extract::State;
 
-use super::convert::{camera, joints, pixel, target, vec3};
-use super::dto::{
-    FkRequest, FkResponse, IkAllResponse, IkRequest, IkSolutionDto, ProjectRequest,
-    ProjectResponse, TriangulateRequest, TriangulateResponse, UnprojectRequest, UnprojectResponse,
-    WarningDto,
-};
 use super::error::{ApiError, ApiJson};
 use super::{ProblemDoc, SharedState};
 use crate::geometry::kinematics::{ArmModel, IkSettings, IkSolution};
@@ -19,6 +13,12 @@ use crate::geometry::stereo::{
 };
 use crate::models::ArmModelDoc;
 use crate::problem::{Problem, finite_result};
+use crate::wire::convert::{camera, joints, pixel, target, vec3};
+use crate::wire::{
+    FkRequest, FkResponse, IkAllResponse, IkRequest, IkSolutionDto, ProjectRequest,
+    ProjectResponse, TriangulateRequest, TriangulateResponse, UnprojectRequest, UnprojectResponse,
+    WarningDto,
+};
 
 /// Largest pixel σ accepted for a covariance, pixels.
 pub const MAX_SIGMA_PX: f64 = 100.0;
@@ -119,6 +119,11 @@ pub async fn unproject(
 pub async fn triangulate(
     ApiJson(req): ApiJson<TriangulateRequest>,
 ) -> Result<Json<TriangulateResponse>, ApiError> {
+    Ok(Json(triangulated(&req)?))
+}
+
+/// The triangulation of a request: the point, its quality figures and covariance.
+fn triangulated(req: &TriangulateRequest) -> Result<TriangulateResponse, Problem> {
     let (l, _) = camera(&req.left, "left")?;
     let (r, _) = camera(&req.right, "right")?;
     let lp = pixel(&req.left_pixel, "left_pixel")?;
@@ -134,8 +139,7 @@ pub async fn triangulate(
     if !(sigma_px.is_finite() && sigma_px > 0.0 && sigma_px <= MAX_SIGMA_PX) {
         return Err(Problem::invalid(format!(
             "sigma_px must be in (0, {MAX_SIGMA_PX}] px, got {sigma_px}"
-        ))
-        .into());
+        )));
     }
     let t = triangulate_pixels(&l, &r, &lp, &rp, &settings).map_err(Problem::from)?;
     let cov = position_covariance(&l, &r, &lp, &rp, sigma_px, &settings).map_err(Problem::from)?;
@@ -150,14 +154,14 @@ pub async fn triangulate(
         "stereo quality figures",
     )?;
     finite_result(cov.iter().copied(), "covariance_m2")?;
-    Ok(Json(TriangulateResponse {
+    Ok(TriangulateResponse {
         point_m: t.point_m.into(),
         ray_gap_m: t.ray_gap_m,
         convergence_angle_rad: t.convergence_angle_rad,
         range_m: [t.range_left_m, t.range_right_m],
         covariance_m2: rows3(&cov),
         warnings: camera_warnings(&[("left", &l), ("right", &r)]),
-    }))
+    })
 }
 
 /// Forward kinematics of a tool.

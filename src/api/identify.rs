@@ -4,97 +4,13 @@ use axum::Json;
 use axum::extract::State;
 
 use super::auth::Caller;
-use super::dto::{
-    ActorRequest, IdentificationList, IdentificationListQuery, IdentificationRequest,
-    IdentificationResponse, ModelProposalList, ModelProposalResponse, VersionRef,
-};
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
 use super::{Created, ProblemDoc, SharedState, created};
-use crate::epec::identify::{PRIOR_SCALE_RANGE, Scope};
-use crate::problem::Problem;
-use crate::service::identify::{IdentificationView, IdentifyInput, ProposalView};
-use crate::service::input::{Actor, Sol, finite};
-
-/// Most identifications a page holds, and its default size (each carries its whole
-/// result).
-pub const MAX_IDENTIFICATION_PAGE: i64 = 50;
-
-/// The wire form of an identification. The CLI's `epec identify` prints the same.
-pub fn identification_response(v: IdentificationView) -> IdentificationResponse {
-    IdentificationResponse {
-        id: v.rec.id,
-        rover: v.rover,
-        model: v.rec.data.scope.to_string(),
-        sol_min: v.rec.data.sol_min,
-        sol_max: v.rec.data.sol_max,
-        prior_scale: v.rec.data.prior_scale,
-        arm_model_version: v.rec.arm_model_version,
-        stereo_pair: VersionRef {
-            name: v.rec.stereo_pair.0,
-            version: v.rec.stereo_pair.1,
-        },
-        observation_ids: v.observation_ids,
-        result: v.result,
-        actor: v.rec.data.actor,
-        created_at: v.rec.created_at,
-    }
-}
-
-/// The wire form of a proposal.
-pub fn proposal_response(v: ProposalView) -> ModelProposalResponse {
-    ModelProposalResponse {
-        id: v.rec.id,
-        rover: v.rover,
-        identification_id: v.rec.identification_id,
-        kind: v.rec.kind,
-        status: v.rec.status,
-        model: v.model,
-        proposed_by: v.rec.proposed_by,
-        proposed_at: v.rec.proposed_at,
-        approved_by: v.rec.approved_by,
-        approved_at: v.rec.approved_at,
-        version: v.rec.version,
-    }
-}
-
-/// The service input of an identification request by `actor`.
-///
-/// # Errors
-/// Invalid input for an unknown model, a negative sol or a bad prior scale.
-pub fn identify_input(req: &IdentificationRequest, actor: Actor) -> Result<IdentifyInput, Problem> {
-    let scope = Scope::parse(req.model.trim()).ok_or_else(|| {
-        Problem::invalid(format!(
-            "model must be arm, camera or both, got {:?}",
-            req.model
-        ))
-    })?;
-    let sol = |name: &str, s: Option<i64>| {
-        s.map(|s| Sol::new(s).map_err(|p| Problem::invalid(format!("{name}: {}", p.detail))))
-            .transpose()
-    };
-    let prior_scale = match req.prior_scale {
-        Some(p) => finite(p, "prior_scale")?,
-        None => 1.0,
-    };
-    if !PRIOR_SCALE_RANGE.contains(&prior_scale) {
-        return Err(Problem::invalid(format!(
-            "prior_scale must be between {} and {}, got {prior_scale}",
-            PRIOR_SCALE_RANGE.start(),
-            PRIOR_SCALE_RANGE.end()
-        )));
-    }
-    Ok(IdentifyInput {
-        scope,
-        sol_min: sol("sol_min", req.sol_min)?,
-        sol_max: sol("sol_max", req.sol_max)?,
-        prior_scale,
-        stereo_pair: req
-            .stereo_pair
-            .clone()
-            .unwrap_or_else(|| "front_hazcam".into()),
-        actor,
-    })
-}
+use crate::wire::{
+    ActorRequest, IdentificationList, IdentificationListQuery, IdentificationRequest,
+    IdentificationResponse, MAX_IDENTIFICATION_PAGE, ModelProposalList, ModelProposalResponse,
+    identification_response, identify_input, proposal_response,
+};
 
 /// Fit the rover's current arm model and/or stereo pair to its accepted point sightings
 /// (regularized Levenberg–Marquardt toward the nominal models), and store the result:

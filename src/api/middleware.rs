@@ -14,6 +14,7 @@ use tokio::sync::Semaphore;
 use tracing::Instrument;
 
 use super::error::ApiError;
+use crate::config::Limits;
 use crate::problem::{Category, Problem};
 
 /// The request-id header.
@@ -22,62 +23,6 @@ pub const REQUEST_ID: &str = "x-request-id";
 /// The id of the request being handled (a request extension).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RequestId(pub String);
-
-/// Limits on requests, all configurable on `serve`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits {
-    /// Largest request body, bytes.
-    pub body_limit_bytes: usize,
-    /// Longest a request may take, including its wait for a concurrency slot.
-    pub request_timeout: Duration,
-    /// Requests handled at once; more wait for a slot.
-    pub concurrency: usize,
-    /// Requests a second one token may make, sustained (0: no limit).
-    pub rate_per_s: f64,
-    /// Requests one token may make at once above the sustained rate.
-    pub rate_burst: f64,
-    /// Requests a second one peer address may make without a valid token, sustained
-    /// (0: no limit); beyond it they are answered 429 without being looked at.
-    pub anonymous_rate_per_s: f64,
-    /// Requests without a valid token one peer may make at once above that rate.
-    pub anonymous_rate_burst: f64,
-    /// Refusals without a valid token are audited as one row per peer, route and window
-    /// of this many seconds, with a count.
-    pub audit_coalesce_s: u64,
-}
-
-/// Default sustained requests a second without a valid token, per peer address: a person
-/// or script with a wrong token finds out at once; a flood is cut to this.
-pub const DEFAULT_ANONYMOUS_RATE_PER_S: f64 = 20.0;
-
-/// Default burst of requests without a valid token, per peer address.
-pub const DEFAULT_ANONYMOUS_RATE_BURST: f64 = 40.0;
-
-/// Default coalescing window of refusals without a valid token, seconds.
-pub const DEFAULT_AUDIT_COALESCE_S: u64 = 60;
-
-/// Default sustained requests a second per token: several times what an ops script
-/// sends (hundreds a second), well below what would starve other users of a 2-core
-/// server (about 7,000 plans a second in `benches/load.sh`).
-pub const DEFAULT_RATE_PER_S: f64 = 1000.0;
-
-/// Default burst per token: two seconds at the default rate.
-pub const DEFAULT_RATE_BURST: f64 = 2000.0;
-
-impl Default for Limits {
-    fn default() -> Self {
-        Limits {
-            body_limit_bytes: super::BODY_LIMIT_BYTES,
-            request_timeout: Duration::from_secs(30),
-            concurrency: 256,
-            rate_per_s: DEFAULT_RATE_PER_S,
-            rate_burst: DEFAULT_RATE_BURST,
-            anonymous_rate_per_s: DEFAULT_ANONYMOUS_RATE_PER_S,
-            anonymous_rate_burst: DEFAULT_ANONYMOUS_RATE_BURST,
-            audit_coalesce_s: DEFAULT_AUDIT_COALESCE_S,
-        }
-    }
-}
 
 /// What the middleware shares.
 #[derive(Debug)]
@@ -139,12 +84,11 @@ pub async fn around(State(shared): State<Arc<Shared>>, req: Request, next: Next)
         .map(str::to_string)
         .unwrap_or_else(|| shared.next_id());
     let method = req.method().clone();
-    let route = req
-        .extensions()
-        .get::<MatchedPath>()
-        .map(|p| p.as_str().to_string())
-        .unwrap_or_else(|| "unmatched".to_string());
-    let path = req.uri().path().to_string();
+    // The matched route is shared (`Arc<str>` inside): no copy per request. The path is
+    // copied only when the log line that prints it is on.
+    let matched = req.extensions().get::<MatchedPath>().cloned();
+    let route = matched.as_ref().map_or("unmatched", MatchedPath::as_str);
+    let path = tracing::enabled!(tracing::Level::INFO).then(|| req.uri().path().to_string());
     let mut req = req;
     req.extensions_mut().insert(RequestId(id.clone()));
     let span = tracing::info_span!("request", request_id = %id, %method, %route);
@@ -161,19 +105,24 @@ pub async fn around(State(shared): State<Arc<Shared>>, req: Request, next: Next)
     let seconds = started.elapsed().as_secs_f64();
     // The method label takes only the methods the router serves: any other word a
     // client sends would be a new time series each.
-    let method_label = match method.as_str() {
-        m @ ("GET" | "HEAD" | "POST" | "OPTIONS") => m,
+    let method_label: &'static str = match method.as_str() {
+        "GET" => "GET",
+        "HEAD" => "HEAD",
+        "POST" => "POST",
+        "OPTIONS" => "OPTIONS",
         _ => "other",
     };
-    crate::metrics::global().record_request(&route, method_label, status.as_u16(), seconds);
-    span.in_scope(|| {
-        tracing::info!(
-            status = status.as_u16(),
-            path = %path,
-            latency_ms = seconds * 1e3,
-            "request"
-        );
-    });
+    crate::metrics::global().record_request(route, method_label, status.as_u16(), seconds);
+    if let Some(path) = path {
+        span.in_scope(|| {
+            tracing::info!(
+                status = status.as_u16(),
+                path = %path,
+                latency_ms = seconds * 1e3,
+                "request"
+            );
+        });
+    }
     if let Ok(v) = HeaderValue::from_str(&id) {
         response.headers_mut().insert(REQUEST_ID, v);
     }

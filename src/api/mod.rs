@@ -1,15 +1,16 @@
-//! The HTTP API (axum): router, handlers per resource, wire types and errors.
+//! The HTTP API (axum): router, authentication and the access table, middleware, the
+//! OpenAPI document, problem+json errors, and a handler per operation.
 //!
-//! A handler extracts its request DTO, converts it once to the validated inputs of the
-//! application layer (`convert`; validation errors arise there), calls one use case of
-//! `crate::service` (or, for the stateless geometry tools, one `geometry` function), and
-//! maps the result to a response DTO. Handlers hold no workflow logic and no SQL. Every
-//! 4xx and 5xx is RFC 9457 problem+json.
+//! A handler extracts its request (a wire type of `crate::wire`), converts it once to the
+//! validated inputs of the application layer (`crate::wire::convert`; validation errors
+//! arise there), calls one use case of `crate::service` (or, for the stateless geometry
+//! tools, one `geometry` function), and answers the result's wire form (or a page from
+//! `crate::present`). Handlers hold no workflow logic and no SQL. Every 4xx and 5xx is RFC
+//! 9457 problem+json.
 
 pub mod admin;
 pub mod auth;
-pub mod convert;
-pub mod dto;
+pub mod cached;
 pub mod error;
 mod geometry;
 pub mod idempotency;
@@ -17,8 +18,6 @@ pub mod identify;
 pub mod middleware;
 mod observations;
 pub mod openapi;
-pub use observations::{correction_page, response as observation_response};
-pub mod cached;
 mod placements;
 pub mod reports;
 pub mod review;
@@ -26,7 +25,7 @@ mod rovers;
 pub mod waypoints;
 
 use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use axum::Router;
@@ -37,14 +36,11 @@ use axum::routing::{get, post};
 use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
+pub use crate::config::{BODY_LIMIT_BYTES, Limits, ServeConfig};
 use crate::problem::{Category, Problem};
 use crate::service::{Service, ServiceSettings};
 use crate::store::StoreError;
 use error::ApiError;
-pub use middleware::Limits;
-
-/// Largest request body accepted, bytes.
-pub const BODY_LIMIT_BYTES: usize = 1 << 20;
 
 /// A 201 answer with the `Location` of what was made.
 pub type Created<T> = (StatusCode, [(header::HeaderName, String); 1], axum::Json<T>);
@@ -118,7 +114,7 @@ pub type SharedState = Arc<AppState>;
         admin::revoke_token,
         admin::audit,
     ),
-    components(schemas(ProblemDoc, dto::IkAllResponse))
+    components(schemas(ProblemDoc, crate::wire::IkAllResponse))
 )]
 pub struct ApiDoc;
 
@@ -143,12 +139,12 @@ pub fn openapi_yaml() -> String {
 }
 
 /// Liveness and database check.
-#[utoipa::path(get, path = "/healthz", tag = "service", responses((status = 200, body = dto::Health), (status = 503, body = ProblemDoc)))]
+#[utoipa::path(get, path = "/healthz", tag = "service", responses((status = 200, body = crate::wire::Health), (status = 503, body = ProblemDoc)))]
 async fn health(
     axum::extract::State(state): axum::extract::State<SharedState>,
-) -> Result<axum::Json<dto::Health>, ApiError> {
+) -> Result<axum::Json<crate::wire::Health>, ApiError> {
     if state.healthy().await {
-        Ok(axum::Json(dto::Health {
+        Ok(axum::Json(crate::wire::Health {
             status: "ok".into(),
             version: env!("CARGO_PKG_VERSION").into(),
         }))
@@ -168,12 +164,12 @@ async fn health(
 /// Readiness: the database answers a real query (the rovers it holds), and the frozen
 /// uplink product of every plan that can still fly (approved or uplinked) still matches its
 /// plan (rechecked at most once a minute).
-#[utoipa::path(get, path = "/readyz", tag = "service", responses((status = 200, body = dto::Ready), (status = 503, body = ProblemDoc)))]
+#[utoipa::path(get, path = "/readyz", tag = "service", responses((status = 200, body = crate::wire::Ready), (status = 503, body = ProblemDoc)))]
 async fn ready(
     axum::extract::State(state): axum::extract::State<SharedState>,
-) -> Result<axum::Json<dto::Ready>, ApiError> {
+) -> Result<axum::Json<crate::wire::Ready>, ApiError> {
     match state.ready().await {
-        Ok((rovers, frozen_plans_checked)) => Ok(axum::Json(dto::Ready {
+        Ok((rovers, frozen_plans_checked)) => Ok(axum::Json(crate::wire::Ready {
             status: "ready".into(),
             rovers,
             frozen_plans_checked,
@@ -347,19 +343,6 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
             middleware::around,
         ))
         .with_state(state)
-}
-
-/// Service configuration.
-#[derive(Debug, Clone)]
-pub struct ServeConfig {
-    /// SQLite file.
-    pub db: PathBuf,
-    /// Address to listen on.
-    pub bind: SocketAddr,
-    /// Settings of the use cases.
-    pub settings: ServiceSettings,
-    /// Request limits.
-    pub limits: Limits,
 }
 
 /// Open the store, seed it, and build the state (the application layer over it).

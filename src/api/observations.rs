@@ -3,100 +3,17 @@
 use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
-use nalgebra::Vector3;
 
 use super::auth::Caller;
-use super::convert::{corrections_filter, label_observation, observation};
-use super::dto::{
-    CorrectionItem, CorrectionPage, CorrectionsQuery, LabelObservationRequest,
-    ObservationBatchRequest, ObservationBatchResponse, ObservationRequest, ObservationResponse,
-    PoseDetail, VersionRef,
-};
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
-use super::reports::{HistoryFormat, export_stream};
+use super::reports::export_stream;
 use super::{Created, ProblemDoc, SharedState, created};
-use crate::service::observations::RecordedObservation;
-
-/// The wire form of a stored observation.
-pub fn response(o: RecordedObservation) -> Result<ObservationResponse, ApiError> {
-    let (c, norm) = o.data.correction();
-    let pose: Option<PoseDetail> = o
-        .data
-        .pose_json
-        .as_deref()
-        .map(serde_json::from_str)
-        .transpose()
-        .map_err(|e| ApiError::internal(&e))?;
-    let (corners, pose_correction, fit_rms_residual_m, kinematic_rotation, stereo_rotation) =
-        match pose {
-            Some(p) => (
-                Some(p.corners),
-                Some(p.pose_correction),
-                Some(p.fit_rms_residual_m),
-                Some(p.kinematic_rotation),
-                Some(p.stereo_rotation),
-            ),
-            None => (None, None, None, None, None),
-        };
-    let (covariance_m2, sigma_m) = o
-        .data
-        .covariance_m2
-        .as_ref()
-        .map(crate::service::observations::covariance_view)
-        .unzip();
-    Ok(ObservationResponse {
-        detector: o
-            .data
-            .detector_json
-            .as_deref()
-            .map(serde_json::from_str)
-            .transpose()
-            .map_err(|e| ApiError::internal(&e))?,
-        covariance_m2,
-        sigma_m,
-        corners,
-        pose_correction,
-        fit_rms_residual_m,
-        kinematic_rotation,
-        stereo_rotation,
-        id: o.id,
-        rover: o.rover,
-        purpose: o.data.purpose.to_string(),
-        sol: o.data.sol,
-        fiducial: o.data.fiducial,
-        joints_rad: serde_json::from_str(&o.data.joints_json)
-            .map_err(|e| ApiError::internal(&e))?,
-        arm_model_version: o.arm_model_version,
-        stereo_pair: VersionRef {
-            name: o.stereo_pair.0,
-            version: o.stereo_pair.1,
-        },
-        left_pixel: o.data.left_px,
-        right_pixel: o.data.right_px,
-        kinematic_position_m: o.data.kinematic_m,
-        stereo_position_m: o.data.stereo_m,
-        correction_m: c,
-        correction_norm_m: norm,
-        correction_id: o.correction_id,
-        ray_gap_m: o.data.ray_gap_m,
-        convergence_angle_rad: o.data.convergence_angle_rad,
-        range_m: o.data.range_m,
-        reprojection_residual_px: o.data.reprojection_px,
-        predicted_sigma_m: o.data.predicted_sigma_m,
-        accepted: o.data.accepted,
-        source_products: match &o.data.source_products_json {
-            Some(j) => serde_json::from_str(j).map_err(|e| ApiError::internal(&e))?,
-            None => Vec::new(),
-        },
-        gravity_rover: o.data.gravity_rover,
-        temperatures_c: match &o.data.temperatures_c_json {
-            Some(j) => serde_json::from_str(j).map_err(|e| ApiError::internal(&e))?,
-            None => std::collections::BTreeMap::new(),
-        },
-        flags: o.flags,
-        created_at: o.created_at,
-    })
-}
+use crate::wire::convert::{corrections_filter, label_observation, observation};
+use crate::wire::{
+    CorrectionPage, CorrectionsQuery, HistoryFormat, LabelObservationRequest,
+    ObservationBatchRequest, ObservationBatchResponse, ObservationRequest, ObservationResponse,
+    correction_page, observation_response as response,
+};
 
 /// Post a fiducial observation: computes `p_kin`, `p_vis`, the correction and its quality,
 /// tests it against its neighbours, and stores both.
@@ -218,48 +135,4 @@ pub async fn list_corrections(
         body,
     )
         .into_response())
-}
-
-/// The wire form of a page of correction history; `near` gives each item its distance.
-/// The CLI's `epec history` prints the same.
-pub fn correction_page(
-    items: Vec<crate::store::CorrectionRecord>,
-    next: Option<i64>,
-    near: Option<[f64; 3]>,
-) -> CorrectionPage {
-    let near = near.map(Vector3::from);
-    let items = items
-        .into_iter()
-        .map(|c| CorrectionItem {
-            covariance_m2: c
-                .covariance_m2
-                .as_ref()
-                .map(|v| crate::service::observations::covariance_view(v).0),
-            sigma_m: c
-                .covariance_m2
-                .as_ref()
-                .map(|v| crate::service::observations::covariance_view(v).1),
-            pose_correction: crate::service::observations::stored_pose_correction(&c),
-            distance_m: near.map(|p| (Vector3::from(c.location_m) - p).norm()),
-            id: c.id,
-            sol: c.sol,
-            location_m: c.location_m,
-            correction_m: c.correction_m,
-            correction_norm_m: c.norm_m,
-            accepted: c.accepted,
-            observation_id: c.observation_id,
-            arm_model_version: c.arm_model_version,
-            stereo_pair: VersionRef {
-                name: c.stereo_pair_name,
-                version: c.stereo_pair_version,
-            },
-            cell_key: c.cell_key,
-            gravity_rover: c.gravity_rover,
-            created_at: c.created_at,
-        })
-        .collect();
-    CorrectionPage {
-        items,
-        next_cursor: next.map(|n| n.to_string()),
-    }
 }

@@ -12,39 +12,9 @@
 //! verification).
 
 use serde_json::{Map, Value, json};
-use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
-use utoipa::openapi::{RefOr, Schema};
 
 use crate::service::input::MAX_SOL;
 use crate::service::observations::MAX_BATCH;
-
-/// A `rows × cols` matrix of numbers as nested arrays of fixed lengths.
-fn matrix(rows: usize, cols: usize) -> RefOr<Schema> {
-    let row = ArrayBuilder::new()
-        .items(ObjectBuilder::new().schema_type(Type::Number).format(Some(
-            utoipa::openapi::SchemaFormat::KnownFormat(utoipa::openapi::KnownFormat::Double),
-        )))
-        .min_items(Some(cols))
-        .max_items(Some(cols));
-    RefOr::T(Schema::Array(
-        ArrayBuilder::new()
-            .items(row)
-            .min_items(Some(rows))
-            .max_items(Some(rows))
-            .description(Some(format!("{rows}×{cols}, row-major")))
-            .build(),
-    ))
-}
-
-/// Schema of a 3×3 matrix.
-pub fn matrix_3x3() -> RefOr<Schema> {
-    matrix(3, 3)
-}
-
-/// Schema of a 2×3 matrix.
-pub fn matrix_2x3() -> RefOr<Schema> {
-    matrix(2, 3)
-}
 
 const PROBLEM: &str = "application/problem+json";
 
@@ -356,7 +326,7 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
         .and_then(|s| s.pointer_mut("/properties/consecutive"))
     {
         n["minimum"] = json!(1);
-        n["maximum"] = json!(crate::api::waypoints::MAX_CONSECUTIVE);
+        n["maximum"] = json!(crate::wire::waypoints::MAX_CONSECUTIVE);
     }
     // (Measurements are bounded by the body limit alone: 1 MiB holds far fewer than the
     // CLI's limit.)
@@ -364,7 +334,7 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
         .get_mut("WaypointCheckRequest")
         .and_then(|s| s.pointer_mut("/properties/waypoints"))
     {
-        a["maxItems"] = json!(crate::api::waypoints::MAX_WAYPOINTS);
+        a["maxItems"] = json!(crate::wire::waypoints::MAX_WAYPOINTS);
     }
     if let Some(t) = schemas
         .get_mut("Waypoint")
@@ -394,6 +364,13 @@ fn constrain_schemas(schemas: &mut Map<String, Value>) {
     {
         obs["minItems"] = json!(1);
         obs["maxItems"] = json!(MAX_BATCH);
+    }
+    if let Some(roles) = schemas
+        .get_mut("TokenRequest")
+        .and_then(|s| s.pointer_mut("/properties/roles"))
+    {
+        // A role named twice is refused (`Roles::parse`).
+        roles["uniqueItems"] = json!(true);
     }
     if let Some(name) = schemas
         .get_mut("CreateRoverRequest")

@@ -6,16 +6,16 @@ use axum::http::{StatusCode, header};
 use axum::response::IntoResponse;
 
 use super::auth::Caller;
-use super::convert::{placement, transition as transition_input, verification};
-use super::dto::{
-    Event, PlacementListQuery, PlacementPage, PlacementRequest, PlacementResponse,
-    TransitionRequest, VerificationRequest, VerificationResponse, VerificationSummary,
-};
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
-use super::observations::response as observation_response;
 use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::input::Sol;
 use crate::service::placements::{PlacementFilter, PlacementView};
+use crate::wire::convert::{placement, transition as transition_input, verification};
+use crate::wire::observation_response;
+use crate::wire::{
+    Event, PlacementListQuery, PlacementPage, PlacementRequest, PlacementResponse,
+    TransitionRequest, VerificationRequest, VerificationResponse, VerificationSummary,
+};
 
 /// The wire form of a placement.
 pub(super) fn placement_response(v: PlacementView) -> PlacementResponse {
@@ -72,7 +72,8 @@ pub async fn create_placement(
     body: LazyJson<PlacementRequest>,
 ) -> Result<Created<PlacementResponse>, ApiError> {
     state.rover(&rover).await?;
-    let input = placement(&body.parse()?, &caller)?;
+    let body = body.parse()?;
+    let input = placement(&body, caller.actor(body.actor.as_deref())?)?;
     let view = state.plan(&rover, input).await?;
     let doc = placement_response(view);
     Ok(created(format!("/v1/placements/{}", doc.id), doc))
@@ -149,7 +150,8 @@ async fn transition(
     to: &str,
 ) -> Result<Json<PlacementResponse>, ApiError> {
     state.placement_exists(id).await?;
-    let input = transition_input(&body.parse()?, caller)?;
+    let body = body.parse()?;
+    let input = transition_input(&body, caller.actor(body.actor.as_deref())?)?;
     let view = state.transition(id, &input, from, to).await?;
     Ok(Json(placement_response(view)))
 }
@@ -206,7 +208,8 @@ pub async fn verify(
     body: LazyJson<VerificationRequest>,
 ) -> Result<(StatusCode, Json<VerificationResponse>), ApiError> {
     state.placement_exists(id).await?;
-    let input = verification(&body.parse()?, &caller)?;
+    let body = body.parse()?;
+    let input = verification(&body, caller.actor(body.actor.as_deref())?)?;
     let out = state.verify(id, &input).await?;
     Ok((
         StatusCode::CREATED,

@@ -5,15 +5,15 @@ use axum::extract::State;
 use axum::http::StatusCode;
 
 use super::auth::Caller;
-use super::convert::{arm_model, new_rover, stereo_pair};
-use super::dto::{
-    ArmModelRequest, ArmModelVersion, CreateRoverRequest, RoverDetail, RoverList, RoverSummary,
-    StereoPairInput, StereoPairVersion, VersionRef,
-};
 use super::error::{ApiError, ApiJson, ApiPath, LazyJson};
 use super::{Created, ProblemDoc, SharedState, created};
 use crate::service::rovers::RoverView;
 use crate::store::{ArmModelRecord, StereoPairRecord};
+use crate::wire::convert::{arm_model, new_rover, stereo_pair};
+use crate::wire::{
+    ArmModelRequest, ArmModelVersion, CreateRoverRequest, RoverDetail, RoverList, RoverSummary,
+    StereoPairInput, StereoPairVersion, VersionRef,
+};
 
 fn arm_version(rec: &ArmModelRecord) -> Result<ArmModelVersion, ApiError> {
     Ok(ArmModelVersion {

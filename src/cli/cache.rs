@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand};
 
 use super::{Output, own, parse_json, read_stdin, with_service};
-use crate::api::dto::{CacheRequest, CachedCorrectionList, ObservationRequest};
 use crate::problem::Problem;
 use crate::service::input::Actor;
+use crate::wire::{CacheRequest, CachedCorrectionList, ObservationRequest};
 
 /// Arguments of `epec observe`.
 #[derive(Debug, Args)]
@@ -74,7 +74,7 @@ fn json(v: impl serde::Serialize) -> Result<Output, Problem> {
 /// As the endpoint; conflict while a service owns the file.
 pub fn run_observe(a: ObserveArgs) -> Result<Output, Problem> {
     let req: ObservationRequest = parse_json(&read_stdin()?, "the observation")?;
-    let input = crate::api::convert::observation(&req).map_err(|e| e.problem)?;
+    let input = crate::wire::convert::observation(&req)?;
     let _lock = own(
         &a.db,
         &format!(
@@ -86,7 +86,7 @@ pub fn run_observe(a: ObserveArgs) -> Result<Output, Problem> {
         let audit = crate::store::AuditContext::cli("observation.create", "/v1/observations/{id}");
         s.record_observation(&a.rover, &input, Some(&audit)).await
     })?;
-    json(crate::api::observation_response(recorded).map_err(|e| e.problem)?)
+    json(crate::wire::observation_response(recorded)?)
 }
 
 /// Run a cache command.
@@ -94,7 +94,7 @@ pub fn run_observe(a: ObserveArgs) -> Result<Output, Problem> {
 /// # Errors
 /// As the endpoints; conflict while a service owns the file for `create`.
 pub fn run(command: CacheCommand) -> Result<Output, Problem> {
-    use crate::api::cached::{MAX_CACHED_PAGE, cached_response};
+    use crate::wire::{MAX_CACHED_PAGE, cached_response};
     match command {
         CacheCommand::Create { db, rover, actor } => {
             let req: CacheRequest = parse_json(&read_stdin()?, "the cache request")?;
@@ -107,7 +107,7 @@ pub fn run(command: CacheCommand) -> Result<Output, Problem> {
                     actor.name()
                 )));
             }
-            let input = crate::api::cached::cache_input(&req, actor)?;
+            let input = crate::wire::cache_input(&req, actor)?;
             let _lock = own(
                 &db,
                 &format!("post it to the service (POST /v1/rovers/{rover}/cached-corrections)"),

@@ -75,9 +75,8 @@ pub fn run(args: HistoryArgs) -> Result<Output, Problem> {
             args.db.display()
         )));
     }
-    let format = crate::api::reports::HistoryFormat::choose(Some(&args.format), None)
-        .map_err(|e| e.problem)?;
-    if format != crate::api::reports::HistoryFormat::Json {
+    let format = crate::wire::HistoryFormat::choose(Some(&args.format), None)?;
+    if format != crate::wire::HistoryFormat::Json {
         if args.limit.is_some() {
             return Err(Problem::invalid(
                 "an export holds the whole filtered history: --limit pages the JSON answer only",
@@ -89,7 +88,7 @@ pub fn run(args: HistoryArgs) -> Result<Output, Problem> {
         service.corrections(&args.rover, &filter).await
     })?;
     let (items, next) = page;
-    let doc = crate::api::correction_page(items, next, filter.near.map(|(p, _)| p));
+    let doc = crate::wire::correction_page(items, next, filter.near.map(|(p, _)| p));
     serde_json::to_value(doc)
         .map(Output::Json)
         .map_err(|e| internal(e.to_string()))
@@ -99,9 +98,9 @@ pub fn run(args: HistoryArgs) -> Result<Output, Problem> {
 fn export(
     args: &HistoryArgs,
     filter: CorrectionFilter,
-    format: crate::api::reports::HistoryFormat,
+    format: crate::wire::HistoryFormat,
 ) -> Result<Output, Problem> {
-    use crate::api::reports::{CSV_HEADER, EXPORT_PAGE, HistoryFormat, export_rows, render_rows};
+    use crate::wire::{CSV_HEADER, EXPORT_PAGE, HistoryFormat, export_rows, render_rows};
     use std::io::Write as _;
     let mut out = std::io::stdout().lock();
     let write_failed = |e: std::io::Error| internal(format!("cannot write the export: {e}"));
@@ -115,8 +114,7 @@ fn export(
     super::with_service(&args.db, async |service| {
         loop {
             let (rows, next) = service.export_page(&args.rover, &page).await?;
-            let text = render_rows(&export_rows(rows).map_err(|e| e.problem)?, format)
-                .map_err(|e| e.problem)?;
+            let text = render_rows(&export_rows(rows)?, format)?;
             out.write_all(text.as_bytes()).map_err(write_failed)?;
             match next {
                 Some(n) => page.after_id = Some(n),

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::{Output, own, with_service};
-use crate::api::dto::IdentificationRequest;
-use crate::api::identify::{identification_response, identify_input};
 use crate::problem::Problem;
 use crate::service::input::Actor;
+use crate::wire::IdentificationRequest;
+use crate::wire::{identification_response, identify_input};
 
 /// Arguments of `epec identify`.
 #[derive(Debug, Args)]

@@ -90,7 +90,7 @@ fn observe(a: ObserveArgs) -> Result<Output, Problem> {
             .record_from_labels(&a.rover, &input, Some(&audit))
             .await
     })?;
-    let doc = crate::api::observation_response(recorded).map_err(|e| e.problem)?;
+    let doc = crate::wire::observation_response(recorded)?;
     serde_json::to_value(doc)
         .map(Output::Json)
         .map_err(|e| crate::service::internal(&e))

@@ -134,7 +134,7 @@ pub struct ServeArgs {
     #[arg(long, env = "EPEC_SYNCHRONOUS", default_value = "full")]
     pub synchronous: crate::store::Durability,
     /// Largest request body, bytes.
-    #[arg(long, env = "EPEC_BODY_LIMIT_BYTES", default_value_t = crate::api::BODY_LIMIT_BYTES)]
+    #[arg(long, env = "EPEC_BODY_LIMIT_BYTES", default_value_t = crate::config::BODY_LIMIT_BYTES)]
     pub body_limit_bytes: usize,
     /// Longest a request may take, seconds (then 503 `request-timeout`).
     #[arg(long, env = "EPEC_REQUEST_TIMEOUT_S", default_value_t = 30.0)]
@@ -143,21 +143,21 @@ pub struct ServeArgs {
     #[arg(long, env = "EPEC_CONCURRENCY", default_value_t = 256)]
     pub concurrency: usize,
     /// Requests a second one token may make, sustained; 0 turns the limit off.
-    #[arg(long, env = "EPEC_RATE_LIMIT_PER_S", default_value_t = crate::api::middleware::DEFAULT_RATE_PER_S)]
+    #[arg(long, env = "EPEC_RATE_LIMIT_PER_S", default_value_t = crate::config::DEFAULT_RATE_PER_S)]
     pub rate_limit_per_s: f64,
     /// Requests one token may make at once above the sustained rate.
-    #[arg(long, env = "EPEC_RATE_LIMIT_BURST", default_value_t = crate::api::middleware::DEFAULT_RATE_BURST)]
+    #[arg(long, env = "EPEC_RATE_LIMIT_BURST", default_value_t = crate::config::DEFAULT_RATE_BURST)]
     pub rate_limit_burst: f64,
     /// Requests a second one peer address may make without a valid token, sustained
     /// (then 429); 0 turns the limit off.
-    #[arg(long, env = "EPEC_ANONYMOUS_RATE_LIMIT_PER_S", default_value_t = crate::api::middleware::DEFAULT_ANONYMOUS_RATE_PER_S)]
+    #[arg(long, env = "EPEC_ANONYMOUS_RATE_LIMIT_PER_S", default_value_t = crate::config::DEFAULT_ANONYMOUS_RATE_PER_S)]
     pub anonymous_rate_limit_per_s: f64,
     /// Requests without a valid token one peer address may make at once.
-    #[arg(long, env = "EPEC_ANONYMOUS_RATE_LIMIT_BURST", default_value_t = crate::api::middleware::DEFAULT_ANONYMOUS_RATE_BURST)]
+    #[arg(long, env = "EPEC_ANONYMOUS_RATE_LIMIT_BURST", default_value_t = crate::config::DEFAULT_ANONYMOUS_RATE_BURST)]
     pub anonymous_rate_limit_burst: f64,
     /// Refusals without a valid token are audited as one row per peer address, route and
     /// window of this many seconds (1 to 3600), with a count.
-    #[arg(long, env = "EPEC_AUDIT_COALESCE_S", default_value_t = crate::api::middleware::DEFAULT_AUDIT_COALESCE_S)]
+    #[arg(long, env = "EPEC_AUDIT_COALESCE_S", default_value_t = crate::config::DEFAULT_AUDIT_COALESCE_S)]
     pub audit_coalesce_s: u64,
     /// Log lines as `text` or `json` (one JSON object a line, with the request id).
     #[arg(long, env = "EPEC_LOG_FORMAT", default_value = "text", value_parser = ["text", "json"])]
@@ -180,7 +180,12 @@ pub struct ServeArgs {
     pub outlier_false_alarm_probability: f64,
 }
 
-fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
+/// What `epec serve` runs with, from its arguments (logging is set up here too); the
+/// binary hands it to the HTTP layer (`crate::api::serve`) on [`block_on`].
+///
+/// # Errors
+/// Invalid input for a setting out of range.
+pub fn serve_config(args: ServeArgs) -> Result<crate::config::ServeConfig, Problem> {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn"));
     let builder = tracing_subscriber::fmt()
@@ -227,7 +232,7 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
             "--concurrency must be positive and --body-limit-bytes at least 1024",
         ));
     }
-    let limits = crate::api::Limits {
+    let limits = crate::config::Limits {
         body_limit_bytes: args.body_limit_bytes,
         request_timeout: std::time::Duration::from_secs_f64(args.request_timeout_s),
         concurrency: args.concurrency,
@@ -250,23 +255,35 @@ fn run_serve(args: ServeArgs) -> Result<Output, Problem> {
         outlier_false_alarm_probability: args.outlier_false_alarm_probability,
     }
     .validated()?;
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| Problem::new(Category::Internal, "runtime", "Cannot start", e.to_string()))?;
-    runtime.block_on(crate::api::serve(crate::api::ServeConfig {
+    Ok(crate::config::ServeConfig {
         db: args.db,
         bind: args.bind,
         settings,
         limits,
-    }))?;
+    })
+}
+
+/// Run `work` to its end on a multi-threaded runtime (the service's `serve`).
+///
+/// # Errors
+/// Internal when the runtime cannot start; otherwise what `work` answers.
+pub fn block_on(
+    work: impl std::future::Future<Output = Result<(), Problem>>,
+) -> Result<Output, Problem> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| Problem::new(Category::Internal, "runtime", "Cannot start", e.to_string()))?;
+    runtime.block_on(work)?;
     Ok(Output::Done)
 }
 
-/// A command's outcome: a JSON document, or output already written (batch modes).
+/// A command's outcome: a JSON document, text, or output already written (batch modes).
 pub enum Output {
     /// Print this on stdout.
     Json(Value),
+    /// Print this text on stdout as it is.
+    Text(String),
     /// The command wrote its own output.
     Done,
 }
@@ -306,7 +323,14 @@ pub fn run(command: Command) -> ExitCode {
         Command::Identify(a) => identify::run(a),
         Command::Label(c) => label::run(c),
         Command::Simulate(a) => simulate::run_simulate(a),
-        Command::Serve(a) => run_serve(a),
+        // The binary runs these two on the HTTP layer (`crate::api`), which the command
+        // line does not reach.
+        Command::Serve(_) | Command::Openapi => Err(Problem::new(
+            Category::Internal,
+            "dispatch",
+            "Not a command-line tool",
+            "serve and openapi are run by the epec binary",
+        )),
         Command::Healthcheck(a) => healthcheck::run(&a),
         Command::History(a) => history::run(a),
         Command::Report(c) => report::run(c),
@@ -314,15 +338,28 @@ pub fn run(command: Command) -> ExitCode {
         Command::Token(c) => token::run(c),
         Command::Check(a) => placement::run_check(&a),
         Command::Placement(c) => placement::run(c),
-        Command::Openapi => {
-            print!("{}", crate::api::openapi_yaml());
-            Ok(Output::Done)
-        }
     };
+    finish(result)
+}
+
+/// Print a command's outcome and give its exit code.
+pub fn finish(result: Result<Output, Problem>) -> ExitCode {
     match result {
         Ok(Output::Json(v)) => {
             let mut out = std::io::stdout().lock();
             match writeln!(out, "{v}") {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => report(&Problem::new(
+                    Category::Internal,
+                    "io",
+                    "Output failed",
+                    e.to_string(),
+                )),
+            }
+        }
+        Ok(Output::Text(t)) => {
+            let mut out = std::io::stdout().lock();
+            match out.write_all(t.as_bytes()) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => report(&Problem::new(
                     Category::Internal,

@@ -134,21 +134,19 @@ pub fn run(command: ReportCommand) -> Result<Output, Problem> {
         Ok((view, vectors))
     })?;
     let plot = match (&a.out, a.cell) {
-        (Some(_), cell) => {
-            Some(crate::api::reports::degradation_plot(&view, cell).map_err(|e| e.problem)?)
-        }
+        (Some(_), cell) => Some(crate::present::plots::degradation_plot(&view, cell)?),
         (None, _) => None,
     };
     if let Some(key) = a.cell {
         view.report.cells.retain(|c| c.key == key);
     }
-    let doc = serde_json::to_value(crate::api::reports::degradation_response(view))
+    let doc = serde_json::to_value(crate::wire::degradation_response(view))
         .map_err(|e| Problem::new(Category::Internal, "json", "Output failed", e.to_string()))?;
     let Some(dir) = a.out else {
         return Ok(Output::Json(doc));
     };
     std::fs::create_dir_all(&dir).map_err(|e| io_failed(&dir, &e))?;
-    let field = crate::api::reports::field_plot(&a.rover, &vectors).map_err(|e| e.problem)?;
+    let field = crate::present::plots::field_plot(&a.rover, &vectors)?;
     let files = [
         ("degradation.json", format!("{doc}\n")),
         ("degradation.svg", plot.unwrap_or_default()),
@@ -171,15 +169,15 @@ fn review(a: &ReviewArgs) -> Result<Output, Problem> {
             a.db.display()
         )));
     }
-    let (page, plot) = super::with_service(&a.db, async |service| {
-        let page = crate::api::review::render(service, a.placement)
-            .await
-            .map_err(|e| e.problem)?;
-        let plot = crate::api::reports::locality_plot(service, a.placement)
-            .await
-            .map_err(|e| e.problem)?;
-        Ok((page, plot))
+    let review = super::with_service(&a.db, async |service| {
+        service.review_view(a.placement).await
     })?;
+    let page = crate::present::review::render(&review)?;
+    let plot = crate::present::plots::locality_plot(
+        &review.placement,
+        &review.locality_history,
+        review.locality_model.as_ref(),
+    )?;
     std::fs::create_dir_all(&a.out).map_err(|e| io_failed(&a.out, &e))?;
     let mut written = Vec::new();
     for (name, text) in [

@@ -4,8 +4,8 @@
 use clap::Subcommand;
 
 use super::{Output, parse_json, read_stdin};
-use crate::api::waypoints::{WaypointCheckRequest, check};
 use crate::problem::{Category, Problem};
+use crate::wire::waypoints::{WaypointCheckRequest, check};
 
 /// Waypoint commands.
 #[derive(Debug, Subcommand)]

@@ -88,14 +88,20 @@ impl Roles {
     /// Roles from names.
     ///
     /// # Errors
-    /// Invalid input for an unknown name or none at all.
+    /// Invalid input for an unknown name, a name given twice, or none at all.
     pub fn parse<S: AsRef<str>>(names: &[S]) -> Result<Roles, Problem> {
         let mut roles = names
             .iter()
             .map(|n| Role::parse(n.as_ref().trim()))
             .collect::<Result<Vec<_>, _>>()?;
         roles.sort();
-        roles.dedup();
+        // A role named twice is a mistake in what was typed: say so rather than guess.
+        if let Some(w) = roles.windows(2).find(|w| w[0] == w[1]) {
+            return Err(Problem::invalid(format!(
+                "the role {} is named twice",
+                w[0].as_str()
+            )));
+        }
         if roles.is_empty() {
             return Err(Problem::invalid("a token needs at least one role"));
         }
@@ -277,12 +283,23 @@ impl Service {
     /// read.
     pub async fn authenticate(&self, token: &str) -> Result<Principal, Problem> {
         let hash = sha256(token);
-        let age = read(&self.tokens).age();
-        if age.is_none_or(|a| a >= TOKEN_REFRESH) {
-            self.reload_tokens().await?;
-        }
-        if let Some(p) = read(&self.tokens).find(&hash) {
-            return Ok(p);
+        // The usual case, a known token in a fresh cache, takes the read lock once.
+        let fresh = {
+            let cache = read(&self.tokens);
+            match cache.age() {
+                Some(a) if a < TOKEN_REFRESH => Some(cache.find(&hash)),
+                _ => None,
+            }
+        };
+        match fresh {
+            Some(Some(p)) => return Ok(p),
+            Some(None) => {}
+            None => {
+                self.reload_tokens().await?;
+                if let Some(p) = read(&self.tokens).find(&hash) {
+                    return Ok(p);
+                }
+            }
         }
         let age = read(&self.tokens).age();
         if age.is_none_or(|a| a >= MISS_REFRESH) {
@@ -425,9 +442,15 @@ mod tests {
     }
 
     #[test]
-    fn roles_parse_sort_and_refuse_unknown_or_none() {
-        let r = Roles::parse(&["operator", "viewer", "operator"]).expect("roles");
+    fn roles_parse_sort_and_refuse_unknown_repeated_or_none() {
+        let r = Roles::parse(&["operator", "viewer"]).expect("roles");
         assert_eq!(r.joined(), "viewer,operator");
+        let twice = Roles::parse(&["operator", "viewer", "operator"]).expect_err("repeated");
+        assert!(
+            twice.detail.contains("operator is named twice"),
+            "{}",
+            twice.detail
+        );
         assert!(Roles::parse::<&str>(&[]).is_err());
         assert!(Roles::parse(&["root"]).is_err());
     }

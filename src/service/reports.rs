@@ -56,6 +56,88 @@ pub struct DegradationView {
     pub report: Report,
 }
 
+/// Most stored vectors the field plot of a review page (or `field.svg`) draws: a plot of
+/// more would be megabytes no one can read.
+pub const MAX_FIELD_ARROWS: usize = 20_000;
+
+/// A source vector of a plan as the review page shows it: the plan's record of it, the
+/// stored vector (`None` when it is no longer found) and its observation's flags.
+#[derive(Debug, Clone)]
+pub struct ReviewSource {
+    /// The plan's record of the source (distance, weight, sol).
+    pub source: crate::service::records::Source,
+    /// The stored vector.
+    pub record: Option<CorrectionRecord>,
+    /// Its observation's quality flags.
+    pub flags: Vec<crate::service::records::FlagDto>,
+}
+
+/// Everything the review page of a placement shows, read by [`Service::review_view`] in a
+/// bounded number of queries whatever the plan holds.
+#[derive(Debug, Clone)]
+pub struct ReviewView {
+    /// The placement with its status history and verifications.
+    pub placement: super::placements::PlacementView,
+    /// The rover's verified placements: (distance to the vector they reused, final error).
+    pub locality_history: Vec<(f64, f64)>,
+    /// The locality model fitted to them.
+    pub locality_model: Option<crate::epec::locality::LocalityModel>,
+    /// The plan's sources, in the plan's order.
+    pub sources: Vec<ReviewSource>,
+    /// The stored field near the target (within the plan's reuse radius, at least 5 cm;
+    /// at most [`MAX_FIELD_ARROWS`] vectors).
+    pub field: Vec<CorrectionRecord>,
+}
+
+impl Service {
+    /// The review page's data of placement `id`: the placement, its locality data, its
+    /// sources with their flags (two queries for any number of sources) and the field near
+    /// its target (one).
+    ///
+    /// # Errors
+    /// Not found for an unknown placement.
+    pub async fn review_view(&self, id: i64) -> Result<ReviewView, Problem> {
+        let (placement, locality_history, locality_model) = self.locality_data(id).await?;
+        let plan = &placement.plan;
+        let ids: Vec<i64> = plan
+            .correction
+            .sources
+            .iter()
+            .map(|s| s.correction_id)
+            .collect();
+        let sources = plan
+            .correction
+            .sources
+            .iter()
+            .zip(self.sources_with_flags(&ids).await?)
+            .map(|(s, (record, flags))| ReviewSource {
+                source: s.clone(),
+                record,
+                flags,
+            })
+            .collect();
+        let radius = plan.correction.max_distance_m.unwrap_or(0.1).max(0.05);
+        let near = CorrectionFilter::new(
+            Some((plan.target.position_m, radius)),
+            true,
+            None,
+            None,
+            None,
+            Some(super::input::MAX_PAGE),
+        )?;
+        let field = self
+            .all_corrections(&placement.rover, &near, Some(MAX_FIELD_ARROWS))
+            .await?;
+        Ok(ReviewView {
+            placement,
+            locality_history,
+            locality_model,
+            sources,
+            field,
+        })
+    }
+}
+
 impl Service {
     /// A page of correction history with each vector's stereo quality, for exports.
     ///

@@ -92,7 +92,7 @@ impl PoseCorrectionRecord {
 
 /// Each selected correction packed into one text field: integers as decimals, reals with
 /// `printf('%!.17g')` (17 significant digits round-trip an f64 exactly; checked by
-/// `tests/store.rs`), fields separated by U+001F and rows by U+001E. sqlx-sqlite hands
+/// `tests/it/store.rs`), fields separated by U+001F and rows by U+001E. sqlx-sqlite hands
 /// every result row from its worker thread to the async side separately, so one packed row
 /// per query instead of one per vector makes the history pages and the start-up index load
 /// several times faster. (`near` and nearest lookups of the running service are answered

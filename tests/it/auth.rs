@@ -251,7 +251,7 @@ fn the_role_matrix_covers_every_operation_of_the_committed_document() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_role_against_every_endpoint_class() {
-    // Requests without a token are limited per peer (tested in tests/integrity.rs); this
+    // Requests without a token are limited per peer (tested in tests/it/integrity.rs); this
     // test sends more of them than the default burst.
     let server = Serve::start_args(&["--anonymous-rate-limit-per-s", "0"]);
     let api = server.api();

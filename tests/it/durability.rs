@@ -96,7 +96,7 @@ async fn every_acknowledged_write_survives_sigkill_exactly_once() {
     const WRITERS: usize = 6;
     for round in 0..ROUNDS {
         // Six writers and then a read of every acknowledged write go far beyond an ops
-        // script's rate; the per-token limit (tests/auth.rs) is off for this test.
+        // script's rate; the per-token limit (tests/it/auth.rs) is off for this test.
         let server = Serve::start_on(&db, UNLIMITED).expect("serve");
         let base = server.url("");
         let mut tasks = Vec::new();

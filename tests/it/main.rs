@@ -2,8 +2,8 @@
 //!
 //! Each module was a test crate of its own; together they link once instead of thirty
 //! times. `common` starts real `epec serve` processes on loopback ports. The review
-//! page's browser test is a binary of its own (`tests/review_page.rs`), behind the
-//! `browser-tests` feature, because it needs Chromium.
+//! page's browser test is a binary of its own (`tests/review_page.rs`, `test = false`),
+//! run by name, because it needs Chromium.
 
 #[path = "../common/mod.rs"]
 mod common;

@@ -4,41 +4,35 @@
 
 use nalgebra::{Vector2, Vector3};
 
-use super::auth::Caller;
-use super::dto::{
+use super::{
     CameraInput, CameraJson, CorrectionsQuery, CreateRoverRequest, ObservationRequest,
     PlacementRequest, StereoPairInput, TargetInput, TargetPose, TransitionRequest,
     VerificationRequest,
 };
-use super::error::ApiError;
 use crate::epec::apply::Policy;
 use crate::geometry::camera::{CahvoreType, CameraKind, CameraModel, CameraVectors};
 use crate::geometry::kinematics::IkTarget;
 use crate::problem::{Problem, parse_list};
 use crate::service::input::{
-    ArmModelText, CorrectionFilter, Gravity, JointAngles, NewRoverInput, ObservationInput, Pixel,
-    PlacementInput, RoverName, Sighting, Sol, StereoPairText, TargetSpec, Temperatures, Tolerance,
-    TransitionInput, VerificationInput, attitude_filter, ik_target,
+    Actor, ArmModelText, CorrectionFilter, Gravity, JointAngles, NewRoverInput, ObservationInput,
+    Pixel, PlacementInput, RoverName, Sighting, Sol, StereoPairText, TargetSpec, Temperatures,
+    Tolerance, TransitionInput, VerificationInput, attitude_filter, ik_target,
 };
 use crate::service::placements::DEFAULT_TOLERANCE_M;
 
 pub use crate::service::placements::target_doc as target_dto;
 
-/// The header that can name the actor of a request (only the token's own name is
-/// accepted).
-pub const ACTOR_HEADER: &str = "x-epec-actor";
-
-fn invalid(detail: String) -> ApiError {
-    Problem::invalid(detail).into()
+fn invalid(detail: String) -> Problem {
+    Problem::invalid(detail)
 }
 
 /// A finite number.
-pub fn finite(x: f64, name: &str) -> Result<f64, ApiError> {
-    Ok(crate::service::input::finite(x, name)?)
+pub fn finite(x: f64, name: &str) -> Result<f64, Problem> {
+    crate::service::input::finite(x, name)
 }
 
 /// A finite 3-vector.
-pub fn vec3(v: &[f64; 3], name: &str) -> Result<Vector3<f64>, ApiError> {
+pub fn vec3(v: &[f64; 3], name: &str) -> Result<Vector3<f64>, Problem> {
     for (i, x) in v.iter().enumerate() {
         finite(*x, &format!("{name}[{i}]"))?;
     }
@@ -46,12 +40,12 @@ pub fn vec3(v: &[f64; 3], name: &str) -> Result<Vector3<f64>, ApiError> {
 }
 
 /// A finite pixel.
-pub fn pixel(v: &[f64; 2], name: &str) -> Result<Vector2<f64>, ApiError> {
+pub fn pixel(v: &[f64; 2], name: &str) -> Result<Vector2<f64>, Problem> {
     Ok(Pixel::new(v, name)?.vector())
 }
 
 /// Joint angles: the arm's count, all finite.
-pub fn joints(q: &[f64], expected: usize, name: &str) -> Result<Vec<f64>, ApiError> {
+pub fn joints(q: &[f64], expected: usize, name: &str) -> Result<Vec<f64>, Problem> {
     if q.len() != expected {
         return Err(invalid(format!(
             "{name} needs {expected} joint angles, got {}",
@@ -62,13 +56,8 @@ pub fn joints(q: &[f64], expected: usize, name: &str) -> Result<Vec<f64>, ApiErr
 }
 
 /// An IK target from its wire form.
-pub fn target(t: &TargetPose, name: &str) -> Result<IkTarget, ApiError> {
-    Ok(ik_target(
-        &t.position_m,
-        t.azimuth_rad,
-        t.elevation_rad,
-        name,
-    )?)
+pub fn target(t: &TargetPose, name: &str) -> Result<IkTarget, Problem> {
+    ik_target(&t.position_m, t.azimuth_rad, t.elevation_rad, name)
 }
 
 /// The parts of an observation (shared by observations and verifications).
@@ -80,11 +69,11 @@ fn observation_parts(
     stereo_pair: &str,
     left_pixel: Option<&[f64; 2]>,
     right_pixel: Option<&[f64; 2]>,
-    corners: Option<&[super::dto::CornerPixelsInput]>,
-    detector: Option<&super::dto::Detector>,
+    corners: Option<&[super::CornerPixelsInput]>,
+    detector: Option<&super::Detector>,
     gravity_rover: Option<&[f64; 3]>,
     temperatures_c: Option<&std::collections::BTreeMap<String, f64>>,
-) -> Result<ObservationInput, ApiError> {
+) -> Result<ObservationInput, Problem> {
     Ok(ObservationInput {
         gravity_rover: gravity_rover
             .map(|g| Gravity::new(g, "gravity_rover"))
@@ -98,7 +87,7 @@ fn observation_parts(
         detector: match detector {
             Some(d) => {
                 d.check().map_err(|m| {
-                    ApiError::from(Problem::invalid(m).with("field", serde_json::json!("detector")))
+                    Problem::invalid(m).with("field", serde_json::json!("detector"))
                 })?;
                 Some(*d)
             }
@@ -122,7 +111,7 @@ fn observation_parts(
 }
 
 /// An observation request.
-pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiError> {
+pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, Problem> {
     observation_parts(
         req.sol,
         &req.fiducial,
@@ -140,11 +129,10 @@ pub fn observation(req: &ObservationRequest) -> Result<ObservationInput, ApiErro
 /// A label observation: both labels parsed (a bad one is a 422 naming it, its line and
 /// key), the pixels checked.
 pub fn label_observation(
-    req: &super::dto::LabelObservationRequest,
-) -> Result<crate::service::labels::LabelObservationInput, ApiError> {
+    req: &super::LabelObservationRequest,
+) -> Result<crate::service::labels::LabelObservationInput, Problem> {
     let parse = |text: &str, name: &str| {
-        crate::formats::mer_label::MerLabel::parse(text)
-            .map_err(|e| ApiError::from(Problem::from(e)).at(name))
+        crate::formats::mer_label::MerLabel::parse(text).map_err(|e| Problem::from(e).at(name))
     };
     Ok(crate::service::labels::LabelObservationInput {
         left: parse(&req.left_label, "left_label")?,
@@ -155,23 +143,20 @@ pub fn label_observation(
     })
 }
 
-/// A placement request.
-pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInput, ApiError> {
+/// A placement request by `who` (the API's caller, checked against the body's `actor`).
+pub fn placement(req: &PlacementRequest, who: Actor) -> Result<PlacementInput, Problem> {
     let sol = Sol::new(req.sol)?;
-    let who = caller.actor(req.actor.as_deref())?;
     let policy_name = req.policy.as_deref().unwrap_or("nearest");
     // `cached` applies one cached correction within the reuse radius: `nearest` over it.
     let cached = policy_name == "cached";
     match (cached, req.cached_correction_id) {
         (true, None) => {
             return Err(Problem::invalid("policy cached needs cached_correction_id")
-                .with("field", serde_json::json!("cached_correction_id"))
-                .into());
+                .with("field", serde_json::json!("cached_correction_id")));
         }
         (false, Some(_)) => {
             return Err(Problem::invalid("cached_correction_id needs policy cached")
-                .with("field", serde_json::json!("policy"))
-                .into());
+                .with("field", serde_json::json!("policy")));
         }
         _ => {}
     }
@@ -195,15 +180,13 @@ pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInp
         },
         (Some("inverse_covariance"), _) => {
             return Err(Problem::invalid("idw_weighting needs policy idw")
-                .with("field", serde_json::json!("idw_weighting"))
-                .into());
+                .with("field", serde_json::json!("idw_weighting")));
         }
         (Some(other), _) => {
             return Err(Problem::invalid(format!(
                 "idw_weighting must be distance or inverse_covariance, got {other:?}"
             ))
-            .with("field", serde_json::json!("idw_weighting"))
-            .into());
+            .with("field", serde_json::json!("idw_weighting")));
         }
     };
     let apply_pointing_correction = req.apply_pointing_correction.unwrap_or(false);
@@ -211,8 +194,7 @@ pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInp
         return Err(Problem::invalid(
             "apply_pointing_correction needs a correction policy (nearest, idw or cached), not none",
         )
-        .with("field", serde_json::json!("apply_pointing_correction"))
-        .into());
+        .with("field", serde_json::json!("apply_pointing_correction")));
     }
     let tolerance_m = Tolerance::or(req.tolerance_m, DEFAULT_TOLERANCE_M, "tolerance_m")?;
     let target = match &req.target {
@@ -243,21 +225,17 @@ pub fn placement(req: &PlacementRequest, caller: &Caller) -> Result<PlacementInp
     })
 }
 
-/// A review decision.
-pub fn transition(req: &TransitionRequest, caller: &Caller) -> Result<TransitionInput, ApiError> {
+/// A review decision by `actor`.
+pub fn transition(req: &TransitionRequest, actor: Actor) -> Result<TransitionInput, Problem> {
     Ok(TransitionInput {
         sol: Sol::new(req.sol)?,
-        actor: caller.actor(req.actor.as_deref())?,
+        actor,
         comment: req.comment.clone(),
     })
 }
 
-/// A verification request.
-pub fn verification(
-    req: &VerificationRequest,
-    caller: &Caller,
-) -> Result<VerificationInput, ApiError> {
-    let actor = caller.actor(req.actor.as_deref())?;
+/// A verification request by `actor`.
+pub fn verification(req: &VerificationRequest, actor: Actor) -> Result<VerificationInput, Problem> {
     let tolerance_m = req
         .tolerance_m
         .map(|t| Tolerance::or(Some(t), DEFAULT_TOLERANCE_M, "tolerance_m"))
@@ -282,7 +260,7 @@ pub fn verification(
 }
 
 /// A correction-history query.
-pub fn corrections_filter(q: &CorrectionsQuery) -> Result<CorrectionFilter, ApiError> {
+pub fn corrections_filter(q: &CorrectionsQuery) -> Result<CorrectionFilter, Problem> {
     let near = match (&q.near, q.radius_m) {
         (Some(text), Some(r)) => {
             let p = parse_list(text, 3, "near")?;
@@ -291,26 +269,25 @@ pub fn corrections_filter(q: &CorrectionsQuery) -> Result<CorrectionFilter, ApiE
         (None, None) => None,
         _ => return Err(invalid("near and radius_m go together".into())),
     };
-    Ok(CorrectionFilter::new(
+    CorrectionFilter::new(
         near,
         q.accepted_only.unwrap_or(false),
         q.sol_min,
         q.sol_max,
         q.cursor.as_deref(),
         q.limit,
-    )?)
+    )
 }
 
 /// An arm-model document from its JSON.
-pub fn arm_model(value: &serde_json::Value) -> Result<ArmModelText, ApiError> {
-    let doc: crate::models::ArmModelDoc = serde_json::from_value(value.clone()).map_err(|e| {
-        ApiError::from(Problem::from(crate::models::ArmModelError::from(e))).at("arm_model")
-    })?;
-    ArmModelText::new(&doc).map_err(|e| ApiError::from(e).at("arm_model"))
+pub fn arm_model(value: &serde_json::Value) -> Result<ArmModelText, Problem> {
+    let doc: crate::models::ArmModelDoc = serde_json::from_value(value.clone())
+        .map_err(|e| Problem::from(crate::models::ArmModelError::from(e)).at("arm_model"))?;
+    ArmModelText::new(&doc).map_err(|e| e.at("arm_model"))
 }
 
 /// A stereo pair; `location` prefixes the camera fields in errors (`stereo_pairs[0].`).
-pub fn stereo_pair(p: &StereoPairInput, location: &str) -> Result<StereoPairText, ApiError> {
+pub fn stereo_pair(p: &StereoPairInput, location: &str) -> Result<StereoPairText, Problem> {
     let (l, lc) = camera(&p.left, &format!("{location}left"))?;
     let (r, rc) = camera(&p.right, &format!("{location}right"))?;
     let text = StereoPairText::new(&p.name, (&l, &lc), (&r, &rc), &p.notes)?;
@@ -321,7 +298,7 @@ pub fn stereo_pair(p: &StereoPairInput, location: &str) -> Result<StereoPairText
 }
 
 /// A new rover.
-pub fn new_rover(req: &CreateRoverRequest) -> Result<NewRoverInput, ApiError> {
+pub fn new_rover(req: &CreateRoverRequest) -> Result<NewRoverInput, Problem> {
     let name = RoverName::new(&req.name)?;
     let arm = arm_model(&req.arm_model)?;
     let pairs = req
@@ -340,19 +317,19 @@ pub fn new_rover(req: &CreateRoverRequest) -> Result<NewRoverInput, ApiError> {
 }
 
 /// A camera model from JSON vectors or JPL text, with the comments to keep.
-pub fn camera(input: &CameraInput, name: &str) -> Result<(CameraModel, Vec<String>), ApiError> {
+pub fn camera(input: &CameraInput, name: &str) -> Result<(CameraModel, Vec<String>), Problem> {
     match input {
         // A model file, or a PDS image label read for its GEOMETRIC_CAMERA_MODEL.
         CameraInput::Text(text) => {
-            let file = crate::formats::camera_from_text(text)
-                .map_err(|e| ApiError::from(Problem::from(e)).at(name))?;
+            let file =
+                crate::formats::camera_from_text(text).map_err(|e| Problem::from(e).at(name))?;
             Ok((file.model, file.comments))
         }
         CameraInput::Json(j) => Ok((camera_json(j).map_err(|e| e.at(name))?, Vec::new())),
     }
 }
 
-fn camera_json(j: &CameraJson) -> Result<CameraModel, ApiError> {
+fn camera_json(j: &CameraJson) -> Result<CameraModel, Problem> {
     let kind = match (j.kind.as_str(), j.cahvore_type, j.linearity) {
         ("cahv", None, None) => CameraKind::Cahv,
         ("cahvor", None, None) => CameraKind::Cahvor,
@@ -377,7 +354,7 @@ fn camera_json(j: &CameraJson) -> Result<CameraModel, ApiError> {
     };
     let needs_or = !matches!(kind, CameraKind::Cahv);
     let needs_e = matches!(kind, CameraKind::Cahvore { .. });
-    let req = |v: Option<[f64; 3]>, n: &str, needed: bool| -> Result<Vector3<f64>, ApiError> {
+    let req = |v: Option<[f64; 3]>, n: &str, needed: bool| -> Result<Vector3<f64>, Problem> {
         match (v, needed) {
             (Some(x), true) => vec3(&x, n),
             (None, true) => Err(invalid(format!("a {} model needs {n}", j.kind))),
@@ -399,5 +376,5 @@ fn camera_json(j: &CameraJson) -> Result<CameraModel, ApiError> {
         r: req(j.r, "r", needs_or)?,
         e: req(j.e, "e", needs_e)?,
     };
-    CameraModel::new(kind, vectors, j.dimensions_px).map_err(|e| Problem::from(e).into())
+    CameraModel::new(kind, vectors, j.dimensions_px).map_err(Problem::from)
 }
