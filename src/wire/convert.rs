@@ -16,20 +16,11 @@ use crate::problem::{Problem, parse_list};
 use crate::service::input::{
     Actor, ArmModelText, CorrectionFilter, Gravity, JointAngles, NewRoverInput, ObservationInput,
     Pixel, PlacementInput, RoverName, Sighting, Sol, StereoPairText, TargetSpec, Temperatures,
-    Tolerance, TransitionInput, VerificationInput, attitude_filter, ik_target,
+    Tolerance, TransitionInput, VerificationInput, attitude_filter, finite, ik_target,
 };
 use crate::service::placements::DEFAULT_TOLERANCE_M;
 
 pub use crate::service::placements::target_doc as target_dto;
-
-fn invalid(detail: String) -> Problem {
-    Problem::invalid(detail)
-}
-
-/// A finite number.
-pub fn finite(x: f64, name: &str) -> Result<f64, Problem> {
-    crate::service::input::finite(x, name)
-}
 
 /// A finite 3-vector.
 pub fn vec3(v: &[f64; 3], name: &str) -> Result<Vector3<f64>, Problem> {
@@ -47,7 +38,7 @@ pub fn pixel(v: &[f64; 2], name: &str) -> Result<Vector2<f64>, Problem> {
 /// Joint angles: the arm's count, all finite.
 pub fn joints(q: &[f64], expected: usize, name: &str) -> Result<Vec<f64>, Problem> {
     if q.len() != expected {
-        return Err(invalid(format!(
+        return Err(Problem::invalid(format!(
             "{name} needs {expected} joint angles, got {}",
             q.len()
         )));
@@ -165,7 +156,7 @@ pub fn placement(req: &PlacementRequest, who: Actor) -> Result<PlacementInput, P
         req.max_distance_m,
         req.k,
     )
-    .map_err(|e| invalid(e.to_string()))?;
+    .map_err(|e| Problem::invalid(e.to_string()))?;
     let policy = match (req.idw_weighting.as_deref(), policy) {
         (None | Some("distance"), p) => p,
         (
@@ -267,7 +258,7 @@ pub fn corrections_filter(q: &CorrectionsQuery) -> Result<CorrectionFilter, Prob
             Some(([p[0], p[1], p[2]], r))
         }
         (None, None) => None,
-        _ => return Err(invalid("near and radius_m go together".into())),
+        _ => return Err(Problem::invalid("near and radius_m go together")),
     };
     CorrectionFilter::new(
         near,
@@ -346,7 +337,7 @@ fn camera_json(j: &CameraJson) -> Result<CameraModel, Problem> {
             linearity: finite(l, "linearity")?,
         },
         _ => {
-            return Err(invalid(format!(
+            return Err(Problem::invalid(format!(
                 "kind {:?} with cahvore_type {:?} and linearity {:?} is not a camera model: use cahv, cahvor, or cahvore with cahvore_type 1, 2, or 3 plus linearity",
                 j.kind, j.cahvore_type, j.linearity
             )));
@@ -357,8 +348,8 @@ fn camera_json(j: &CameraJson) -> Result<CameraModel, Problem> {
     let req = |v: Option<[f64; 3]>, n: &str, needed: bool| -> Result<Vector3<f64>, Problem> {
         match (v, needed) {
             (Some(x), true) => vec3(&x, n),
-            (None, true) => Err(invalid(format!("a {} model needs {n}", j.kind))),
-            (Some(_), false) => Err(invalid(format!("a {} model has no {n}", j.kind))),
+            (None, true) => Err(Problem::invalid(format!("a {} model needs {n}", j.kind))),
+            (Some(_), false) => Err(Problem::invalid(format!("a {} model has no {n}", j.kind))),
             (None, false) => Ok(Vector3::zeros()),
         }
     };
