@@ -2,7 +2,9 @@
 # Load test of the service (issue #5): a release build on a SQLite file seeded with 100,000
 # correction vectors, on loopback, 32 connections, 15 s per endpoint and tool. Endpoints:
 # GET /healthz (before and after the write load), GET /v1/rovers/mer-b/corrections?near=…
-# &radius_m=0.01, POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert).
+# &radius_m=0.01, POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert), and
+# GET /healthz on the bare router (examples/bare_serve.rs: the same handler, no layers). It
+# ends with the request-layer targets of issue #25 computed from the run's oha figures.
 #
 # Each endpoint is driven by two load generators, because they define latency differently:
 #  - oha: the time each request took, as its connection saw it (per-request percentiles);
@@ -40,10 +42,10 @@ if ! "$OHA" --version 2>/dev/null | grep -q "$OHA_VERSION"; then
   echo "building oha $OHA_VERSION (once)..."
   cargo install --quiet --locked oha --version "$OHA_VERSION" --root target/load-tools
 fi
-cargo build --release --quiet --bin epec --example load_seed --example stall_probe
+cargo build --release --quiet --bin epec --example load_seed --example stall_probe --example bare_serve
 
 work=$(mktemp -d)
-trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; [ -f "$work/nginx/nginx.pid" ] && kill "$(cat "$work/nginx/nginx.pid")" 2>/dev/null; rm -rf "$work"' EXIT
+trap 'kill "$server" ${bare_server:-} 2>/dev/null || true; wait "$server" 2>/dev/null || true; [ -f "$work/nginx/nginx.pid" ] && kill "$(cat "$work/nginx/nginx.pid")" 2>/dev/null; rm -rf "$work"' EXIT
 db=${EPEC_LOAD_DB:-$work/load.db}
 fresh=1
 [ -f "$db" ] && fresh=0
@@ -56,8 +58,20 @@ export EPEC_LOAD_TOKEN=$TOKEN
 # per-token rate limit meant for people and scripts; the limit is lifted for it.
 "$EPEC_BIN" serve --db "$db" --bind "127.0.0.1:$PORT" --rate-limit-per-s 0 2>"$work/server.log" &
 server=$!
-for _ in $(seq 600); do curl -sf "http://127.0.0.1:$PORT/healthz" >/dev/null && break; sleep 0.1; done
+up() { # up URL LOG: wait up to 60 s for URL, or stop the run with LOG
+  for _ in $(seq 600); do curl -sf "$1" >/dev/null && return 0; sleep 0.1; done
+  echo "no answer from $1; its log:" >&2
+  cat "$2" >&2
+  exit 1
+}
+up "http://127.0.0.1:$PORT/healthz" "$work/server.log"
 base="http://127.0.0.1:$PORT"
+# The bare router (examples/bare_serve.rs) on a database of its own; it idles until its turn.
+BARE_PORT=$((PORT + 2))
+./target/release/examples/bare_serve "$work/bare.db" "127.0.0.1:$BARE_PORT" 2>"$work/bare.log" &
+bare_server=$!
+up "http://127.0.0.1:$BARE_PORT/healthz" "$work/bare.log"
+bare="http://127.0.0.1:$BARE_PORT"
 if [ "$fresh" = 1 ]; then
   ./target/release/examples/load_seed "$base" "$N" "$db.targets"
 fi
@@ -134,18 +148,18 @@ print(f"oha | requests/s {s['requestsPerSec']:.0f} | p50 {ms('p50'):.2f} ms | p9
       f"{ok + bad} responses, {bad} non-2xx, {sum(errors.values())} errors {errors or ''}")
 PY
 }
-# measure NAME OHA_ARGS... -- WRK_ARGS...
+# measure TAG NAME OHA_ARGS... -- WRK_ARGS...   (oha's JSON is kept as $work/oha-TAG.json)
 measure() {
-  local name=$1
-  shift
+  local tag=$1 name=$2
+  shift 2
   local oha_args=() wrk_args=()
   while [ "$1" != "--" ]; do oha_args+=("$1"); shift; done
   shift
   wrk_args=("$@")
   echo "== $name"
   probe
-  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z "$DURATION" "${oha_args[@]}" > "$work/oha.json"
-  echo "    $(oha_line "$work/oha.json")"
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z "$DURATION" "${oha_args[@]}" > "$work/oha-$tag.json"
+  echo "    $(oha_line "$work/oha-$tag.json")"
   stalls
   probe
   echo "    $(wrk -t1 -c"$CONNECTIONS" -d"$DURATION" "${wrk_args[@]}" | grep '^wrk |')"
@@ -153,8 +167,20 @@ measure() {
 }
 auth=(-H "Authorization: Bearer $TOKEN")
 placement_oha=(-m POST -T application/json "${auth[@]}" -Z "$work/bodies.txt" "$base/v1/rovers/mer-b/placements")
-measure "GET /healthz" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
-measure "GET /v1/rovers/mer-b/corrections?near=...&radius_m=0.01" "${auth[@]}" --urls-from-file "$work/urls.txt" -- -s "$work/corrections.lua" "$base"
-measure "POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert)" "${placement_oha[@]}" -- -s "$work/placements.lua" "$base"
-measure "GET /healthz (again, after the write load)" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
-measure "reference: nginx 1 worker, constant 200" "http://127.0.0.1:$NGINX_PORT/" -- -s "$work/percentiles.lua" "http://127.0.0.1:$NGINX_PORT/"
+measure healthz "GET /healthz" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
+measure bare "GET /healthz, bare router (the same handler and state, no request layers)" "$bare/healthz" -- -s "$work/percentiles.lua" "$bare/healthz"
+measure near "GET /v1/rovers/mer-b/corrections?near=...&radius_m=0.01" "${auth[@]}" --urls-from-file "$work/urls.txt" -- -s "$work/corrections.lua" "$base"
+measure placements "POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert)" "${placement_oha[@]}" -- -s "$work/placements.lua" "$base"
+measure healthz2 "GET /healthz (again, after the write load)" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
+measure nginx "reference: nginx 1 worker, constant 200" "http://127.0.0.1:$NGINX_PORT/" -- -s "$work/percentiles.lua" "http://127.0.0.1:$NGINX_PORT/"
+# The request-layer targets (issue #25), from oha's figures of this one run.
+python3 - "$work" <<'PY'
+import json, sys
+rate = lambda t: json.load(open(f"{sys.argv[1]}/oha-{t}.json"))["summary"]["requestsPerSec"]
+p99 = lambda t: json.load(open(f"{sys.argv[1]}/oha-{t}.json"))["latencyPercentiles"]["p99"] * 1e3
+h, b, n, p = rate("healthz"), rate("bare"), rate("near"), rate("placements")
+print("== targets (oha, this run)")
+print(f"    /healthz through the layers / bare router: {h / b:.3f} (target >= 0.85)")
+print(f"    near / /healthz: {n / h:.3f} (target >= 0.80)")
+print(f"    placements: {p:.0f} req/s, p99 {p99('placements'):.2f} ms (target >= 5,000 req/s with p99 <= 10 ms)")
+PY

@@ -12,10 +12,14 @@ fn main() -> ExitCode {
         Err(e) => return epec::cli::usage_error(e),
     };
     match command {
-        Command::Serve(args) => epec::cli::finish(
-            epec::cli::serve_config(args)
-                .and_then(|config| epec::cli::block_on(epec::api::serve(config))),
-        ),
+        Command::Serve(args) => {
+            // Held until the service has stopped, so that its last lines are written.
+            let _log = epec::cli::serve_logging(args.log_format == "json");
+            epec::cli::finish(
+                epec::cli::serve_config(args)
+                    .and_then(|config| epec::cli::block_on(epec::api::serve(config))),
+            )
+        }
         Command::Openapi => epec::cli::finish(Ok(Output::Text(epec::api::openapi_yaml()))),
         command => epec::cli::run(command),
     }

@@ -550,7 +550,7 @@ fn audit_row(
     }
 }
 
-/// Run an admitted request and audit what its handler's transaction did not: a replayed
+/// Run an admitted change and audit what its handler's transaction did not: a replayed
 /// answer, a refusal, a failure. A successful change wrote its own row with the change.
 async fn run_admitted(
     state: Arc<AuthState>,
@@ -611,13 +611,11 @@ async fn run_admitted(
 
 /// The layer.
 pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next) -> Response {
-    let route = req
-        .extensions()
-        .get::<MatchedPath>()
-        .map(|p| p.as_str().to_string())
-        .unwrap_or_default();
+    // The matched route is shared (`Arc<str>` inside); it is copied only for a change.
+    let matched = req.extensions().get::<MatchedPath>().cloned();
+    let route = matched.as_ref().map_or("", MatchedPath::as_str);
     let method = req.method().clone();
-    let access = access(&method, &route, req.uri().path());
+    let access = access(&method, route, req.uri().path());
     if access.need == Need::Public {
         return next.run(req).await;
     }
@@ -630,7 +628,7 @@ pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next
                 state.clone(),
                 principal,
                 access,
-                route,
+                route.to_string(),
                 req,
                 next,
             ));
@@ -641,7 +639,12 @@ pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next
                 }
             }
         }
-        Ok(principal) => run_admitted(state, principal, access, route, req, next).await,
+        Ok(principal) => {
+            // A read has no audit context and no row: it only carries the principal.
+            let mut req = req;
+            req.extensions_mut().insert(principal);
+            next.run(req).await
+        }
         Err((Some(principal), response)) => {
             let request_id = req
                 .extensions()
@@ -688,11 +691,7 @@ pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next
                 &response,
             );
             row.resource = format!("peer:{peer}");
-            let key_route = if route.is_empty() {
-                "unmatched"
-            } else {
-                &route
-            };
+            let key_route = if route.is_empty() { "unmatched" } else { route };
             state
                 .refusals
                 .add(&peer, &format!("{method} {key_route}"), row);

@@ -345,6 +345,38 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .with_state(state)
 }
 
+/// `/healthz` alone, with the outermost `layers` (0–4) of [`app_with`]'s request layers:
+/// 0 none; 1 the request id, timeout, log line and metrics (`middleware::around`); 2 and
+/// authentication; 3 and idempotency; 4 and the body limit (all of them). The reference
+/// against which `benches/load.sh` measures what the layers cost, one at a time. Not
+/// served by `epec`; used by `examples/bare_serve.rs` only.
+#[doc(hidden)]
+pub fn bare_router(state: SharedState, limits: Limits, layers: usize) -> Router {
+    let mut router = Router::new().route("/healthz", get(health));
+    if layers >= 4 {
+        router = router.layer(DefaultBodyLimit::max(limits.body_limit_bytes));
+    }
+    if layers >= 3 {
+        router = router.layer(axum::middleware::from_fn_with_state(
+            (state.clone(), limits.body_limit_bytes),
+            idempotency::layer,
+        ));
+    }
+    if layers >= 2 {
+        router = router.layer(axum::middleware::from_fn_with_state(
+            auth::AuthState::new(state.clone(), &limits),
+            auth::layer,
+        ));
+    }
+    if layers >= 1 {
+        router = router.layer(axum::middleware::from_fn_with_state(
+            Arc::new(middleware::Shared::new(limits)),
+            middleware::around,
+        ));
+    }
+    router.with_state(state)
+}
+
 /// Open the store, seed it, and build the state (the application layer over it).
 ///
 /// # Errors

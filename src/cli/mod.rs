@@ -180,24 +180,45 @@ pub struct ServeArgs {
     pub outlier_false_alarm_probability: f64,
 }
 
-/// What `epec serve` runs with, from its arguments (logging is set up here too); the
-/// binary hands it to the HTTP layer (`crate::api::serve`) on [`block_on`].
-///
-/// # Errors
-/// Invalid input for a setting out of range.
-pub fn serve_config(args: ServeArgs) -> Result<crate::config::ServeConfig, Problem> {
+/// What keeps `epec serve`'s log writer running: hold it until the service has stopped;
+/// dropping it writes out the lines still queued.
+pub struct LogGuard(#[allow(dead_code)] tracing_appender::non_blocking::WorkerGuard);
+
+/// Lines the log writer holds before it drops new ones (and counts them in
+/// `epec_log_lines_dropped_total`): a request never waits for stderr. At the ~200 bytes
+/// of a request line this is about 20 MB, many seconds of the fastest load measured.
+const LOG_QUEUE_LINES: usize = 100_000;
+
+/// Set up `epec serve`'s log: `RUST_LOG` or `info`, text (or `json`) lines on stderr,
+/// written by a background thread so that no request waits on the terminal or the pipe.
+pub fn serve_logging(json: bool) -> LogGuard {
+    let (writer, guard) = tracing_appender::non_blocking::NonBlockingBuilder::default()
+        .buffered_lines_limit(LOG_QUEUE_LINES)
+        .lossy(true)
+        .thread_name("epec-log")
+        .finish(std::io::stderr());
+    crate::metrics::watch_log_drops(writer.error_counter());
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn"));
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr);
-    let _ = if args.log_format == "json" {
+        .with_writer(writer);
+    let _ = if json {
         builder.json().flatten_event(true).try_init()
     } else {
         builder
             .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
             .try_init()
     };
+    LogGuard(guard)
+}
+
+/// What `epec serve` runs with, from its arguments; the binary hands it to the HTTP layer
+/// (`crate::api::serve`) on [`block_on`].
+///
+/// # Errors
+/// Invalid input for a setting out of range.
+pub fn serve_config(args: ServeArgs) -> Result<crate::config::ServeConfig, Problem> {
     if !(args.request_timeout_s.is_finite()
         && args.request_timeout_s > 0.0
         && args.request_timeout_s <= 3600.0)

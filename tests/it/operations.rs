@@ -227,3 +227,79 @@ async fn body_size_timeout_and_concurrency_are_configurable() {
     let (_d4, db4) = fresh_db();
     assert!(Serve::start_on(&db4, &["--concurrency", "0"]).is_err());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_log_is_written_behind_the_requests_whole_and_flushed_at_shutdown() {
+    // The log goes through a background writer (no request waits on stderr). Every
+    // request's line still arrives without further traffic, none is dropped, and the last
+    // lines are written when the service stops on SIGTERM.
+    let (_dir, db) = fresh_db();
+    let mut server = Serve::start_with(&db, &[], "info").expect("serve");
+    let client = server.api();
+    const N: usize = 200;
+    for i in 0..N {
+        let r = client
+            .get(server.url("/healthz"))
+            .header("x-request-id", format!("log-order-{i}"))
+            .send()
+            .await
+            .expect("healthz");
+        assert_eq!(r.status(), 200);
+    }
+    let logged = |lines: &[String]| {
+        (0..N)
+            .filter(|i| {
+                let id = format!("request_id=log-order-{i} ");
+                lines.iter().any(|l| l.contains(&id))
+            })
+            .count()
+    };
+    // The writer runs as soon as a line is queued; 10 s is hundreds of times what 200
+    // lines take even on a loaded 2-core machine, and only a line that never comes waits
+    // that long.
+    let mut seen = 0;
+    for _ in 0..200 {
+        seen = logged(&server.stderr.lock().expect("lock"));
+        if seen == N {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(seen, N, "request lines logged");
+    let text = client
+        .get(server.url("/metrics"))
+        .send()
+        .await
+        .expect("metrics")
+        .text()
+        .await
+        .expect("text");
+    assert_eq!(
+        metric(&text, "epec_log_lines_dropped_total"),
+        Some(0.0),
+        "{text}"
+    );
+    let pid = server.child.id().to_string();
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let status = server.child.wait().expect("wait");
+    assert!(status.success(), "{status:?}");
+    // The reader thread drains the pipe until the process closes it.
+    let mut stopped = false;
+    for _ in 0..200 {
+        stopped = server
+            .stderr
+            .lock()
+            .expect("lock")
+            .iter()
+            .any(|l| l.contains("epec stopped"));
+        if stopped {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(stopped, "{:?}", server.stderr.lock().expect("lock"));
+}
