@@ -19,6 +19,13 @@ components:
           type:
           - integer
           - 'null'
+        component:
+          description: |-
+            `x`, `y` or `z` when the alert is on one component of the correction (a field
+            that turns without growing), null when it is on the magnitude.
+          type:
+          - string
+          - 'null'
         kind:
           allOf:
           - $ref: '#/components/schemas/AlertKind'
@@ -599,7 +606,7 @@ components:
         type: object
       description: One workspace cell.
     Change:
-      description: The change found in the per-sol median magnitudes, if any.
+      description: The change found in a series of per-sol medians (the magnitude, or a component), if any.
       properties:
         candidates:
           description: Splits tried.
@@ -614,6 +621,8 @@ components:
           description: |-
             The best split's p-value against a straight line, multiplied by the number of
             splits tried (Bonferroni; 1 at most). Null when too few sols were there to test.
+            A change is detected when this p-value passes the Benjamini–Hochberg step-up over
+            every change test of the report at `multiple_testing.change_fdr`.
           format: double
           type:
           - number
@@ -978,6 +987,11 @@ components:
           items:
             $ref: '#/components/schemas/Cell'
           type: array
+        multiple_testing:
+          $ref: '#/components/schemas/MultipleTesting'
+          description: |-
+            How the alerts are held to a false-alarm rate across the cells and series (always
+            over the whole report, also when `cell` shows one cell).
         overall:
           $ref: '#/components/schemas/Group'
           description: The whole workspace.
@@ -1012,6 +1026,7 @@ components:
       - all_versions
       - versions
       - settings
+      - multiple_testing
       - overall
       - cells
       type: object
@@ -1199,6 +1214,13 @@ components:
         change:
           $ref: '#/components/schemas/Change'
           description: Change in the median magnitude.
+        component_changes:
+          description: Changes in the median components x, y, z.
+          items:
+            $ref: '#/components/schemas/Change'
+          maxItems: 3
+          minItems: 3
+          type: array
         component_trends:
           description: Trends of the median components x, y, z.
           items:
@@ -1212,7 +1234,9 @@ components:
             $ref: '#/components/schemas/SolMedian'
           type: array
         recent_level_mm:
-          description: Median magnitude over the last `recent_sols` sols, mm (null without vectors).
+          description: |-
+            Median of the per-sol median magnitudes over the last `recent_sols` sols (every
+            sol weighs the same), mm (null without vectors).
           format: double
           type:
           - number
@@ -1247,6 +1271,7 @@ components:
       - trend
       - component_trends
       - change
+      - component_changes
       - alerts
       type: object
     Health:
@@ -1776,6 +1801,37 @@ components:
       - model
       - proposed_by
       - proposed_at
+      type: object
+    MultipleTesting:
+      description: How the report's many tests are held to a false-alarm rate.
+      properties:
+        change_fdr:
+          description: False-discovery rate of the change alerts (the `change_alpha` setting).
+          format: double
+          type: number
+        change_tests:
+          description: Change tests in the family (4 per group with 8 sols or more).
+          minimum: 0
+          type: integer
+        method:
+          description: '`benjamini-hochberg`: the step-up over all tests of a kind.'
+          type: string
+        trend_fdr:
+          description: False-discovery rate of the trend alerts.
+          format: double
+          type: number
+        trend_tests:
+          description: |-
+            Trend tests in the family (4 per group with 3 sols or more: the magnitude and
+            each component; the workspace and every cell).
+          minimum: 0
+          type: integer
+      required:
+      - method
+      - trend_fdr
+      - trend_tests
+      - change_fdr
+      - change_tests
       type: object
     ObservationBatchRequest:
       additionalProperties: false
@@ -3185,7 +3241,10 @@ components:
       description: A robust trend of per-sol medians.
       properties:
         ci_mm_per_100_sols:
-          description: Sen's 95 % confidence interval of the slope `[low, high]`, mm per 100 sols.
+          description: |-
+            Sen's 95 % confidence interval of the slope `[low, high]`, mm per 100 sols, from
+            the exact distribution of Kendall's S up to 100 sols (null with fewer than 5 sols:
+            no interval between two pairwise slopes covers 95 % then).
           items:
             format: double
             type: number
@@ -3194,14 +3253,28 @@ components:
           type:
           - array
           - 'null'
+        discovery:
+          description: |-
+            Whether the trend is one of the report's discoveries: its p-value passes the
+            Benjamini–Hochberg step-up over every trend of the report at the report's
+            `multiple_testing.trend_fdr`. Trend alerts need it.
+          type: boolean
         intercept_mm:
           description: The line's value at the first sol, mm (median of `y − slope·sol`, then moved there).
           format: double
           type:
           - number
           - 'null'
+        p_value:
+          description: |-
+            Two-sided p-value of Kendall's test of no trend (exact up to 100 sols; null with
+            fewer than 3 sols).
+          format: double
+          type:
+          - number
+          - 'null'
         significant:
-          description: Whether the interval excludes zero.
+          description: Whether the interval excludes zero (this trend alone, at 95 %).
           type: boolean
         slope_mm_per_100_sols:
           description: Theil–Sen slope, mm per 100 sols (null with fewer than 3 sols).
@@ -3219,6 +3292,7 @@ components:
           type: integer
       required:
       - significant
+      - discovery
       - vectors
       - sols
       type: object

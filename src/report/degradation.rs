@@ -46,7 +46,8 @@ pub struct Settings {
     pub shift_threshold_mm: f64,
     /// The recent level is the median magnitude over this many last sols.
     pub recent_sols: i64,
-    /// Family-wise false-alarm probability of the change test (over all split sols).
+    /// False-alarm rate of the change test: Bonferroni over a series' split sols, then the
+    /// false-discovery rate (Benjamini–Hochberg) over every series of the report.
     pub change_alpha: f64,
     /// Include every vector, not only the per-sol medians.
     pub include_series: bool,
@@ -74,10 +75,14 @@ pub const DEFAULT_RECENT_SOLS: i64 = 30;
 /// Default family-wise false-alarm probability of the change test.
 pub const DEFAULT_CHANGE_ALPHA: f64 = 0.01;
 
-/// Two-sided 95 % standard normal quantile.
-const Z_975: f64 = 1.959_963_984_540_054;
+/// Confidence of Sen's interval.
+pub const TREND_CONFIDENCE: f64 = 0.95;
 
-/// Fewest sols for a trend (Sen's interval needs a few pairs).
+/// False-discovery rate of the trend alerts over the whole report (the workspace and
+/// every cell, the magnitude and each component).
+pub const TREND_FDR: f64 = 0.05;
+
+/// Fewest sols for a slope (Sen's interval needs 5: see [`SenFit::ci`]).
 pub const MIN_TREND_SOLS: usize = 3;
 
 /// Fewest sols on each side of a split (and so fewest sols, doubled, for the change test).
@@ -130,20 +135,29 @@ pub struct SeriesPoint {
 pub struct Trend {
     /// Theil–Sen slope, mm per 100 sols (null with fewer than 3 sols).
     pub slope_mm_per_100_sols: Option<f64>,
-    /// Sen's 95 % confidence interval of the slope `[low, high]`, mm per 100 sols.
+    /// Sen's 95 % confidence interval of the slope `[low, high]`, mm per 100 sols, from
+    /// the exact distribution of Kendall's S up to 100 sols (null with fewer than 5 sols:
+    /// no interval between two pairwise slopes covers 95 % then).
     #[schema(min_items = 2, max_items = 2)]
     pub ci_mm_per_100_sols: Option<[f64; 2]>,
     /// The line's value at the first sol, mm (median of `y − slope·sol`, then moved there).
     pub intercept_mm: Option<f64>,
-    /// Whether the interval excludes zero.
+    /// Two-sided p-value of Kendall's test of no trend (exact up to 100 sols; null with
+    /// fewer than 3 sols).
+    pub p_value: Option<f64>,
+    /// Whether the interval excludes zero (this trend alone, at 95 %).
     pub significant: bool,
+    /// Whether the trend is one of the report's discoveries: its p-value passes the
+    /// Benjamini–Hochberg step-up over every trend of the report at the report's
+    /// `multiple_testing.trend_fdr`. Trend alerts need it.
+    pub discovery: bool,
     /// Vectors behind it.
     pub vectors: usize,
     /// Sols behind it (the number of medians).
     pub sols: usize,
 }
 
-/// The change found in the per-sol median magnitudes, if any.
+/// The change found in a series of per-sol medians (the magnitude, or a component), if any.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Change {
     /// First sol of the change (null: none detected).
@@ -156,6 +170,8 @@ pub struct Change {
     pub slope_after_mm_per_100_sols: Option<f64>,
     /// The best split's p-value against a straight line, multiplied by the number of
     /// splits tried (Bonferroni; 1 at most). Null when too few sols were there to test.
+    /// A change is detected when this p-value passes the Benjamini–Hochberg step-up over
+    /// every change test of the report at `multiple_testing.change_fdr`.
     pub p_value: Option<f64>,
     /// Splits tried.
     pub candidates: usize,
@@ -168,6 +184,9 @@ pub struct Alert {
     pub kind: String,
     /// Cell key, or null for the workspace overall.
     pub cell: Option<i64>,
+    /// `x`, `y` or `z` when the alert is on one component of the correction (a field
+    /// that turns without growing), null when it is on the magnitude.
+    pub component: Option<String>,
     /// The sol it refers to (the last sol for a level or trend, the change's first sol).
     pub sol: i64,
     /// The value that crossed, in `unit`.
@@ -199,7 +218,11 @@ pub struct Group {
     pub component_trends: Vec<Trend>,
     /// Change in the median magnitude.
     pub change: Change,
-    /// Median magnitude over the last `recent_sols` sols, mm (null without vectors).
+    /// Changes in the median components x, y, z.
+    #[schema(min_items = 3, max_items = 3)]
+    pub component_changes: Vec<Change>,
+    /// Median of the per-sol median magnitudes over the last `recent_sols` sols (every
+    /// sol weighs the same), mm (null without vectors).
     pub recent_level_mm: Option<f64>,
     /// Alerts.
     pub alerts: Vec<Alert>,
@@ -218,9 +241,29 @@ pub struct Cell {
     pub group: Group,
 }
 
+/// How the report's many tests are held to a false-alarm rate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MultipleTesting {
+    /// `benjamini-hochberg`: the step-up over all tests of a kind.
+    pub method: String,
+    /// False-discovery rate of the trend alerts.
+    pub trend_fdr: f64,
+    /// Trend tests in the family (4 per group with 3 sols or more: the magnitude and
+    /// each component; the workspace and every cell).
+    pub trend_tests: usize,
+    /// False-discovery rate of the change alerts (the `change_alpha` setting).
+    pub change_fdr: f64,
+    /// Change tests in the family (4 per group with 8 sols or more).
+    pub change_tests: usize,
+}
+
 /// A degradation report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Report {
+    /// How its alerts are held to a false-alarm rate across the cells and components:
+    /// with no real trend or change anywhere, the chance of any trend alert is at most
+    /// `trend_fdr` and of any change alert at most `change_fdr`.
+    pub multiple_testing: MultipleTesting,
     /// The whole workspace.
     pub overall: Group,
     /// Each cell holding vectors, by key.
@@ -542,29 +585,55 @@ fn ranked_slopes(x: &[f64], y: &[f64], ranks: &[u64]) -> Option<Vec<f64>> {
     ranks.iter().map(|k| kth_slope(x, y, *k, &sample)).collect()
 }
 
-/// Theil–Sen slope of points sorted by distinct `x` (per unit of x) and Sen's 95 %
-/// interval from the ranks of the pairwise slopes (Kendall's S variance, no ties in x).
-pub fn theil_sen(x: &[f64], y: &[f64]) -> Option<(f64, [f64; 2])> {
+/// A Theil–Sen fit with Sen's interval and Kendall's test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SenFit {
+    /// The median pairwise slope, per unit of x.
+    pub slope: f64,
+    /// Sen's 95 % interval `[b_(m), b_(N+1−m)]` from the exact (n ≤ 100) or normal
+    /// quantiles of Kendall's S; `None` below 5 points, where no interval between two
+    /// pairwise slopes covers 95 %.
+    pub ci: Option<[f64; 2]>,
+    /// Two-sided p-value of Kendall's test of no trend (exact up to 100 points).
+    pub p_value: f64,
+}
+
+/// Theil–Sen slope of points sorted by distinct `x`, Sen's 95 % interval from the ranks of
+/// the pairwise slopes, and Kendall's test (no ties in x).
+pub fn theil_sen(x: &[f64], y: &[f64]) -> Option<SenFit> {
     let n = x.len();
     if n < MIN_TREND_SOLS || n != y.len() {
         return None;
     }
     let pairs = (n as u64) * (n as u64 - 1) / 2;
-    let nf = n as f64;
-    let c = Z_975 * (nf * (nf - 1.0) * (2.0 * nf + 5.0) / 18.0).sqrt();
-    let rank = |r: f64| (r.round().max(1.0) as u64).min(pairs);
-    let (low, high) = (
-        rank((pairs as f64 - c) / 2.0),
-        rank((pairs as f64 + c) / 2.0 + 1.0),
-    );
     // The median is one rank (odd count) or the mean of two.
     let (m1, m2) = if pairs % 2 == 1 {
         (pairs.div_ceil(2), pairs.div_ceil(2))
     } else {
         (pairs / 2, pairs / 2 + 1)
     };
-    let v = ranked_slopes(x, y, &[low.min(m1), m1, m2, high.max(m2)])?;
-    Some((0.5 * (v[1] + v[2]), [v[0], v[3]]))
+    let rank = super::kendall::interval_rank(n, 1.0 - TREND_CONFIDENCE);
+    let ranks = match rank {
+        Some(m) => vec![m.min(m1), m1, m2, (pairs + 1 - m).max(m2)],
+        None => vec![m1, m2],
+    };
+    let v = ranked_slopes(x, y, &ranks)?;
+    let (slope, ci) = match rank {
+        Some(_) => (0.5 * (v[1] + v[2]), Some([v[0], v[3]])),
+        None => (0.5 * (v[0] + v[1]), None),
+    };
+    // Kendall's S of y against x: pairs with a rising slope minus pairs with a falling
+    // one, from the counts of slopes ≤ 0 and (through −y) ≥ 0.
+    let (mut z, mut tmp) = (Vec::new(), Vec::new());
+    let at_most_zero = pairs_at_most(x, y, 0.0, &mut z, &mut tmp);
+    let minus_y: Vec<f64> = y.iter().map(|v| -v).collect();
+    let at_least_zero = pairs_at_most(x, &minus_y, 0.0, &mut z, &mut tmp);
+    let s = at_least_zero as i64 - at_most_zero as i64;
+    Some(SenFit {
+        slope,
+        ci,
+        p_value: super::kendall::p_value(n, s),
+    })
 }
 
 /// Least squares of `y` on the columns of a 3-regressor model given by its normal
@@ -581,8 +650,9 @@ fn fit3(
 
 /// The best split of the medians `(x, y)` (sorted by distinct sol) into a step or a bend
 /// on top of a straight line, tested against the straight line alone by an F test with
-/// one extra parameter, Bonferroni-corrected for the splits tried.
-fn detect_change(x: &[f64], y: &[f64], alpha: f64) -> Change {
+/// one extra parameter, Bonferroni-corrected for the splits tried. The best split is
+/// filled in whatever its p-value; [`degradation`] keeps it only when it is a discovery.
+fn detect_change(x: &[f64], y: &[f64]) -> Change {
     let n = x.len();
     let none = |p: Option<f64>, candidates| Change {
         sol: None,
@@ -653,8 +723,8 @@ fn detect_change(x: &[f64], y: &[f64], alpha: f64) -> Change {
         Err(_) => 1.0,
     };
     let p = (p_single * candidates as f64).min(1.0);
-    if p.is_nan() || p >= alpha {
-        return none(Some(p), candidates);
+    if p.is_nan() {
+        return none(None, candidates);
     }
     let last = x[n - 1];
     let (sol, shift, slope_after) = match kind {
@@ -673,14 +743,16 @@ fn detect_change(x: &[f64], y: &[f64], alpha: f64) -> Change {
 
 fn trend_of(x: &[f64], y: &[f64], vectors: usize) -> Trend {
     match theil_sen(x, y) {
-        Some((slope, [lo, hi])) => {
-            let mut resid: Vec<f64> = x.iter().zip(y).map(|(x, y)| y - slope * x).collect();
-            let intercept = median(&mut resid) + slope * x[0];
+        Some(fit) => {
+            let mut resid: Vec<f64> = x.iter().zip(y).map(|(x, y)| y - fit.slope * x).collect();
+            let intercept = median(&mut resid) + fit.slope * x[0];
             Trend {
-                slope_mm_per_100_sols: Some(slope * 100.0),
-                ci_mm_per_100_sols: Some([lo * 100.0, hi * 100.0]),
+                slope_mm_per_100_sols: Some(fit.slope * 100.0),
+                ci_mm_per_100_sols: fit.ci.map(|[lo, hi]| [lo * 100.0, hi * 100.0]),
                 intercept_mm: Some(intercept),
-                significant: lo > 0.0 || hi < 0.0,
+                p_value: Some(fit.p_value),
+                significant: fit.ci.is_some_and(|[lo, hi]| lo > 0.0 || hi < 0.0),
+                discovery: false,
                 vectors,
                 sols: x.len(),
             }
@@ -689,13 +761,17 @@ fn trend_of(x: &[f64], y: &[f64], vectors: usize) -> Trend {
             slope_mm_per_100_sols: None,
             ci_mm_per_100_sols: None,
             intercept_mm: None,
+            p_value: None,
             significant: false,
+            discovery: false,
             vectors,
             sols: x.len(),
         },
     }
 }
 
+/// The statistics of one group; its alerts only the level (trends and changes are
+/// alerted once the whole report's tests are known: [`alert_trends_and_changes`]).
 fn group(samples: &[&Sample], cell: Option<i64>, s: &Settings) -> Group {
     let mut by_sol: BTreeMap<i64, Vec<&Sample>> = BTreeMap::new();
     for v in samples {
@@ -721,23 +797,25 @@ fn group(samples: &[&Sample], cell: Option<i64>, s: &Settings) -> Group {
         .collect();
     let x: Vec<f64> = per_sol.iter().map(|m| m.sol as f64).collect();
     let y: Vec<f64> = per_sol.iter().map(|m| m.magnitude_mm).collect();
-    let trend = trend_of(&x, &y, samples.len());
-    let component_trends = (0..3)
-        .map(|i| {
-            let yc: Vec<f64> = per_sol.iter().map(|m| m.components_mm[i]).collect();
-            trend_of(&x, &yc, samples.len())
-        })
+    let components: Vec<Vec<f64>> = (0..3)
+        .map(|i| per_sol.iter().map(|m| m.components_mm[i]).collect())
         .collect();
-    let change = detect_change(&x, &y, s.change_alpha);
+    let trend = trend_of(&x, &y, samples.len());
+    let component_trends = components
+        .iter()
+        .map(|yc| trend_of(&x, yc, samples.len()))
+        .collect();
+    let change = detect_change(&x, &y);
+    let component_changes = components.iter().map(|yc| detect_change(&x, yc)).collect();
     let first = per_sol.first().map_or(0, |m| m.sol);
     let last = per_sol.last().map_or(0, |m| m.sol);
-    let mut recent: Vec<f64> = samples
+    // Every sol weighs the same: the median of the recent sols' medians.
+    let mut recent: Vec<f64> = per_sol
         .iter()
-        .filter(|v| v.sol > last - s.recent_sols)
-        .map(|v| magnitude(mm(v)))
+        .filter(|m| m.sol > last - s.recent_sols)
+        .map(|m| m.magnitude_mm)
         .collect();
     let recent_level_mm = (!recent.is_empty()).then(|| median(&mut recent));
-    let place = cell.map_or("the workspace".to_string(), |k| format!("cell {k}"));
     let mut alerts = Vec::new();
     if let Some(recent_level_mm) = recent_level_mm
         && recent_level_mm > s.level_threshold_mm
@@ -745,46 +823,16 @@ fn group(samples: &[&Sample], cell: Option<i64>, s: &Settings) -> Group {
         alerts.push(Alert {
             kind: "level".into(),
             cell,
+            component: None,
             sol: last,
             value: recent_level_mm,
             threshold: s.level_threshold_mm,
             unit: "mm".into(),
             message: format!(
-                "in {place} the median correction over the last {} sols to sol {last} is {recent_level_mm:.2} mm, above {} mm",
-                s.recent_sols, s.level_threshold_mm
-            ),
-        });
-    }
-    if let (true, Some(slope)) = (trend.significant, trend.slope_mm_per_100_sols)
-        && slope.abs() > s.trend_threshold_mm_per_100_sols
-    {
-        alerts.push(Alert {
-            kind: "trend".into(),
-            cell,
-            sol: last,
-            value: slope,
-            threshold: s.trend_threshold_mm_per_100_sols,
-            unit: "mm_per_100_sols".into(),
-            message: format!(
-                "in {place} the correction magnitude changes by {slope:.2} mm per 100 sols (95 % interval excludes 0), steeper than {} mm per 100 sols",
-                s.trend_threshold_mm_per_100_sols
-            ),
-        });
-    }
-    if let (Some(sol), Some(shift)) = (change.sol, change.shift_mm)
-        && shift.abs() >= s.shift_threshold_mm
-    {
-        alerts.push(Alert {
-            kind: "change".into(),
-            cell,
-            sol,
-            value: shift,
-            threshold: s.shift_threshold_mm,
-            unit: "mm".into(),
-            message: format!(
-                "in {place} the correction magnitude shifted by {shift:.2} mm from sol {sol} on (a {}), at least {} mm",
-                change.kind.as_deref().unwrap_or("change"),
-                s.shift_threshold_mm
+                "in {} the median correction over the last {} sols to sol {last} is {recent_level_mm:.2} mm, above {} mm",
+                place(cell),
+                s.recent_sols,
+                s.level_threshold_mm
             ),
         });
     }
@@ -809,8 +857,132 @@ fn group(samples: &[&Sample], cell: Option<i64>, s: &Settings) -> Group {
         trend,
         component_trends,
         change,
+        component_changes,
         recent_level_mm,
         alerts,
+    }
+}
+
+fn place(cell: Option<i64>) -> String {
+    cell.map_or("the workspace".to_string(), |k| format!("cell {k}"))
+}
+
+const COMPONENTS: [&str; 3] = ["x", "y", "z"];
+
+/// The series of a group, magnitude first: (component name or none, trend, change).
+fn series_of(g: &mut Group) -> Vec<(Option<&'static str>, &mut Trend, &mut Change)> {
+    let mut out = vec![(None, &mut g.trend, &mut g.change)];
+    for ((name, t), c) in COMPONENTS
+        .iter()
+        .zip(g.component_trends.iter_mut())
+        .zip(g.component_changes.iter_mut())
+    {
+        out.push((Some(*name), t, c));
+    }
+    out
+}
+
+/// Decide the report's trends and changes together (Benjamini–Hochberg over every
+/// series of every group) and alert the discoveries past their thresholds.
+fn alert_trends_and_changes(
+    groups: &mut [(Option<i64>, &mut Group)],
+    s: &Settings,
+) -> MultipleTesting {
+    use super::kendall::benjamini_hochberg;
+    let mut trend_p = Vec::new();
+    let mut change_p = Vec::new();
+    for (_, g) in groups.iter_mut() {
+        for (_, t, c) in series_of(g) {
+            if let Some(p) = t.p_value {
+                trend_p.push(p);
+            }
+            if let Some(p) = c.p_value {
+                change_p.push(p);
+            }
+        }
+    }
+    let trend_found = benjamini_hochberg(&trend_p, TREND_FDR);
+    let change_found = benjamini_hochberg(&change_p, s.change_alpha);
+    let (mut ti, mut ci) = (0usize, 0usize);
+    for (cell, g) in groups.iter_mut() {
+        let cell = *cell;
+        let last = g.sol_range.map_or(0, |r| r[1]);
+        let mut alerts: Vec<Alert> = Vec::new();
+        // A component is alerted only when the magnitude is not (of the same kind): a
+        // field that grows moves its components too, and one alert says it; a field that
+        // turns moves only its components.
+        let (mut magnitude_trend, mut magnitude_change) = (false, false);
+        for (component, t, c) in series_of(g) {
+            let what = component.map_or("magnitude".to_string(), |n| format!("{n} component"));
+            if t.p_value.is_some() {
+                t.discovery = trend_found[ti];
+                ti += 1;
+            }
+            if let (true, Some(slope)) = (t.discovery, t.slope_mm_per_100_sols)
+                && slope.abs() > s.trend_threshold_mm_per_100_sols
+                && !(component.is_some() && magnitude_trend)
+            {
+                magnitude_trend |= component.is_none();
+                alerts.push(Alert {
+                    kind: "trend".into(),
+                    cell,
+                    component: component.map(str::to_string),
+                    sol: last,
+                    value: slope,
+                    threshold: s.trend_threshold_mm_per_100_sols,
+                    unit: "mm_per_100_sols".into(),
+                    message: format!(
+                        "in {} the correction's {what} changes by {slope:.2} mm per 100 sols (Kendall p = {:.2e}, a discovery at a false-discovery rate of {TREND_FDR} over the report's {} trends), steeper than {} mm per 100 sols",
+                        place(cell),
+                        t.p_value.unwrap_or(1.0),
+                        trend_p.len(),
+                        s.trend_threshold_mm_per_100_sols
+                    ),
+                });
+            }
+            if c.p_value.is_some() {
+                if !change_found[ci] {
+                    *c = Change {
+                        sol: None,
+                        kind: None,
+                        shift_mm: None,
+                        slope_after_mm_per_100_sols: None,
+                        p_value: c.p_value,
+                        candidates: c.candidates,
+                    };
+                }
+                ci += 1;
+            }
+            if let (Some(sol), Some(shift)) = (c.sol, c.shift_mm)
+                && shift.abs() >= s.shift_threshold_mm
+                && !(component.is_some() && magnitude_change)
+            {
+                magnitude_change |= component.is_none();
+                alerts.push(Alert {
+                    kind: "change".into(),
+                    cell,
+                    component: component.map(str::to_string),
+                    sol,
+                    value: shift,
+                    threshold: s.shift_threshold_mm,
+                    unit: "mm".into(),
+                    message: format!(
+                        "in {} the correction's {what} shifted by {shift:.2} mm from sol {sol} on (a {}), at least {} mm",
+                        place(cell),
+                        c.kind.as_deref().unwrap_or("change"),
+                        s.shift_threshold_mm
+                    ),
+                });
+            }
+        }
+        g.alerts.extend(alerts);
+    }
+    MultipleTesting {
+        method: "benjamini-hochberg".into(),
+        trend_fdr: TREND_FDR,
+        trend_tests: trend_p.len(),
+        change_fdr: s.change_alpha,
+        change_tests: change_p.len(),
     }
 }
 
@@ -882,7 +1054,16 @@ pub fn degradation(samples: &[Sample], s: &Settings) -> Result<Report, ReportErr
                 .collect::<Vec<Cell>>()
         },
     );
-    let report = Report { overall, cells };
+    let (mut overall, mut cells) = (overall, cells);
+    let mut groups: Vec<(Option<i64>, &mut Group)> = std::iter::once((None, &mut overall))
+        .chain(cells.iter_mut().map(|c| (Some(c.key), &mut c.group)))
+        .collect();
+    let multiple_testing = alert_trends_and_changes(&mut groups, s);
+    let report = Report {
+        multiple_testing,
+        overall,
+        cells,
+    };
     check_finite(&report)?;
     Ok(report)
 }
@@ -901,9 +1082,11 @@ fn group_finite(g: &Group) -> bool {
             .all(|m| m.magnitude_mm.is_finite() && m.components_mm.iter().all(|v| v.is_finite()))
         && trend_ok(&g.trend)
         && g.component_trends.iter().all(trend_ok)
-        && opt(g.change.shift_mm)
-        && opt(g.change.slope_after_mm_per_100_sols)
-        && opt(g.change.p_value)
+        && std::iter::once(&g.change)
+            .chain(&g.component_changes)
+            .all(|c| opt(c.shift_mm) && opt(c.slope_after_mm_per_100_sols) && opt(c.p_value))
+        && g.component_trends.iter().all(|t| opt(t.p_value))
+        && opt(g.trend.p_value)
         && g.alerts.iter().all(|a| a.value.is_finite())
 }
 
@@ -918,6 +1101,7 @@ fn check_finite(r: &Report) -> Result<(), ReportError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::seq::SliceRandom;
     use rand::{Rng, SeedableRng};
     use rand_distr::{Distribution, Normal};
 
@@ -972,7 +1156,8 @@ mod tests {
         // ends are 0.03.
         let x: Vec<f64> = (0..50).map(|i| f64::from(i) * 10.0).collect();
         let mut y: Vec<f64> = x.iter().map(|x| 7.0 + 0.03 * x).collect();
-        let (s, ci) = theil_sen(&x, &y).expect("fit");
+        let fit = theil_sen(&x, &y).expect("fit");
+        let (s, ci) = (fit.slope, fit.ci.expect("50 points have an interval"));
         assert!(
             (s - 0.03).abs() < 1e-9 && (ci[0] - 0.03).abs() < 1e-9 && (ci[1] - 0.03).abs() < 1e-9
         );
@@ -982,28 +1167,280 @@ mod tests {
         for i in (0..50).step_by(5) {
             y[i] += 1000.0;
         }
-        let (s, _) = theil_sen(&x, &y).expect("fit");
+        let s = theil_sen(&x, &y).expect("fit").slope;
         assert!((s - 0.03).abs() < 0.01, "{s}");
     }
 
     #[test]
-    fn sens_interval_covers_the_true_slope_about_95_percent_of_the_time() {
-        // 400 noisy lines of 30 points: the coverage of a 95 % interval is binomial with
-        // p = 0.95 (σ = 1.1 %); Sen's interval is exact for continuous noise, so 3σ either
-        // side (0.917 to 0.983) holds unless the interval is wrong.
+    fn sens_interval_covers_the_true_slope_as_its_exact_distribution_says() {
+        // Noisy lines of n points, 2,000 each: the interval's coverage is binomial with
+        // the p its exact distribution gives (1 − 2·P(Q ≤ m − 1): 118/120 = 0.983 at
+        // n = 5, about 0.95–0.96 from n = 8 on), so 3 binomial standard errors either side
+        // hold unless the interval is wrong; the normal ranks used before covered 66.7 %
+        // at n = 3 and 91.7 % at n = 4, and those sols now get no interval at all.
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let noise = Normal::new(0.0, 1.0).expect("normal");
-        let x: Vec<f64> = (0..30).map(f64::from).collect();
-        let mut covered = 0;
-        for _ in 0..400 {
-            let y: Vec<f64> = x.iter().map(|x| 0.2 * x + noise.sample(&mut rng)).collect();
-            let (_, [lo, hi]) = theil_sen(&x, &y).expect("fit");
-            if lo <= 0.2 && 0.2 <= hi {
-                covered += 1;
+        const TRIALS: u32 = 2000;
+        for n in [3usize, 4, 5, 6, 8, 12, 30, 60] {
+            let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
+            let Some(m) = crate::report::kendall::interval_rank(n, 0.05) else {
+                let y: Vec<f64> = x.iter().map(|x| 0.2 * x).collect();
+                assert_eq!(theil_sen(&x, &y).expect("slope").ci, None, "n {n}");
+                assert!(n < 5);
+                continue;
+            };
+            let p = 1.0 - 2.0 * crate::report::kendall::cdf(n, m as i64 - 1);
+            let se = (p * (1.0 - p) / f64::from(TRIALS)).sqrt();
+            let mut covered = 0u32;
+            for _ in 0..TRIALS {
+                let y: Vec<f64> = x.iter().map(|x| 0.2 * x + noise.sample(&mut rng)).collect();
+                let [lo, hi] = theil_sen(&x, &y).expect("fit").ci.expect("interval");
+                if lo <= 0.2 && 0.2 <= hi {
+                    covered += 1;
+                }
+            }
+            let rate = f64::from(covered) / f64::from(TRIALS);
+            assert!(p >= 0.95, "n {n}: nominal {p}");
+            assert!(
+                (rate - p).abs() <= 3.0 * se + 1e-12,
+                "n {n}: coverage {rate}, exact {p}"
+            );
+        }
+    }
+
+    #[test]
+    fn kendalls_test_of_pure_noise_rejects_at_its_level_and_finds_a_clear_trend() {
+        // 4,000 series of pure noise at n = 6 and n = 20: P(p ≤ 0.05) is the exact
+        // distribution's own mass at p ≤ 0.05 (at most 0.05; 0.017 at n = 6, where S moves
+        // in coarse steps), held to 3 binomial SE;
+        // a slope of 1 σ per point is found in (nearly) every series of 20.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let noise = Normal::new(0.0, 1.0).expect("normal");
+        const TRIALS: u32 = 4000;
+        for n in [6usize, 20] {
+            let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
+            let pairs = (n * (n - 1) / 2) as i64;
+            // The exact rate: P(p ≤ 0.05) over S's null distribution (S = N − 2Q).
+            let exact: f64 = (0..=pairs)
+                .filter(|q| crate::report::kendall::p_value(n, pairs - 2 * q) <= 0.05)
+                .map(|q| crate::report::kendall::cdf(n, q) - crate::report::kendall::cdf(n, q - 1))
+                .sum();
+            let mut rejected = 0u32;
+            for _ in 0..TRIALS {
+                let y: Vec<f64> = x.iter().map(|_| noise.sample(&mut rng)).collect();
+                if theil_sen(&x, &y).expect("fit").p_value <= 0.05 {
+                    rejected += 1;
+                }
+            }
+            let rate = f64::from(rejected) / f64::from(TRIALS);
+            let se = (exact * (1.0 - exact) / f64::from(TRIALS)).sqrt();
+            assert!(exact <= 0.05, "n {n}: exact {exact}");
+            assert!((rate - exact).abs() <= 3.0 * se, "n {n}: {rate} vs {exact}");
+        }
+        let x: Vec<f64> = (0..20).map(f64::from).collect();
+        let mut found = 0u32;
+        for _ in 0..200 {
+            let y: Vec<f64> = x.iter().map(|x| x + noise.sample(&mut rng)).collect();
+            if theil_sen(&x, &y).expect("fit").p_value < 1e-6 {
+                found += 1;
             }
         }
-        let rate = f64::from(covered) / 400.0;
-        assert!((0.917..=0.983).contains(&rate), "coverage {rate}");
+        // A 1 σ step per point over 20 points leaves few discordant pairs (each pair i < j
+        // is discordant with probability Φ(−(j−i)/√2), about 0.24 for neighbours and
+        // below 0.08 from two apart): S is near its maximum of 190, where p < 1e-6.
+        assert!(found >= 196, "{found} of 200");
+    }
+
+    /// A workspace of `cells` 5 cm cells seen by the hazcams: each cell's field is
+    /// `field(cell, sol)` (mm), seen on its own sols (3 to 40 of sols 0–400), twice a sol,
+    /// with the hazcams' noise: 4.9 mm along the range direction, 0.8 mm across (1σ).
+    fn hazcam_workspace(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        cells: usize,
+        field: &dyn Fn(usize, i64) -> [f64; 3],
+    ) -> Vec<Sample> {
+        let range = Normal::new(0.0, 4.9).expect("normal");
+        let across = Normal::new(0.0, 0.8).expect("normal");
+        let mut out = Vec::new();
+        for cell in 0..cells {
+            let centre = centre_of(cell);
+            // The range direction, from a camera 1 m above the rover's origin.
+            let d = [centre[0], centre[1], centre[2] - 1.0];
+            let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let r = d.map(|v| v / norm);
+            // Two directions across it.
+            let a = {
+                let t = [-r[1], r[0], 0.0];
+                let nt = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                t.map(|v| v / nt)
+            };
+            let b = [
+                r[1] * a[2] - r[2] * a[1],
+                r[2] * a[0] - r[0] * a[2],
+                r[0] * a[1] - r[1] * a[0],
+            ];
+            let n_sols = rng.random_range(3..=40usize);
+            let mut sols: Vec<i64> = (0..400).collect();
+            sols.shuffle(rng);
+            sols.truncate(n_sols);
+            for sol in sols {
+                let f = field(cell, sol);
+                for _ in 0..2 {
+                    let (e_r, e_a, e_b) =
+                        (range.sample(rng), across.sample(rng), across.sample(rng));
+                    let c =
+                        [0, 1, 2].map(|i| (f[i] + e_r * r[i] + e_a * a[i] + e_b * b[i]) / 1000.0);
+                    out.push(Sample {
+                        id: out.len() as i64,
+                        sol,
+                        location_m: centre,
+                        correction_m: c,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The centre of test cell `cell`: a 16-wide grid of 5 cm cells.
+    fn centre_of(cell: usize) -> [f64; 3] {
+        [
+            0.6 + 0.05 * (cell % 16) as f64 + 0.025,
+            -0.4 + 0.05 * (cell / 16) as f64 + 0.025,
+            -0.2 + 0.025,
+        ]
+    }
+
+    /// A smooth 7 mm field: its direction turns slowly across the workspace.
+    fn smooth_field(cell: usize) -> [f64; 3] {
+        let t = cell as f64 * 0.02;
+        [7.0 * t.cos(), 7.0 * t.sin() * 0.6, 7.0 * t.sin() * 0.8]
+    }
+
+    #[test]
+    fn pure_noise_in_256_cells_raises_alerts_at_most_at_the_stated_rates() {
+        // 300 reports of 256 cells whose field never changes, at the hazcams' real noise.
+        // With no real trend or change anywhere, the Benjamini–Hochberg step-up makes any
+        // trend alert at all a chance of at most TREND_FDR (5 %) per report, any change
+        // alert at most change_alpha (1 %); the thresholds on top can only lower that.
+        // Held to the rate plus 3 binomial SE (300 reports: 5 % + 3.8 %, 1 % + 1.7 %).
+        // Before, every cell was alerted at 5 % on its own: 256 cells × 4 series made some
+        // trend alert in nearly every report.
+        use rand::SeedableRng;
+        const REPORTS: u32 = 300;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(27);
+        let (mut with_trend, mut with_change, mut tested) = (0u32, 0u32, 0usize);
+        // The rule before: a series alone, its 95 % interval excluding 0.
+        let mut per_series_rule = 0u32;
+        for _ in 0..REPORTS {
+            let samples = hazcam_workspace(&mut rng, 256, &|cell, _| smooth_field(cell));
+            let r = degradation(&samples, &Settings::default()).expect("report");
+            tested += r.multiple_testing.trend_tests;
+            let alerts = || {
+                r.cells
+                    .iter()
+                    .flat_map(|c| &c.group.alerts)
+                    .chain(&r.overall.alerts)
+            };
+            with_trend += u32::from(alerts().any(|a| a.kind == "trend"));
+            let steep = |t: &Trend| {
+                t.significant
+                    && t.slope_mm_per_100_sols
+                        .is_some_and(|v| v.abs() > DEFAULT_TREND_THRESHOLD_MM_PER_100_SOLS)
+            };
+            per_series_rule += u32::from(r.cells.iter().map(|c| &c.group).chain([&r.overall]).any(
+                |g| {
+                    std::iter::once(&g.trend)
+                        .chain(&g.component_trends)
+                        .any(steep)
+                },
+            ));
+            with_change += u32::from(alerts().any(|a| a.kind == "change"));
+        }
+        // Every cell has 3 sols or more: 4 trend tests each, and 4 for the workspace.
+        assert_eq!(tested, REPORTS as usize * (256 + 1) * 4);
+        let bound = |rate: f64| rate + 3.0 * (rate * (1.0 - rate) / f64::from(REPORTS)).sqrt();
+        let trend_rate = f64::from(with_trend) / f64::from(REPORTS);
+        let change_rate = f64::from(with_change) / f64::from(REPORTS);
+        eprintln!(
+            "pure noise, {REPORTS} reports of 256 cells: some trend alert in {with_trend}, some change alert in {with_change}; the per-series rule would alert in {per_series_rule}"
+        );
+        // The test can tell: ~1,000 series each significant alone at ~5 % (those steep
+        // enough to pass the threshold are fewer) break the stated rate.
+        assert!(
+            f64::from(per_series_rule) / f64::from(REPORTS) > bound(TREND_FDR),
+            "{per_series_rule}"
+        );
+        assert!(
+            trend_rate <= bound(TREND_FDR),
+            "trend alerts in {with_trend} of {REPORTS} reports"
+        );
+        assert!(
+            change_rate <= bound(DEFAULT_CHANGE_ALPHA),
+            "change alerts in {with_change} of {REPORTS} reports"
+        );
+    }
+
+    #[test]
+    fn a_field_that_turns_at_constant_magnitude_is_alerted_on_its_components() {
+        // Four cells' 20 mm field turns by 90° over sols 0–400 without growing; the other
+        // 252 stay still. The magnitude shows nothing, the x and y components each move by
+        // 20 mm: for a cell of n ≥ 20 sols that is ~5 mm per 100 sols against the
+        // per-sol median's ~3.5 mm noise, which puts Kendall's S of the component some
+        // 4–6 of its standard deviations from 0, past the step-up's threshold for 8 true
+        // among ~1,000 tests (p ≈ 0.05·8/1,028, z ≈ 3.5) in nearly every report. Alerted: ≥ 90 % of
+        // such cells over 50 reports, a level that a component-blind report (never) fails.
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(28);
+        let turning = [17usize, 90, 150, 233];
+        let field = |cell: usize, sol: i64| {
+            if turning.contains(&cell) {
+                let t = std::f64::consts::FRAC_PI_2 * sol as f64 / 400.0;
+                [20.0 * t.cos(), 20.0 * t.sin(), 0.0]
+            } else {
+                smooth_field(cell)
+            }
+        };
+        let keys: Vec<i64> = turning
+            .iter()
+            .map(|&t| cell_key(&centre_of(t), 0.05))
+            .collect();
+        let (mut cells_tested, mut alerted, mut magnitude_alerts) = (0u32, 0u32, 0u32);
+        for _ in 0..50 {
+            let samples = hazcam_workspace(&mut rng, 256, &field);
+            let r = degradation(&samples, &Settings::default()).expect("report");
+            for c in &r.cells {
+                if !keys.contains(&c.key) || c.group.per_sol.len() < 20 {
+                    continue;
+                }
+                cells_tested += 1;
+                let on_components = c
+                    .group
+                    .alerts
+                    .iter()
+                    .any(|a| a.kind == "trend" && a.component.is_some());
+                alerted += u32::from(on_components);
+                magnitude_alerts += u32::from(
+                    c.group
+                        .alerts
+                        .iter()
+                        .any(|a| a.kind == "trend" && a.component.is_none()),
+                );
+            }
+        }
+        eprintln!(
+            "turning cells of 20+ sols: {cells_tested}; alerted on a component {alerted}; on the magnitude {magnitude_alerts}"
+        );
+        // About half the turning cells have 20 sols or more: ~100 of 200.
+        assert!(cells_tested >= 50, "{cells_tested}");
+        assert!(
+            f64::from(alerted) >= 0.9 * f64::from(cells_tested),
+            "{alerted} of {cells_tested}"
+        );
+        assert!(
+            f64::from(magnitude_alerts) <= 0.1 * f64::from(cells_tested),
+            "{magnitude_alerts} of {cells_tested}"
+        );
     }
 
     #[test]

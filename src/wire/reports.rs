@@ -99,6 +99,9 @@ pub struct DegradationResponse {
     pub sol_max: Option<i64>,
     /// Settings used.
     pub settings: ReportSettings,
+    /// How the alerts are held to a false-alarm rate across the cells and series (always
+    /// over the whole report, also when `cell` shows one cell).
+    pub multiple_testing: crate::report::degradation::MultipleTesting,
     /// The whole workspace.
     pub overall: Group,
     /// Each cell holding vectors, by key.
@@ -131,6 +134,7 @@ pub fn degradation_response(v: DegradationView) -> DegradationResponse {
             recent_sols: s.recent_sols,
             change_alpha: s.change_alpha,
         },
+        multiple_testing: v.report.multiple_testing,
         overall: v.report.overall,
         cells: v.report.cells,
     }
