@@ -432,7 +432,8 @@ pub struct Identification {
     pub residual_rms_before_m: f64,
     /// RMS of |rᵢ| at the estimate, metres.
     pub residual_rms_after_m: f64,
-    /// Whitened χ² per degree of freedom at the estimate (3N residuals).
+    /// Whitened χ² per degree of freedom at the estimate: over 3N − p_eff, the 3N
+    /// residuals less the effective number of parameters the data determine (at least 1).
     pub chi2_per_dof: f64,
     /// Leave-one-sol-out RMS of |rᵢ| (each sol predicted by the fit without it), metres;
     /// `None` with fewer than two sols.
@@ -833,7 +834,15 @@ pub fn identify(
         .inverse();
     let n = sightings.len();
     let chi2 = problem.whitened(&r).norm_squared();
-    let dof = (3 * n) as f64;
+    // The data's degrees of freedom: 3N residuals less what the fit takes from them,
+    // p_eff = tr(J̃ᵀJ̃·(J̃ᵀJ̃ + P)⁻¹) = Σ s²/(1 + s²) over the singular values s of the
+    // whitened Jacobian in prior units. With the parameters drawn from their prior, the
+    // whitened χ² at the estimate then has expectation 3N − p_eff: a parameter the data
+    // pin (s ≫ 1) takes one degree of freedom, one the prior holds (s ≪ 1) none. Floored
+    // at 1 so that few sightings against many parameters give a χ² that is not divided
+    // by almost nothing.
+    let p_eff = (jac.transpose() * &jac * &posterior).trace();
+    let dof = ((3 * n) as f64 - p_eff).max(1.0);
     let chi2_per_dof = chi2 / dof;
     let inflate = chi2_per_dof.sqrt().max(1.0);
     let estimates: Vec<Estimate> = problem

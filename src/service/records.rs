@@ -415,7 +415,8 @@ pub struct IdentificationResult {
     pub residual_rms_after_m: f64,
     /// Leave-one-sol-out RMS disagreement, metres (null with one sol).
     pub cross_validated_rms_m: Option<f64>,
-    /// Whitened χ² per degree of freedom at the estimate.
+    /// Whitened χ² per degree of freedom at the estimate (3N residuals less the
+    /// effective number of parameters the data determine, p_eff = Σ s²/(1 + s²)).
     pub chi2_per_dof: f64,
     /// Fraction of the field's Σ|c|² the fit removes.
     pub explained_fraction: f64,

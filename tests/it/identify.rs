@@ -412,3 +412,47 @@ fn the_field_shape_names_a_joint_1_offset_a_base_offset_and_a_ranging_error() {
         assert!(s.share.is_finite() && s.share_sd.is_finite() && s.share_sd >= 0.0);
     }
 }
+
+#[test]
+fn an_understated_pixel_sigma_is_seen_in_chi2_and_inflates_the_errors() {
+    // 12 sightings with 0.6 px of pixel noise, fitted twice: told the truth (0.6 px) and
+    // told 0.3 px. Told 0.3 px, the whitened pixel residuals are twice their size; the
+    // refit absorbs part of that (the prior weighs relatively less, so p_eff grows and
+    // the fitted directions shrink), but the residuals orthogonal to what the 26
+    // parameters of the arm (DH-Tune) can explain grow 4-fold in χ², so χ²/dof must rise
+    // clearly above 1 and inflate the standard errors. Dividing by all 36 residuals, as
+    // before, ignored the freedom the fit takes from 12 sightings. Checks, over 20 draws:
+    // told the truth, the mean χ²/dof is not above 1 by more than 3 of its standard
+    // errors (no inflation on average); told half, the mean is above 1 by more than 3 of
+    // its standard errors, and the inflation fires in every draw but at most 2.
+    let models = SimModels::mer_b();
+    let truth = nominal_truth(&models);
+    const DRAWS: u64 = 20;
+    let (mut told_truth, mut told_less) = (Vec::new(), Vec::new());
+    for seed in 0..DRAWS {
+        let s = sightings(&models, &truth, 12, 0.6, 500 + seed);
+        told_truth.push(fit(&models, &s, Scope::Arm, 1.0).chi2_per_dof);
+        let mut under = s.clone();
+        for x in &mut under {
+            x.pixel_sigma_px = 0.3;
+        }
+        told_less.push(fit(&models, &under, Scope::Arm, 1.0).chi2_per_dof);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (m_truth, m_less) = (mean(&told_truth), mean(&told_less));
+    let se = |v: &[f64], m: f64| {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+            / (v.len() as f64).sqrt()
+    };
+    let (se_truth, se_less) = (se(&told_truth, m_truth), se(&told_less, m_less));
+    let inflated = told_less.iter().filter(|&&x| x > 1.0).count();
+    eprintln!(
+        "12 sightings at 0.6 px: mean χ²/dof {m_truth:.3} ± {se_truth:.3} told 0.6 px, {m_less:.3} ± {se_less:.3} told 0.3 px; inflated in {inflated} of {DRAWS}"
+    );
+    assert!(m_truth <= 1.0 + 3.0 * se_truth, "{m_truth} ± {se_truth}");
+    assert!(m_less > 1.0 + 3.0 * se_less, "{m_less} ± {se_less}");
+    assert!(
+        inflated >= DRAWS as usize - 2,
+        "inflated in {inflated} of {DRAWS}"
+    );
+}
