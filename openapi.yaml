@@ -1417,7 +1417,9 @@ components:
       description: What an identification found (stored as it was computed).
       properties:
         chi2_per_dof:
-          description: Whitened χ² per degree of freedom at the estimate.
+          description: |-
+            Whitened χ² per degree of freedom at the estimate (3N residuals less the
+            effective number of parameters the data determine, p_eff = Σ s²/(1 + s²)).
           format: double
           type: number
         cross_validated_rms_m:
