@@ -24,12 +24,33 @@ use crate::geometry::stereo::{
 /// A fiducial mistaken in one eye is several pixels off across the epipolar line, many σ.
 pub const RAY_GAP_SIGMAS: f64 = 3.29;
 
+/// The chance that noise alone makes the ray-gap test reject an honest observation,
+/// however many points it has.
+pub const RAY_GAP_FALSE_ALARM: f64 = 0.001;
+
+/// How many standard deviations of its predicted gap each of an observation's `points`
+/// sightings may reach. The points' gaps are independent (each point's pixels carry their
+/// own noise), so testing each at `1 − (1 − α)^(1/k)` (Šidák) rejects an honest
+/// observation with probability α = [`RAY_GAP_FALSE_ALARM`]: [`RAY_GAP_SIGMAS`] (3.29) for
+/// a point, 3.66 for a tag's four corners, which at 3.29 each would reject 0.4 % of honest
+/// tags.
+pub fn ray_gap_sigmas(points: usize) -> f64 {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    let k = points.max(1) as f64;
+    // 1 − (1 − α)^(1/k) without cancellation: −expm1(ln(1 − α)/k).
+    let per_point = -((-RAY_GAP_FALSE_ALARM).ln_1p() / k).exp_m1();
+    match Normal::new(0.0, 1.0) {
+        Ok(n) => n.inverse_cdf(1.0 - per_point / 2.0),
+        Err(_) => RAY_GAP_SIGMAS,
+    }
+}
+
 /// Thresholds for the quality flags.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QualitySettings {
     /// A ray gap above this rejects the observation, metres, unless the pixel noise
     /// (`sigma_px`) explains it: the limit of each sighting is the larger of this and
-    /// [`RAY_GAP_SIGMAS`] standard deviations of its gap.
+    /// [`ray_gap_sigmas`] standard deviations of its gap (3.29 for a point).
     pub max_ray_gap_m: f64,
     /// A fiducial closer than this to an image border is flagged (not rejected), pixels.
     pub edge_margin_px: f64,
@@ -334,7 +355,14 @@ pub fn observe(
 ) -> Result<Observation, ObservationError> {
     settings.validate()?;
     let p_kin = arm.forward(&input.fiducial, &input.joints_rad)?.position_m;
-    let seen = sight_point(left, right, &input.left_pixel, &input.right_pixel, settings)?;
+    let seen = sight_point(
+        left,
+        right,
+        &input.left_pixel,
+        &input.right_pixel,
+        settings,
+        1,
+    )?;
     let p_vis = seen.triangulation.point_m;
     let correction_m = p_kin - p_vis;
     let covariance_m2 =
@@ -408,20 +436,23 @@ pub(super) struct PointSighting {
     pub flags: Vec<Flag>,
 }
 
-/// Triangulate one point and judge its sighting.
+/// Triangulate one point and judge its sighting, as one of `points` sightings of an
+/// observation (the ray-gap limit is per observation: [`ray_gap_sigmas`]).
 pub(super) fn sight_point(
     left: &CameraModel,
     right: &CameraModel,
     lp: &Vector2<f64>,
     rp: &Vector2<f64>,
     settings: &QualitySettings,
+    points: usize,
 ) -> Result<PointSighting, ObservationError> {
     let tri = triangulate_pixels(left, right, lp, rp, &settings.stereo)?;
     let p_vis = tri.point_m;
     let cov = position_covariance(left, right, lp, rp, settings.sigma_px, &settings.stereo)?;
     let predicted_sigma_m = cov.symmetric_eigenvalues().max().max(0.0).sqrt();
     let gap_limit_m = settings.max_ray_gap_m.max(
-        RAY_GAP_SIGMAS * ray_gap_sigma_m(left, right, lp, rp, settings.sigma_px, &settings.stereo)?,
+        ray_gap_sigmas(points)
+            * ray_gap_sigma_m(left, right, lp, rp, settings.sigma_px, &settings.stereo)?,
     );
     let reproject = |cam: &CameraModel, px: &Vector2<f64>| {
         cam.project_point(&p_vis)

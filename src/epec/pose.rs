@@ -243,8 +243,15 @@ pub fn observe_pose(
     );
     let mut sightings = Vec::with_capacity(input.corners.len());
     for (corner, c) in input.corners.iter().enumerate() {
-        let s = sight_point(left, right, &c.left_px, &c.right_px, settings)
-            .map_err(|source| PoseObservationError::Corner { corner, source })?;
+        let s = sight_point(
+            left,
+            right,
+            &c.left_px,
+            &c.right_px,
+            settings,
+            input.corners.len(),
+        )
+        .map_err(|source| PoseObservationError::Corner { corner, source })?;
         sightings.push(s);
     }
     let points: Vec<Vector3<f64>> = sightings.iter().map(|s| s.triangulation.point_m).collect();

@@ -305,3 +305,60 @@ async fn vectors_carry_their_covariance_and_the_pair_sets_the_pixel_sigma() {
         assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
     }
 }
+
+#[test]
+fn the_ray_gap_rejects_honest_tags_at_its_rate_per_observation_not_per_corner() {
+    // 20,000 honest four-corner sightings of the tag at 0.5 px (the σ the settings state),
+    // with the fixed floor out of the way so that the σ-scaled limit decides. The gate is
+    // meant to reject 0.1 % of honest observations: 20 expected, binomial SD 4.5, so
+    // 20 ± 3 SD (7 to 33) holds unless the per-corner level is wrong; testing each corner
+    // at 0.1 % (3.29 σ) would reject 1 − 0.999⁴ ≈ 0.4 %, about 80.
+    use epec::epec::observation::ray_gap_sigmas;
+    assert!((ray_gap_sigmas(1) - 3.2905).abs() < 1e-3);
+    assert!((ray_gap_sigmas(4) - 3.6623).abs() < 1e-3);
+    let doc: ArmModelDoc = serde_json::from_value(common::tag_arm_doc()).expect("doc");
+    let arm = doc.to_model().expect("arm");
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
+    let fk = arm.forward("tag", &Q).expect("fk");
+    let truth = Isometry3::from_parts(
+        Translation3::from(fk.position_m),
+        UnitQuaternion::from_matrix(&fk.rotation),
+    );
+    let layout = arm.tool("tag").unwrap().corners_m.clone();
+    let clean = project_corners(&l, &r, &truth, &layout).expect("in view");
+    let sigma_px = 0.5;
+    let settings = QualitySettings {
+        sigma_px,
+        max_ray_gap_m: 1e-6,
+        ..QualitySettings::default()
+    };
+    let noise = Normal::new(0.0, sigma_px).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(24);
+    const TRIALS: usize = 20_000;
+    let (mut observed, mut rejected) = (0usize, 0usize);
+    for _ in 0..TRIALS {
+        let mut px = clean.clone();
+        for c in &mut px {
+            for v in [&mut c.left_px, &mut c.right_px] {
+                v.x += noise.sample(&mut rng);
+                v.y += noise.sample(&mut rng);
+            }
+        }
+        let input = PoseObservationInput {
+            joints_rad: Q.to_vec(),
+            fiducial: "tag".into(),
+            corners: px,
+        };
+        let o = observe_pose(&arm, &l, &r, &input, &settings).expect("observes");
+        observed += 1;
+        rejected += usize::from(
+            o.observation
+                .flags
+                .iter()
+                .any(|f| matches!(f, Flag::RayGapLarge { .. })),
+        );
+    }
+    assert_eq!(observed, TRIALS);
+    eprintln!("ray gap: {rejected} of {TRIALS} honest tags rejected");
+    assert!((7..=33).contains(&rejected), "{rejected} of {TRIALS}");
+}
