@@ -314,7 +314,7 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
         .route("/tokens/{name}", get(admin::get_token))
         .route("/tokens/{name}/revoke", post(admin::revoke_token))
         .route("/audit", get(admin::audit));
-    Router::new()
+    let router = Router::new()
         .route("/healthz", get(health))
         .route("/readyz", get(ready))
         .route("/metrics", get(metrics_handler))
@@ -328,31 +328,22 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
                 .config(utoipa_swagger_ui::Config::default().validator_url("none")),
         )
         .fallback(not_found)
-        .method_not_allowed_fallback(method_not_allowed)
-        .layer(DefaultBodyLimit::max(limits.body_limit_bytes))
-        .layer(axum::middleware::from_fn_with_state(
-            (state.clone(), limits.body_limit_bytes),
-            idempotency::layer,
-        ))
-        .layer(axum::middleware::from_fn_with_state(
-            auth::AuthState::new(state.clone(), &limits),
-            auth::layer,
-        ))
-        .layer(axum::middleware::from_fn_with_state(
-            Arc::new(middleware::Shared::new(limits)),
-            middleware::around,
-        ))
-        .with_state(state)
+        .method_not_allowed_fallback(method_not_allowed);
+    with_layers(router, state, limits, LAYERS)
 }
 
-/// `/healthz` alone, with the outermost `layers` (0–4) of [`app_with`]'s request layers:
-/// 0 none; 1 the request id, timeout, log line and metrics (`middleware::around`); 2 and
-/// authentication; 3 and idempotency; 4 and the body limit (all of them). The reference
-/// against which `benches/load.sh` measures what the layers cost, one at a time. Not
-/// served by `epec`; used by `examples/bare_serve.rs` only.
-#[doc(hidden)]
-pub fn bare_router(state: SharedState, limits: Limits, layers: usize) -> Router {
-    let mut router = Router::new().route("/healthz", get(health));
+/// How many request layers [`with_layers`] knows.
+const LAYERS: usize = 4;
+
+/// `router` with the outermost `layers` (0–[`LAYERS`]) of the request layers, innermost
+/// first when all are on: the body limit, idempotency, authentication, then the request
+/// id, timeout, log line and metrics (`middleware::around`) around everything.
+fn with_layers(
+    mut router: Router<SharedState>,
+    state: SharedState,
+    limits: Limits,
+    layers: usize,
+) -> Router {
     if layers >= 4 {
         router = router.layer(DefaultBodyLimit::max(limits.body_limit_bytes));
     }
@@ -375,6 +366,17 @@ pub fn bare_router(state: SharedState, limits: Limits, layers: usize) -> Router 
         ));
     }
     router.with_state(state)
+}
+
+/// `/healthz` alone, with the outermost `layers` (0–4) of [`app_with`]'s request layers:
+/// 0 none; 1 the request id, timeout, log line and metrics (`middleware::around`); 2 and
+/// authentication; 3 and idempotency; 4 and the body limit (all of them). The reference
+/// against which `benches/load.sh` measures what the layers cost, one at a time. Not
+/// served by `epec`; used by `examples/bare_serve.rs` only.
+#[doc(hidden)]
+pub fn bare_router(state: SharedState, limits: Limits, layers: usize) -> Router {
+    let router = Router::new().route("/healthz", get(health));
+    with_layers(router, state, limits, layers.min(LAYERS))
 }
 
 /// Open the store, seed it, and build the state (the application layer over it).

@@ -94,8 +94,13 @@ fn a_point_vector_covariance_is_stereo_plus_kinematics() {
     assert!(obs.accepted(), "not_significant warns, it does not reject");
 }
 
-#[test]
-fn a_full_pose_vector_covariance_matches_its_scatter() {
+/// The tag arm, the front hazcams, and the tag's corners as the cameras see it at `Q`.
+fn tag_in_view() -> (
+    epec::geometry::kinematics::ArmModel,
+    epec::geometry::camera::CameraModel,
+    epec::geometry::camera::CameraModel,
+    Vec<epec::epec::pose::CornerPixels>,
+) {
     let doc: ArmModelDoc = serde_json::from_value(common::tag_arm_doc()).expect("doc");
     let arm = doc.to_model().expect("arm");
     let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
@@ -106,6 +111,12 @@ fn a_full_pose_vector_covariance_matches_its_scatter() {
     );
     let layout = arm.tool("tag").unwrap().corners_m.clone();
     let clean = project_corners(&l, &r, &truth, &layout).expect("in view");
+    (arm, l, r, clean)
+}
+
+#[test]
+fn a_full_pose_vector_covariance_matches_its_scatter() {
+    let (arm, l, r, clean) = tag_in_view();
     let sigma_px = 0.5;
     let settings = QualitySettings {
         sigma_px,
@@ -316,16 +327,7 @@ fn the_ray_gap_rejects_honest_tags_at_its_rate_per_observation_not_per_corner() 
     use epec::epec::observation::ray_gap_sigmas;
     assert!((ray_gap_sigmas(1) - 3.2905).abs() < 1e-3);
     assert!((ray_gap_sigmas(4) - 3.6623).abs() < 1e-3);
-    let doc: ArmModelDoc = serde_json::from_value(common::tag_arm_doc()).expect("doc");
-    let arm = doc.to_model().expect("arm");
-    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
-    let fk = arm.forward("tag", &Q).expect("fk");
-    let truth = Isometry3::from_parts(
-        Translation3::from(fk.position_m),
-        UnitQuaternion::from_matrix(&fk.rotation),
-    );
-    let layout = arm.tool("tag").unwrap().corners_m.clone();
-    let clean = project_corners(&l, &r, &truth, &layout).expect("in view");
+    let (arm, l, r, clean) = tag_in_view();
     let sigma_px = 0.5;
     let settings = QualitySettings {
         sigma_px,
