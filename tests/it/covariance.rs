@@ -109,7 +109,7 @@ fn tag_in_view() -> (
         Translation3::from(fk.position_m),
         UnitQuaternion::from_matrix(&fk.rotation),
     );
-    let layout = arm.tool("tag").unwrap().corners_m.clone();
+    let layout = arm.tool("tag").expect("tag").corners_m.clone();
     let clean = project_corners(&l, &r, &truth, &layout).expect("in view");
     (arm, l, r, clean)
 }
