@@ -416,16 +416,18 @@ components:
           - 'null'
         plateau_count:
           description: |-
-            The count from which the running spread stayed within 10 % of its final value
-            (null below 10 members).
+            The plateau: the first count n (10 or more) whose spread stayed within 10 % of
+            itself through 2n members. It depends on the first 2n members only, so more members
+            do not move it (null until 2n members confirm one, or while the spread keeps
+            changing).
           minimum: 0
           type:
           - integer
           - 'null'
         recommended_count:
           description: |-
-            Twice the plateau count: how many Ranger's rule would collect (null without a
-            plateau).
+            Twice the plateau count: how many Ranger's rule would collect, at most the members
+            there are (null without a plateau).
           minimum: 0
           type:
           - integer
@@ -2490,6 +2492,15 @@ components:
             format: double
             type: number
           type: array
+        locality_floor_m:
+          description: |-
+            The locality model's floor, metres: the error its verifications show at distance
+            0, the noise of the two looks a verification compares (null: no model; absent in
+            older plans).
+          format: double
+          type:
+          - number
+          - 'null'
         locality_samples:
           description: 'The verifications the locality model behind both was fitted to (null: none yet).'
           minimum: 0
@@ -2519,6 +2530,15 @@ components:
           - 'null'
         predicted_error_upper_m:
           description: Its 95 % upper prediction bound, metres (null below 19 verifications).
+          format: double
+          type:
+          - number
+          - 'null'
+        reuse_distance_m:
+          description: |-
+            The distance both are judged at, metres: the source's distance, or for a blend the
+            weighted mean of its sources' distances, at which its verification also enters the
+            locality history (null: no correction; absent in older plans).
           format: double
           type:
           - number
@@ -4724,6 +4744,15 @@ paths:
         schema:
           format: int64
           type: integer
+      - description: |-
+          `current` (the default): the verifications of the current arm-model and
+          stereo-pair versions, which the plans' predictions rest on; `all`: every version's,
+          with the model refitted to them.
+        in: query
+        name: versions
+        required: false
+        schema:
+          $ref: '#/components/schemas/LocalityVersions'
       responses:
         '200':
           content:
@@ -4744,6 +4773,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
           description: The token lacks the role, names another actor, or the two-person rule forbids the step.
         '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: ''
+        '422':
           content:
             application/problem+json:
               schema:

@@ -83,13 +83,16 @@ pub async fn field_svg(
 /// A plan's predicted error against distance to its source vector, with the rover's
 /// verified placements (distance to the vector they reused, final error) behind it.
 #[utoipa::path(get, path = "/v1/placements/{id}/locality.svg", tag = "reports",
-    params(("id" = i64, Path, description = "Placement id")),
-    responses((status = 200, content_type = "image/svg+xml", body = String), (status = 404, body = ProblemDoc)))]
+    params(("id" = i64, Path, description = "Placement id"), crate::wire::LocalityQuery),
+    responses((status = 200, content_type = "image/svg+xml", body = String), (status = 404, body = ProblemDoc), (status = 422, body = ProblemDoc)))]
 pub async fn locality_svg(
     State(state): State<SharedState>,
     ApiPath(id): ApiPath<i64>,
+    ApiQuery(q): ApiQuery<crate::wire::LocalityQuery>,
 ) -> Result<axum::response::Response, ApiError> {
-    let (view, history, model) = state.locality_data(id).await?;
+    let (view, history, model) = state
+        .locality_data(id, q.versions == crate::wire::LocalityVersions::All)
+        .await?;
     Ok(svg(locality_plot(&view, &history, model.as_ref())?))
 }
 

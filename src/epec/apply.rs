@@ -151,6 +151,27 @@ pub struct AppliedCorrection {
     pub weighting: &'static str,
 }
 
+impl AppliedCorrection {
+    /// The distance a reuse of this correction is judged at: the weighted mean of its
+    /// sources' distances (the source's own distance for `nearest`), `None` without
+    /// sources. The locality model stores a blend's verification at this distance and
+    /// predicts the blend's error at it, so that a blend is one reuse to the model, like
+    /// the ones it was fitted to.
+    pub fn reuse_distance_m(&self) -> Option<f64> {
+        let weight: f64 = self.sources.iter().map(|s| s.weight).sum();
+        if weight.is_nan() || weight <= 0.0 {
+            return self.sources.first().map(|s| s.distance_m);
+        }
+        let d = self
+            .sources
+            .iter()
+            .map(|s| s.weight * s.distance_m)
+            .sum::<f64>()
+            / weight;
+        d.is_finite().then_some(d)
+    }
+}
+
 /// Pick the correction for `target_m` from `candidates` (any order; rejected ones are
 /// skipped).
 pub fn select_correction(

@@ -5,7 +5,8 @@
 //!
 //! Ranger chose how many observations to collect by plotting the standard deviation of the
 //! set against the number of readings, finding where it plateaued and collecting twice as
-//! many. [`plateau_count`] finds that count in the running spread of the seen positions.
+//! many. [`plateau_count`] finds that count in the running spread of the seen positions,
+//! judged over a fixed horizon so that it does not move as more are collected.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
@@ -19,10 +20,12 @@ pub const MIN_CACHE_COUNT: usize = 2;
 /// running spread is too rough to tell a plateau from chance.
 pub const MIN_PLATEAU_SAMPLES: usize = 10;
 
-/// The running spread has plateaued once it stays within this fraction of its final
-/// value. The sample standard deviation of `n` normal readings itself scatters by about
-/// `1/√(2(n−1))` of its value, which falls to 0.1 at n ≈ 51: with pure noise the plateau
-/// comes out near 50 readings, the order of Ranger's (they collected 90, twice theirs).
+/// The running spread has plateaued at n once it stays within this fraction of its value
+/// at n through 2n readings. For three-dimensional normal noise the spread of n readings
+/// scatters by about `1/√(6(n − 1))` of its value, and its change from n to 2n readings by
+/// about `1/√(12n)`: 9 % at n = 10. So pure noise plateaus at or near
+/// [`MIN_PLATEAU_SAMPLES`], while a spread that keeps growing (an arm still settling, a
+/// drifting camera) never does.
 pub const PLATEAU_BAND: f64 = 0.1;
 
 /// Why a cache could not be computed.
@@ -55,8 +58,7 @@ pub struct Spread {
     pub rotation_rad: Option<f64>,
     /// The position spread of the first n observations, for n = 2, 3, …, metres.
     pub running_position_m: Vec<f64>,
-    /// The count from which the running spread stayed within [`PLATEAU_BAND`] of its final
-    /// value; `None` below [`MIN_PLATEAU_SAMPLES`].
+    /// The plateau ([`plateau_count`]); `None` until one is confirmed.
     pub plateau_count: Option<usize>,
 }
 
@@ -94,20 +96,22 @@ pub fn running_spread(points: &[Vector3<f64>]) -> Vec<f64> {
     out
 }
 
-/// The count from which a running spread (`running[k]` for n = k + 2) stays within
-/// [`PLATEAU_BAND`] of its last value; `None` for fewer than [`MIN_PLATEAU_SAMPLES`]
-/// observations.
+/// The plateau of a running spread (`running[k]` for n = k + 2): the first n ≥
+/// [`MIN_PLATEAU_SAMPLES`] whose spread the next n readings keep within [`PLATEAU_BAND`]
+/// of itself (every spread from n through 2n readings). It depends on the first 2n
+/// readings only, so collecting more never moves it (judging against the final value, as
+/// before, made it grow with the count: a median of 14 at 20 readings of pure noise, 33 at
+/// 90, 55 at 2,000). `None` until 2n readings confirm one, or while the spread keeps
+/// changing. Ranger's rule, twice the plateau, is then at most what was collected.
 pub fn plateau_count(running: &[f64]) -> Option<usize> {
-    let last = *running.last()?;
-    if running.len() + 1 < MIN_PLATEAU_SAMPLES {
-        return None;
-    }
-    let band = PLATEAU_BAND * last;
-    let settled_from = running
-        .iter()
-        .rposition(|s| (s - last).abs() > band)
-        .map_or(0, |k| k + 1);
-    Some(settled_from + 2)
+    let total = running.len() + 1;
+    (MIN_PLATEAU_SAMPLES..=total / 2).find(|&n| {
+        let at = running[n - 2];
+        let band = PLATEAU_BAND * at;
+        running[n - 1..2 * n - 1]
+            .iter()
+            .all(|s| (s - at).abs() <= band)
+    })
 }
 
 fn spread_of(seen_m: &[Vector3<f64>], mean: &Vector3<f64>, rotation_rad: Option<f64>) -> Spread {

@@ -1,35 +1,89 @@
-//! How far a correction vector can be reused: `residual ≈ k1·d + k2·d²` with `k1, k2 ≥ 0`
-//! (EPEC paper §5–6: residual error after reuse at distance d grows linearly for arm-model
-//! errors and quadratically for camera-intrinsic errors).
+//! How far a correction vector can be reused, and how sure that is.
 //!
-//! The fit is a two-variable non-negative least squares, solved exactly by checking the
-//! unconstrained optimum and, if it leaves the feasible quadrant, the two one-variable
-//! optima on its edges (the KKT conditions of a convex quadratic in two variables).
+//! The final error of a verified placement is modelled as
+//! `ŷ(d)² = k0² + k1²·d² + k2²·d⁴`, `k0, k1, k2 ≥ 0`, d the distance from the reused vector:
+//! - `k0` is the floor, the error at d = 0. It is the noise of the two looks a verification
+//!   compares (the vector's own and the verification's), which no reuse distance removes.
+//! - `k1·d` is the growth from arm-model errors and `k2·d²` the growth from camera-intrinsic
+//!   errors (EPEC paper §5–6). They are added in quadrature with the floor and with each
+//!   other because they are independent errors: the expected square of a sum of independent
+//!   zero-mean errors is the sum of their expected squares.
+//!
+//! So `ŷ(d)²` is linear in `(k0², k1², k2²)`: the fit is a non-negative least squares of the
+//! squared final errors on `(1, d², d⁴)`, solved exactly (the convex quadratic's optimum is
+//! the best of the unconstrained optima on the faces of the non-negative octant), each
+//! squared error weighted by `1/E[r²]²`, because the spread of a squared error grows as its
+//! square, with `E[r²]` taken from its neighbours in distance (no iteration).
+//!
+//! The 95 % upper bound is a jackknife+ bound (Barber, Candès, Ramdas and Tibshirani, "Predictive
+//! inference with the jackknife+", Annals of Statistics, 2021) on standardized misfits: see
+//! [`LocalityModel::predicted_error_upper_m`].
 
+use std::sync::Arc;
+
+use nalgebra::{Matrix3, Vector3};
 use thiserror::Error;
 
-/// A fitted locality model.
+/// How many neighbours in distance set a pair's weight ([`local_weights`]): enough that
+/// their mean squared error is known to within about a third (relative SD √(2/k) for
+/// range-dominated, χ²₁-like errors), few enough to follow the error's growth across the
+/// history's distances.
+const LOCAL_NEIGHBOURS: usize = 15;
+
+/// Fewest pairs for a 95 % bound: the jackknife+ quantile is the ⌈0.95·(n + 1)⌉-th
+/// smallest of n values, which exists for n ≥ 19.
+pub const MIN_BOUND_SAMPLES: usize = 19;
+
+/// Most pairs a model is fitted on: the most recent ones. The bound refits once per pair
+/// left out (n² work when a verification arrives), and a rover's few hundred verifications
+/// over a mission stay well within it.
+pub const MAX_SAMPLES: usize = 500;
+
+/// `c(d) = √(s + p·d² + t·d⁴)`, `s, p, t ≥ 0`: the shape of both the prediction and the
+/// misfit's scale.
 #[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quadrature {
+    /// The constant term, m².
+    pub s: f64,
+    /// The term in d², m²/m².
+    pub p: f64,
+    /// The term in d⁴, m²/m⁴.
+    pub t: f64,
+}
+
+impl Quadrature {
+    /// `c(d)`, metres.
+    pub fn at(&self, d: f64) -> f64 {
+        let d2 = d * d;
+        (self.s + self.p * d2 + self.t * d2 * d2).sqrt()
+    }
+}
+
+/// What the jackknife+ bound keeps of one left-out pair: the fit without it and its
+/// standardized misfit against that fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LeftOut {
+    mean: Quadrature,
+    scale: Quadrature,
+    score: f64,
+}
+
+/// A fitted locality model.
+#[derive(Debug, Clone, PartialEq)]
 pub struct LocalityModel {
-    /// Linear growth, metres of residual per metre of distance.
+    /// The floor: the predicted error of a reuse at distance 0, metres.
+    pub k0: f64,
+    /// Linear growth, metres of error per metre of distance.
     pub k1: f64,
-    /// Quadratic growth, metres of residual per square metre.
+    /// Quadratic growth, metres of error per square metre.
     pub k2: f64,
-    /// Number of (distance, residual) pairs fitted.
+    /// Number of (distance, error) pairs fitted.
     pub samples: usize,
     /// Root-mean-square misfit of the model, metres.
     pub rms_misfit_m: f64,
-    /// The misfit's scale against distance, `|r − ŷ| ≈ a + b·d` (`a, b ≥ 0`; metres and
-    /// metres per metre).
-    pub misfit_scale: (f64, f64),
-    /// The 95 % conformal quantile of `(r − ŷ)/(a + b·d)`; `None` below
-    /// [`MIN_BOUND_SAMPLES`].
-    pub bound_quantile: Option<f64>,
+    /// The fits with one pair left out, for the bound; empty below [`MIN_BOUND_SAMPLES`].
+    left_out: Arc<[LeftOut]>,
 }
-
-/// Fewest pairs for a 95 % bound: the conformal quantile is the ⌈0.95·(n + 1)⌉-th smallest
-/// standardized misfit, which exists for n ≥ 19.
-pub const MIN_BOUND_SAMPLES: usize = 19;
 
 /// Why a fit was refused.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -46,39 +100,97 @@ pub enum LocalityError {
 }
 
 impl LocalityModel {
-    /// Predicted residual of reusing a vector at distance `distance_m`, metres.
-    pub fn predicted_error_m(&self, distance_m: f64) -> f64 {
-        self.k1 * distance_m + self.k2 * distance_m * distance_m
+    /// A model from its coefficients alone, with no bound (for tests and plots).
+    pub fn from_coefficients(k0: f64, k1: f64, k2: f64) -> Self {
+        Self {
+            k0,
+            k1,
+            k2,
+            samples: 0,
+            rms_misfit_m: 0.0,
+            left_out: Arc::from(Vec::new()),
+        }
     }
 
-    /// The 95 % upper prediction bound for the residual of one new reuse at
-    /// `distance_m`: `ŷ(d) + q·(a + b·d)`, where `a + b·d` is the misfit's scale fitted to
-    /// `|r − ŷ|` against distance (the scatter grows with distance as the residual does)
-    /// and `q` the conformal quantile of the standardized misfits (`docs/method.md`).
-    /// `None` with fewer than [`MIN_BOUND_SAMPLES`] samples.
+    fn mean(&self) -> Quadrature {
+        Quadrature {
+            s: self.k0 * self.k0,
+            p: self.k1 * self.k1,
+            t: self.k2 * self.k2,
+        }
+    }
+
+    /// Predicted error of reusing a vector at distance `distance_m`, metres:
+    /// `√(k0² + k1²d² + k2²d⁴)`.
+    pub fn predicted_error_m(&self, distance_m: f64) -> f64 {
+        self.mean().at(distance_m)
+    }
+
+    /// The growth alone, `√(k1²d² + k2²d⁴)`, metres: how much the correction field itself
+    /// varies over `distance_m`, without the looks' noise floor.
+    pub fn growth_m(&self, distance_m: f64) -> f64 {
+        Quadrature {
+            s: 0.0,
+            ..self.mean()
+        }
+        .at(distance_m)
+    }
+
+    /// The 95 % upper prediction bound for the error of one new reuse at `distance_m`.
+    ///
+    /// Each verification `i` is left out in turn; the model and the misfit's scale
+    /// `σ(d)` (the same quadrature shape, fitted to the squared misfits) are refitted
+    /// without it, and its standardized misfit `zᵢ = (rᵢ − ŷ₋ᵢ(dᵢ))/σ₋ᵢ(dᵢ)` is kept. The
+    /// bound is the ⌈0.95·(n + 1)⌉-th smallest of `ŷ₋ᵢ(d) + zᵢ·σ₋ᵢ(d)`. Because every
+    /// misfit is judged by a fit that did not see it, the bound is not fitted in-sample.
+    /// For exchangeable verifications the jackknife+ theorem guarantees coverage of at least
+    /// 90 % (1 − 2α) whatever the fit; for a stable fit it covers close to 95 %
+    /// (`docs/method.md` gives the measured figures). `None` below [`MIN_BOUND_SAMPLES`].
     pub fn predicted_error_upper_m(&self, distance_m: f64) -> Option<f64> {
-        let q = self.bound_quantile?;
-        let (a, b) = self.misfit_scale;
-        let upper = self.predicted_error_m(distance_m) + q * (a + b * distance_m);
+        let n = self.left_out.len();
+        if n < MIN_BOUND_SAMPLES || !distance_m.is_finite() {
+            return None;
+        }
+        let mut values: Vec<f64> = self
+            .left_out
+            .iter()
+            .map(|l| l.mean.at(distance_m) + l.score * l.scale.at(distance_m))
+            .collect();
+        let rank = conformal_rank(n);
+        let (_, kth, _) = values.select_nth_unstable_by(rank - 1, f64::total_cmp);
+        let upper = *kth;
         upper.is_finite().then_some(upper)
     }
 
-    /// The largest distance at which the predicted residual stays within
-    /// `required_accuracy_m`; infinite when the model predicts no growth.
+    /// The largest distance at which the predicted error stays within
+    /// `required_accuracy_m`: 0 when the floor alone reaches it, infinite when the model
+    /// predicts no growth.
     pub fn reuse_radius_m(&self, required_accuracy_m: f64) -> f64 {
         let e = required_accuracy_m.max(0.0);
-        if self.k2 > 0.0 {
-            // Positive root of k2·d² + k1·d − e = 0, written to avoid cancellation.
-            2.0 * e / (self.k1 + (self.k1 * self.k1 + 4.0 * self.k2 * e).sqrt())
-        } else if self.k1 > 0.0 {
-            e / self.k1
+        let room = e * e - self.k0 * self.k0;
+        if room <= 0.0 {
+            return 0.0;
+        }
+        let (p, t) = (self.k1 * self.k1, self.k2 * self.k2);
+        if t > 0.0 {
+            // Positive root u = d² of t·u² + p·u − room = 0, written to avoid cancellation.
+            (2.0 * room / (p + (p * p + 4.0 * t * room).sqrt())).sqrt()
+        } else if p > 0.0 {
+            (room / p).sqrt()
         } else {
             f64::INFINITY
         }
     }
 }
 
-/// Fit `residual ≈ k1·d + k2·d²`, `k1, k2 ≥ 0`, to `(distance_m, residual_m)` pairs.
+/// The rank of the 95 % conformal quantile among n values, ⌈0.95·(n + 1)⌉, computed in
+/// integers (19·(n + 1)/20 rounded up) so that no rounding moves it.
+fn conformal_rank(n: usize) -> usize {
+    (19 * (n + 1)).div_ceil(20)
+}
+
+/// Fit the locality model to `(distance_m, final_error_m)` pairs, oldest first; the most
+/// recent [`MAX_SAMPLES`] are used.
 ///
 /// # Errors
 /// [`LocalityError`] for no pairs, invalid pairs, or all distances zero.
@@ -92,70 +204,189 @@ pub fn fit_locality(pairs: &[(f64, f64)]) -> Result<LocalityModel, LocalityError
     {
         return Err(LocalityError::InvalidPair(i));
     }
-    // Normal equations in (k1, k2) with regressors d and d².
-    let (mut s11, mut s12, mut s22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for &(d, r) in pairs {
-        let d2 = d * d;
-        s11 += d * d;
-        s12 += d * d2;
-        s22 += d2 * d2;
-        b1 += d * r;
-        b2 += d2 * r;
+    let pairs = &pairs[pairs.len().saturating_sub(MAX_SAMPLES)..];
+    let squared: Vec<(f64, f64)> = pairs.iter().map(|&(d, r)| (d, r * r)).collect();
+    let (mean, _) = fit_parts(pairs, &squared, None).ok_or(LocalityError::Degenerate)?;
+    let n = pairs.len();
+    let sse: f64 = pairs.iter().map(|&(d, r)| (r - mean.at(d)).powi(2)).sum();
+    let left_out: Vec<LeftOut> = if n >= MIN_BOUND_SAMPLES {
+        (0..n)
+            .map(|i| {
+                let (m, s) = fit_parts(pairs, &squared, Some(i))?;
+                let (d, r) = pairs[i];
+                let score = (r - m.at(d)) / s.at(d);
+                score.is_finite().then_some(LeftOut {
+                    mean: m,
+                    scale: s,
+                    score,
+                })
+            })
+            // One failed refit (all other distances zero) leaves the model without a bound.
+            .collect::<Option<Vec<_>>>()
+            .unwrap_or_default()
+    } else {
+        Vec::new()
+    };
+    let model = LocalityModel {
+        k0: mean.s.sqrt(),
+        k1: mean.p.sqrt(),
+        k2: mean.t.sqrt(),
+        samples: n,
+        rms_misfit_m: (sse / n as f64).sqrt(),
+        left_out: Arc::from(left_out),
+    };
+    if [model.k0, model.k1, model.k2, model.rms_misfit_m]
+        .iter()
+        .all(|x| x.is_finite())
+    {
+        Ok(model)
+    } else {
+        Err(LocalityError::Degenerate)
     }
-    if s11 == 0.0 {
-        return Err(LocalityError::Degenerate);
-    }
-    let sse = |k1: f64, k2: f64| -> f64 {
+}
+
+/// The model and the misfit's scale fitted without pair `skip`. `squared` holds the
+/// pairs' squared errors.
+fn fit_parts(
+    pairs: &[(f64, f64)],
+    squared: &[(f64, f64)],
+    skip: Option<usize>,
+) -> Option<(Quadrature, Quadrature)> {
+    let mean = fit_quadrature(squared, skip)?;
+    let misfits: Vec<(f64, f64)> = pairs
+        .iter()
+        .map(|&(d, r)| (d, (r - mean.at(d)).powi(2)))
+        .collect();
+    let mut scale = fit_quadrature(&misfits, skip)?;
+    // A floor of a millionth of the mean squared misfit (a thousandth of its rms), so that
+    // no standardized misfit divides by zero.
+    let kept = misfits.len() - usize::from(skip.is_some());
+    let mean_misfit2 = misfits
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| Some(*i) != skip)
+        .map(|(_, m)| m.1)
+        .sum::<f64>()
+        / kept.max(1) as f64;
+    scale.s = scale.s.max(mean_misfit2 * 1e-6).max(f64::MIN_POSITIVE);
+    Some((mean, scale))
+}
+
+/// Weighted non-negative least squares of `y2 ≈ s + p·d² + t·d⁴` over the pairs
+/// `(d, y2)` but `skip`, each weighted by [`local_weights`]. `None` with no pairs or all
+/// distances zero.
+fn fit_quadrature(pairs: &[(f64, f64)], skip: Option<usize>) -> Option<Quadrature> {
+    let weights = local_weights(pairs, skip);
+    let used = || {
         pairs
             .iter()
-            .map(|&(d, r)| (r - k1 * d - k2 * d * d).powi(2))
-            .sum()
+            .zip(&weights)
+            .enumerate()
+            .filter(move |(i, _)| Some(*i) != skip)
+            .map(|(_, (p, w))| (p.0, p.1, *w))
     };
-    let mut candidates = vec![(b1 / s11, 0.0), (0.0, b2 / s22), (0.0, 0.0)];
-    let det = s11 * s22 - s12 * s12;
-    if det > 1e-300 * s11 * s22 {
-        candidates.push(((b1 * s22 - b2 * s12) / det, (b2 * s11 - b1 * s12) / det));
+    let count = used().count();
+    if count == 0 {
+        return None;
     }
-    let (k1, k2) = candidates
-        .into_iter()
-        .filter(|(a, b)| *a >= 0.0 && *b >= 0.0 && a.is_finite() && b.is_finite())
-        .min_by(|x, y| sse(x.0, x.1).total_cmp(&sse(y.0, y.1)))
-        .unwrap_or((0.0, 0.0));
-    // The misfit's scale: |r − ŷ| against d by least squares, clamped to a, b ≥ 0, with a
-    // floor of a thousandth of the mean misfit so that no standardized misfit divides by 0.
-    let abs: Vec<(f64, f64)> = pairs
-        .iter()
-        .map(|&(d, r)| (d, (r - k1 * d - k2 * d * d).abs()))
-        .collect();
-    let mean_abs = abs.iter().map(|p| p.1).sum::<f64>() / abs.len() as f64;
-    let (a, b) = match fit_line(&abs) {
-        Some(l) if l.slope >= 0.0 && l.intercept >= 0.0 => (l.intercept, l.slope),
-        Some(LineFit { slope, .. }) if slope >= 0.0 => {
-            // A negative intercept: the line through the origin instead.
-            let sdd: f64 = abs.iter().map(|p| p.0 * p.0).sum();
-            let sdr: f64 = abs.iter().map(|p| p.0 * p.1).sum();
-            (0.0, if sdd > 0.0 { sdr / sdd } else { 0.0 })
-        }
-        _ => (mean_abs, 0.0),
+    // Distances in units of their rms, so that the normal matrix is well conditioned.
+    let mean_u = used().map(|(d, _, _)| d * d).sum::<f64>() / count as f64;
+    if !(mean_u > 0.0 && mean_u.is_finite()) {
+        return None;
+    }
+    let mut a = Matrix3::zeros();
+    let mut b = Vector3::zeros();
+    for (d, y2, w) in used() {
+        let u = d * d / mean_u;
+        let f = Vector3::new(1.0, u, u * u);
+        a += w * f * f.transpose();
+        b += w * y2 * f;
+    }
+    let theta = nnls3(&a, &b);
+    let fit = Quadrature {
+        s: theta[0],
+        p: theta[1] / mean_u,
+        t: theta[2] / (mean_u * mean_u),
     };
-    let a = a.max(mean_abs * 1e-3).max(f64::MIN_POSITIVE);
-    let bound_quantile = (pairs.len() >= MIN_BOUND_SAMPLES).then(|| {
-        let mut z: Vec<f64> = pairs
-            .iter()
-            .map(|&(d, r)| (r - k1 * d - k2 * d * d) / (a + b * d))
-            .collect();
-        z.sort_by(f64::total_cmp);
-        let rank = (0.95 * (pairs.len() as f64 + 1.0)).ceil() as usize;
-        z[rank.min(z.len()) - 1]
-    });
-    Ok(LocalityModel {
-        k1,
-        k2,
-        samples: pairs.len(),
-        rms_misfit_m: (sse(k1, k2) / pairs.len() as f64).sqrt(),
-        misfit_scale: (a, b),
-        bound_quantile,
-    })
+    (fit.s.is_finite() && fit.p.is_finite() && fit.t.is_finite()).then_some(fit)
+}
+
+/// The weight of each pair (0 for `skip`): `1/m²`, `m` the mean `y2` of the
+/// [`LOCAL_NEIGHBOURS`] pairs nearest it in distance, itself excluded. The spread of a
+/// squared error grows as its square, so `1/E[y2]²` is the efficient weight; taking `E[y2]`
+/// from the neighbours rather than from a previous fit leaves no feedback through which a
+/// few small errors could pull the fit down onto themselves, and leaving the pair out of its
+/// own mean keeps its weight independent of its value, which keeps the fit unbiased.
+fn local_weights(pairs: &[(f64, f64)], skip: Option<usize>) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..pairs.len()).filter(|i| Some(*i) != skip).collect();
+    order.sort_by(|&a, &b| pairs[a].0.total_cmp(&pairs[b].0));
+    let n = order.len();
+    let k = LOCAL_NEIGHBOURS.min(n.saturating_sub(1));
+    let mean_y2 = order.iter().map(|&i| pairs[i].1).sum::<f64>() / n.max(1) as f64;
+    let floor = (mean_y2 * 1e-6).max(f64::MIN_POSITIVE);
+    let mut weights = vec![0.0; pairs.len()];
+    for (rank, &i) in order.iter().enumerate() {
+        if k == 0 {
+            weights[i] = 1.0;
+            continue;
+        }
+        // Widen a window about the pair's rank, taking the nearer side each step.
+        let (mut lo, mut hi) = (rank, rank);
+        let mut sum = 0.0;
+        for _ in 0..k {
+            let left = (lo > 0).then(|| pairs[i].0 - pairs[order[lo - 1]].0);
+            let right = (hi + 1 < n).then(|| pairs[order[hi + 1]].0 - pairs[i].0);
+            let take_left = match (left, right) {
+                (Some(l), Some(r)) => l <= r,
+                (l, _) => l.is_some(),
+            };
+            if take_left {
+                lo -= 1;
+                sum += pairs[order[lo]].1;
+            } else {
+                hi += 1;
+                sum += pairs[order[hi]].1;
+            }
+        }
+        let m = (sum / k as f64).max(floor);
+        weights[i] = 1.0 / (m * m);
+    }
+    weights
+}
+
+/// `argmin θᵀAθ − 2bᵀθ` over `θ ≥ 0` for a positive semi-definite `A`: the best of the
+/// unconstrained optima on the octant's faces (each face's free variables solved, the
+/// others zero; a face whose matrix is singular is skipped, its optimum lying on a smaller
+/// face). The origin is always feasible, so there is an answer.
+fn nnls3(a: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let mut best = (0.0, Vector3::zeros());
+    for mask in 1u8..8 {
+        let (mut m, mut r) = (*a, *b);
+        for k in 0..3 {
+            if mask & (1 << k) == 0 {
+                m.row_mut(k).fill(0.0);
+                m.column_mut(k).fill(0.0);
+                m[(k, k)] = 1.0;
+                r[k] = 0.0;
+            }
+        }
+        let Some(chol) = m.cholesky() else { continue };
+        let l = chol.l();
+        // A pivot below 10⁻⁷ of its diagonal's root: the face's variables are collinear
+        // to within round-off (squared: 10⁻¹⁴ of the diagonal, above f64's 2·10⁻¹⁶).
+        if (0..3).any(|k| l[(k, k)] <= 1e-7 * m[(k, k)].sqrt()) {
+            continue;
+        }
+        let theta = chol.solve(&r);
+        if theta.iter().any(|x| !x.is_finite() || *x < 0.0) {
+            continue;
+        }
+        let cost = theta.dot(&(a * theta)) - 2.0 * b.dot(&theta);
+        if cost < best.0 {
+            best = (cost, theta);
+        }
+    }
+    best.1
 }
 
 /// An ordinary least-squares line `y ≈ intercept + slope·x` with its R².
@@ -201,60 +432,94 @@ pub fn fit_line(points: &[(f64, f64)]) -> Option<LineFit> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn recovers_a_pure_linear_and_a_pure_quadratic_trend() {
-        let lin: Vec<(f64, f64)> = (0..20)
-            .map(|i| f64::from(i) * 0.01)
-            .map(|d| (d, 0.03 * d))
-            .collect();
-        let m = fit_locality(&lin).expect("fits");
-        assert!((m.k1 - 0.03).abs() < 1e-12 && m.k2.abs() < 1e-10);
-        let quad: Vec<(f64, f64)> = (0..20)
-            .map(|i| f64::from(i) * 0.01)
-            .map(|d| (d, 0.5 * d * d))
-            .collect();
-        let m = fit_locality(&quad).expect("fits");
-        assert!(m.k1.abs() < 1e-10 && (m.k2 - 0.5).abs() < 1e-9);
+    fn exact(k0: f64, k1: f64, k2: f64) -> Vec<(f64, f64)> {
+        (0..30)
+            .map(|i| f64::from(i) * 0.005)
+            .map(|d| {
+                (
+                    d,
+                    (k0 * k0 + (k1 * d).powi(2) + (k2 * d * d).powi(2)).sqrt(),
+                )
+            })
+            .collect()
     }
 
     #[test]
-    fn recovers_a_mixed_trend_and_clamps_negative_coefficients_to_zero() {
-        let mixed: Vec<(f64, f64)> = (1..30)
-            .map(|i| f64::from(i) * 0.01)
-            .map(|d| (d, 0.01 * d + 0.2 * d * d))
-            .collect();
-        let m = fit_locality(&mixed).expect("fits");
-        assert!((m.k1 - 0.01).abs() < 1e-10 && (m.k2 - 0.2).abs() < 1e-9);
-        // A decreasing quadratic part must not give k2 < 0.
-        let concave: Vec<(f64, f64)> = (1..30)
-            .map(|i| f64::from(i) * 0.01)
-            .map(|d| (d, 0.05 * d - 0.1 * d * d))
-            .collect();
-        let m = fit_locality(&concave).expect("fits");
-        assert!(m.k1 > 0.0 && m.k2 == 0.0);
+    fn recovers_a_floor_a_linear_and_a_quadratic_growth_alone_and_together() {
+        for (k0, k1, k2) in [
+            (0.0, 0.03, 0.0),
+            (0.0, 0.0, 0.5),
+            (0.0025, 0.0, 0.0),
+            (0.0025, 0.02, 0.0),
+            (0.001, 0.01, 0.2),
+        ] {
+            let m = fit_locality(&exact(k0, k1, k2)).expect("fits");
+            let close = |got: f64, want: f64| (got - want).abs() <= 1e-9 * want.max(1e-3);
+            assert!(
+                close(m.k0, k0) && close(m.k1, k1) && close(m.k2, k2) && m.rms_misfit_m < 1e-12,
+                "({k0}, {k1}, {k2}) fitted as ({}, {}, {})",
+                m.k0,
+                m.k1,
+                m.k2
+            );
+        }
     }
 
     #[test]
-    fn predicted_error_and_reuse_radius_are_inverse() {
-        let m = LocalityModel {
-            k1: 0.01,
-            k2: 0.2,
-            samples: 1,
-            rms_misfit_m: 0.0,
-            misfit_scale: (0.0, 0.0),
-            bound_quantile: None,
-        };
+    fn an_error_that_falls_with_distance_is_a_floor_with_no_growth() {
+        let falling: Vec<(f64, f64)> = (1..30)
+            .map(|i| f64::from(i) * 0.003)
+            .map(|d| (d, 0.01 - 0.05 * d))
+            .collect();
+        let m = fit_locality(&falling).expect("fits");
+        assert!(m.k1 == 0.0 && m.k2 == 0.0, "{m:?}");
+        // With no growth the floor² is a weighted mean of the squared errors: within their
+        // range, and below their plain mean, since the far, small errors weigh most.
+        let ms = falling.iter().map(|p| p.1 * p.1).sum::<f64>() / falling.len() as f64;
+        let least = falling.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        assert!(
+            m.k0 > least && m.k0 < ms.sqrt(),
+            "{} vs {}",
+            m.k0,
+            ms.sqrt()
+        );
+    }
+
+    #[test]
+    fn predicted_error_and_reuse_radius_are_inverse_and_the_floor_caps_the_radius() {
+        let m = LocalityModel::from_coefficients(0.0005, 0.01, 0.2);
         let r = m.reuse_radius_m(0.001);
-        assert!((m.predicted_error_m(r) - 0.001).abs() < 1e-15);
-        let flat = LocalityModel {
-            k1: 0.0,
-            k2: 0.0,
-            samples: 1,
-            rms_misfit_m: 0.0,
-            misfit_scale: (0.0, 0.0),
-            bound_quantile: None,
-        };
+        assert!(
+            r > 0.0 && (m.predicted_error_m(r) - 0.001).abs() < 1e-15,
+            "{r}"
+        );
+        assert!((m.growth_m(r).powi(2) + 0.0005f64.powi(2) - 0.001f64.powi(2)).abs() < 1e-18);
+        let flat = LocalityModel::from_coefficients(0.0, 0.0, 0.0);
         assert!(flat.reuse_radius_m(0.001).is_infinite());
+        // A floor at or above the accuracy asked for: no distance reaches it.
+        let noisy = LocalityModel::from_coefficients(0.0025, 0.02, 0.0);
+        assert_eq!(noisy.reuse_radius_m(0.001), 0.0);
+        assert_eq!(noisy.reuse_radius_m(0.0025), 0.0);
+        assert!(noisy.predicted_error_upper_m(0.01).is_none());
+    }
+
+    #[test]
+    fn the_conformal_rank_is_the_ceiling_of_95_percent_of_n_plus_1() {
+        for n in 1..2000usize {
+            let want = (0.95 * (n as f64 + 1.0) - 1e-9).ceil() as usize;
+            assert_eq!(conformal_rank(n), want, "n = {n}");
+        }
+        assert_eq!(conformal_rank(19), 19);
+        assert_eq!(conformal_rank(18), 19);
+    }
+
+    #[test]
+    fn only_the_most_recent_pairs_are_fitted() {
+        let mut pairs = vec![(0.01, 1.0); 10];
+        pairs.extend(exact(0.0025, 0.02, 0.0).iter().cycle().take(MAX_SAMPLES));
+        let m = fit_locality(&pairs).expect("fits");
+        assert_eq!(m.samples, MAX_SAMPLES);
+        assert!((m.k0 - 0.0025).abs() < 1e-12, "{m:?}");
     }
 
     #[test]

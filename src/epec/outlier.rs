@@ -49,7 +49,7 @@ pub struct Neighbour {
 pub struct CalibratedSettings {
     /// Probability that a clean vector is flagged, in (0, 0.5).
     pub false_alarm_probability: f64,
-    /// The locality model's residual growth `k1·d + k2·d²` (metres, d in metres): how much
+    /// The locality model's growth `√(k1²d² + k2²d⁴)` (metres, d in metres): how much
     /// the field itself may differ between the new vector's anchor and a neighbour's.
     pub growth: Option<(f64, f64)>,
 }
@@ -147,12 +147,12 @@ pub fn calibrated_outlier_test(
         .iter()
         .filter(|n| n.correction_m.iter().all(|x| x.is_finite()))
         .map(|n| {
-            let g = settings.growth.map_or(0.0, |(k1, k2)| {
-                k1 * n.distance_m + k2 * n.distance_m.powi(2)
+            let g2 = settings.growth.map_or(0.0, |(k1, k2)| {
+                (k1 * n.distance_m).powi(2) + (k2 * n.distance_m.powi(2)).powi(2)
             });
             (
                 n.correction_m,
-                n.covariance_m2 + Matrix3::identity() * (g * g / 3.0),
+                n.covariance_m2 + Matrix3::identity() * (g2 / 3.0),
             )
         })
         .collect();

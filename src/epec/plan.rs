@@ -91,8 +91,10 @@ pub struct Plan {
     pub pointing_residual_rad: f64,
     /// Expected error of the reuse from the locality model, metres.
     pub predicted_error_m: Option<f64>,
-    /// Its 95 % upper prediction bound, metres (the weighted bound of the sources).
+    /// Its 95 % upper prediction bound, metres.
     pub predicted_error_upper_m: Option<f64>,
+    /// The distance both are judged at ([`AppliedCorrection::reuse_distance_m`]).
+    pub reuse_distance_m: Option<f64>,
     /// Doubts for the reviewers.
     pub warnings: Vec<Warning>,
 }
@@ -201,27 +203,15 @@ pub fn plan_placement(req: &PlanRequest<'_>) -> Result<Plan, PlanError> {
             ));
         }
     }
-    let predicted_error_m = match (&req.locality, correction.sources.is_empty()) {
-        (Some(model), false) => Some(
-            correction
-                .sources
-                .iter()
-                .map(|s| s.weight * model.predicted_error_m(s.distance_m))
-                .sum::<f64>(),
+    // A blend is one reuse at its sources' weighted mean distance, as its verification is
+    // stored in the history the model and its bound were fitted to.
+    let reuse_distance_m = correction.reuse_distance_m();
+    let (predicted_error_m, predicted_error_upper_m) = match (&req.locality, reuse_distance_m) {
+        (Some(model), Some(d)) => (
+            Some(model.predicted_error_m(d)),
+            model.predicted_error_upper_m(d),
         ),
-        _ => None,
-    };
-    let predicted_error_upper_m = match (&req.locality, correction.sources.is_empty()) {
-        (Some(model), false) => correction
-            .sources
-            .iter()
-            .map(|s| {
-                model
-                    .predicted_error_upper_m(s.distance_m)
-                    .map(|u| s.weight * u)
-            })
-            .sum::<Option<f64>>(),
-        _ => None,
+        _ => (None, None),
     };
     match predicted_error_m {
         Some(e) if e > req.tolerance_m => warnings.push(warn(
@@ -257,6 +247,7 @@ pub fn plan_placement(req: &PlanRequest<'_>) -> Result<Plan, PlanError> {
         pointing_residual_rad: corrected.pointing_residual_rad,
         predicted_error_m,
         predicted_error_upper_m,
+        reuse_distance_m,
         warnings,
     })
 }

@@ -72,12 +72,10 @@ pub fn locality_plot(
 ) -> Result<String, Problem> {
     let plan = view
         .plan
-        .correction
-        .sources
-        .first()
-        .map(|s| (s.distance_m, view.plan.predicted_error_m));
+        .reuse_distance()
+        .map(|d| (d, view.plan.predicted_error_m));
     let data = crate::report::plots::LocalityPlot {
-        model: model.map(|m| (m.k1, m.k2)),
+        model: model.map(|m| (m.k0, m.k1, m.k2)),
         history: history.to_vec(),
         plan,
     };

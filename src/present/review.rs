@@ -277,9 +277,11 @@ fn predicted(plan: &PlanDoc, review: &ReviewView) -> Markup {
             "; tolerance " (mm(plan.tolerance_m)) " mm. Basis: "
             @match review.locality_model.as_ref() {
                 Some(m) => {
-                    "from the rover's locality model, error = " (format!("{:.4}", m.k1)) "·d + "
-                    (format!("{:.4}", m.k2)) "·d² (m), fitted to " (m.samples)
-                    " verified placements (rms misfit " (mm(m.rms_misfit_m)) " mm)"
+                    "from the rover's locality model, error = √(k0² + (k1·d)² + (k2·d²)²) with a floor k0 = "
+                    (mm(m.k0)) " mm, k1 = " (format!("{:.4}", m.k1)) ", k2 = " (format!("{:.4}", m.k2))
+                    " (d in m), at d = " (plan.reuse_distance().map_or("–".to_string(), |d| format!("{} mm", mm(d))))
+                    ", fitted to " (m.samples)
+                    " verified placements of the current arm-model and stereo-pair versions (rms misfit " (mm(m.rms_misfit_m)) " mm)"
                 }
                 None => {
                     "no locality model yet (" (review.locality_history.len())

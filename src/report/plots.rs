@@ -376,8 +376,9 @@ pub fn field_svg(title: &str, arrows: &[FieldArrow]) -> Result<String, PlotError
 /// What the locality plot shows.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LocalityPlot {
-    /// The fitted model `k1·d + k2·d²` (metres), when there is one.
-    pub model: Option<(f64, f64)>,
+    /// The fitted model's `(k0, k1, k2)` of `√(k0² + k1²d² + k2²d⁴)` (metres), when
+    /// there is one.
+    pub model: Option<(f64, f64, f64)>,
     /// The rover's verified history: (distance from the reused vector, final error),
     /// metres.
     pub history: Vec<(f64, f64)>,
@@ -403,10 +404,11 @@ pub fn locality_svg(title: &str, p: &LocalityPlot) -> Result<String, PlotError> 
             .fold(0.1f64, f64::max)
             * 1.1;
         let curve: Vec<(f64, f64)> = match p.model {
-            Some((k1, k2)) => (0..=100)
+            Some((k0, k1, k2)) => (0..=100)
                 .map(|i| {
                     let d = max_d * f64::from(i) / 100.0;
-                    (d * 1e3, (k1 * d + k2 * d * d) * 1e3)
+                    let e = (k0 * k0 + (k1 * d).powi(2) + (k2 * d * d).powi(2)).sqrt();
+                    (d * 1e3, e * 1e3)
                 })
                 .collect(),
             None => Vec::new(),
@@ -441,7 +443,7 @@ pub fn locality_svg(title: &str, p: &LocalityPlot) -> Result<String, PlotError> 
             .map_err(err)?
             .label(format!("verified placements ({})", p.history.len()))
             .legend(|(x, y)| Circle::new((x, y), 3, RGBColor(120, 120, 120).filled()));
-        if let Some((k1, k2)) = p.model {
+        if let Some((k0, k1, k2)) = p.model {
             chart
                 .draw_series(LineSeries::new(
                     curve,
@@ -449,8 +451,8 @@ pub fn locality_svg(title: &str, p: &LocalityPlot) -> Result<String, PlotError> 
                 ))
                 .map_err(err)?
                 .label(format!(
-                    "locality model {:.4}·d + {:.4}·d² (d, error in m)",
-                    k1, k2
+                    "locality model √({:.4}² + ({:.4}·d)² + ({:.4}·d²)²) (d, error in m)",
+                    k0, k1, k2
                 ))
                 .legend(|(x, y)| {
                     PathElement::new(

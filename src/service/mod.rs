@@ -427,22 +427,30 @@ impl Service {
         Ok((rovers, report.checked))
     }
 
-    /// The rover's locality model from its verification history (`None` below
-    /// [`MIN_LOCALITY_SAMPLES`]), fitted once and kept until the next verification.
+    /// The rover's locality model from the verifications of its current arm-model and
+    /// stereo-pair versions (`None` below [`MIN_LOCALITY_SAMPLES`]), fitted once, off the
+    /// request threads (the bound refits once per verification left out), and kept until
+    /// the next verification or version.
     async fn locality_model(&self, rover_id: i64) -> Result<Option<LocalityModel>, StoreError> {
-        if let Some(m) = read(&self.locality).get(&rover_id).copied() {
+        if let Some(m) = read(&self.locality).get(&rover_id).cloned() {
             return Ok(m);
         }
         let generation = self.locality_generation.load(Ordering::Acquire);
-        let history = self.store.locality_history(rover_id).await?;
+        let history = self.store.locality_history(rover_id, false).await?;
         let model = if history.len() >= MIN_LOCALITY_SAMPLES {
-            fit_locality(&history).ok()
+            tokio::task::spawn_blocking(move || fit_locality(&history).ok())
+                .await
+                .map_err(|e| {
+                    StoreError::Corrupt(format!(
+                        "the locality model of rover {rover_id} could not be fitted: {e}"
+                    ))
+                })?
         } else {
             None
         };
         // A verification committed while we read: do not cache what may predate it.
         if self.locality_generation.load(Ordering::Acquire) == generation {
-            write(&self.locality).insert(rover_id, model);
+            write(&self.locality).insert(rover_id, model.clone());
         }
         Ok(model)
     }
@@ -583,6 +591,8 @@ impl Service {
             Some(have) if have.version >= rec.version => {}
             _ => {
                 arms.insert(rec.rover_id, rec.clone());
+                drop(arms);
+                self.forget_locality(rec.rover_id);
             }
         }
     }
@@ -610,6 +620,8 @@ impl Service {
             Some(have) if have.version >= rec.version => {}
             _ => {
                 pairs.insert(key, rec.clone());
+                drop(pairs);
+                self.forget_locality(rec.rover_id);
             }
         }
     }

@@ -230,7 +230,14 @@ impl Service {
             .pair_models(models.rover.id, &input.stereo_pair)
             .await?;
         let growth = self.locality_model(models.rover.id).await?;
-        self.compute_with(models, &pair, input, purpose, extra_neighbours, growth)
+        self.compute_with(
+            models,
+            &pair,
+            input,
+            purpose,
+            extra_neighbours,
+            growth.as_ref(),
+        )
     }
 
     /// The CPU part of [`Service::compute`], with the stereo pair resolved.
@@ -241,7 +248,7 @@ impl Service {
         input: &ObservationInput,
         purpose: &'static str,
         extra_neighbours: &[(Vector3<f64>, Vector3<f64>, nalgebra::Matrix3<f64>)],
-        growth: Option<LocalityModel>,
+        growth: Option<&LocalityModel>,
     ) -> Result<Computed, Problem> {
         let arm = &models.arm;
         let q = input.joints.as_slice();
@@ -374,7 +381,7 @@ impl Service {
                 &neighbours,
                 &CalibratedSettings {
                     false_alarm_probability: self.settings.outlier_false_alarm_probability,
-                    growth: growth.map(|m| (m.k1.max(0.0), m.k2.max(0.0))),
+                    growth: growth.map(|m| (m.k1, m.k2)),
                 },
             )
             .map_err(|e| Problem::invalid(e.to_string()))?;
@@ -548,7 +555,7 @@ impl Service {
             for (i, o) in inputs.iter().enumerate() {
                 let pair = &pairs[&o.stereo_pair];
                 let c = self
-                    .compute_with(&models, pair, o, "observation", &earlier, growth)
+                    .compute_with(&models, pair, o, "observation", &earlier, growth.as_ref())
                     .map_err(|e| e.at(&format!("observations[{i}]")))?;
                 if c.new.accepted {
                     earlier.push((

@@ -185,11 +185,13 @@ pub struct CachedDetail {
     pub standard_error_m: f64,
     /// The spread of the first n members, n = 2, 3, …, metres.
     pub running_spread_m: Vec<f64>,
-    /// The count from which the running spread stayed within 10 % of its final value
-    /// (null below 10 members).
+    /// The plateau: the first count n (10 or more) whose spread stayed within 10 % of
+    /// itself through 2n members. It depends on the first 2n members only, so more members
+    /// do not move it (null until 2n members confirm one, or while the spread keeps
+    /// changing).
     pub plateau_count: Option<usize>,
-    /// Twice the plateau count: how many Ranger's rule would collect (null without a
-    /// plateau).
+    /// Twice the plateau count: how many Ranger's rule would collect, at most the members
+    /// there are (null without a plateau).
     pub recommended_count: Option<usize>,
     /// Why a fiducial with corners was averaged by position only (some members were
     /// point sightings), when it was.
@@ -294,6 +296,24 @@ pub struct TriangulatedTarget {
     pub ray_gap_m: f64,
 }
 
+impl PlanDoc {
+    /// The distance the plan's reuse is judged at: `reuse_distance_m`, or for a plan
+    /// stored before it existed the weighted mean of its sources' distances.
+    pub fn reuse_distance(&self) -> Option<f64> {
+        if self.reuse_distance_m.is_some() {
+            return self.reuse_distance_m;
+        }
+        let sources = &self.correction.sources;
+        let weight: f64 = sources.iter().map(|s| s.weight).sum();
+        if weight > 0.0 {
+            let d = sources.iter().map(|s| s.weight * s.distance_m).sum::<f64>() / weight;
+            d.is_finite().then_some(d)
+        } else {
+            sources.first().map(|s| s.distance_m)
+        }
+    }
+}
+
 /// The immutable part of a placement (stored as it was computed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[schema(as = Plan)]
@@ -326,6 +346,16 @@ pub struct PlanDoc {
     /// The verifications the locality model behind both was fitted to (null: none yet).
     #[serde(default)]
     pub locality_samples: Option<usize>,
+    /// The distance both are judged at, metres: the source's distance, or for a blend the
+    /// weighted mean of its sources' distances, at which its verification also enters the
+    /// locality history (null: no correction; absent in older plans).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reuse_distance_m: Option<f64>,
+    /// The locality model's floor, metres: the error its verifications show at distance
+    /// 0, the noise of the two looks a verification compares (null: no model; absent in
+    /// older plans).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub locality_floor_m: Option<f64>,
     /// Accuracy required, metres.
     pub tolerance_m: f64,
     /// Whether the plan corrected the pointing, and from which source (absent in plans

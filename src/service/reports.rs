@@ -4,7 +4,8 @@
 use std::collections::HashMap;
 
 use super::input::{CorrectionFilter, Sol};
-use super::{Service, read};
+use super::{Service, internal, read};
+use crate::epec::locality::fit_locality;
 use crate::problem::{Problem, finite_result};
 use crate::report::degradation::{Report, ReportError, Sample, Settings, degradation};
 use crate::store::{CorrectionRecord, ObservationQuality};
@@ -97,7 +98,7 @@ impl Service {
     /// # Errors
     /// Not found for an unknown placement.
     pub async fn review_view(&self, id: i64) -> Result<ReviewView, Problem> {
-        let (placement, locality_history, locality_model) = self.locality_data(id).await?;
+        let (placement, locality_history, locality_model) = self.locality_data(id, false).await?;
         let plan = &placement.plan;
         let ids: Vec<i64> = plan
             .correction
@@ -205,13 +206,16 @@ impl Service {
     }
 
     /// What a placement's locality plot shows: the plan, the rover's verified history
-    /// `(distance to the reused vector, final error)` and its fitted model.
+    /// `(distance to the reused vector, final error)` and its fitted model. The history
+    /// and model are those of the current arm-model and stereo-pair versions, or of every
+    /// version with `all_versions` (the model then fitted to them for this answer only).
     ///
     /// # Errors
     /// Not found for an unknown placement.
     pub async fn locality_data(
         &self,
         id: i64,
+        all_versions: bool,
     ) -> Result<
         (
             super::placements::PlacementView,
@@ -221,8 +225,20 @@ impl Service {
         Problem,
     > {
         let view = self.placement(id).await?;
-        let history = self.store.locality_history(view.rec.rover_id).await?;
-        let model = self.locality_model(view.rec.rover_id).await?;
+        let history = self
+            .store
+            .locality_history(view.rec.rover_id, all_versions)
+            .await?;
+        let model = match all_versions {
+            true if history.len() >= super::MIN_LOCALITY_SAMPLES => {
+                let pairs = history.clone();
+                tokio::task::spawn_blocking(move || fit_locality(&pairs).ok())
+                    .await
+                    .map_err(|e| internal(&e))?
+            }
+            true => None,
+            false => self.locality_model(view.rec.rover_id).await?,
+        };
         Ok((view, history, model))
     }
 

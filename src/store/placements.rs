@@ -743,18 +743,34 @@ impl Store {
     }
 
     /// (distance to the applied vector, final error) of every verification of a rover's
-    /// placements that applied a vector: the data of its locality model. `CROSS JOIN`
-    /// makes SQLite walk the verifications and look placements up, not scan every placement
-    /// of the rover (2 ms per plan at 40,000 placements, against 3 µs).
+    /// placements that applied a vector, oldest first: the data of its locality model.
+    /// Unless `all_versions`, only placements planned with the rover's current arm-model
+    /// version and verified through the current version of their stereo pair: a new
+    /// version changes the errors the model describes. `CROSS JOIN` makes SQLite walk the
+    /// verifications and look the rest up, not scan every placement of the rover (2 ms per
+    /// plan at 40,000 placements, against 3 µs).
     ///
     /// # Errors
     /// [`StoreError::Sqlx`].
-    pub async fn locality_history(&self, rover_id: i64) -> Result<Vec<(f64, f64)>, StoreError> {
+    pub async fn locality_history(
+        &self,
+        rover_id: i64,
+        all_versions: bool,
+    ) -> Result<Vec<(f64, f64)>, StoreError> {
         let rows: Vec<(f64, f64)> = sqlx::query_as(
-            "SELECT v.source_distance_m, v.final_error_m FROM verifications v CROSS JOIN placements p ON p.id = v.placement_id
-             WHERE p.rover_id = ? AND v.source_distance_m IS NOT NULL ORDER BY v.id",
+            "SELECT v.source_distance_m, v.final_error_m FROM verifications v
+             CROSS JOIN placements p ON p.id = v.placement_id
+             CROSS JOIN observations o ON o.id = v.observation_id
+             CROSS JOIN arm_models am ON am.id = p.arm_model_id
+             CROSS JOIN stereo_pairs sp ON sp.id = o.stereo_pair_id
+             WHERE p.rover_id = ?1 AND v.source_distance_m IS NOT NULL
+               AND (?2 OR (am.version = (SELECT MAX(version) FROM arm_models WHERE rover_id = ?1)
+                   AND sp.version = (SELECT MAX(s2.version) FROM stereo_pairs s2
+                                     WHERE s2.rover_id = ?1 AND s2.name = sp.name)))
+             ORDER BY v.id",
         )
         .bind(rover_id)
+        .bind(all_versions)
         .fetch_all(&self.pool)
         .await?;
         Ok(rows)

@@ -382,3 +382,26 @@ pub fn render_rows(
 
 /// Page size of an export's reads.
 pub const EXPORT_PAGE: i64 = 1000;
+
+/// Which verifications a locality plot shows.
+#[derive(Debug, Clone, Copy, Default, Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct LocalityQuery {
+    /// `current` (the default): the verifications of the current arm-model and
+    /// stereo-pair versions, which the plans' predictions rest on; `all`: every version's,
+    /// with the model refitted to them.
+    #[serde(default)]
+    pub versions: LocalityVersions,
+}
+
+/// The versions a locality plot covers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum LocalityVersions {
+    /// The current arm-model and stereo-pair versions.
+    #[default]
+    Current,
+    /// Every version.
+    All,
+}

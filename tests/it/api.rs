@@ -1393,6 +1393,127 @@ async fn plans_carry_the_95_percent_bound_once_19_verifications_exist() {
     s.shutdown().await;
 }
 
+/// The service case: 23 verified reuses at 0.5–5 cm whose errors are
+/// √(2.5 mm² + (0.04·d)²), the floor being the looks' own noise. A model through zero
+/// promised 0.43 mm five millimetres from a vector; the model with a floor predicts the
+/// floor there and warns against a 1 mm tolerance. A new stereo-pair version then starts
+/// the history afresh, and the old one stays on request.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_looks_noise_floor_is_predicted_near_a_vector_and_a_new_pair_version_starts_afresh() {
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let obs = s.table3_observation().await;
+    let anchor = v3(&obs["stereo_position_m"]);
+    let (floor_m, k1) = (0.0025, 0.04);
+    let truth = |d: f64| (floor_m * floor_m + (k1 * d).powi(2)).sqrt();
+    let mut pairs = Vec::new();
+    for i in 0..23 {
+        let sol = 699 + 2 * i as i64;
+        // Targets spiral out from the anchor, 0.5 to 5 cm, each in its own direction.
+        let offset = 0.005 + 0.045 * f64::from(i) / 22.0;
+        let angle = 2.399_963 * f64::from(i);
+        let target = anchor + offset * Vector3::new(angle.cos(), angle.sin(), 0.3).normalize();
+        let (plan, id) = s.uplinked(&placement_body(sol, target), sol).await;
+        let d = plan["reuse_distance_m"].as_f64().expect("a reuse distance");
+        // The vision sees the tool off by `truth(d)` along x from where the applied
+        // correction put it: the verification's true error is the applied one minus that.
+        let applied = v3(&plan["correction"]["vector_m"]);
+        let q = floats(&plan["joints_rad"]);
+        let c_true = applied - Vector3::new(truth(d), 0.0, 0.0);
+        let (st, ver) = s
+            .post(
+                &format!("/v1/placements/{id}/verification"),
+                &observation_body(sol + 1, &q, c_true),
+            )
+            .await;
+        assert_eq!(st, StatusCode::CREATED, "{ver}");
+        let e = ver["final_error_m"].as_f64().expect("e");
+        assert!(
+            (e - truth(d)).abs() < 2e-6,
+            "final error {e} against {}",
+            truth(d)
+        );
+        pairs.push((d, e));
+    }
+    let spread = pairs.iter().map(|p| p.0).fold(0.0, f64::max);
+    assert!(spread > 0.03, "the reuses span distances up to {spread} m");
+    let mut near = placement_body(800, anchor + Vector3::new(0.005, 0.0, 0.0));
+    near["tolerance_m"] = json!(0.001);
+    let (st, plan) = s.post("/v1/rovers/mer-b/placements", &near).await;
+    assert_eq!(st, StatusCode::CREATED, "{plan}");
+    let d = plan["reuse_distance_m"].as_f64().expect("d");
+    let predicted = plan["predicted_error_m"].as_f64().expect("a prediction");
+    // The errors lie on the model's own curve to within the 2 µm of the final errors'
+    // round trip, so the fit recovers it to a fraction of a percent; 1 % leaves room.
+    assert!(
+        (predicted / truth(d) - 1.0).abs() < 0.01,
+        "predicted {predicted} m at {d} m, true {}",
+        truth(d)
+    );
+    let floor = plan["locality_floor_m"].as_f64().expect("the floor");
+    assert!((floor / floor_m - 1.0).abs() < 0.01, "floor {floor}");
+    assert!(
+        plan["warnings"]
+            .as_array()
+            .expect("w")
+            .iter()
+            .any(|w| w["code"] == "predicted_error_above_tolerance"),
+        "{}",
+        plan["warnings"]
+    );
+    let svg = async |query: &str| {
+        let r = s
+            .client
+            .get(format!(
+                "{}/v1/placements/{}/locality.svg{query}",
+                s.base, plan["id"]
+            ))
+            .send()
+            .await
+            .expect("request");
+        assert_eq!(r.status(), StatusCode::OK);
+        r.text().await.expect("svg")
+    };
+    assert!(svg("").await.contains("verified placements (23)"));
+    // A recalibrated pair: the verifications through version 1 no longer describe it.
+    let (st, pair) = s
+        .post(
+            "/v1/rovers/mer-b/stereo-pairs",
+            &json!({"name": "front_hazcam", "left": epec::models::builtin::MER_B_HAZCAM_LEFT,
+                    "right": epec::models::builtin::MER_B_HAZCAM_RIGHT, "expected_current_version": 1}),
+        )
+        .await;
+    assert_eq!(st, StatusCode::CREATED, "{pair}");
+    let (_, plan) = s.post("/v1/rovers/mer-b/placements", &near).await;
+    assert!(plan["predicted_error_m"].is_null(), "{plan}");
+    assert!(plan["locality_samples"].is_null(), "{plan}");
+    assert!(
+        plan["warnings"]
+            .as_array()
+            .expect("w")
+            .iter()
+            .any(|w| w["code"] == "no_locality_model")
+    );
+    let current = svg("").await;
+    assert!(
+        current.contains("verified placements (0)"),
+        "current versions only"
+    );
+    assert!(
+        svg("?versions=all")
+            .await
+            .contains("verified placements (23)")
+    );
+    let (st, problem) = s
+        .get(&format!(
+            "/v1/placements/{}/locality.svg?versions=some",
+            plan["id"]
+        ))
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{problem}");
+    s.shutdown().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn concurrent_plans_are_committed_together_and_each_caller_gets_its_own() {
     let (_dir, db) = temp_db();

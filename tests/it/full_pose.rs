@@ -361,11 +361,10 @@ async fn cached_corrections_average_repeated_sightings_and_placements_reuse_them
     let ss_mean: f64 = seen.iter().map(|p| (p - mean).norm_squared()).sum();
     let last = running.last().unwrap().as_f64().unwrap();
     assert!((last - (ss_mean / (n as f64 - 1.0)).sqrt()).abs() < 1e-12);
-    let plateau = k["detail"]["plateau_count"]
-        .as_u64()
-        .expect("15 or more members, over the 10 a plateau needs");
-    assert!((2..=n as u64).contains(&plateau));
-    assert_eq!(k["detail"]["recommended_count"], json!(2 * plateau));
+    // A plateau at 10 members needs 20 to confirm it: 15 show none yet.
+    assert!(n < 20);
+    assert!(k["detail"]["plateau_count"].is_null(), "{k}");
+    assert!(k["detail"]["recommended_count"].is_null(), "{k}");
     assert!(k["detail"]["spread_rad"].as_f64().unwrap() > 0.0);
     // The mean's correction is kinematic minus seen: c, to the averaged noise (each
     // sighting scatters by about 4 mm here; fifteen by about 1 mm; 6 mm is over five

@@ -43,8 +43,8 @@ fn scenario(rng: &mut ChaCha8Rng, with_growth: bool) -> Scenario {
             let cov = covariance(rng, scale);
             let distance_m: f64 = rng.random_range(0.0..0.1);
             let field = growth.map_or(Vector3::zeros(), |(k1, k2)| {
-                let g: f64 = k1 * distance_m + k2 * distance_m * distance_m;
-                draw(rng, &(Matrix3::identity() * (g * g / 3.0)))
+                let g2: f64 = (k1 * distance_m).powi(2) + (k2 * distance_m * distance_m).powi(2);
+                draw(rng, &(Matrix3::identity() * (g2 / 3.0)))
             });
             Neighbour {
                 correction_m: truth + field + draw(rng, &cov),
@@ -62,13 +62,14 @@ fn scenario(rng: &mut ChaCha8Rng, with_growth: bool) -> Scenario {
     }
 }
 
-/// The covariance of the centre for clean neighbours: `(Σ (Σᵢ + g²/3·I)⁻¹)⁻¹`.
+/// The covariance of the centre for clean neighbours: `(Σ (Σᵢ + g²/3·I)⁻¹)⁻¹`, with
+/// `g² = k1²d² + k2²d⁴`.
 fn centre_covariance(s: &Scenario) -> Matrix3<f64> {
     let info = s.neighbours.iter().fold(Matrix3::zeros(), |a, n| {
-        let g = s.growth.map_or(0.0, |(k1, k2)| {
-            k1 * n.distance_m + k2 * n.distance_m.powi(2)
+        let g2 = s.growth.map_or(0.0, |(k1, k2)| {
+            (k1 * n.distance_m).powi(2) + (k2 * n.distance_m.powi(2)).powi(2)
         });
-        a + (n.covariance_m2 + Matrix3::identity() * (g * g / 3.0))
+        a + (n.covariance_m2 + Matrix3::identity() * (g2 / 3.0))
             .try_inverse()
             .expect("positive definite")
     });

@@ -337,15 +337,67 @@ fn the_running_spread_is_the_prefix_standard_deviation() {
             .sqrt();
         assert!((s - two_pass).abs() < 1e-12, "n = {n}: {s} vs {two_pass}");
     }
-    // A curve that falls and then stays within 10 % of its last value from n = 6 on.
-    let curve = [5.0, 4.0, 3.0, 2.0, 1.05, 1.0, 0.98, 1.0, 1.0, 1.0];
-    assert_eq!(plateau_count(&curve), Some(6));
-    // Too few readings to call a plateau.
-    assert_eq!(plateau_count(&curve[..7]), None);
-    // A curve still falling like 1/k settles only at its end: for n = 2…21 it is 1/(n−1),
-    // and |1/18 − 1/20| > 10 % of 1/20 while |1/19 − 1/20| is not, so from n = 20.
-    let falling: Vec<f64> = (0..20).map(|k| 1.0 / f64::from(k + 1)).collect();
-    assert_eq!(plateau_count(&falling), Some(20));
+    // A spread of 2 up to n = 11 and 1 from n = 12 on: n = 10 and 11 see the step within
+    // their horizon, n = 12 sees none through 24 readings.
+    let step: Vec<f64> = (2..=41).map(|n| if n < 12 { 2.0 } else { 1.0 }).collect();
+    assert_eq!(plateau_count(&step), Some(12));
+    // Until 24 readings confirm it, no plateau.
+    assert_eq!(plateau_count(&step[..22]), None);
+    assert_eq!(plateau_count(&step[..23]), Some(12));
+    // A spread still falling like 1/(n − 1) halves from n to 2n: it never plateaus.
+    let falling: Vec<f64> = (0..200).map(|k| 1.0 / f64::from(k + 1)).collect();
+    assert_eq!(plateau_count(&falling), None);
+}
+
+#[test]
+fn the_plateau_of_pure_noise_does_not_move_as_more_is_collected() {
+    // 300 seeds of 2,000 sightings of three-dimensional unit noise. The plateau depends on
+    // the first 2n readings only, so once 20, 90 or 400 readings show one, 2,000 show the
+    // same (judging against the final spread, the plateau's median was 14, 33 and 55 at
+    // 20, 90 and 2,000 readings). And a spread that grows with the count (a settling arm
+    // whose scatter rises as 1 + i with the reading i) shows none.
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let (mut seen_at, mut drifting_plateaus) = ([0usize; 3], 0usize);
+    for seed in 0..300u64 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut n = || -> f64 { StandardNormal.sample(&mut rng) };
+        let noise: Vec<Vector3<f64>> = (0..2000).map(|_| Vector3::new(n(), n(), n())).collect();
+        let running = running_spread(&noise);
+        let full = plateau_count(&running);
+        assert!(
+            full.is_some(),
+            "seed {seed}: 2,000 readings of noise plateau"
+        );
+        for (k, count) in [20usize, 90, 400].into_iter().enumerate() {
+            if let Some(p) = plateau_count(&running[..count - 1]) {
+                seen_at[k] += 1;
+                assert_eq!(Some(p), full, "seed {seed}: {count} readings");
+            }
+        }
+        let drifting: Vec<Vector3<f64>> = noise
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p * (1.0 + i as f64))
+            .collect();
+        let dp = plateau_count(&running_spread(&drifting));
+        drifting_plateaus += usize::from(dp.is_some());
+    }
+    // Every seed's 90 readings confirm a plateau at 45 or before (pure noise's spread
+    // changes by about 1/√(12n) = 9 % from n = 10 to 20, within the 10 % band more often
+    // than not, and by 4 % from 45 to 90); the count is reported for the record.
+    assert_eq!(seen_at[1], 300, "{seen_at:?}");
+    assert_eq!(seen_at[2], 300, "{seen_at:?}");
+    assert!(seen_at[0] > 0, "{seen_at:?}");
+    eprintln!("plateaus seen at 20/90/400 readings: {seen_at:?}");
+    // A scatter growing as the reading's index makes the spread of n readings grow as n
+    // (its rms over the first n readings is n/√3 to within 10 % from n = 10): it doubles
+    // from n to 2n, nine times the band. Only at n = 10 can chance hide that: the spread of
+    // the first ten is dominated by their last few (about 8 degrees of freedom), and must
+    // come out 1.8 times its expectation, P(χ²₈/8 > 3.2) ≈ 0.12 %. So at most 3 of 300
+    // seeds (1 %, eight times that).
+    eprintln!("drifting spreads with a plateau: {drifting_plateaus} of 300");
+    assert!(drifting_plateaus <= 3, "{drifting_plateaus}");
 }
 
 #[test]

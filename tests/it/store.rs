@@ -291,7 +291,12 @@ async fn the_placement_state_machine_refuses_illegal_transitions_and_logs_every_
         Err(StoreError::NotFound(_))
     ));
     assert_eq!(s.placement(second).await.expect("new").status, "proposed");
-    assert!(s.locality_history(rover).await.expect("history").is_empty());
+    assert!(
+        s.locality_history(rover, false)
+            .await
+            .expect("history")
+            .is_empty()
+    );
 }
 
 #[tokio::test]
