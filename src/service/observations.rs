@@ -11,7 +11,9 @@ use super::records::{CornerResult, FlagDto, PoseCorrectionDto, PoseDetail};
 use super::{RoverModels, Service, internal, unknown};
 use crate::epec::locality::LocalityModel;
 use crate::epec::observation::{Flag, Observation, QualitySettings, observe};
-use crate::epec::outlier::{CalibratedSettings, Neighbour, calibrated_outlier_test};
+use crate::epec::outlier::{
+    CalibratedSettings, FieldVariation, Neighbour, calibrated_outlier_test,
+};
 use crate::epec::pose::{
     CornerPixels, PoseCorrection, PoseObservation, PoseObservationInput, observe_pose,
 };
@@ -359,10 +361,10 @@ impl Service {
             let own = observation.covariance_m2;
             let mut neighbours: Vec<Neighbour> = stored
                 .iter()
-                .map(|(c, d)| Neighbour {
+                .map(|(c, _)| Neighbour {
                     correction_m: Vector3::from(c.correction_m),
                     covariance_m2: c.covariance_m2.as_ref().map_or(own, symmetric),
-                    distance_m: *d,
+                    offset_m: Vector3::from(c.location_m) - p,
                 })
                 .collect();
             neighbours.extend(
@@ -372,7 +374,7 @@ impl Service {
                     .map(|(at, c, cov)| Neighbour {
                         correction_m: *c,
                         covariance_m2: *cov,
-                        distance_m: (at - p).norm(),
+                        offset_m: at - p,
                     }),
             );
             let test = calibrated_outlier_test(
@@ -381,7 +383,10 @@ impl Service {
                 &neighbours,
                 &CalibratedSettings {
                     false_alarm_probability: self.settings.outlier_false_alarm_probability,
-                    growth: growth.map(|m| (m.k1, m.k2)),
+                    // The rover's locality growth, or the prior until it has one.
+                    field: Some(growth.map_or(FieldVariation::PRIOR, |m| {
+                        FieldVariation::from_growth(m.k1, m.k2)
+                    })),
                 },
             )
             .map_err(|e| Problem::invalid(e.to_string()))?;

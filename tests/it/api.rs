@@ -1901,3 +1901,66 @@ async fn placements_can_ask_for_vectors_measured_at_a_similar_attitude() {
     assert_eq!(page["items"].as_array().map(Vec::len), Some(3));
     s.shutdown().await;
 }
+
+/// The issue's service case: a new rover (no locality model yet), 300 honest vectors at
+/// 0.3 px of pixel noise in a 6.9 mm field (Table 3's vector) that changes by up to 8 mm
+/// per 10 cm per axis (at most 0.121 m per m in any direction). With no field variation
+/// assumed before a locality model exists, as before, the service rejected 52 of these 300
+/// as outliers (the issue measured 46 % in a field like it); the prior (a Gaussian field
+/// growing 0.14 m per m) covers it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn honest_vectors_in_a_smooth_field_are_not_rejected_on_a_new_rover() {
+    use rand::{Rng, SeedableRng};
+    use rand_distr::{Distribution, Normal};
+    let (_dir, db) = temp_db();
+    let s = Server::start(&db).await;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2727);
+    let pixel_noise = Normal::new(0.0, 0.3).expect("normal");
+    let c0 = Vector3::from(TABLE3_C);
+    let p0 = arm().forward("turret", &Q0).expect("fk").position_m;
+    // A linear field, 2–8 mm per 10 cm in each component, in mixed directions.
+    let gradient = nalgebra::Matrix3::new(0.08, -0.05, 0.03, 0.02, 0.08, -0.06, -0.04, 0.05, 0.08);
+    let (l, r) = hazcams();
+    let (mut posted, mut outliers) = (0usize, 0usize);
+    while posted < 300 {
+        let q: Vec<f64> = Q0
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                if i < 4 {
+                    q + rng.random_range(-0.12..0.12)
+                } else {
+                    *q
+                }
+            })
+            .collect();
+        let p_kin = arm().forward("turret", &q).expect("fk").position_m;
+        let c = c0 + gradient * (p_kin - p0);
+        let truth = p_kin - c;
+        let (Ok(lp), Ok(rp)) = (l.project_point(&truth), r.project_point(&truth)) else {
+            continue;
+        };
+        let mut n = || pixel_noise.sample(&mut rng);
+        let body = json!({"sol": 698 + (posted / 20) as i64, "fiducial": "turret", "joints_rad": q,
+            "stereo_pair": "front_hazcam",
+            "left_pixel": [lp.x + n(), lp.y + n()], "right_pixel": [rp.x + n(), rp.y + n()]});
+        let (st, obs) = s.post("/v1/rovers/mer-b/observations", &body).await;
+        if st != StatusCode::CREATED {
+            // A pose whose fiducial lies off the images' usable area is refused, not
+            // stored: it is not one of the 300.
+            assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{obs}");
+            continue;
+        }
+        posted += 1;
+        let flags = obs["flags"].as_array().expect("flags");
+        outliers += usize::from(flags.iter().any(|f| f["code"] == "outlier"));
+    }
+    // At the 0.1 % setting 0.3 rejections are expected of 300 (fewer still where the field
+    // is smoother than the prior); P(Poisson(0.3) ≥ 3) = 0.36 %.
+    eprintln!("{outliers} of {posted} honest vectors rejected as outliers");
+    assert!(
+        outliers < 3,
+        "{outliers} of {posted} honest vectors rejected as outliers"
+    );
+    s.shutdown().await;
+}
