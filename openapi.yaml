@@ -1705,6 +1705,12 @@ components:
       - name
       - loading
       type: object
+    LocalityVersions:
+      description: 'The versions a locality plot covers: `current` or `all`.'
+      enum:
+      - current
+      - all
+      type: string
     Measurement:
       additionalProperties: false
       description: One measured pose.

@@ -114,7 +114,7 @@ pub type SharedState = Arc<AppState>;
         admin::revoke_token,
         admin::audit,
     ),
-    components(schemas(ProblemDoc, crate::wire::IkAllResponse))
+    components(schemas(ProblemDoc, crate::wire::IkAllResponse, crate::wire::LocalityVersions))
 )]
 pub struct ApiDoc;
 

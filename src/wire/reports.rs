@@ -395,7 +395,7 @@ pub struct LocalityQuery {
     pub versions: LocalityVersions,
 }
 
-/// The versions a locality plot covers.
+/// The versions a locality plot covers: `current` or `all`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum LocalityVersions {
