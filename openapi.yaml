@@ -1205,6 +1205,22 @@ components:
       - message
       - rejects
       type: object
+    FoldFailure:
+      description: A sol the leave-one-sol-out check could not predict.
+      properties:
+        reason:
+          description: Why its sightings could not be predicted from the others.
+          type: string
+        sol:
+          description: The sol held out.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+      required:
+      - sol
+      - reason
+      type: object
     Group:
       description: The statistics of one group of vectors (a cell or the whole workspace).
       properties:
@@ -1425,11 +1441,20 @@ components:
           format: double
           type: number
         cross_validated_rms_m:
-          description: Leave-one-sol-out RMS disagreement, metres (null with one sol).
+          description: |-
+            Leave-one-sol-out RMS disagreement, metres, over the sightings of the sols that
+            could be predicted (null with one sol, or when none could).
           format: double
           type:
           - number
           - 'null'
+        cross_validation_failures:
+          description: |-
+            The sols the leave-one-sol-out check could not predict, each with its reason
+            (empty for identifications stored before it was reported).
+          items:
+            $ref: '#/components/schemas/FoldFailure'
+          type: array
         diagnosis:
           $ref: '#/components/schemas/Diagnosis'
           description: The field-shape diagnosis.

@@ -96,6 +96,12 @@ pub fn run(a: IdentifyArgs) -> Result<Output, Problem> {
             p.name, p.delta, p.standard_error, p.unit
         );
     }
+    for f in &r.cross_validation_failures {
+        println!(
+            "\nLeave-one-sol-out: sol {} could not be predicted: {}",
+            f.sol, f.reason
+        );
+    }
     if !r.unidentifiable.is_empty() {
         println!("\nCannot be separated by these sightings:");
         for c in &r.unidentifiable {

@@ -158,18 +158,21 @@ impl AppliedCorrection {
     /// predicts the blend's error at it, so that a blend is one reuse to the model, like
     /// the ones it was fitted to.
     pub fn reuse_distance_m(&self) -> Option<f64> {
-        let weight: f64 = self.sources.iter().map(|s| s.weight).sum();
-        if weight.is_nan() || weight <= 0.0 {
-            return self.sources.first().map(|s| s.distance_m);
-        }
-        let d = self
-            .sources
-            .iter()
-            .map(|s| s.weight * s.distance_m)
-            .sum::<f64>()
-            / weight;
-        d.is_finite().then_some(d)
+        weighted_distance_m(self.sources.iter().map(|s| (s.weight, s.distance_m)))
     }
+}
+
+/// The weighted mean of `(weight, distance_m)` pairs, or the first pair's distance when
+/// the weights do not sum to a positive number (a `nearest` correction); `None` without
+/// pairs or when the mean is not finite.
+pub fn weighted_distance_m(pairs: impl Iterator<Item = (f64, f64)> + Clone) -> Option<f64> {
+    let weight: f64 = pairs.clone().map(|(w, _)| w).sum();
+    if weight.is_nan() || weight <= 0.0 {
+        let mut pairs = pairs;
+        return pairs.next().map(|(_, d)| d);
+    }
+    let d = pairs.map(|(w, d)| w * d).sum::<f64>() / weight;
+    d.is_finite().then_some(d)
 }
 
 /// Pick the correction for `target_m` from `candidates` (any order; rejected ones are
@@ -302,6 +305,22 @@ fn covariance_blend(in_range: &[(f64, &StoredCorrection)]) -> Option<AppliedCorr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reuse_distance_is_the_weighted_mean_or_the_first_without_weights() {
+        // (1·0.01 + 2·0.04)/3 = 0.03 by hand.
+        let d = weighted_distance_m([(1.0, 0.01), (2.0, 0.04)].into_iter()).expect("mean");
+        assert!((d - 0.03).abs() < 1e-15, "{d}");
+        assert_eq!(
+            weighted_distance_m([(0.0, 0.02), (0.0, 0.05)].into_iter()),
+            Some(0.02)
+        );
+        assert_eq!(
+            weighted_distance_m([(f64::NAN, 0.02)].into_iter()),
+            Some(0.02)
+        );
+        assert_eq!(weighted_distance_m(std::iter::empty()), None);
+    }
 
     fn c(id: i64, sol: i64, at: [f64; 3], v: [f64; 3], accepted: bool) -> StoredCorrection {
         StoredCorrection {

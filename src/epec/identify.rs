@@ -12,8 +12,14 @@
 //! the nominal models (`Σᵢ = σ²·G·Gᵀ + J_q·diag(σ_enc²)·J_qᵀ`, pixel and encoder noise), and
 //! a Gaussian prior pulls every parameter toward its nominal value with the σ of its class
 //! (the EPEC paper's Table 1, times `prior_scale`). Levenberg–Marquardt minimizes
-//! `Σ|Lᵢ⁻¹rᵢ|² + Σ(δₖ/σₖ)²` with a central-difference Jacobian; success needs the relative
-//! cost change and the scaled step both below their tolerances, re-checked at the end.
+//! `Σ|Lᵢ⁻¹rᵢ|² + Σ(δₖ/σₖ)²` with a central-difference Jacobian. Its numerics work in Table 1
+//! units (each parameter over its class σ *before* `prior_scale`), so that neither the
+//! difference step nor the rank decision moves with the prior: the data Jacobian's SVD in
+//! those units sets singular values below [`ROUNDOFF_RANK`] of the largest to zero (they
+//! are the difference's round-off, not information), and the damped step, the
+//! convergence test and the posterior all come from that SVD stacked with the prior.
+//! Success needs the Gauss–Newton model to predict at most [`STUCK_DECREASE`] of the cost
+//! still to gain at the point reported, on every exit.
 //!
 //! **What it reports.** Each delta with its standard error (the posterior covariance
 //! `(J̃ᵀJ̃ + P)⁻¹`, inflated by the residual scale `√(χ²/dof)` when that exceeds 1); the
@@ -22,7 +28,8 @@
 //! less information from the data than from the prior, so its estimate is the prior's, not
 //! the data's); the residual before and after; a leave-one-sol-out cross-validated residual
 //! (one Gauss–Newton step from the full fit without that sol's sightings, exact for the
-//! linearized problem); and the field-shape diagnosis: the share of the fitted correction
+//! linearized problem: the held-out whitened residual is `(I − Lₛ)⁻¹rₛ` with `Lₛ` the
+//! sol's leverage), with every sol that cannot be predicted named; and the field-shape diagnosis: the share of the fitted correction
 //! field each parameter group explains, `⟨f_g, f⟩/⟨f, f⟩` summed over sightings (shares add
 //! to 1; a negative share opposes the rest), with its standard deviation over draws from
 //! the posterior.
@@ -219,6 +226,9 @@ pub struct Parameter {
     pub group: Group,
     /// Prior σ (after `prior_scale`), in `unit`.
     pub prior_sigma: f64,
+    /// The class σ before `prior_scale` (Table 1's), in `unit`: the scale the fit's
+    /// numerics (difference step, rank, damping) work in.
+    pub table_sigma: f64,
     target: Target,
 }
 
@@ -233,6 +243,7 @@ pub fn parameters(scope: Scope, joints: usize, prior: &PriorSigmas, scale: f64) 
             unit,
             group,
             prior_sigma: sigma * scale,
+            table_sigma: sigma,
             target,
         })
     };
@@ -353,13 +364,14 @@ pub enum IdentifyError {
     InvalidModel(String),
     /// The iteration did not converge.
     #[error(
-        "the fit did not converge in {iterations} iterations (relative cost change {relative_change:e})"
+        "the fit did not converge in {iterations} iterations (the Gauss–Newton model still predicts {predicted_decrease:e} of the cost to gain)"
     )]
     NoConvergence {
         /// Iterations made.
         iterations: usize,
-        /// The last relative cost change.
-        relative_change: f64,
+        /// The decrease the Gauss–Newton model predicts at the last point, as a fraction
+        /// of the cost there.
+        predicted_decrease: f64,
     },
     /// A number came out non-finite.
     #[error("the fit produced a non-finite {0}")]
@@ -374,13 +386,23 @@ pub const PRIOR_SCALE_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=1e6;
 pub const MIN_SIGHTINGS: usize = 3;
 /// Most LM iterations.
 pub const MAX_ITERATIONS: usize = 100;
-/// Converged when the cost changes by less than this fraction in an accepted step…
-pub const COST_TOLERANCE: f64 = 1e-12;
-/// …or the step, in prior σ units, is shorter than this.
-pub const STEP_TOLERANCE: f64 = 1e-9;
-/// When no step lowers the cost, the fit is at its minimum if the quadratic model
-/// predicts at most this fraction of the cost still to gain.
+/// Converged when the Gauss–Newton model (the SVD of the whitened Jacobian stacked with
+/// the prior) predicts at most this fraction of the cost still to gain, plus
+/// [`DECREASE_FLOOR`] per residual. Checked at the point reported on every exit: a short
+/// step or a small change in cost (at a large damping both happen far from the minimum)
+/// only says that the iteration is slow.
 pub const STUCK_DECREASE: f64 = 1e-9;
+/// The absolute part of the convergence test, per whitened residual: a whitened residual
+/// carries ~1e-13 of round-off (2e-16 m on positions of ~1 m over σ of ~1 mm), so a
+/// predicted gain of 1e-20 each is a million times its round-off and far below anything
+/// the estimate could show (it is what lets an exact, zero-cost fit converge).
+pub const DECREASE_FLOOR: f64 = 1e-20;
+/// Singular values of the whitened Jacobian (Table 1 units) below this fraction of the
+/// largest are round-off and set to zero. The central difference with a step of 1e-5 of
+/// each Table 1 σ is accurate to ~1e-8 of the Jacobian (round-off 2e-16 m over steps of
+/// 1e-8 m to 2e-7 rad; truncation ~h²/6 of the curvature, below 1e-13); 1e-6 keeps a
+/// factor 100 above that. Exact degeneracies then stay at 0 whatever `prior_scale` is.
+pub const ROUNDOFF_RANK: f64 = 1e-6;
 
 /// One estimated parameter.
 #[derive(Debug, Clone, PartialEq)]
@@ -402,6 +424,15 @@ pub struct Combination {
     /// The parameters involved and their loadings (components of the unit direction in
     /// prior-σ units, |loading| ≥ 0.2), largest first.
     pub parameters: Vec<(String, f64)>,
+}
+
+/// A sol the leave-one-sol-out check could not predict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FoldFailure {
+    /// The sol.
+    pub sol: i64,
+    /// Why, in words.
+    pub reason: String,
 }
 
 /// One group's share of the fitted field.
@@ -438,6 +469,9 @@ pub struct Identification {
     /// Leave-one-sol-out RMS of |rᵢ| (each sol predicted by the fit without it), metres;
     /// `None` with fewer than two sols.
     pub cross_validated_rms_m: Option<f64>,
+    /// The sols whose sightings could not be predicted without them, and why; the
+    /// cross-validated RMS is over the others' sightings.
+    pub cross_validation_failures: Vec<FoldFailure>,
     /// Distinct sols.
     pub sols: usize,
     /// Sightings used.
@@ -632,40 +666,39 @@ impl Problem<'_> {
         out
     }
 
-    /// Step of the central difference for a parameter: 1e-6 of its prior σ (at least
-    /// 1e-9), small enough for a truncation error of ~1e-12 of the derivative and large
-    /// enough that the round-off (~1e-16·|r|/h) stays below 1e-7 of it.
+    /// Step of the central difference for a parameter: 1e-5 of its Table 1 σ whatever
+    /// `prior_scale` is (the accuracy this gives is in [`ROUNDOFF_RANK`]'s comment).
     fn step(p: &Parameter) -> f64 {
-        (p.prior_sigma * 1e-6).max(1e-9)
+        (p.table_sigma * 1e-5).max(1e-12)
     }
 
-    /// The whitened data Jacobian (3N × P) at `delta`.
-    fn jacobian(&self, delta: &DVector<f64>) -> Result<DMatrix<f64>, IdentifyError> {
+    /// The whitened data Jacobian (3N × P) at `delta`, and an estimate of its error in
+    /// Table 1 units: `‖(J_h − J_2h)·S‖_F`, the central differences at the step and at
+    /// twice it. Their difference is three times the truncation error at h, and of the
+    /// order of the round-off (which falls as 1/h, so the two differ by about it), so it
+    /// bounds what the difference gets wrong, including the noise of an iterative camera
+    /// model's solution.
+    fn jacobian(&self, delta: &DVector<f64>) -> Result<(DMatrix<f64>, f64), IdentifyError> {
         let n = self.sightings.len();
         let mut jac = DMatrix::zeros(3 * n, self.params.len());
+        let mut error2 = 0.0;
         for (k, p) in self.params.iter().enumerate() {
             let h = Self::step(p);
-            let mut plus = delta.clone();
-            plus[k] += h;
-            let mut minus = delta.clone();
-            minus[k] -= h;
-            let rp = self.residuals(&plus)?;
-            let rm = self.residuals(&minus)?;
+            let at = |x: f64| {
+                let mut d = delta.clone();
+                d[k] += x;
+                self.residuals(&d)
+            };
+            let (rp, rm) = (at(h)?, at(-h)?);
+            let (rp2, rm2) = (at(2.0 * h)?, at(-2.0 * h)?);
             for i in 0..n {
                 let d = self.whiten[i] * (rp[i] - rm[i]) / (2.0 * h);
+                let d2 = self.whiten[i] * (rp2[i] - rm2[i]) / (4.0 * h);
+                error2 += ((d - d2) * p.table_sigma).norm_squared();
                 jac.fixed_view_mut::<3, 1>(3 * i, k).copy_from(&d);
             }
         }
-        Ok(jac)
-    }
-
-    fn prior_precision(&self) -> DVector<f64> {
-        DVector::from_iterator(
-            self.params.len(),
-            self.params
-                .iter()
-                .map(|p| 1.0 / (p.prior_sigma * p.prior_sigma)),
-        )
+        Ok((jac, error2.sqrt()))
     }
 
     fn cost(&self, r: &[Vector3<f64>], delta: &DVector<f64>) -> f64 {
@@ -741,98 +774,71 @@ pub fn identify(
         stereo,
     };
     let np = problem.params.len();
-    let precision = problem.prior_precision();
+    let n = sightings.len();
+    let table = DVector::from_iterator(np, problem.params.iter().map(|p| p.table_sigma));
     let mut delta = DVector::zeros(np);
     let r0 = problem.residuals(&delta)?;
     let mut r = r0.clone();
     let mut cost = problem.cost(&r, &delta);
-    let mut lambda = 1e-6;
+    let (mut spectrum, mut jac) = Spectrum::of(problem.jacobian(&delta)?, &table, prior_scale)?;
+    let floor = DECREASE_FLOOR * (3 * n) as f64;
+    // Marquardt damping in the SVD's basis (see `Spectrum::damped_step`).
+    let mut mu = 1e-6;
     let mut iterations = 0;
     let mut converged = false;
-    let mut last_change = f64::INFINITY;
-    let mut jac = problem.jacobian(&delta)?;
-    while iterations < MAX_ITERATIONS {
-        iterations += 1;
-        let rw = problem.whitened(&r);
-        let mut h = jac.transpose() * &jac;
-        let mut g = jac.transpose() * &rw;
-        for k in 0..np {
-            h[(k, k)] += precision[k];
-            g[k] += precision[k] * delta[k];
+    let mut predicted;
+    loop {
+        let projected = spectrum.projected_gradient(&jac, &problem.whitened(&r), &delta, &table);
+        predicted = spectrum.predicted_decrease(&projected);
+        if !predicted.is_finite() {
+            return Err(IdentifyError::NonFinite("gradient"));
         }
+        if predicted <= STUCK_DECREASE * cost + floor {
+            converged = true;
+            break;
+        }
+        if iterations == MAX_ITERATIONS {
+            break;
+        }
+        iterations += 1;
         let mut accepted = false;
-        for _ in 0..20 {
-            let mut a = h.clone();
-            for k in 0..np {
-                a[(k, k)] += lambda * h[(k, k)];
-            }
-            let Some(chol) = a.cholesky() else {
-                lambda *= 10.0;
-                continue;
-            };
-            let step = -chol.solve(&g);
-            let trial = &delta + &step;
+        for _ in 0..30 {
+            let trial = &delta + spectrum.damped_step(&projected, mu).component_mul(&table);
             let rt = match problem.residuals(&trial) {
                 Ok(rt) => rt,
                 Err(IdentifyError::InvalidModel(_) | IdentifyError::BadSighting { .. }) => {
-                    lambda *= 10.0;
+                    mu *= 10.0;
                     continue;
                 }
                 Err(e) => return Err(e),
             };
             let ct = problem.cost(&rt, &trial);
-            if ct.is_finite() && ct <= cost {
-                last_change = (cost - ct) / cost.max(f64::MIN_POSITIVE);
-                let scaled_step = step
-                    .iter()
-                    .zip(&problem.params)
-                    .map(|(s, p)| (s / p.prior_sigma).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
+            if ct.is_finite() && ct < cost {
                 delta = trial;
                 r = rt;
                 cost = ct;
-                lambda = (lambda * 0.1).max(1e-12);
+                mu = (mu * 0.1).max(1e-15);
                 accepted = true;
-                if last_change <= COST_TOLERANCE || scaled_step <= STEP_TOLERANCE {
-                    converged = true;
-                }
                 break;
             }
-            lambda *= 10.0;
+            mu *= 10.0;
         }
         if !accepted {
-            // No step lowers the cost: this is the minimum to round-off when the
-            // Gauss–Newton model itself predicts no more than a negligible decrease,
-            // ½·gᵀH⁻¹g ≤ STUCK_DECREASE·cost (the cost's evaluation carries round-off of
-            // about 1e-16 of it per term, so a smaller predicted gain cannot be realized).
-            let decrease = h.clone().cholesky().map(|c| 0.5 * g.dot(&c.solve(&g)));
-            converged = decrease
-                .is_some_and(|d| d.is_finite() && d <= STUCK_DECREASE * cost + f64::MIN_POSITIVE);
+            // No step lowers the cost although the model predicts a gain above round-off.
             break;
         }
-        jac = problem.jacobian(&delta)?;
-        if converged {
-            break;
-        }
+        (spectrum, jac) = Spectrum::of(problem.jacobian(&delta)?, &table, prior_scale)?;
     }
     if !converged {
         return Err(IdentifyError::NoConvergence {
             iterations,
-            relative_change: last_change,
+            predicted_decrease: predicted / cost.max(f64::MIN_POSITIVE),
         });
     }
-    // The Jacobian at the estimate (recomputed after the last accepted step above).
-    let mut h = jac.transpose() * &jac;
-    for k in 0..np {
-        h[(k, k)] += precision[k];
-    }
-    let posterior = h
-        .clone()
-        .cholesky()
-        .ok_or(IdentifyError::NonFinite("posterior covariance"))?
-        .inverse();
-    let n = sightings.len();
+    // The posterior at the estimate, `(J̃ᵀJ̃ + P)⁻¹ = S·V·diag(1/(s² + 1/scale²))·Vᵀ·S`
+    // from the SVD (never an inverse of the normal matrix, whose condition number at
+    // `prior_scale` 1e6 exceeds what a double holds).
+    let posterior = spectrum.posterior(&table);
     let chi2 = problem.whitened(&r).norm_squared();
     // The data's degrees of freedom: 3N residuals less what the fit takes from them,
     // p_eff = tr(J̃ᵀJ̃·(J̃ᵀJ̃ + P)⁻¹) = Σ s²/(1 + s²) over the singular values s of the
@@ -841,7 +847,7 @@ pub fn identify(
     // pin (s ≫ 1) takes one degree of freedom, one the prior holds (s ≪ 1) none. Floored
     // at 1 so that few sightings against many parameters give a χ² that is not divided
     // by almost nothing.
-    let p_eff = (jac.transpose() * &jac * &posterior).trace();
+    let p_eff = spectrum.effective_parameters();
     let dof = ((3 * n) as f64 - p_eff).max(1.0);
     let chi2_per_dof = chi2 / dof;
     let inflate = chi2_per_dof.sqrt().max(1.0);
@@ -855,7 +861,7 @@ pub fn identify(
             standard_error: posterior[(k, k)].max(0.0).sqrt() * inflate,
         })
         .collect();
-    let unidentifiable = weak_directions(&jac, &problem.params);
+    let unidentifiable = weak_directions(&spectrum, &problem.params, prior_scale);
     let rms =
         |v: &[Vector3<f64>]| (v.iter().map(|x| x.norm_squared()).sum::<f64>() / n as f64).sqrt();
     let before = rms(&r0);
@@ -865,8 +871,16 @@ pub fn identify(
     } else {
         0.0
     };
-    let cv = cross_validate(&problem, &jac, &h, &r);
-    let shares = diagnose(&problem, &jac, &delta, &posterior, inflate, &unidentifiable);
+    let (cv, cross_validation_failures) = cross_validate(&problem, &jac, &spectrum, &table, &r);
+    let shares = diagnose(
+        &problem,
+        &jac,
+        &delta,
+        &spectrum,
+        &table,
+        inflate,
+        &unidentifiable,
+    );
     let adjusted = problem.adjust(&delta)?;
     for (what, x) in [
         ("residual", after),
@@ -894,6 +908,7 @@ pub fn identify(
         residual_rms_after_m: after,
         chi2_per_dof,
         cross_validated_rms_m: cv,
+        cross_validation_failures,
         sols: sols.len(),
         sightings: n,
         explained_fraction: explained,
@@ -905,25 +920,145 @@ pub fn identify(
     })
 }
 
-/// Directions whose data information is below the prior's: singular values < 1 of the
-/// whitened Jacobian with columns in prior-σ units.
-fn weak_directions(jac: &DMatrix<f64>, params: &[Parameter]) -> Vec<Combination> {
-    let np = params.len();
-    let mut scaled = jac.clone();
-    for (k, p) in params.iter().enumerate() {
-        scaled.column_mut(k).scale_mut(p.prior_sigma);
-    }
-    // The eigen-decomposition of the scaled normal matrix gives the right singular
-    // vectors even when there are fewer residual rows than parameters.
-    let normal = scaled.transpose() * &scaled;
-    let eig = normal.symmetric_eigen();
-    let mut out: Vec<Combination> = (0..np)
-        .filter_map(|i| {
-            let s = eig.eigenvalues[i].max(0.0).sqrt();
-            if s >= 1.0 {
-                return None;
+/// The whitened data Jacobian in Table 1 units, `J̃·S` with `S = diag(table σ)`, by its
+/// SVD, with round-off singular values set to zero. Stacked with the prior (`I/scale` in
+/// these units) it has the same right singular vectors and singular values
+/// `√(s² + 1/scale²)`, so the damped step, the Gauss–Newton decrease, the posterior and
+/// the leverages all follow without forming or inverting the normal matrix.
+struct Spectrum {
+    /// One singular value per parameter (zero rows pad a Jacobian with fewer rows than
+    /// parameters), round-off ones 0.
+    values: DVector<f64>,
+    /// The right singular vectors as columns, in Table 1 units.
+    v: DMatrix<f64>,
+    /// The prior's singular value in these units, `1/prior_scale`.
+    prior: f64,
+}
+
+impl Spectrum {
+    /// The spectrum of `jac` (whitened, parameter units) and `jac` without its round-off
+    /// directions, given the Jacobian's estimated error in Table 1 units.
+    fn of(
+        (jac, error): (DMatrix<f64>, f64),
+        table: &DVector<f64>,
+        scale: f64,
+    ) -> Result<(Spectrum, DMatrix<f64>), IdentifyError> {
+        let (m, np) = jac.shape();
+        let mut a = DMatrix::zeros(m.max(np), np);
+        a.view_mut((0, 0), (m, np)).copy_from(&jac);
+        for k in 0..np {
+            a.column_mut(k).scale_mut(table[k]);
+        }
+        if !a.iter().all(|x| x.is_finite()) {
+            return Err(IdentifyError::NonFinite("Jacobian"));
+        }
+        let svd = a
+            .try_svd(true, true, f64::EPSILON, 10_000)
+            .ok_or(IdentifyError::NonFinite("singular value decomposition"))?;
+        let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+            return Err(IdentifyError::NonFinite("singular value decomposition"));
+        };
+        let mut values = svd.singular_values;
+        // By Weyl's inequality an exact zero is measured at most ‖E‖₂ ≤ ‖E‖_F, E the
+        // Jacobian's error: three times its estimate, and never less than ROUNDOFF_RANK
+        // of the largest.
+        if !error.is_finite() {
+            return Err(IdentifyError::NonFinite("Jacobian"));
+        }
+        let threshold = (ROUNDOFF_RANK * values.max()).max(3.0 * error);
+        let mut cut = false;
+        for s in values.iter_mut() {
+            if *s < threshold {
+                cut |= *s != 0.0;
+                *s = 0.0;
             }
-            let v = eig.eigenvectors.column(i);
+        }
+        let cleaned = if cut {
+            let rebuilt = &u * DMatrix::from_diagonal(&values) * &vt;
+            DMatrix::from_fn(m, np, |i, k| rebuilt[(i, k)] / table[k])
+        } else {
+            jac
+        };
+        let spectrum = Spectrum {
+            values,
+            v: vt.transpose(),
+            prior: 1.0 / scale,
+        };
+        Ok((spectrum, cleaned))
+    }
+
+    /// The posterior precision along direction i, Table 1 units.
+    fn precision(&self, i: usize) -> f64 {
+        self.values[i].powi(2) + self.prior.powi(2)
+    }
+
+    /// Whether direction i carries at least as much information from the data as from
+    /// the prior (singular value ≥ 1 in prior units); round-off directions never do.
+    fn informed(&self, i: usize) -> bool {
+        self.values[i] > 0.0 && self.values[i] >= self.prior
+    }
+
+    /// `Vᵀg`, g the cost's half-gradient `(J̃S)ᵀr̃ + u/scale²` in Table 1 units
+    /// (u = δ/S).
+    fn projected_gradient(
+        &self,
+        jac: &DMatrix<f64>,
+        rw: &DVector<f64>,
+        delta: &DVector<f64>,
+        table: &DVector<f64>,
+    ) -> DVector<f64> {
+        let mut g = jac.transpose() * rw;
+        for k in 0..g.len() {
+            g[k] = g[k] * table[k] + delta[k] / table[k] * self.prior.powi(2);
+        }
+        self.v.transpose() * g
+    }
+
+    /// The decrease of the cost the Gauss–Newton model predicts, `gᵀ(AᵀA)⁻¹g`.
+    fn predicted_decrease(&self, projected: &DVector<f64>) -> f64 {
+        (0..projected.len())
+            .map(|i| projected[i].powi(2) / self.precision(i))
+            .sum()
+    }
+
+    /// The damped step in Table 1 units: the Gauss–Newton step `−(AᵀA)⁻¹g` with each
+    /// singular direction's component shortened by `1/(1 + μ)`, Marquardt's damping (in
+    /// proportion to each direction's own curvature) in the SVD's basis. A damping in
+    /// proportion to the largest curvature instead would all but stop the directions the
+    /// prior alone holds, whose curvature at `prior_scale` 1e6 is 1e-20 of it.
+    fn damped_step(&self, projected: &DVector<f64>, mu: f64) -> DVector<f64> {
+        let coefficients = DVector::from_iterator(
+            projected.len(),
+            (0..projected.len()).map(|i| -projected[i] / (self.precision(i) * (1.0 + mu))),
+        );
+        &self.v * coefficients
+    }
+
+    /// The posterior covariance in parameter units.
+    fn posterior(&self, table: &DVector<f64>) -> DMatrix<f64> {
+        let np = table.len();
+        let inverse = DVector::from_iterator(np, (0..np).map(|i| 1.0 / self.precision(i)));
+        let unit = &self.v * DMatrix::from_diagonal(&inverse) * self.v.transpose();
+        DMatrix::from_fn(np, np, |i, k| unit[(i, k)] * table[i] * table[k])
+    }
+
+    /// `p_eff = Σ s²/(s² + 1/scale²)`.
+    fn effective_parameters(&self) -> f64 {
+        (0..self.values.len())
+            .map(|i| self.values[i].powi(2) / self.precision(i))
+            .sum()
+    }
+}
+
+/// Directions whose data information is below the prior's (singular value below 1 in
+/// prior units) or nil (round-off, reported at 0).
+fn weak_directions(spectrum: &Spectrum, params: &[Parameter], scale: f64) -> Vec<Combination> {
+    let mut out: Vec<Combination> = (0..params.len())
+        .filter(|&i| !spectrum.informed(i))
+        .map(|i| {
+            // Table 1 units and prior units differ by one common factor, so the unit
+            // direction is the same in both.
+            let v = spectrum.v.column(i);
             let mut parts: Vec<(String, f64)> = params
                 .iter()
                 .zip(v.iter())
@@ -931,32 +1066,50 @@ fn weak_directions(jac: &DMatrix<f64>, params: &[Parameter]) -> Vec<Combination>
                 .map(|(p, &x)| (p.name.clone(), x))
                 .collect();
             parts.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
-            Some(Combination {
-                singular_value: s,
+            Combination {
+                singular_value: spectrum.values[i] * scale,
                 parameters: parts,
-            })
+            }
         })
         .collect();
-    out.sort_by(|a, b| a.singular_value.total_cmp(&b.singular_value));
+    // Weakest first; among equals (the exact degeneracies, all 0, whose basis the SVD
+    // picks arbitrarily within their null space) the one with the fewest parameters.
+    out.sort_by(|a, b| {
+        a.singular_value
+            .total_cmp(&b.singular_value)
+            .then(a.parameters.len().cmp(&b.parameters.len()))
+    });
     out
 }
 
-/// Leave-one-sol-out RMS residual: for each sol, one Gauss–Newton step from the full
-/// estimate without that sol's rows, and the predicted residual of its sightings.
+/// Leave-one-sol-out RMS residual over the sols that can be predicted, and the ones that
+/// cannot. For each sol, one Gauss–Newton step from the full estimate without that sol's
+/// rows predicts its whitened residuals as `(I − Lₛ)⁻¹rₛ`, `Lₛ = WₛWₛᵀ` its leverage with
+/// `W = J̃S·V·diag(1/√(s² + 1/scale²))` (the Sherman–Morrison–Woodbury form of the step,
+/// exact for the linearized problem).
 fn cross_validate(
     problem: &Problem<'_>,
     jac: &DMatrix<f64>,
-    h: &DMatrix<f64>,
+    spectrum: &Spectrum,
+    table: &DVector<f64>,
     r: &[Vector3<f64>],
-) -> Option<f64> {
+) -> (Option<f64>, Vec<FoldFailure>) {
     let mut sols: Vec<i64> = problem.sightings.iter().map(|s| s.sol).collect();
     sols.sort_unstable();
     sols.dedup();
     if sols.len() < 2 {
-        return None;
+        return (None, Vec::new());
     }
+    let np = table.len();
+    let mut w = jac.clone();
+    for k in 0..np {
+        w.column_mut(k).scale_mut(table[k]);
+    }
+    let root = DVector::from_iterator(np, (0..np).map(|i| 1.0 / spectrum.precision(i).sqrt()));
+    let w = w * &spectrum.v * DMatrix::from_diagonal(&root);
     let rw = problem.whitened(r);
-    let mut total = 0.0;
+    let (mut total, mut counted) = (0.0, 0usize);
+    let mut failures = Vec::new();
     for sol in sols {
         let rows: Vec<usize> = problem
             .sightings
@@ -965,23 +1118,55 @@ fn cross_validate(
             .filter(|(_, s)| s.sol == sol)
             .map(|(i, _)| i)
             .collect();
-        let mut js = DMatrix::zeros(3 * rows.len(), jac.ncols());
-        let mut rs = DVector::zeros(3 * rows.len());
-        for (k, &i) in rows.iter().enumerate() {
-            js.rows_mut(3 * k, 3).copy_from(&jac.rows(3 * i, 3));
-            rs.rows_mut(3 * k, 3).copy_from(&rw.rows(3 * i, 3));
-        }
-        let hs = h - js.transpose() * &js;
-        let step = hs.cholesky()?.solve(&(js.transpose() * &rs));
-        // Whitened predicted residual r_s + J_s·step, back to metres.
-        let pred = &rs + &js * step;
-        for (k, &i) in rows.iter().enumerate() {
-            let x = problem.color[i] * Vector3::new(pred[3 * k], pred[3 * k + 1], pred[3 * k + 2]);
-            total += x.norm_squared();
+        match held_out(&w, &rw, &rows) {
+            Ok(pred) => {
+                for (k, &i) in rows.iter().enumerate() {
+                    let x = problem.color[i] * pred.fixed_rows::<3>(3 * k);
+                    total += x.norm_squared();
+                }
+                counted += rows.len();
+            }
+            Err(reason) => failures.push(FoldFailure { sol, reason }),
         }
     }
-    let cv = (total / problem.sightings.len() as f64).sqrt();
-    cv.is_finite().then_some(cv)
+    let cv = (counted > 0)
+        .then(|| (total / counted as f64).sqrt())
+        .filter(|x| x.is_finite());
+    (cv, failures)
+}
+
+/// Smallest eigenvalue of `I − Lₛ` a held-out prediction accepts: below it the sol's own
+/// sightings carry all but 1e-9 of the information on some direction, and the other sols'
+/// prediction of them is the prior's guess amplified a billion-fold.
+const MIN_HELD_OUT: f64 = 1e-9;
+
+/// The whitened held-out residuals `(I − WₛWₛᵀ)⁻¹rₛ` of the sightings `rows` (3 rows of `w`
+/// and `rw` each), or why they cannot be predicted.
+fn held_out(w: &DMatrix<f64>, rw: &DVector<f64>, rows: &[usize]) -> Result<DVector<f64>, String> {
+    let m = 3 * rows.len();
+    let mut ws = DMatrix::zeros(m, w.ncols());
+    let mut rs = DVector::zeros(m);
+    for (k, &i) in rows.iter().enumerate() {
+        ws.rows_mut(3 * k, 3).copy_from(&w.rows(3 * i, 3));
+        rs.rows_mut(3 * k, 3).copy_from(&rw.rows(3 * i, 3));
+    }
+    let complement = DMatrix::identity(m, m) - &ws * ws.transpose();
+    let eig = complement.symmetric_eigen();
+    let smallest = eig.eigenvalues.min();
+    if !(smallest.is_finite() && smallest >= MIN_HELD_OUT) {
+        return Err(format!(
+            "its sightings alone determine part of the fit (leverage 1 − {:.1e}), so the other sols cannot predict them",
+            smallest.max(0.0)
+        ));
+    }
+    let q = &eig.eigenvectors;
+    let inverse = eig.eigenvalues.map(|x| 1.0 / x);
+    let pred = q * DMatrix::from_diagonal(&inverse) * (q.transpose() * rs);
+    if pred.iter().all(|x| x.is_finite()) {
+        Ok(pred)
+    } else {
+        Err("its prediction is not finite".into())
+    }
 }
 
 /// Posterior draws behind the share's standard deviation.
@@ -992,7 +1177,8 @@ fn diagnose(
     problem: &Problem<'_>,
     jac: &DMatrix<f64>,
     delta: &DVector<f64>,
-    posterior: &DMatrix<f64>,
+    spectrum: &Spectrum,
+    table: &DVector<f64>,
     inflate: f64,
     weak: &[Combination],
 ) -> Vec<Share> {
@@ -1029,37 +1215,23 @@ fn diagnose(
             .collect()
     };
     let point = shares_of(delta);
-    // The data-determined subspace, in prior-σ units: eigenvectors of the scaled normal
-    // matrix with singular value ≥ 1 (the complement of `weak_directions`).
-    let sigma = DVector::from_iterator(delta.len(), problem.params.iter().map(|p| p.prior_sigma));
-    let mut scaled = jac.clone();
-    for k in 0..delta.len() {
-        scaled.column_mut(k).scale_mut(sigma[k]);
-    }
-    let eig = (scaled.transpose() * &scaled).symmetric_eigen();
-    let informed: Vec<usize> = (0..delta.len())
-        .filter(|&i| eig.eigenvalues[i] >= 1.0)
-        .collect();
-    let basis = DMatrix::from_fn(delta.len(), informed.len(), |r, c| {
-        eig.eigenvectors[(r, informed[c])]
-    });
+    // Draws from the posterior within the data-determined directions (the complement of
+    // `weak_directions`): along each informed singular direction a normal deviate times
+    // its posterior σ, `inflate/√(s² + 1/scale²)`, in Table 1 units.
+    let informed: Vec<usize> = (0..delta.len()).filter(|&i| spectrum.informed(i)).collect();
     let mut sums = vec![0.0; groups.len()];
     let mut squares = vec![0.0; groups.len()];
-    if let Some(chol) = (posterior * (inflate * inflate)).cholesky() {
-        let l = chol.l();
-        let mut rng = ChaCha8Rng::seed_from_u64(0x6469_6167);
-        for _ in 0..SHARE_DRAWS {
-            let z = DVector::from_iterator(
-                delta.len(),
-                (0..delta.len()).map(|_| StandardNormal.sample(&mut rng)),
-            );
-            let deviation = (&l * z).component_div(&sigma);
-            let projected = &basis * (basis.transpose() * deviation);
-            let draw = delta + projected.component_mul(&sigma);
-            for (k, s) in shares_of(&draw).into_iter().enumerate() {
-                sums[k] += s;
-                squares[k] += s * s;
-            }
+    let mut rng = ChaCha8Rng::seed_from_u64(0x6469_6167);
+    for _ in 0..SHARE_DRAWS {
+        let mut deviation = DVector::zeros(delta.len());
+        for &i in &informed {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            deviation += spectrum.v.column(i) * (z * inflate / spectrum.precision(i).sqrt());
+        }
+        let draw = delta + deviation.component_mul(table);
+        for (k, s) in shares_of(&draw).into_iter().enumerate() {
+            sums[k] += s;
+            squares[k] += s * s;
         }
     }
     let n = SHARE_DRAWS as f64;
@@ -1098,4 +1270,33 @@ fn diagnose(
         .collect();
     out.sort_by(|a, b| b.share.total_cmp(&a.share));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sol_that_alone_determines_a_direction_is_named_and_the_others_still_count() {
+        // Two parameters, three sightings (9 whitened rows); the leverage rows W have
+        // Σ WᵀW ≤ I. Sighting 0 (sol A) carries all of parameter 0's information (its
+        // first row is e₀: leverage 1), so held out it has nothing to be predicted from.
+        // Sightings 1 and 2 (sol B) have first rows e₁/2 each: on those two rows
+        // L = ¼·[[1, 1], [1, 1]], (I − L)⁻¹ = 2·[[¾, ¼], [¼, ¾]] = [[1.5, 0.5], [0.5, 1.5]]
+        // by hand, so residuals (1, 0) there come back as (1.5, 0.5).
+        let mut w = DMatrix::zeros(9, 2);
+        w[(0, 0)] = 1.0;
+        w[(3, 1)] = 0.5;
+        w[(6, 1)] = 0.5;
+        let mut rw = DVector::zeros(9);
+        rw[3] = 1.0;
+        rw[0] = 0.3;
+        let a = held_out(&w, &rw, &[0]);
+        assert!(a.as_ref().is_err_and(|e| e.contains("leverage")), "{a:?}");
+        let b = held_out(&w, &rw, &[1, 2]).expect("predicted");
+        let expected = [1.5, 0.0, 0.0, 0.5, 0.0, 0.0];
+        for (k, x) in expected.iter().enumerate() {
+            assert!((b[k] - x).abs() < 1e-12, "{k}: {} against {x}", b[k]);
+        }
+    }
 }

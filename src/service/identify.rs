@@ -9,8 +9,8 @@ use nalgebra::Vector2;
 
 use super::input::{Actor, Sol};
 use super::records::{
-    CombinationDto, Diagnosis, IdentificationResult, IdentifiedParameter, Loading, ProposedCameras,
-    ShareDto,
+    CombinationDto, Diagnosis, FoldFailureDto, IdentificationResult, IdentifiedParameter, Loading,
+    ProposedCameras, ShareDto,
 };
 use super::{Service, internal};
 use crate::epec::identify::{Identification, Models, PriorSigmas, Scope, Sighting, identify};
@@ -103,6 +103,14 @@ fn result_dto(id: &Identification) -> IdentificationResult {
         residual_rms_before_m: id.residual_rms_before_m,
         residual_rms_after_m: id.residual_rms_after_m,
         cross_validated_rms_m: id.cross_validated_rms_m,
+        cross_validation_failures: id
+            .cross_validation_failures
+            .iter()
+            .map(|f| FoldFailureDto {
+                sol: f.sol,
+                reason: f.reason.clone(),
+            })
+            .collect(),
         chi2_per_dof: id.chi2_per_dof,
         explained_fraction: id.explained_fraction,
         diagnosis: Diagnosis {

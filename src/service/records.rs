@@ -300,17 +300,14 @@ impl PlanDoc {
     /// The distance the plan's reuse is judged at: `reuse_distance_m`, or for a plan
     /// stored before it existed the weighted mean of its sources' distances.
     pub fn reuse_distance(&self) -> Option<f64> {
-        if self.reuse_distance_m.is_some() {
-            return self.reuse_distance_m;
-        }
-        let sources = &self.correction.sources;
-        let weight: f64 = sources.iter().map(|s| s.weight).sum();
-        if weight > 0.0 {
-            let d = sources.iter().map(|s| s.weight * s.distance_m).sum::<f64>() / weight;
-            d.is_finite().then_some(d)
-        } else {
-            sources.first().map(|s| s.distance_m)
-        }
+        self.reuse_distance_m.or_else(|| {
+            crate::epec::apply::weighted_distance_m(
+                self.correction
+                    .sources
+                    .iter()
+                    .map(|s| (s.weight, s.distance_m)),
+            )
+        })
     }
 }
 
@@ -386,6 +383,16 @@ pub struct IdentifiedParameter {
     pub group: String,
 }
 
+/// A sol the leave-one-sol-out check could not predict.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = FoldFailure)]
+pub struct FoldFailureDto {
+    /// The sol held out.
+    pub sol: i64,
+    /// Why its sightings could not be predicted from the others.
+    pub reason: String,
+}
+
 /// A parameter's part in an unidentifiable combination.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Loading {
@@ -443,8 +450,13 @@ pub struct IdentificationResult {
     pub residual_rms_before_m: f64,
     /// RMS of the disagreement at the estimate, metres.
     pub residual_rms_after_m: f64,
-    /// Leave-one-sol-out RMS disagreement, metres (null with one sol).
+    /// Leave-one-sol-out RMS disagreement, metres, over the sightings of the sols that
+    /// could be predicted (null with one sol, or when none could).
     pub cross_validated_rms_m: Option<f64>,
+    /// The sols the leave-one-sol-out check could not predict, each with its reason
+    /// (empty for identifications stored before it was reported).
+    #[serde(default)]
+    pub cross_validation_failures: Vec<FoldFailureDto>,
     /// Whitened χ² per degree of freedom at the estimate (3N residuals less the
     /// effective number of parameters the data determine, p_eff = Σ s²/(1 + s²)).
     pub chi2_per_dof: f64,

@@ -456,3 +456,146 @@ fn an_understated_pixel_sigma_is_seen_in_chi2_and_inflates_the_errors() {
         "inflated in {inflated} of {DRAWS}"
     );
 }
+
+#[test]
+fn a_prior_a_million_times_looser_still_reports_the_exact_degeneracies_and_converges() {
+    // Exact degeneracies of DH-Tune whatever the data: a rotation about the base's z is a
+    // joint-1 offset, a shift along it a change of d₁, and the three parallel pitch joints'
+    // d move the tool only through their sum (two more). Of the joint fit, the base and
+    // both cameras shifting together (three). In exact arithmetic their singular values are
+    // 0 at every prior scale; a rank threshold that scales with `prior_scale` lets the
+    // difference Jacobian's round-off lift them above 1 at 1e6, and the fit then claims to
+    // know them. Two basis-free checks (the SVD mixes the directions of a null space):
+    // * at least that many combinations are reported;
+    // * along an exact degeneracy d (a unit vector in prior-σ units) the posterior is the
+    //   prior's, so d is an eigenvector of the covariance with eigenvalue 1 and every
+    //   parameter's standard error is at least |dₖ| of its prior σ. For θ₁ (σ 1°) against
+    //   the base's z-rotation (σ 0.5°), d ∝ (1/1°, −1/0.5°): |d| = 0.447 and 0.894; for d₁
+    //   (1 mm) against the base's z-shift (5 mm): 0.981 and 0.196; for the base (5 mm) and
+    //   the cameras (2.5 mm each) shifting together: 0.333, 0.667, 0.667. Held to 0.9 of
+    //   those; data information s along d would scale them by 1/√(1 + s²).
+    // The noise-free errors of the first test are also recovered to 1e-6 of their size,
+    // which needs the fit to stop at its minimum, not where a step in prior-σ units (a
+    // million times smaller at this scale) first looks short.
+    let models = SimModels::mer_b();
+    let deltas = [
+        ("joint2.a_m", (1, 2, 0.001)),
+        ("joint3.a_m", (2, 2, -0.0008)),
+        ("joint3.theta_offset_rad", (2, 0, 0.005)),
+        ("joint2.alpha_rad", (1, 3, -0.004)),
+    ];
+    let mut truth = nominal_truth(&models);
+    truth.arm = arm_with(&models.arm, &deltas.map(|(_, d)| d));
+    let s = sightings(&models, &truth, 40, 0.0, 1);
+    let at_least = |id: &Identification, scale: f64, name: &str, share: f64| {
+        let e = id
+            .estimates
+            .iter()
+            .find(|e| e.parameter.name == name)
+            .expect("a parameter");
+        assert!(
+            e.standard_error >= 0.9 * share * e.parameter.prior_sigma,
+            "prior_scale {scale}: {name}'s standard error {:e} claims more than the data hold (prior σ {:e})",
+            e.standard_error,
+            e.parameter.prior_sigma
+        );
+    };
+    for scale in [1.0, 1e6] {
+        let id = fit(&models, &s, Scope::Arm, scale);
+        assert!(
+            id.unidentifiable.len() >= 4,
+            "prior_scale {scale}: {:?}",
+            id.unidentifiable
+        );
+        for (name, share) in [
+            ("joint1.theta_offset_rad", 0.447),
+            ("base.rotation_rad.z", 0.894),
+            ("joint1.d_m", 0.981),
+            ("base.translation_m.z", 0.196),
+        ] {
+            at_least(&id, scale, name, share);
+        }
+        if scale == 1e6 {
+            for (name, (_, _, truth)) in deltas {
+                let (d, _) = estimate(&id, name);
+                assert!(
+                    (d - truth).abs() <= 1e-6 * truth.abs(),
+                    "{name}: {d} against {truth}"
+                );
+            }
+        }
+    }
+    let id = fit(&models, &s, Scope::Both, 1e6);
+    assert!(id.unidentifiable.len() >= 7, "{:?}", id.unidentifiable);
+    for axis in ["x", "y", "z"] {
+        at_least(&id, 1e6, &format!("base.translation_m.{axis}"), 0.333);
+        at_least(&id, 1e6, &format!("left.c_m.{axis}"), 0.667);
+        at_least(&id, 1e6, &format!("right.c_m.{axis}"), 0.667);
+    }
+    // With noise (0.3 px and the encoder σ) the gradient along an exact degeneracy is
+    // round-off alone; unless it is removed, a prior a million times looser lets it push
+    // DH-Tune along the degeneracy without bound (before: d₃ beyond the 10 m limit). It
+    // must converge and keep the same checks. (Scope `both` at such a prior, 46
+    // parameters with camera rotations of σ 150° and more, does not converge from noisy
+    // sightings, before or after; it says so, docs/identification.md.)
+    let noisy = sightings(&models, &truth, 40, 0.3, 5);
+    let id = fit(&models, &noisy, Scope::Arm, 1e6);
+    assert!(id.unidentifiable.len() >= 4, "{:?}", id.unidentifiable);
+    for (name, share) in [
+        ("joint1.theta_offset_rad", 0.447),
+        ("base.rotation_rad.z", 0.894),
+        ("joint1.d_m", 0.981),
+        ("base.translation_m.z", 0.196),
+    ] {
+        at_least(&id, 1e6, name, share);
+    }
+}
+
+#[test]
+fn the_leave_one_sol_out_rms_agrees_with_actual_refits_within_5_percent() {
+    // 24 noisy sightings on 8 sols (3 each), DH-Tune at Table 1's prior. For each sol the
+    // arm is refitted from scratch without it, and the held-out sightings' disagreement
+    // FK − Tri is evaluated with the refitted models. The service's figure is one
+    // Gauss–Newton step from the full fit, exact for the linearized problem; the arm's
+    // nonlinearity over a refit's change (millimetres, milliradians) is second order, so
+    // the two agree far inside 5 %.
+    let models = SimModels::mer_b();
+    let mut truth = nominal_truth(&models);
+    truth.arm = arm_with(&models.arm, &[(1, 2, 0.001), (2, 0, 0.004)]);
+    let mut s = sightings(&models, &truth, 24, 0.3, 77);
+    for (i, x) in s.iter_mut().enumerate() {
+        x.sol = 200 + (i / 3) as i64;
+    }
+    let full = fit(&models, &s, Scope::Arm, 1.0);
+    let cv = full.cross_validated_rms_m.expect("eight sols");
+    let stereo = epec::geometry::stereo::StereoSettings::default();
+    let mut total = 0.0;
+    for sol in 200..208 {
+        let kept: Vec<Sighting> = s.iter().filter(|x| x.sol != sol).cloned().collect();
+        let refit = fit(&models, &kept, Scope::Arm, 1.0);
+        for x in s.iter().filter(|x| x.sol == sol) {
+            let fk = refit
+                .arm
+                .forward("mi", &x.joints_rad)
+                .expect("fk")
+                .position_m;
+            let tri = epec::geometry::stereo::triangulate_pixels(
+                &refit.left,
+                &refit.right,
+                &x.left_px,
+                &x.right_px,
+                &stereo,
+            )
+            .expect("triangulates")
+            .point_m;
+            total += (fk - tri).norm_squared();
+        }
+    }
+    let refits = (total / s.len() as f64).sqrt();
+    eprintln!("leave-one-sol-out RMS {cv:.6} m against {refits:.6} m from refits");
+    assert!(
+        (cv - refits).abs() <= 0.05 * refits,
+        "{cv} against {refits}"
+    );
+    assert!(full.cross_validation_failures.is_empty());
+}
