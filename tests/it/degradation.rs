@@ -145,21 +145,45 @@ fn a_step_of_two_millimetres_is_found_at_its_sol() {
 }
 
 #[test]
-fn pure_noise_raises_no_alert_and_its_interval_holds_zero() {
-    // 1000 vectors: 200 sols of 5, a constant 6 mm field with 0.5 mm of noise.
-    let v = field(4, CELL_A, 0..400, 2, 5, |_| 6.0, 1);
-    assert_eq!(v.len(), 1000);
-    let r = report(&v);
-    assert!(r.overall.alerts.is_empty(), "{:?}", r.overall.alerts);
-    let [lo, hi] = r.overall.trend.ci_mm_per_100_sols.expect("ci");
-    assert!(lo <= 0.0 && 0.0 <= hi, "[{lo}, {hi}]");
-    assert_eq!(r.overall.change.sol, None);
-    for t in &r.overall.component_trends {
-        let [lo, hi] = t.ci_mm_per_100_sols.expect("ci");
-        assert!(lo <= 0.0 && 0.0 <= hi, "[{lo}, {hi}]");
+fn pure_noise_raises_alerts_and_misses_zero_at_the_stated_rates_over_many_seeds() {
+    // 300 reports, each of 1000 vectors (200 sols of 5, a constant 6 mm field with 0.5 mm
+    // of noise per component) under its own seed. One seed would say little: a report
+    // carries four 95 % intervals (the magnitude and three components), so all four hold
+    // zero in only about 0.95⁴ ≈ 81 % of seeds. Counted instead:
+    // * intervals missing zero: 95 % intervals miss 5 %. The magnitude's 300 intervals:
+    //   15 expected, sd √(300·0.05·0.95) ≈ 3.8, held to [4, 26] (±3 sd). The components'
+    //   900: 45 expected, sd 6.5, held to [25, 65]. Two-sided: an interval too wide (one
+    //   that never misses) fails as well as one too narrow.
+    // * reports with any alert: at most the stated rates, 5 % for trends and 1 % for
+    //   changes (docs/reports.md), so 6 %: 18 of 300, sd 4.1; at most 30 (+3 sd).
+    // * the recent level is the field's 6 mm within 0.3 mm in every report (the noise
+    //   adds about tr Σ/(2|c|) = 0.06 mm to a magnitude; the level's own sd over its
+    //   recent sols is a few hundredths of a millimetre).
+    const SEEDS: u64 = 300;
+    let (mut magnitude_misses, mut component_misses, mut alerted) = (0, 0, 0);
+    let mut component_intervals = 0;
+    for seed in 0..SEEDS {
+        let v = field(1000 + seed, CELL_A, 0..400, 2, 5, |_| 6.0, 1);
+        assert_eq!(v.len(), 1000);
+        let r = report(&v);
+        alerted += usize::from(!r.overall.alerts.is_empty());
+        let [lo, hi] = r.overall.trend.ci_mm_per_100_sols.expect("ci");
+        magnitude_misses += usize::from(!(lo <= 0.0 && 0.0 <= hi));
+        for t in &r.overall.component_trends {
+            let [lo, hi] = t.ci_mm_per_100_sols.expect("ci");
+            component_misses += usize::from(!(lo <= 0.0 && 0.0 <= hi));
+            component_intervals += 1;
+        }
+        let level = r.overall.recent_level_mm.expect("level");
+        assert!((level - 6.0).abs() < 0.3, "seed {seed}: level {level}");
     }
-    // The level is the field's 6 mm (the noise adds about σ²/m = 0.04 mm to a magnitude).
-    assert!((r.overall.recent_level_mm.expect("level") - 6.0).abs() < 0.3);
+    eprintln!(
+        "{SEEDS} reports of pure noise: magnitude intervals missing 0: {magnitude_misses}; component intervals: {component_misses} of {component_intervals}; reports with an alert: {alerted}"
+    );
+    assert_eq!(component_intervals, 900);
+    assert!((4..=26).contains(&magnitude_misses), "{magnitude_misses}");
+    assert!((25..=65).contains(&component_misses), "{component_misses}");
+    assert!(alerted <= 30, "{alerted}");
 }
 
 #[test]
