@@ -672,33 +672,53 @@ impl Problem<'_> {
         (p.table_sigma * 1e-5).max(1e-12)
     }
 
-    /// The whitened data Jacobian (3N × P) at `delta`, and an estimate of its error in
-    /// Table 1 units: `‖(J_h − J_2h)·S‖_F`, the central differences at the step and at
-    /// twice it. Their difference is three times the truncation error at h, and of the
-    /// order of the round-off (which falls as 1/h, so the two differ by about it), so it
-    /// bounds what the difference gets wrong, including the noise of an iterative camera
-    /// model's solution.
-    fn jacobian(&self, delta: &DVector<f64>) -> Result<(DMatrix<f64>, f64), IdentifyError> {
+    /// The whitened data Jacobian (3N × P) at `delta`: central differences at step h.
+    fn jacobian(&self, delta: &DVector<f64>) -> Result<DMatrix<f64>, IdentifyError> {
+        self.differences(delta, 1.0)
+    }
+
+    /// Central differences at `factor` times each parameter's step.
+    fn differences(
+        &self,
+        delta: &DVector<f64>,
+        factor: f64,
+    ) -> Result<DMatrix<f64>, IdentifyError> {
         let n = self.sightings.len();
         let mut jac = DMatrix::zeros(3 * n, self.params.len());
-        let mut error2 = 0.0;
         for (k, p) in self.params.iter().enumerate() {
-            let h = Self::step(p);
+            let h = Self::step(p) * factor;
             let at = |x: f64| {
                 let mut d = delta.clone();
                 d[k] += x;
                 self.residuals(&d)
             };
             let (rp, rm) = (at(h)?, at(-h)?);
-            let (rp2, rm2) = (at(2.0 * h)?, at(-2.0 * h)?);
             for i in 0..n {
                 let d = self.whiten[i] * (rp[i] - rm[i]) / (2.0 * h);
-                let d2 = self.whiten[i] * (rp2[i] - rm2[i]) / (4.0 * h);
-                error2 += ((d - d2) * p.table_sigma).norm_squared();
                 jac.fixed_view_mut::<3, 1>(3 * i, k).copy_from(&d);
             }
         }
-        Ok((jac, error2.sqrt()))
+        Ok(jac)
+    }
+
+    /// An estimate of the error of `jac` (the Jacobian at `delta`) in Table 1 units:
+    /// `‖(J_h − J_2h)·S‖_F`, against the central differences at twice the step. Their
+    /// difference is three times the truncation error at h, and of the order of the
+    /// round-off (which falls as 1/h, so the two differ by about it), so it bounds what
+    /// the difference gets wrong, including the noise of an iterative camera model's
+    /// solution. Made once per fit, at the nominal models: the error's size depends on the
+    /// models' scale and the step, which the fit's small adjustments do not change.
+    fn jacobian_error(
+        &self,
+        delta: &DVector<f64>,
+        jac: &DMatrix<f64>,
+    ) -> Result<f64, IdentifyError> {
+        let wide = self.differences(delta, 2.0)?;
+        let mut error2 = 0.0;
+        for (k, p) in self.params.iter().enumerate() {
+            error2 += ((jac.column(k) - wide.column(k)) * p.table_sigma).norm_squared();
+        }
+        Ok(error2.sqrt())
     }
 
     fn cost(&self, r: &[Vector3<f64>], delta: &DVector<f64>) -> f64 {
@@ -780,7 +800,9 @@ pub fn identify(
     let r0 = problem.residuals(&delta)?;
     let mut r = r0.clone();
     let mut cost = problem.cost(&r, &delta);
-    let (mut spectrum, mut jac) = Spectrum::of(problem.jacobian(&delta)?, &table, prior_scale)?;
+    let first = problem.jacobian(&delta)?;
+    let error = problem.jacobian_error(&delta, &first)?;
+    let (mut spectrum, mut jac) = Spectrum::of((first, error), &table, prior_scale)?;
     let floor = DECREASE_FLOOR * (3 * n) as f64;
     // Marquardt damping in the SVD's basis (see `Spectrum::damped_step`).
     let mut mu = 1e-6;
@@ -827,7 +849,7 @@ pub fn identify(
             // No step lowers the cost although the model predicts a gain above round-off.
             break;
         }
-        (spectrum, jac) = Spectrum::of(problem.jacobian(&delta)?, &table, prior_scale)?;
+        (spectrum, jac) = Spectrum::of((problem.jacobian(&delta)?, error), &table, prior_scale)?;
     }
     if !converged {
         return Err(IdentifyError::NoConvergence {
@@ -952,10 +974,13 @@ impl Spectrum {
         if !a.iter().all(|x| x.is_finite()) {
             return Err(IdentifyError::NonFinite("Jacobian"));
         }
-        let svd = a
-            .try_svd(true, true, f64::EPSILON, 10_000)
+        // The SVD of the n × n triangle of a QR factorization: the same singular values
+        // and right vectors as `a`'s, without carrying its 3N rows through the iteration.
+        let r = a.clone().qr().r();
+        let svd = r
+            .try_svd(false, true, f64::EPSILON, 10_000)
             .ok_or(IdentifyError::NonFinite("singular value decomposition"))?;
-        let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        let Some(vt) = svd.v_t else {
             return Err(IdentifyError::NonFinite("singular value decomposition"));
         };
         let mut values = svd.singular_values;
@@ -966,18 +991,23 @@ impl Spectrum {
             return Err(IdentifyError::NonFinite("Jacobian"));
         }
         let threshold = (ROUNDOFF_RANK * values.max()).max(3.0 * error);
-        let mut cut = false;
-        for s in values.iter_mut() {
+        let mut cut = Vec::new();
+        for (i, s) in values.iter_mut().enumerate() {
             if *s < threshold {
-                cut |= *s != 0.0;
+                if *s != 0.0 {
+                    cut.push(i);
+                }
                 *s = 0.0;
             }
         }
-        let cleaned = if cut {
-            let rebuilt = &u * DMatrix::from_diagonal(&values) * &vt;
-            DMatrix::from_fn(m, np, |i, k| rebuilt[(i, k)] / table[k])
-        } else {
+        let cleaned = if cut.is_empty() {
             jac
+        } else {
+            // Project the round-off directions out: J·S·(I − V_c·V_cᵀ), back to units.
+            let vc = DMatrix::from_fn(np, cut.len(), |row, c| vt[(cut[c], row)]);
+            let scaled = a.rows(0, m).into_owned();
+            let kept = &scaled - (&scaled * &vc) * vc.transpose();
+            DMatrix::from_fn(m, np, |i, k| kept[(i, k)] / table[k])
         };
         let spectrum = Spectrum {
             values,
