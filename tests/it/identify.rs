@@ -145,16 +145,20 @@ fn is_weak(id: &Identification, name: &str) -> bool {
         .any(|c| c.parameters.iter().any(|(n, _)| n == name))
 }
 
+/// Four DH errors of Table 1's size on the pitch joints: `(name, (joint, field, delta))`
+/// with the fields of [`arm_with`].
+const FOUR_DH_ERRORS: [(&str, (usize, usize, f64)); 4] = [
+    ("joint2.a_m", (1, 2, 0.001)),
+    ("joint3.a_m", (2, 2, -0.0008)),
+    ("joint3.theta_offset_rad", (2, 0, 0.005)),
+    ("joint2.alpha_rad", (1, 3, -0.004)),
+];
+
 #[test]
 fn noise_free_sightings_recover_known_arm_and_camera_errors_to_1e_6_of_their_size() {
     let models = SimModels::mer_b();
     // DH-Tune: four DH errors of Table 1's size on the pitch joints.
-    let deltas = [
-        ("joint2.a_m", (1, 2, 0.001)),
-        ("joint3.a_m", (2, 2, -0.0008)),
-        ("joint3.theta_offset_rad", (2, 0, 0.005)),
-        ("joint2.alpha_rad", (1, 3, -0.004)),
-    ];
+    let deltas = FOUR_DH_ERRORS;
     let mut truth = nominal_truth(&models);
     truth.arm = arm_with(&models.arm, &deltas.map(|(_, d)| d));
     let s = sightings(&models, &truth, 40, 0.0, 1);
@@ -478,12 +482,7 @@ fn a_prior_a_million_times_looser_still_reports_the_exact_degeneracies_and_conve
     // which needs the fit to stop at its minimum, not where a step in prior-σ units (a
     // million times smaller at this scale) first looks short.
     let models = SimModels::mer_b();
-    let deltas = [
-        ("joint2.a_m", (1, 2, 0.001)),
-        ("joint3.a_m", (2, 2, -0.0008)),
-        ("joint3.theta_offset_rad", (2, 0, 0.005)),
-        ("joint2.alpha_rad", (1, 3, -0.004)),
-    ];
+    let deltas = FOUR_DH_ERRORS;
     let mut truth = nominal_truth(&models);
     truth.arm = arm_with(&models.arm, &deltas.map(|(_, d)| d));
     let s = sightings(&models, &truth, 40, 0.0, 1);
