@@ -333,6 +333,8 @@ pub struct AuthState {
     limiter: RateLimiter,
     anonymous: RateLimiter,
     refusals: Arc<Refusals>,
+    /// The body limit, bytes: a change's body is read within it before its task starts.
+    body_limit: usize,
 }
 
 impl AuthState {
@@ -372,6 +374,7 @@ impl AuthState {
             limiter: RateLimiter::new(limits.rate_per_s, limits.rate_burst),
             anonymous: RateLimiter::new(limits.anonymous_rate_per_s, limits.anonymous_rate_burst),
             refusals,
+            body_limit: limits.body_limit_bytes,
         })
     }
 }
@@ -621,7 +624,27 @@ pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next
     }
     match admit(&state, req.headers(), access).await {
         Ok(principal) if access.mutation => {
-            // A change runs to completion on its own task, its in-memory follow-ups
+            // The body is read here, on the request's own future, so that a request whose
+            // body has not arrived when it times out (or whose client goes away) ends with
+            // it: a body that arrives after the 503 starts nothing.
+            let (parts, body) = req.into_parts();
+            let bytes = match axum::body::to_bytes(body, state.body_limit).await {
+                Ok(b) => b,
+                Err(_) => {
+                    return ApiError::from(crate::problem::Problem::new(
+                        crate::problem::Category::TooLarge,
+                        "body-too-large",
+                        "Request body too large",
+                        format!(
+                            "the body is over the limit of {} bytes, or could not be read",
+                            state.body_limit
+                        ),
+                    ))
+                    .into_response();
+                }
+            };
+            let req = Request::from_parts(parts, axum::body::Body::from(bytes));
+            // A change then runs to completion on its own task, its in-memory follow-ups
             // (index, caches) included, even when the client goes away or the request
             // times out after the commit: the future dropped then is only this one.
             let task = tokio::spawn(run_admitted(
