@@ -1180,7 +1180,11 @@ fn held_out(w: &DMatrix<f64>, rw: &DVector<f64>, rows: &[usize]) -> Result<DVect
         ws.rows_mut(3 * k, 3).copy_from(&w.rows(3 * i, 3));
         rs.rows_mut(3 * k, 3).copy_from(&rw.rows(3 * i, 3));
     }
-    let complement = DMatrix::identity(m, m) - &ws * ws.transpose();
+    // `(I − WₛWₛᵀ)⁻¹rₛ = rₛ + Wₛ(I − WₛᵀWₛ)⁻¹Wₛᵀrₛ`: the P × P form, whose eigenvalues
+    // below 1 are those of the 3k × 3k one, so a sol of many sightings costs O(k·P²),
+    // not O(k³).
+    let np = w.ncols();
+    let complement = DMatrix::identity(np, np) - ws.transpose() * &ws;
     let eig = complement.symmetric_eigen();
     let smallest = eig.eigenvalues.min();
     if !(smallest.is_finite() && smallest >= MIN_HELD_OUT) {
@@ -1191,7 +1195,8 @@ fn held_out(w: &DMatrix<f64>, rw: &DVector<f64>, rows: &[usize]) -> Result<DVect
     }
     let q = &eig.eigenvectors;
     let inverse = eig.eigenvalues.map(|x| 1.0 / x);
-    let pred = q * DMatrix::from_diagonal(&inverse) * (q.transpose() * rs);
+    let pred = &rs
+        + &ws * (q * DMatrix::from_diagonal(&inverse) * (q.transpose() * (ws.transpose() * &rs)));
     if pred.iter().all(|x| x.is_finite()) {
         Ok(pred)
     } else {
