@@ -22,6 +22,7 @@ pub mod problem;
 pub mod report;
 pub mod sim;
 pub mod store;
+pub mod vision;
 
 pub mod api;
 pub mod present;

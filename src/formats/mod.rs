@@ -1,8 +1,11 @@
 //! Data products read as they come down: PDS3 labels (`odl`) and what a MER image label
-//! says about its image, the camera and the arm (`mer_label`). Pure: no I/O, no HTTP.
+//! says about its image, the camera and the arm (`mer_label`), PDS3 image products
+//! (`pds_image`) and PNG and TIFF images (`raster`). Pure: no I/O, no HTTP.
 
 pub mod mer_label;
 pub mod odl;
+pub mod pds_image;
+pub mod raster;
 
 /// Whether text is a PDS3 label rather than a JPL camera-model file.
 pub fn looks_like_label(text: &str) -> bool {

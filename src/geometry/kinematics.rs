@@ -73,6 +73,126 @@ pub struct ToolFrame {
     /// A fiducial's corner layout in its own frame, metres, in the order observations
     /// give the corners' pixels; empty for a point fiducial (and every instrument).
     pub corners_m: Vec<Vector3<f64>>,
+    /// What the fiducial looks like in the images, for the detector; `None` when its
+    /// pixels are read by other means.
+    pub appearance: Option<Appearance>,
+}
+
+/// Whether a ring is brighter or darker than what surrounds it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Polarity {
+    /// Brighter than its surround.
+    Bright,
+    /// Darker than its surround.
+    Dark,
+}
+
+/// The AprilTag families known.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TagFamily {
+    /// 36-bit codes at Hamming distance 11: 587 ids.
+    Tag36h11,
+}
+
+impl TagFamily {
+    /// How many ids the family has.
+    pub fn ids(self) -> u32 {
+        match self {
+            TagFamily::Tag36h11 => 587,
+        }
+    }
+}
+
+/// What a fiducial looks like.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Appearance {
+    /// An annulus in the fiducial's x–y plane, centred on its origin (the Mössbauer
+    /// spectrometer's ring, or any round mark). `inner_radius_m` 0 is a disc.
+    Ring {
+        /// Inner radius, metres (0 to just below the outer).
+        inner_radius_m: f64,
+        /// Outer radius, metres.
+        outer_radius_m: f64,
+        /// Bright or dark against its surround.
+        polarity: Polarity,
+    },
+    /// An AprilTag in the fiducial's x–y plane; its corner layout is the square of the
+    /// black border's outer edge (`corners`).
+    AprilTag {
+        /// The family.
+        family: TagFamily,
+        /// The tag's id within the family.
+        id: u32,
+    },
+}
+
+/// Largest ring radius accepted, metres: a ring on an arm's turret is centimetres across,
+/// so half a metre is already a unit error.
+pub const MAX_RING_RADIUS_M: f64 = 0.5;
+
+/// Smallest ring width accepted, metres: a tenth of a millimetre, below what any camera
+/// that sees the arm resolves.
+pub const MIN_RING_WIDTH_M: f64 = 1e-4;
+
+/// An appearance must belong to a fiducial and be consistent: a ring's radii finite with
+/// `0 ≤ inner < outer ≤` [`MAX_RING_RADIUS_M`] and at least [`MIN_RING_WIDTH_M`] apart; a
+/// tag's id within its family, and its corner layout the four corners of a square in the
+/// x–y plane, centred, in the documented order.
+fn check_appearance(t: &ToolFrame) -> Result<(), KinematicsError> {
+    let bad = |m: String| Err(KinematicsError::InvalidModel(m));
+    let Some(a) = t.appearance else {
+        return Ok(());
+    };
+    if t.kind != ToolKind::Fiducial {
+        return bad(format!(
+            "tool {:?}: only a fiducial can have an appearance",
+            t.name
+        ));
+    }
+    match a {
+        Appearance::Ring {
+            inner_radius_m: r1,
+            outer_radius_m: r2,
+            ..
+        } => {
+            if !(r1.is_finite() && r2.is_finite() && r1 >= 0.0 && r2 <= MAX_RING_RADIUS_M) {
+                return bad(format!(
+                    "fiducial {:?}: ring radii must be finite, in [0, {MAX_RING_RADIUS_M}] m; got {r1} and {r2}",
+                    t.name
+                ));
+            }
+            if r2 - r1 < MIN_RING_WIDTH_M {
+                return bad(format!(
+                    "fiducial {:?}: the ring's outer radius ({r2} m) must exceed its inner ({r1} m) by at least {MIN_RING_WIDTH_M} m",
+                    t.name
+                ));
+            }
+        }
+        Appearance::AprilTag { family, id } => {
+            if id >= family.ids() {
+                return bad(format!(
+                    "fiducial {:?}: tag id {id} is beyond the family's {} ids",
+                    t.name,
+                    family.ids()
+                ));
+            }
+            let square = t.corners_m.len() == 4 && {
+                let h = t.corners_m[1].x;
+                let expect = [(-h, -h), (h, -h), (h, h), (-h, h)];
+                h > 0.0
+                    && t.corners_m.iter().zip(expect).all(|(c, (x, y))| {
+                        (c.x - x).abs() <= 1e-12 && (c.y - y).abs() <= 1e-12 && c.z == 0.0
+                    })
+            };
+            if !square {
+                return bad(format!(
+                    "fiducial {:?}: an AprilTag needs corners.square_side_m (the black border's outer edge)",
+                    t.name
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Most corners a fiducial layout may have.
@@ -319,6 +439,7 @@ impl ArmModel {
                 ));
             }
             check_corners(t)?;
+            check_appearance(t)?;
         }
         let alpha_cs = joints
             .iter()

@@ -35,13 +35,21 @@
 //!   origin, corners in the order (−s/2, −s/2, 0), (s/2, −s/2, 0), (s/2, s/2, 0),
 //!   (−s/2, s/2, 0) — or `{"points_m": [[x, y, z], ...]}`, 3 to 64 points in the fiducial
 //!   frame, not all on one line. Observations give the corners' pixels in this order.
+//! * `appearance` (fiducials only, optional): what the detector looks for. Either
+//!   `{"kind": "ring", "inner_radius_m": r1, "outer_radius_m": r2, "polarity": "bright"}`
+//!   (`"dark"`), an annulus in the fiducial's x–y plane centred on its origin with
+//!   `0 ≤ r1 < r2 ≤ 0.5` m (`r1` 0 is a disc), or `{"kind": "apriltag", "family":
+//!   "tag36h11", "id": n}`, which needs `corners.square_side_m` (the black border's outer
+//!   edge), its corners reported in the layout's order with x to the right and y up when
+//!   the tag is seen from the front (z toward the viewer).
 
 use nalgebra::{IsometryMatrix3, Matrix3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::geometry::kinematics::{
-    ArmModel, DhJoint, KinematicsError, ToolFrame, ToolKind, turret_tool,
+    Appearance, ArmModel, DhJoint, KinematicsError, Polarity, TagFamily, ToolFrame, ToolKind,
+    turret_tool,
 };
 use crate::geometry::se3::rotation_from_matrix;
 
@@ -151,6 +159,73 @@ pub struct ToolDoc {
     /// A fiducial's corner layout, for full-pose observations.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub corners: Option<CornersDoc>,
+    /// What a fiducial looks like, for the detector.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub appearance: Option<AppearanceDoc>,
+}
+
+/// A fiducial's appearance on the wire, by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", deny_unknown_fields)]
+pub enum AppearanceDoc {
+    /// `{"kind": "ring", "inner_radius_m": r1, "outer_radius_m": r2, "polarity": "bright"}`.
+    #[serde(rename = "ring")]
+    Ring {
+        /// Inner radius, metres.
+        inner_radius_m: f64,
+        /// Outer radius, metres.
+        outer_radius_m: f64,
+        /// `bright` or `dark`.
+        polarity: String,
+    },
+    /// `{"kind": "apriltag", "family": "tag36h11", "id": n}`.
+    #[serde(rename = "apriltag")]
+    AprilTag {
+        /// Only `tag36h11`.
+        family: String,
+        /// The tag's id.
+        id: u32,
+    },
+}
+
+impl AppearanceDoc {
+    /// The appearance, with the polarity and family names checked (the sizes are checked
+    /// by the arm model).
+    ///
+    /// # Errors
+    /// A message naming the tool and the value.
+    pub fn to_appearance(&self, tool: &str) -> Result<Appearance, String> {
+        match self {
+            AppearanceDoc::Ring {
+                inner_radius_m,
+                outer_radius_m,
+                polarity,
+            } => Ok(Appearance::Ring {
+                inner_radius_m: *inner_radius_m,
+                outer_radius_m: *outer_radius_m,
+                polarity: match polarity.as_str() {
+                    "bright" => Polarity::Bright,
+                    "dark" => Polarity::Dark,
+                    other => {
+                        return Err(format!(
+                            "tool {tool:?}: appearance.polarity must be \"bright\" or \"dark\", got {other:?}"
+                        ));
+                    }
+                },
+            }),
+            AppearanceDoc::AprilTag { family, id } => Ok(Appearance::AprilTag {
+                family: match family.as_str() {
+                    "tag36h11" => TagFamily::Tag36h11,
+                    other => {
+                        return Err(format!(
+                            "tool {tool:?}: appearance.family must be \"tag36h11\", got {other:?}"
+                        ));
+                    }
+                },
+                id: *id,
+            }),
+        }
+    }
 }
 
 /// A fiducial's corner layout on the wire: exactly one of the two fields.
@@ -298,6 +373,10 @@ impl ArmModelDoc {
                 kind,
                 turret_from_tool: pose,
                 corners_m,
+                appearance: match &t.appearance {
+                    None => None,
+                    Some(a) => Some(a.to_appearance(&t.name).map_err(ArmModelError::Invalid)?),
+                },
             });
         }
         Ok(ArmModel::new(joints, base, tools)?)

@@ -33,6 +33,7 @@ pub mod bootstrap;
 pub mod compare;
 pub mod grid;
 pub mod perturb;
+pub mod render;
 
 use std::borrow::Cow;
 

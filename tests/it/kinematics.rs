@@ -473,6 +473,7 @@ fn ik_works_for_a_five_joint_arm_outside_the_idd_family() {
         kind: ToolKind::Instrument,
         turret_from_tool: turret_tool(0.12, 0.3),
         corners_m: Vec::new(),
+        appearance: None,
     }];
     let arm = ArmModel::new(joints, *idd.rover_from_base(), tools).expect("valid");
     let mut rng = Lcg(23);

@@ -60,7 +60,7 @@ fn the_method_knows_no_storage_transport_or_runtime() {
         "serde",
         "utoipa",
     ];
-    for dir in ["geometry", "epec", "formats"] {
+    for dir in ["geometry", "epec", "formats", "vision"] {
         let v = violations(dir, &forbidden);
         assert!(v.is_empty(), "src/{dir} depends outward:\n{}", v.join("\n"));
     }

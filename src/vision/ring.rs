@@ -1,0 +1,821 @@
+//! Ring fiducials found to a tenth of a pixel, fitted through the camera model.
+//!
+//! A ring (an annulus of radii `r1 < r2` in the fiducial's x–y plane, centred on its
+//! origin) is found in two steps:
+//!
+//! 1. **Coarse.** The ring as the arm predicts it is drawn as a template and correlated
+//!    (normalized cross-correlation) with the image at every whole-pixel shift within the
+//!    search window ([`super::window`]). The best shift starts the fit.
+//! 2. **Fine.** The fiducial's pose — its centre (two directions across the line of sight
+//!    and one along it) and the two tilts of its plane — and the edge's blur are fitted
+//!    by Levenberg–Marquardt so that the image the camera model predicts matches the
+//!    pixels. Each pixel's ray comes from the camera model (CAHV, CAHVOR or CAHVORE) and
+//!    meets the ring's plane at a radius ρ from the centre; the pixel's share of the ring
+//!    is `Φ((r2 − ρ)/(g·σ)) − Φ((r1 − ρ)/(g·σ))`, with g the pixel's scale (metres of ρ
+//!    per pixel, from its neighbours' ρ) and σ the edge's width in pixels, `√(1/12 + b²)`
+//!    for a blur b and the pixel's own footprint. The background (a plane) and the ring's
+//!    contrast enter linearly and are solved at every step (variable projection).
+//!
+//! What is reported is the *centre's* pixel, the fitted centre projected through the
+//! model, not the centre of the blob: a ring seen obliquely, or through a fisheye lens, is
+//! not centred on its own image.
+//!
+//! Saturated pixels on the ring are left out of the fit and counted: any one rejects the
+//! observation downstream (`saturated`). A fit is accepted only when it converged, the
+//! contrast has the ring's polarity and stands [`MIN_CONTRAST_SNR`] times above the
+//! image's noise, what remains is noise ([`MAX_RESIDUAL_NOISE`], [`MAX_RESIDUAL_SHARE`]),
+//! and the fitted ring lies within the window and the a-priori bound; otherwise the ring
+//! is *not found*, and nothing else in the image is taken for it.
+
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3x2, Matrix4, Unit, Vector2, Vector3, Vector4};
+use statrs::function::erf::erfc;
+use thiserror::Error;
+
+use super::GreyImage;
+use super::window::{EDGE_MARGIN_PX, PixelRect, SearchWindow};
+use crate::geometry::camera::{CameraError, CameraModel};
+use crate::geometry::kinematics::Polarity;
+
+/// The ring's contrast must be at least this many times the image's noise. The study's
+/// faintest case is SNR 20; at 5 the fitted centre still scatters by under 0.1 px for a
+/// ring of 10 px radius, while pure noise fitted as a ring gives a contrast of about
+/// `σ·3/√n` for n ring pixels (a few hundred), far below.
+pub const MIN_CONTRAST_SNR: f64 = 5.0;
+
+/// The fit's residual may exceed the image's noise by this factor (plus
+/// [`MAX_RESIDUAL_SHARE`] of the contrast). A fit of the right model leaves the noise
+/// (factor 1); shot noise makes the ring's pixels noisier than the background's the
+/// estimate comes from, by up to √(1 + 1/SNR·…) ≈ 1.2 at the study's levels.
+pub const MAX_RESIDUAL_NOISE: f64 = 1.5;
+
+/// The share of the contrast the residual may reach beyond the noise: the edge model's
+/// own mismatch (a Gaussian edge for a box pixel and a Gaussian blur) is under 2 % of the
+/// contrast; a disc, a bar or another ring fitted as this ring leaves 20 % or more.
+pub const MAX_RESIDUAL_SHARE: f64 = 0.05;
+
+/// Widest edge accepted, pixels (σ of blur and pixel footprint together). The accuracy
+/// study's worst blur, 1 px, gives 1.04 px; MER's hazcams are sharper. A fit that needs
+/// twice that to match has matched a blob, not a ring's edges.
+pub const MAX_EDGE_SIGMA_PX: f64 = 2.0;
+
+/// σ of the prior on the ring's tilt, radians. The arm's pointing errors are milliradians
+/// to a degree; the prior only resolves the tilt's sign ambiguity for a ring seen
+/// face-on, where the image cannot.
+pub const TILT_PRIOR_SIGMA_RAD: f64 = 0.1;
+
+/// Largest fitted tilt away from the kinematic one, radians (20°): far beyond any arm's
+/// pointing error and the tilt's scatter in one image; beyond it the fit has found
+/// something else.
+pub const MAX_TILT_CHANGE_RAD: f64 = 0.35;
+
+/// A pixel whose share of the ring is above this is "on the fiducial" for saturation.
+pub const ON_FIDUCIAL_SHARE: f64 = 0.02;
+
+const MAX_ITERATIONS: usize = 60;
+const PARAMS: usize = 6;
+
+/// A ring fiducial.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ring {
+    /// Inner radius, metres (0: a disc).
+    pub inner_radius_m: f64,
+    /// Outer radius, metres.
+    pub outer_radius_m: f64,
+    /// Bright or dark.
+    pub polarity: Polarity,
+}
+
+/// Where the arm says the ring is, in the camera's (rover) frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RingPrior {
+    /// The ring's centre, metres.
+    pub centre_m: Vector3<f64>,
+    /// The ring plane's normal (the fiducial's z-axis).
+    pub normal: Unit<Vector3<f64>>,
+}
+
+/// How good a detection is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quality {
+    /// Fitted ring level minus background, DN (negative for a dark ring).
+    pub contrast_dn: f64,
+    /// Michelson contrast of the ring against its surround, 0 to 1.
+    pub michelson_contrast: f64,
+    /// The background at the fit region's centre, DN.
+    pub background_dn: f64,
+    /// The image's noise in the window, DN (robust, from neighbouring pixels).
+    pub noise_dn: f64,
+    /// Root mean square of the fit's residual, DN.
+    pub residual_rms_dn: f64,
+    /// The residual as an edge displacement: `rms·√(2π)·σ/|contrast|`, pixels.
+    pub fit_residual_px: f64,
+    /// The edge's fitted width σ (blur and pixel footprint), pixels: the edge sharpness.
+    pub edge_sigma_px: f64,
+    /// Correlation of the fitted image with the pixels, −1 to 1.
+    pub score: f64,
+    /// Saturated pixels on the fiducial.
+    pub saturated_pixels: usize,
+    /// Their share of the fiducial's pixels.
+    pub saturation_fraction: f64,
+    /// Levenberg–Marquardt iterations.
+    pub iterations: usize,
+}
+
+/// A ring found in one image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RingDetection {
+    /// The ring centre's pixel `(sample, line)`.
+    pub pixel: Vector2<f64>,
+    /// σ of the pixel along its worst axis, from the fit's covariance, pixels.
+    pub pixel_sigma_px: f64,
+    /// The centre fitted in this image alone (its range is poorly known), metres.
+    pub centre_m: Vector3<f64>,
+    /// The fitted plane's normal.
+    pub normal: Unit<Vector3<f64>>,
+    /// The pixels fitted.
+    pub fit_rect: PixelRect,
+    /// Quality figures.
+    pub quality: Quality,
+}
+
+/// Why a ring was not found.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DetectError {
+    /// Nothing in the window passes as the ring.
+    #[error("no ring found in the window: {0}")]
+    NotFound(String),
+    /// The camera model failed on a pixel of the window.
+    #[error("camera model: {0}")]
+    Camera(#[from] CameraError),
+}
+
+fn not_found<T>(why: impl Into<String>) -> Result<T, DetectError> {
+    Err(DetectError::NotFound(why.into()))
+}
+
+/// The standard normal CDF.
+fn phi(x: f64) -> f64 {
+    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// Each pixel's ray over a rectangle.
+struct Rays {
+    rect: PixelRect,
+    origin: Vec<Vector3<f64>>,
+    dir: Vec<Vector3<f64>>,
+}
+
+impl Rays {
+    fn new(camera: &CameraModel, rect: PixelRect) -> Result<Rays, CameraError> {
+        let n = (rect.width() * rect.height()) as usize;
+        let (mut origin, mut dir) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for l in rect.min_px[1]..=rect.max_px[1] {
+            for s in rect.min_px[0]..=rect.max_px[0] {
+                let r = camera.unproject(&Vector2::new(s as f64, l as f64))?;
+                origin.push(r.origin_m);
+                dir.push(r.direction.into_inner());
+            }
+        }
+        Ok(Rays { rect, origin, dir })
+    }
+
+    fn width(&self) -> usize {
+        self.rect.width() as usize
+    }
+
+    fn height(&self) -> usize {
+        self.rect.height() as usize
+    }
+
+    /// The ring's share of every interior pixel (the border row and column of the
+    /// rectangle only give neighbours), row-major over the interior.
+    fn coverage(
+        &self,
+        ring: &Ring,
+        centre: &Vector3<f64>,
+        normal: &Vector3<f64>,
+        sigma_px: f64,
+    ) -> Vec<f64> {
+        let (w, h) = (self.width(), self.height());
+        let rho: Vec<f64> = self
+            .origin
+            .iter()
+            .zip(&self.dir)
+            .map(|(o, d)| {
+                let den = normal.dot(d);
+                if den.abs() < 1e-9 {
+                    return f64::INFINITY;
+                }
+                let t = normal.dot(&(centre - o)) / den;
+                if t <= 0.0 {
+                    return f64::INFINITY;
+                }
+                (o + d * t - centre).norm()
+            })
+            .collect();
+        let mut out = Vec::with_capacity((w - 2) * (h - 2));
+        for j in 1..h - 1 {
+            for i in 1..w - 1 {
+                let k = j * w + i;
+                let r = rho[k];
+                let gx = (rho[k + 1] - rho[k - 1]) / 2.0;
+                let gy = (rho[k + w] - rho[k - w]) / 2.0;
+                let g = gx.hypot(gy);
+                if !(r.is_finite() && g.is_finite()) {
+                    out.push(0.0);
+                    continue;
+                }
+                let scale = (g * sigma_px).max(f64::MIN_POSITIVE);
+                let mut a = phi((ring.outer_radius_m - r) / scale);
+                if ring.inner_radius_m > 0.0 {
+                    a -= phi((ring.inner_radius_m - r) / scale);
+                }
+                out.push(a);
+            }
+        }
+        out
+    }
+}
+
+/// A robust estimate of an image's noise over a rectangle: the median absolute deviation
+/// of horizontal neighbour differences, scaled to a σ (`1.4826/√2`). Edges and gradients
+/// touch few differences and move the median little.
+pub fn noise_dn(image: &GreyImage, rect: &PixelRect) -> f64 {
+    let mut d = Vec::with_capacity((rect.width() * rect.height()) as usize);
+    for l in rect.min_px[1]..=rect.max_px[1] {
+        for s in rect.min_px[0]..rect.max_px[0] {
+            if let (Some(a), Some(b)) = (image.get(s, l), image.get(s + 1, l)) {
+                d.push(f64::from(b) - f64::from(a));
+            }
+        }
+    }
+    if d.is_empty() {
+        return 0.0;
+    }
+    let med = median(&mut d);
+    let mut dev: Vec<f64> = d.iter().map(|x| (x - med).abs()).collect();
+    median(&mut dev) * 1.4826 / std::f64::consts::SQRT_2
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    let n = v.len();
+    v.sort_by(f64::total_cmp);
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The fit: the chart from parameters to a pose, and the pixels.
+struct Fit {
+    rays: Rays,
+    ring: Ring,
+    x_ref: Vector3<f64>,
+    /// Columns: the 3-D move per pixel of the projected centre, sample then line.
+    e_px: Matrix3x2<f64>,
+    /// The 3-D move per unit of the depth parameter (one pixel of outer radius).
+    e_depth: Vector3<f64>,
+    n_ref: Vector3<f64>,
+    tilt_axes: [Vector3<f64>; 2],
+    /// Interior pixels used (not saturated).
+    usable: Vec<bool>,
+    /// Interior pixel values.
+    data: Vec<f64>,
+    /// Interior pixel positions relative to the centre, scaled to about ±1.
+    pos: Vec<(f64, f64)>,
+    prior_weight: f64,
+}
+
+struct Eval {
+    residuals: Vec<f64>,
+    cost: f64,
+    linear: Vector4<f64>,
+    coverage: Vec<f64>,
+}
+
+impl Fit {
+    fn pose(&self, p: &[f64; PARAMS]) -> (Vector3<f64>, Vector3<f64>, f64) {
+        let x = self.x_ref + self.e_px * Vector2::new(p[0], p[1]) + self.e_depth * p[2];
+        let w = self.tilt_axes[0] * p[3] + self.tilt_axes[1] * p[4];
+        let n = nalgebra::Rotation3::new(w) * self.n_ref;
+        let sigma = (1.0 / 12.0 + p[5] * p[5]).sqrt();
+        (x, n, sigma)
+    }
+
+    fn eval(&self, p: &[f64; PARAMS]) -> Eval {
+        let (x, n, sigma) = self.pose(p);
+        let coverage = self.rays.coverage(&self.ring, &x, &n, sigma);
+        let mut ata = Matrix4::<f64>::zeros();
+        let mut atb = Vector4::<f64>::zeros();
+        for (k, a) in coverage.iter().enumerate() {
+            if !self.usable[k] {
+                continue;
+            }
+            let (u, v) = self.pos[k];
+            let row = Vector4::new(1.0, u, v, *a);
+            ata += row * row.transpose();
+            atb += row * self.data[k];
+        }
+        let bad = |coverage| Eval {
+            residuals: Vec::new(),
+            cost: f64::INFINITY,
+            linear: Vector4::zeros(),
+            coverage,
+        };
+        let Some(chol) = ata.cholesky() else {
+            return bad(coverage);
+        };
+        let lin = chol.solve(&atb);
+        let mut residuals = Vec::with_capacity(coverage.len() + 2);
+        for (k, a) in coverage.iter().enumerate() {
+            if !self.usable[k] {
+                continue;
+            }
+            let (u, v) = self.pos[k];
+            residuals.push(lin[0] + lin[1] * u + lin[2] * v + lin[3] * a - self.data[k]);
+        }
+        residuals.push(self.prior_weight * p[3]);
+        residuals.push(self.prior_weight * p[4]);
+        let cost = 0.5 * residuals.iter().map(|r| r * r).sum::<f64>();
+        if !cost.is_finite() {
+            return bad(coverage);
+        }
+        Eval {
+            residuals,
+            cost,
+            linear: lin,
+            coverage,
+        }
+    }
+
+    fn jacobian(&self, p: &[f64; PARAMS], at: &Eval) -> DMatrix<f64> {
+        const STEP: [f64; PARAMS] = [1e-4, 1e-4, 1e-4, 1e-5, 1e-5, 1e-4];
+        let m = at.residuals.len();
+        let mut j = DMatrix::zeros(m, PARAMS);
+        for c in 0..PARAMS {
+            let mut q = *p;
+            q[c] += STEP[c];
+            let e = self.eval(&q);
+            if e.residuals.len() != m {
+                continue;
+            }
+            for r in 0..m {
+                j[(r, c)] = (e.residuals[r] - at.residuals[r]) / STEP[c];
+            }
+        }
+        j
+    }
+}
+
+/// Find the ring in `window` of `image`.
+///
+/// # Errors
+/// [`DetectError::NotFound`] naming why nothing passed; [`DetectError::Camera`] when the
+/// model cannot unproject a pixel of the window.
+pub fn detect_ring(
+    image: &GreyImage,
+    camera: &CameraModel,
+    ring: &Ring,
+    prior: &RingPrior,
+    window: &SearchWindow,
+) -> Result<RingDetection, DetectError> {
+    let rect = window.rect;
+    let noise = noise_dn(image, &rect);
+    let p0 = window.predicted_pixel;
+    let rt = (window.fiducial_radius_px + EDGE_MARGIN_PX).ceil() as i64;
+    let c0 = [p0.x.round() as i64, p0.y.round() as i64];
+
+    // 1. Coarse: the predicted ring as a template, correlated over whole-pixel shifts.
+    let trect = PixelRect {
+        min_px: [c0[0] - rt - 1, c0[1] - rt - 1],
+        max_px: [c0[0] + rt + 1, c0[1] + rt + 1],
+    };
+    let trays = Rays::new(camera, trect)?;
+    let template = trays.coverage(ring, &prior.centre_m, &prior.normal, 0.6);
+    let tw = (trect.width() - 2) as usize;
+    let tmean = template.iter().sum::<f64>() / template.len() as f64;
+    let tc: Vec<f64> = template.iter().map(|t| t - tmean).collect();
+    let tnorm = tc.iter().map(|t| t * t).sum::<f64>().sqrt();
+    if tnorm <= 0.0 {
+        return not_found("the predicted ring covers no pixel");
+    }
+    let sign = match ring.polarity {
+        Polarity::Bright => 1.0,
+        Polarity::Dark => -1.0,
+    };
+    let reach = window.search_radius_px.ceil() as i64;
+    let mut best: Option<(f64, i64, i64)> = None;
+    let mut patch = vec![0.0; tc.len()];
+    for dl in -reach..=reach {
+        for ds in -reach..=reach {
+            if ((ds * ds + dl * dl) as f64).sqrt() > window.search_radius_px + 1.0 {
+                continue;
+            }
+            let (s0, l0) = (trect.min_px[0] + 1 + ds, trect.min_px[1] + 1 + dl);
+            let mut ok = true;
+            for (k, v) in patch.iter_mut().enumerate() {
+                let (i, j) = ((k % tw) as i64, (k / tw) as i64);
+                match image.get(s0 + i, l0 + j) {
+                    Some(x) => *v = f64::from(x),
+                    None => {
+                        ok = false;
+                        break;
+                    }
+                }
+            }
+            if !ok {
+                continue;
+            }
+            let mean = patch.iter().sum::<f64>() / patch.len() as f64;
+            let (mut num, mut den) = (0.0, 0.0);
+            for (t, v) in tc.iter().zip(&patch) {
+                num += t * (v - mean);
+                den += (v - mean) * (v - mean);
+            }
+            if den <= 0.0 {
+                continue;
+            }
+            let ncc = sign * num / (tnorm * den.sqrt());
+            if best.is_none_or(|(b, _, _)| ncc > b) {
+                best = Some((ncc, ds, dl));
+            }
+        }
+    }
+    let Some((_, ds, dl)) = best else {
+        return not_found("the ring's template does not fit on the image anywhere in the window");
+    };
+
+    // 2. Fine: the pose fitted through the camera model.
+    let proj = camera.project(&prior.centre_m)?;
+    let view = (prior.centre_m - camera.center_m()).normalize();
+    let b1 = view
+        .cross(&if view.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        })
+        .normalize();
+    let b2 = view.cross(&b1);
+    let jb = proj.jacobian_px_per_m * Matrix3x2::from_columns(&[b1, b2]);
+    let Some(jb_inv) = jb.try_inverse() else {
+        return not_found("the projection is degenerate at the predicted position");
+    };
+    let e = Matrix3x2::from_columns(&[b1, b2]) * jb_inv;
+    let r2_px = window.fiducial_radius_px.max(1.0) / 1.1;
+    let range = (prior.centre_m - camera.center_m()).norm();
+    let n_ref = prior.normal.into_inner();
+    let a1 = n_ref
+        .cross(&if n_ref.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        })
+        .normalize();
+    let a2 = n_ref.cross(&a1);
+    let mut params = [ds as f64, dl as f64, 0.0, 0.0, 0.0, 0.5];
+    let mut result = None;
+    for _attempt in 0..2 {
+        let x = prior.centre_m
+            + e * Vector2::new(params[0], params[1])
+            + view * (range / r2_px) * params[2];
+        let centre_px = camera.project_point(&x).unwrap_or(p0);
+        let cc = [centre_px.x.round() as i64, centre_px.y.round() as i64];
+        let m = rt + 2;
+        let frect = PixelRect {
+            min_px: [cc[0] - m - 1, cc[1] - m - 1],
+            max_px: [cc[0] + m + 1, cc[1] + m + 1],
+        };
+        if frect.min_px[0] < 0
+            || frect.min_px[1] < 0
+            || frect.max_px[0] >= image.width() as i64
+            || frect.max_px[1] >= image.height() as i64
+        {
+            return not_found("the ring runs off the image");
+        }
+        let rays = Rays::new(camera, frect)?;
+        let (iw, ih) = (rays.width() - 2, rays.height() - 2);
+        let mut data = Vec::with_capacity(iw * ih);
+        let mut pos = Vec::with_capacity(iw * ih);
+        let half = (m as f64).max(1.0);
+        for j in 0..ih {
+            for i in 0..iw {
+                let (s, l) = (
+                    frect.min_px[0] + 1 + i as i64,
+                    frect.min_px[1] + 1 + j as i64,
+                );
+                data.push(f64::from(image.get(s, l).unwrap_or(0.0)));
+                pos.push(((s - cc[0]) as f64 / half, (l - cc[1]) as f64 / half));
+            }
+        }
+        let saturated: Vec<bool> = (0..iw * ih)
+            .map(|k| {
+                let (i, j) = ((k % iw) as i64, (k / iw) as i64);
+                image.is_saturated(frect.min_px[0] + 1 + i, frect.min_px[1] + 1 + j)
+            })
+            .collect();
+        let fit = Fit {
+            rays,
+            ring: *ring,
+            x_ref: prior.centre_m,
+            e_px: e,
+            e_depth: view * (range / r2_px),
+            n_ref,
+            tilt_axes: [a1, a2],
+            usable: saturated.iter().map(|s| !s).collect(),
+            data,
+            pos,
+            prior_weight: noise.max(1e-6) / TILT_PRIOR_SIGMA_RAD,
+        };
+        let (p, iterations) = levenberg_marquardt(&fit, params)?;
+        params = p;
+        let at = fit.eval(&params);
+        // Refit once on a region re-centred when the ring moved toward its border.
+        let (x, _, _) = fit.pose(&params);
+        let moved = camera.project_point(&x).map_or(f64::INFINITY, |q| {
+            (q - Vector2::new(cc[0] as f64, cc[1] as f64)).amax()
+        });
+        result = Some((
+            fit_rect_result(&fit, &at, &params, iterations, saturated, noise, camera)?,
+            frect,
+        ));
+        if moved <= 1.0 {
+            break;
+        }
+    }
+    let Some((mut det, frect)) = result else {
+        return not_found("no fit was made");
+    };
+    det.fit_rect = frect;
+    accept(&det, ring, prior, window, f64::from(image.full_scale_dn()))?;
+    Ok(det)
+}
+
+/// Levenberg–Marquardt with Marquardt's diagonal scaling. Converged only when the
+/// Gauss–Newton model predicts at most 1e-10 of the cost still to gain, checked at the
+/// point returned.
+fn levenberg_marquardt(
+    fit: &Fit,
+    start: [f64; PARAMS],
+) -> Result<([f64; PARAMS], usize), DetectError> {
+    let mut p = start;
+    let mut at = fit.eval(&p);
+    if !at.cost.is_finite() {
+        return not_found("the ring's model covers no usable pixel at the start");
+    }
+    let mut mu = 1e-3;
+    for it in 0..MAX_ITERATIONS {
+        let j = fit.jacobian(&p, &at);
+        let r = DVector::from_column_slice(&at.residuals);
+        let g = j.transpose() * &r;
+        let h = j.transpose() * &j;
+        let predicted = match h.clone().cholesky() {
+            Some(c) => 0.5 * g.dot(&c.solve(&g)),
+            None => f64::INFINITY,
+        };
+        if predicted <= 1e-10 * at.cost + 1e-12 {
+            return Ok((p, it));
+        }
+        let mut improved = false;
+        while mu < 1e12 {
+            let mut damped = h.clone();
+            for k in 0..PARAMS {
+                damped[(k, k)] += mu * h[(k, k)].max(1e-12);
+            }
+            let Some(c) = damped.cholesky() else {
+                mu *= 4.0;
+                continue;
+            };
+            let step = c.solve(&(-&g));
+            let mut q = p;
+            for k in 0..PARAMS {
+                q[k] += step[k];
+            }
+            let trial = fit.eval(&q);
+            if trial.cost < at.cost {
+                p = q;
+                at = trial;
+                mu = (mu / 3.0).max(1e-9);
+                improved = true;
+                break;
+            }
+            mu *= 4.0;
+        }
+        if !improved {
+            // No step lowers the cost: converged only if the model agrees.
+            return if predicted <= 1e-6 * at.cost + 1e-9 {
+                Ok((p, it))
+            } else {
+                not_found(format!(
+                    "the fit stalled with {predicted:.3e} of its cost {:.3e} still predicted",
+                    at.cost
+                ))
+            };
+        }
+    }
+    not_found(format!(
+        "the fit did not converge in {MAX_ITERATIONS} iterations"
+    ))
+}
+
+fn fit_rect_result(
+    fit: &Fit,
+    at: &Eval,
+    p: &[f64; PARAMS],
+    iterations: usize,
+    saturated: Vec<bool>,
+    noise: f64,
+    camera: &CameraModel,
+) -> Result<RingDetection, DetectError> {
+    let (x, n, sigma) = fit.pose(p);
+    let pixel = camera.project_point(&x)?;
+    let lin = at.linear;
+    let pixels = at.residuals.len() - 2;
+    let ssr: f64 = at.residuals[..pixels].iter().map(|r| r * r).sum();
+    let rms = (ssr / pixels as f64).sqrt();
+    let contrast = lin[3];
+    let background = lin[0];
+    let michelson = if (2.0 * background + contrast).abs() > 0.0 {
+        (contrast / (2.0 * background + contrast)).abs().min(1.0)
+    } else {
+        0.0
+    };
+    // Correlation of the fitted image with the data over the pixels used.
+    let model: Vec<f64> = at
+        .residuals
+        .iter()
+        .take(pixels)
+        .zip(
+            fit.data
+                .iter()
+                .zip(&fit.usable)
+                .filter(|(_, u)| **u)
+                .map(|(d, _)| d),
+        )
+        .map(|(r, d)| r + d)
+        .collect();
+    let used: Vec<f64> = fit
+        .data
+        .iter()
+        .zip(&fit.usable)
+        .filter(|(_, u)| **u)
+        .map(|(d, _)| *d)
+        .collect();
+    let score = correlation(&model, &used);
+    let on: Vec<usize> = (0..at.coverage.len())
+        .filter(|&k| at.coverage[k] > ON_FIDUCIAL_SHARE)
+        .collect();
+    let saturated_pixels = on.iter().filter(|&&k| saturated[k]).count();
+    let saturation_fraction = if on.is_empty() {
+        0.0
+    } else {
+        saturated_pixels as f64 / on.len() as f64
+    };
+    // Covariance of the pixel: s²(JᵀJ)⁻¹ through the pixel's derivative.
+    let j = fit.jacobian(p, at);
+    let dof = (pixels as f64 - (PARAMS + 4) as f64).max(1.0);
+    let s2 = ssr / dof;
+    let mut pixel_sigma_px = f64::INFINITY;
+    if let Some(inv) = (j.transpose() * &j).try_inverse() {
+        let mut dp = nalgebra::Matrix2x6::<f64>::zeros();
+        for c in 0..PARAMS {
+            let mut q = *p;
+            let h = 1e-4;
+            q[c] += h;
+            if let Ok(px) = camera.project_point(&fit.pose(&q).0) {
+                let d = (px - pixel) / h;
+                dp[(0, c)] = d.x;
+                dp[(1, c)] = d.y;
+            }
+        }
+        let inv6 = nalgebra::Matrix6::from_iterator(inv.iter().copied());
+        let cov: Matrix2<f64> = dp * inv6 * dp.transpose() * s2;
+        let sym = (cov + cov.transpose()) * 0.5;
+        pixel_sigma_px = sym.symmetric_eigenvalues().max().max(0.0).sqrt();
+    }
+    let edge_slope = contrast.abs() / ((2.0 * std::f64::consts::PI).sqrt() * sigma);
+    let quality = Quality {
+        contrast_dn: contrast,
+        michelson_contrast: michelson,
+        background_dn: background,
+        noise_dn: noise,
+        residual_rms_dn: rms,
+        fit_residual_px: if edge_slope > 0.0 {
+            rms / edge_slope
+        } else {
+            f64::INFINITY
+        },
+        edge_sigma_px: sigma,
+        score,
+        saturated_pixels,
+        saturation_fraction,
+        iterations,
+    };
+    let det = RingDetection {
+        pixel,
+        pixel_sigma_px,
+        centre_m: x,
+        normal: Unit::new_normalize(n),
+        fit_rect: fit.rays.rect,
+        quality,
+    };
+    let finite = det.pixel.iter().all(|v| v.is_finite())
+        && det.centre_m.iter().all(|v| v.is_finite())
+        && [contrast, background, rms, sigma, score, michelson]
+            .iter()
+            .all(|v| v.is_finite());
+    if !finite {
+        return not_found("the fit gave a value that is not finite");
+    }
+    Ok(det)
+}
+
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()) as f64;
+    if n < 2.0 {
+        return 0.0;
+    }
+    let ma = a.iter().sum::<f64>() / n;
+    let mb = b.iter().sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    if saa <= 0.0 || sbb <= 0.0 {
+        0.0
+    } else {
+        sab / (saa * sbb).sqrt()
+    }
+}
+
+fn accept(
+    det: &RingDetection,
+    ring: &Ring,
+    prior: &RingPrior,
+    window: &SearchWindow,
+    full_scale_dn: f64,
+) -> Result<(), DetectError> {
+    let q = &det.quality;
+    let sign_ok = match ring.polarity {
+        Polarity::Bright => q.contrast_dn > 0.0,
+        Polarity::Dark => q.contrast_dn < 0.0,
+    };
+    if !sign_ok {
+        return not_found(format!(
+            "the best fit has contrast {:.1} DN, of the wrong polarity",
+            q.contrast_dn
+        ));
+    }
+    if q.contrast_dn.abs() < MIN_CONTRAST_SNR * q.noise_dn {
+        return not_found(format!(
+            "the contrast {:.1} DN is below {MIN_CONTRAST_SNR} times the noise {:.2} DN",
+            q.contrast_dn.abs(),
+            q.noise_dn
+        ));
+    }
+    if q.edge_sigma_px > MAX_EDGE_SIGMA_PX {
+        return not_found(format!(
+            "the best fit's edge is {:.2} px wide, beyond {MAX_EDGE_SIGMA_PX} px: a blob, not the ring",
+            q.edge_sigma_px
+        ));
+    }
+    // The ring's fitted level must be one the sensor can read (5 % over for the fit's
+    // scatter): a brighter "ring" is a blur model straining to match something else.
+    let level = q.background_dn + q.contrast_dn;
+    if !(-0.05 * full_scale_dn..=1.05 * full_scale_dn).contains(&level) {
+        return not_found(format!(
+            "the best fit's ring level {level:.0} DN lies beyond what the sensor reads (0 to {full_scale_dn} DN)"
+        ));
+    }
+    let allowed = MAX_RESIDUAL_NOISE * q.noise_dn + MAX_RESIDUAL_SHARE * q.contrast_dn.abs();
+    if q.residual_rms_dn > allowed {
+        return not_found(format!(
+            "what the ring's model leaves ({:.2} DN rms) is more than noise ({allowed:.2} DN allowed): not this ring",
+            q.residual_rms_dn
+        ));
+    }
+    if !window.rect.contains(&det.pixel) {
+        return not_found(format!(
+            "the best fit's centre ({:.1}, {:.1}) lies outside the window",
+            det.pixel.x, det.pixel.y
+        ));
+    }
+    // The centre's range from one image is known only to a few millimetres; twice the
+    // bound leaves room for that.
+    let off = (det.centre_m - prior.centre_m).norm();
+    if off > 2.0 * window.bound_m + ring.outer_radius_m {
+        return not_found(format!(
+            "the best fit lies {off:.4} m from the kinematic position, beyond the bound {:.4} m",
+            window.bound_m
+        ));
+    }
+    let tilt = det.normal.dot(&prior.normal).clamp(-1.0, 1.0).acos();
+    if tilt > MAX_TILT_CHANGE_RAD {
+        return not_found(format!(
+            "the best fit is tilted {tilt:.2} rad from the kinematic plane, beyond {MAX_TILT_CHANGE_RAD}"
+        ));
+    }
+    Ok(())
+}
