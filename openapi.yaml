@@ -1032,6 +1032,120 @@ components:
       - overall
       - cells
       type: object
+    DetectionQuality:
+      description: How good one detection is.
+      properties:
+        background_dn:
+          description: The background, DN.
+          format: double
+          type: number
+        contrast_dn:
+          description: The ring's level above its background, DN (negative for a dark ring).
+          format: double
+          type: number
+        edge_sigma_px:
+          description: 'The edge''s width σ (blur and pixel footprint), pixels: its sharpness.'
+          format: double
+          type: number
+        fit_residual_px:
+          description: The fit's residual as an edge displacement, pixels.
+          format: double
+          type: number
+        iterations:
+          description: Iterations of the fit.
+          minimum: 0
+          type: integer
+        michelson_contrast:
+          description: Michelson contrast against the surround, 0 to 1.
+          format: double
+          type: number
+        noise_dn:
+          description: The image's noise in the window, DN.
+          format: double
+          type: number
+        residual_rms_dn:
+          description: Root mean square of what the fit left, DN.
+          format: double
+          type: number
+        saturated:
+          description: |-
+            True when any pixel on the fiducial is saturated: the observation is rejected
+            (`saturated`).
+          type: boolean
+        saturated_pixels:
+          description: Saturated pixels on the fiducial.
+          minimum: 0
+          type: integer
+        saturation_fraction:
+          description: Their share of the fiducial's pixels.
+          format: double
+          type: number
+        score:
+          description: Correlation of the fitted image with the pixels, −1 to 1.
+          format: double
+          type: number
+      required:
+      - contrast_dn
+      - michelson_contrast
+      - background_dn
+      - noise_dn
+      - residual_rms_dn
+      - fit_residual_px
+      - edge_sigma_px
+      - score
+      - saturated_pixels
+      - saturation_fraction
+      - saturated
+      - iterations
+      type: object
+    DetectionWindow:
+      description: The pixels searched in one image.
+      properties:
+        bound_m:
+          description: |-
+            How far from its kinematic position the fiducial may be, metres: the a-priori arm
+            error plus 3σ of the joints' reading.
+          format: double
+          type: number
+        max_px:
+          description: Last `(sample, line)` searched.
+          items:
+            format: int64
+            type: integer
+          maxItems: 2
+          minItems: 2
+          type: array
+        min_px:
+          description: First `(sample, line)` searched (pixel centres; the first pixel's centre is (0, 0)).
+          items:
+            format: int64
+            type: integer
+          maxItems: 2
+          minItems: 2
+          type: array
+        search_radius_px:
+          description: How far from the predicted pixel the fiducial's centre may be, pixels.
+          format: double
+          type: number
+      required:
+      - min_px
+      - max_px
+      - search_radius_px
+      - bound_m
+      type: object
+    Detections:
+      description: Both eyes' detections.
+      properties:
+        left:
+          $ref: '#/components/schemas/EyeDetectionResult'
+          description: Left eye.
+        right:
+          $ref: '#/components/schemas/EyeDetectionResult'
+          description: Right eye.
+      required:
+      - left
+      - right
+      type: object
     Detector:
       additionalProperties: false
       description: What the fiducial detector reported of one detection (every field optional).
@@ -1041,6 +1155,20 @@ components:
           format: double
           maximum: 1
           minimum: 0
+          type:
+          - number
+          - 'null'
+        edge_sigma_px:
+          description: |-
+            The fiducial edge's width σ (blur and pixel footprint), pixels: its sharpness
+            (kept and shown).
+          format: double
+          type:
+          - number
+          - 'null'
+        fit_residual_px:
+          description: What the detector's fit left, as an edge displacement, pixels (kept and shown).
+          format: double
           type:
           - number
           - 'null'
@@ -1116,6 +1244,46 @@ components:
       - sol
       - comment
       - at
+      type: object
+    EyeDetectionResult:
+      description: The fiducial found in one image.
+      properties:
+        pixel:
+          description: The ring centre's pixel `(sample, line)`, fitted through the camera model.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        pixel_sigma_px:
+          description: σ of the pixel along its worst axis, pixels.
+          format: double
+          type: number
+        predicted_pixel:
+          description: Where the arm's pose projects, `(sample, line)`.
+          items:
+            format: double
+            type: number
+          maxItems: 2
+          minItems: 2
+          type: array
+        product_id:
+          description: The product (its `PRODUCT_ID`, or the file's name).
+          type: string
+        quality:
+          $ref: '#/components/schemas/DetectionQuality'
+          description: Quality figures.
+        window:
+          $ref: '#/components/schemas/DetectionWindow'
+          description: The window searched.
+      required:
+      - product_id
+      - pixel
+      - pixel_sigma_px
+      - predicted_pixel
+      - window
+      - quality
       type: object
     FkRequest:
       additionalProperties: false
@@ -1653,6 +1821,119 @@ components:
       - pointing_residual_rad
       - branch
       type: object
+    ImageDetectionResponse:
+      description: What `from-images` found, with `dry_run` (nothing stored) or from `epec detect`.
+      properties:
+        detections:
+          $ref: '#/components/schemas/Detections'
+          description: The detections.
+        dry_run:
+          description: 'True: nothing was stored.'
+          type: boolean
+        fiducial:
+          description: The fiducial.
+          type: string
+        joints_rad:
+          description: Joint angles, radians.
+          items:
+            format: double
+            type: number
+          type: array
+        sol:
+          description: Sol of the images.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type: integer
+        source_products:
+          description: The products.
+          items:
+            type: string
+          type: array
+        stereo_pair:
+          description: The stereo pair.
+          type: string
+      required:
+      - dry_run
+      - fiducial
+      - sol
+      - joints_rad
+      - stereo_pair
+      - source_products
+      - detections
+      type: object
+    ImageObservationForm:
+      description: The form of `POST /v1/rovers/{rover}/observations/from-images` (for the document).
+      properties:
+        arm_error_m:
+          description: The a-priori arm error, metres (default 0.025, at most 0.2).
+          format: double
+          type:
+          - number
+          - 'null'
+        dry_run:
+          description: '`true`: answer the detections (200) and store nothing.'
+          type:
+          - boolean
+          - 'null'
+        fiducial:
+          description: The fiducial's tool-frame name (it must have an `appearance`).
+          type: string
+        joints_rad:
+          description: Joint angles, radians, as a JSON array, for images without labels.
+          type:
+          - string
+          - 'null'
+        left:
+          description: |-
+            The left eye's product: a MER PDS3 `.IMG` with its label attached, an image with
+            a detached label (`left_label`), or a PNG or TIFF (8 or 16 bit grey).
+          format: binary
+          type: string
+        left_label:
+          description: A detached PDS3 label for the left product.
+          type:
+          - string
+          - 'null'
+        right:
+          description: The right eye's product.
+          format: binary
+          type: string
+        right_label:
+          description: A detached PDS3 label for the right product.
+          type:
+          - string
+          - 'null'
+        sol:
+          description: Sol, for images without labels.
+          format: int64
+          maximum: 1000000
+          minimum: 0
+          type:
+          - integer
+          - 'null'
+        stereo_pair:
+          description: Stereo pair, for images without labels.
+          type:
+          - string
+          - 'null'
+      required:
+      - left
+      - right
+      - fiducial
+      type: object
+    ImageObservationResponse:
+      allOf:
+      - $ref: '#/components/schemas/ObservationResponse'
+        description: The stored observation, as `POST /observations` answers it.
+      - properties:
+          detections:
+            $ref: '#/components/schemas/Detections'
+            description: The detections.
+        required:
+        - detections
+        type: object
+      description: 'An observation made from images: the observation, and what was found in each eye.'
     IssuedToken:
       description: 'A token just made: `token` is shown this once and stored only as a hash.'
       properties:
@@ -4602,6 +4883,65 @@ paths:
       summary: One observation.
       tags:
       - observations
+  /v1/observations/{id}/crops/{eye}:
+    get:
+      operationId: get_crop
+      parameters:
+      - description: Observation id
+        in: path
+        name: id
+        required: true
+        schema:
+          format: int64
+          type: integer
+      - description: '`left.png` or `right.png`'
+        in: path
+        name: eye
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          content:
+            image/png:
+              schema:
+                type: string
+          description: ''
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: ''
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        One eye's crop of an observation made from images (at most 128 × 128 pixels), with
+        the found pixel marked by a green cross and the predicted one by a red ring.
+      tags:
+      - observations
   /v1/placements/{id}:
     get:
       operationId: get_placement
@@ -6741,6 +7081,111 @@ paths:
       summary: |-
         Post a sol's observations at once: all are stored, or none (the first invalid one is
         named in the problem's `location`).
+      tags:
+      - observations
+  /v1/rovers/{rover}/observations/from-images:
+    post:
+      operationId: create_observation_from_images
+      parameters:
+      - description: Rover name
+        in: path
+        name: rover
+        required: true
+        schema:
+          type: string
+      - description: 'Carry the request out once: a retry with the same key and body gets the first answer again (`Idempotent-Replayed: true`); the same key with another body is a 409. Kept 48 hours, per token.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          maxLength: 255
+          minLength: 1
+          pattern: ^[!-~]+$
+          type: string
+      requestBody:
+        content:
+          multipart/form-data:
+            schema:
+              $ref: '#/components/schemas/ImageObservationForm'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ImageDetectionResponse'
+          description: '`dry_run`: the detections, nothing stored'
+        '201':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ImageObservationResponse'
+          description: ''
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is not JSON.
+        '401':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid bearer token (with `WWW-Authenticate: Bearer`).'
+        '403':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The token lacks the role, names another actor, or the two-person rule forbids the step.
+        '404':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: ''
+        '409':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: ''
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is not sent as application/json.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: Invalid input, or `fiducial-not-found` naming the eye and the window
+        '429':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The token is over its rate limit (with `Retry-After`).
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request took longer than the service's timeout.
+      summary: |-
+        Post an observation as two image products: the fiducial is found in each image where
+        the arm says it is (its `appearance` in the arm model), and the observation is made
+        from the found pixels. With labels, sol, joints and stereo pair come from them. With
+        `dry_run=true` the detections are answered (200) and nothing is stored.
       tags:
       - observations
   /v1/rovers/{rover}/observations/from-labels:

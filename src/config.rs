@@ -11,11 +11,24 @@ use crate::service::ServiceSettings;
 /// Largest request body accepted, bytes.
 pub const BODY_LIMIT_BYTES: usize = 1 << 20;
 
+/// Largest body of `POST …/observations/from-images`, bytes: two 1024 × 1024 16-bit MER
+/// products are 4.3 MB; 32 MiB admits larger lab images.
+pub const IMAGE_BODY_LIMIT_BYTES: usize = 32 << 20;
+
+/// The image route, as matched.
+pub const IMAGE_ROUTE: &str = "/v1/rovers/{rover}/observations/from-images";
+
+/// Image requests read and worked on at once; more wait. Each holds its body (up to the
+/// image limit) and two decoded images, so this bounds their memory to a few hundred MB.
+pub const IMAGE_CONCURRENCY: usize = 4;
+
 /// Limits on requests, all configurable on `serve`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     /// Largest request body, bytes.
     pub body_limit_bytes: usize,
+    /// Largest body of the image route, bytes.
+    pub image_body_limit_bytes: usize,
     /// Longest a request may take, including its wait for a concurrency slot.
     pub request_timeout: Duration,
     /// Requests handled at once; more wait for a slot.
@@ -56,6 +69,7 @@ impl Default for Limits {
     fn default() -> Self {
         Limits {
             body_limit_bytes: BODY_LIMIT_BYTES,
+            image_body_limit_bytes: IMAGE_BODY_LIMIT_BYTES,
             request_timeout: Duration::from_secs(30),
             concurrency: 256,
             rate_per_s: DEFAULT_RATE_PER_S,
@@ -78,4 +92,15 @@ pub struct ServeConfig {
     pub settings: ServiceSettings,
     /// Request limits.
     pub limits: Limits,
+}
+
+impl Limits {
+    /// The body limit of `route` (as matched), bytes.
+    pub fn body_limit_for(&self, route: &str) -> usize {
+        if route == IMAGE_ROUTE {
+            self.image_body_limit_bytes
+        } else {
+            self.body_limit_bytes
+        }
+    }
 }

@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use axum::extract::{FromRequestParts, MatchedPath, Request, State};
 use axum::http::request::Parts;
-use axum::http::{HeaderValue, Method, header};
+use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
@@ -107,7 +107,11 @@ pub fn access(method: &Method, route: &str, path: &str) -> Access {
         "/v1/rovers/{rover}/observations/from-labels" if post => {
             change("observation.create_from_labels", Planner)
         }
+        "/v1/rovers/{rover}/observations/from-images" if post => {
+            change("observation.create_from_images", Planner)
+        }
         "/v1/observations/{id}" if get => read("observation.read"),
+        "/v1/observations/{id}/crops/{eye}" if get => read("observation.crop"),
         "/v1/rovers/{rover}/cached-corrections" if post => {
             change("cached_correction.create", Planner)
         }
@@ -187,9 +191,9 @@ fn resource(path: &str, location: Option<&str>) -> String {
 pub fn change_target(route: &str, path: &str) -> (String, u16) {
     match route {
         "/v1/rovers/{rover}/placements" => ("/v1/placements/{id}".into(), 201),
-        "/v1/rovers/{rover}/observations" | "/v1/rovers/{rover}/observations/from-labels" => {
-            ("/v1/observations/{id}".into(), 201)
-        }
+        "/v1/rovers/{rover}/observations"
+        | "/v1/rovers/{rover}/observations/from-labels"
+        | "/v1/rovers/{rover}/observations/from-images" => ("/v1/observations/{id}".into(), 201),
         "/v1/rovers/{rover}/cached-corrections" | "/v1/rovers/{rover}/identifications" => {
             (format!("{path}/{{id}}"), 201)
         }
@@ -333,8 +337,11 @@ pub struct AuthState {
     limiter: RateLimiter,
     anonymous: RateLimiter,
     refusals: Arc<Refusals>,
-    /// The body limit, bytes: a change's body is read within it before its task starts.
-    body_limit: usize,
+    /// The body limits, bytes: a change's body is read within its route's before its
+    /// task starts.
+    limits: Limits,
+    /// Image requests being read or worked on ([`crate::config::IMAGE_CONCURRENCY`]).
+    images: tokio::sync::Semaphore,
 }
 
 impl AuthState {
@@ -374,7 +381,8 @@ impl AuthState {
             limiter: RateLimiter::new(limits.rate_per_s, limits.rate_burst),
             anonymous: RateLimiter::new(limits.anonymous_rate_per_s, limits.anonymous_rate_burst),
             refusals,
-            body_limit: limits.body_limit_bytes,
+            limits: *limits,
+            images: tokio::sync::Semaphore::new(crate::config::IMAGE_CONCURRENCY),
         })
     }
 }
@@ -595,7 +603,10 @@ async fn run_admitted(
     if response.status().is_success() && !replayed && context.written() {
         return response;
     }
-    if response.status().is_success() && !replayed {
+    // A dry run of the image route changes nothing: its row is written here, with the
+    // status it answered.
+    let dry_run = route == crate::config::IMAGE_ROUTE && response.status() == StatusCode::OK;
+    if response.status().is_success() && !replayed && !dry_run {
         tracing::error!(%path, action = access.action, "a change answered success without its audit row in its transaction; audited after it");
     }
     let row = audit_row(
@@ -627,8 +638,20 @@ pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next
             // The body is read here, on the request's own future, so that a request whose
             // body has not arrived when it times out (or whose client goes away) ends with
             // it: a body that arrives after the 503 starts nothing.
+            let limit = state.limits.body_limit_for(route);
+            // An image request holds megabytes: only a few are read at once.
+            let _image_slot = if route == crate::config::IMAGE_ROUTE {
+                match state.images.acquire().await {
+                    Ok(p) => Some(p),
+                    Err(_) => {
+                        return ApiError::internal(&"the image slots are closed").into_response();
+                    }
+                }
+            } else {
+                None
+            };
             let (parts, body) = req.into_parts();
-            let bytes = match axum::body::to_bytes(body, state.body_limit).await {
+            let bytes = match axum::body::to_bytes(body, limit).await {
                 Ok(b) => b,
                 Err(_) => {
                     return ApiError::from(crate::problem::Problem::new(
@@ -636,8 +659,7 @@ pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next
                         "body-too-large",
                         "Request body too large",
                         format!(
-                            "the body is over the limit of {} bytes, or could not be read",
-                            state.body_limit
+                            "the body is over the limit of {limit} bytes, or could not be read"
                         ),
                     ))
                     .into_response();

@@ -28,13 +28,18 @@ fn conflict(slug: &'static str, title: &'static str, detail: String) -> Response
 
 /// The middleware (`limit` is the body limit, bytes).
 pub async fn layer(
-    State((state, limit)): State<(SharedState, usize)>,
+    State((state, limits)): State<(SharedState, crate::config::Limits)>,
     req: Request,
     next: Next,
 ) -> Response {
     if req.method() != Method::POST {
         return next.run(req).await;
     }
+    let limit = limits.body_limit_for(
+        req.extensions()
+            .get::<axum::extract::MatchedPath>()
+            .map_or("", |m| m.as_str()),
+    );
     let Some(key) = req.headers().get(IDEMPOTENCY_KEY).cloned() else {
         return next.run(req).await;
     };

@@ -15,6 +15,7 @@ pub mod error;
 mod geometry;
 pub mod idempotency;
 pub mod identify;
+pub mod images;
 pub mod middleware;
 mod observations;
 pub mod openapi;
@@ -79,7 +80,9 @@ pub type SharedState = Arc<AppState>;
         observations::create_observation,
         observations::create_observation_batch,
         observations::create_observation_from_labels,
+        images::create_observation_from_images,
         observations::get_observation,
+        images::get_crop,
         observations::list_corrections,
         cached::create_cached,
         cached::list_cached,
@@ -248,7 +251,13 @@ pub fn app_with(state: SharedState, limits: Limits) -> Router {
             "/rovers/{rover}/observations/from-labels",
             post(observations::create_observation_from_labels),
         )
+        .route(
+            "/rovers/{rover}/observations/from-images",
+            post(images::create_observation_from_images)
+                .layer(DefaultBodyLimit::max(limits.image_body_limit_bytes)),
+        )
         .route("/observations/{id}", get(observations::get_observation))
+        .route("/observations/{id}/crops/{eye}", get(images::get_crop))
         .route(
             "/rovers/{rover}/cached-corrections",
             get(cached::list_cached).post(cached::create_cached),
@@ -349,7 +358,7 @@ fn with_layers(
     }
     if layers >= 3 {
         router = router.layer(axum::middleware::from_fn_with_state(
-            (state.clone(), limits.body_limit_bytes),
+            (state.clone(), limits),
             idempotency::layer,
         ));
     }

@@ -20,6 +20,9 @@ pub struct ObserveArgs {
     /// Rover name.
     #[arg(long)]
     pub rover: String,
+    /// Images to find the fiducial in, instead of the JSON on stdin.
+    #[command(flatten)]
+    pub images: super::detect::ImageArgs,
 }
 
 /// Cache commands.
@@ -73,6 +76,9 @@ fn json(v: impl serde::Serialize) -> Result<Output, Problem> {
 /// # Errors
 /// As the endpoint; conflict while a service owns the file.
 pub fn run_observe(a: ObserveArgs) -> Result<Output, Problem> {
+    if let Some(input) = a.images.input()? {
+        return super::detect::run_observe_images(&a.db, &a.rover, &input);
+    }
     let req: ObservationRequest = parse_json(&read_stdin()?, "the observation")?;
     let input = crate::wire::convert::observation(&req)?;
     let _lock = own(

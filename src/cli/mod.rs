@@ -9,6 +9,7 @@ mod arm;
 mod backup;
 mod cache;
 mod camera;
+mod detect;
 mod healthcheck;
 mod history;
 mod identify;
@@ -34,6 +35,7 @@ pub use arm::ArmCommand;
 pub use backup::BackupArgs;
 pub use cache::{CacheCommand, ObserveArgs};
 pub use camera::CameraCommand;
+pub use detect::{DetectArgs, ImageArgs};
 pub use healthcheck::HealthcheckArgs;
 pub use history::HistoryArgs;
 pub use identify::IdentifyArgs;
@@ -73,8 +75,12 @@ pub enum Command {
     #[command(subcommand)]
     Arm(ArmCommand),
     /// Record a fiducial observation (point or full-pose) in a database file: stdin is
-    /// the body of `POST /v1/rovers/{rover}/observations`, stdout its answer.
+    /// the body of `POST /v1/rovers/{rover}/observations`, stdout its answer; or, with
+    /// `--left` and `--right`, find the fiducial in two image products and record that.
     Observe(ObserveArgs),
+    /// Find a fiducial in two image products (MER PDS3, PNG, TIFF) where the arm says it
+    /// is, and print the detections (nothing is stored).
+    Detect(DetectArgs),
     /// Cached corrections in a database file: create (average the observations of one
     /// arm pose), list, show.
     #[command(subcommand)]
@@ -136,6 +142,9 @@ pub struct ServeArgs {
     /// Largest request body, bytes.
     #[arg(long, env = "EPEC_BODY_LIMIT_BYTES", default_value_t = crate::config::BODY_LIMIT_BYTES)]
     pub body_limit_bytes: usize,
+    /// Largest body of `POST /v1/rovers/{rover}/observations/from-images`, bytes.
+    #[arg(long, env = "EPEC_IMAGE_BODY_LIMIT_BYTES", default_value_t = crate::config::IMAGE_BODY_LIMIT_BYTES)]
+    pub image_body_limit_bytes: usize,
     /// Longest a request may take, seconds (then 503 `request-timeout`).
     #[arg(long, env = "EPEC_REQUEST_TIMEOUT_S", default_value_t = 30.0)]
     pub request_timeout_s: f64,
@@ -248,13 +257,14 @@ pub fn serve_config(args: ServeArgs) -> Result<crate::config::ServeConfig, Probl
             args.anonymous_rate_limit_per_s, args.anonymous_rate_limit_burst, args.audit_coalesce_s
         )));
     }
-    if args.concurrency == 0 || args.body_limit_bytes < 1024 {
+    if args.concurrency == 0 || args.body_limit_bytes < 1024 || args.image_body_limit_bytes < 1024 {
         return Err(Problem::invalid(
-            "--concurrency must be positive and --body-limit-bytes at least 1024",
+            "--concurrency must be positive, and --body-limit-bytes and --image-body-limit-bytes at least 1024",
         ));
     }
     let limits = crate::config::Limits {
         body_limit_bytes: args.body_limit_bytes,
+        image_body_limit_bytes: args.image_body_limit_bytes,
         request_timeout: std::time::Duration::from_secs_f64(args.request_timeout_s),
         concurrency: args.concurrency,
         rate_per_s: args.rate_limit_per_s,
@@ -340,6 +350,7 @@ pub fn run(command: Command) -> ExitCode {
         Command::Arm(c) => arm::run(c),
         Command::Waypoint(c) => waypoint::run(c),
         Command::Observe(a) => cache::run_observe(a),
+        Command::Detect(a) => detect::run_detect(a),
         Command::Cache(c) => cache::run(c),
         Command::Identify(a) => identify::run(a),
         Command::Label(c) => label::run(c),

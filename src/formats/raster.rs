@@ -1,7 +1,10 @@
 //! Plain grey images for the lab and for tests: PNG and TIFF, 8 or 16 bits per pixel, one
 //! channel, through the `png` and `tiff` crates of the image-rs project. Colour, palette,
 //! alpha and float images are refused by name: a fiducial's pixels must be the sensor's,
-//! not a conversion's. The full-scale value is 255 or 65,535.
+//! not a conversion's. The full-scale value (what a saturated pixel reads) is the PNG's
+//! significant bits (`sBIT`) or the TIFF's `MaxSampleValue` when the file gives them — a
+//! 12-bit camera's image in a 16-bit file saturates at 4,095 — and otherwise 255 or
+//! 65,535. The writers record it the same way.
 
 use std::io::Cursor;
 
@@ -106,6 +109,12 @@ fn read_png(bytes: &[u8], product: &str) -> Result<GreyImage, RasterError> {
     let Some(size) = reader.output_buffer_size() else {
         return fail(product, "PNG: the image is too large");
     };
+    let bits = if sixteen { 16 } else { 8 };
+    let significant = info
+        .sbit
+        .as_ref()
+        .and_then(|b| b.first().copied())
+        .filter(|&b| (1..=bits).contains(&b));
     let mut buf = vec![0u8; size];
     let frame = reader
         .next_frame(&mut buf)
@@ -123,7 +132,7 @@ fn read_png(bytes: &[u8], product: &str) -> Result<GreyImage, RasterError> {
             pixels.extend(row.iter().take(w).map(|&b| f32::from(b)));
         }
     }
-    let full = if sixteen { 65535.0 } else { 255.0 };
+    let full = f32::from(u16::MAX >> (16 - significant.unwrap_or(bits)));
     GreyImage::new(w, h, pixels, full).or_else(|e| fail(product, e.to_string()))
 }
 
@@ -140,9 +149,9 @@ fn read_tiff(bytes: &[u8], product: &str) -> Result<GreyImage, RasterError> {
     let (w, h) = d.dimensions().map_err(t)?;
     let (w, h) = check_size(product, w, h)?;
     let color = d.colortype().map_err(t)?;
-    let full = match color {
-        tiff::ColorType::Gray(8) => 255.0,
-        tiff::ColorType::Gray(16) => 65535.0,
+    let max = match color {
+        tiff::ColorType::Gray(8) => 255,
+        tiff::ColorType::Gray(16) => 65535,
         other => {
             return fail(
                 product,
@@ -151,6 +160,13 @@ fn read_tiff(bytes: &[u8], product: &str) -> Result<GreyImage, RasterError> {
                 ),
             );
         }
+    };
+    let full = match d
+        .find_tag_unsigned::<u32>(tiff::tags::Tag::MaxSampleValue)
+        .map_err(t)?
+    {
+        Some(m) if (1..=max).contains(&m) => m as f32,
+        _ => max as f32,
     };
     let pixels: Vec<f32> = match d.read_image().map_err(t)? {
         tiff::decoder::DecodingResult::U8(v) => v.into_iter().map(f32::from).collect(),
@@ -167,6 +183,16 @@ pub enum Depth {
     Eight,
     /// 0 to 65,535.
     Sixteen,
+}
+
+/// The significant bits of an image's full scale, when it is `2^k − 1` below the
+/// depth's own.
+fn significant_bits(image: &GreyImage, depth: Depth) -> Option<u8> {
+    let bits = match depth {
+        Depth::Eight => 8,
+        Depth::Sixteen => 16,
+    };
+    (1..bits).find(|&k| f32::from(u16::MAX >> (16 - k)) == image.full_scale_dn())
 }
 
 fn quantized(image: &GreyImage, depth: Depth) -> Vec<u16> {
@@ -206,6 +232,9 @@ pub fn write_png(image: &GreyImage, depth: Depth) -> Result<Vec<u8>, RasterError
         message: e.to_string(),
     };
     let mut writer = e.write_header().map_err(enc)?;
+    if let Some(k) = significant_bits(image, depth) {
+        writer.write_chunk(png::chunk::sBIT, &[k]).map_err(enc)?;
+    }
     writer.write_image_data(&data).map_err(enc)?;
     writer.finish().map_err(enc)?;
     Ok(out)
@@ -223,16 +252,31 @@ pub fn write_tiff(image: &GreyImage, depth: Depth) -> Result<Vec<u8>, RasterErro
         product: "TIFF".into(),
         message: e.to_string(),
     };
+    let max = significant_bits(image, depth).map(|k| u16::MAX >> (16 - k));
     let mut t = tiff::encoder::TiffEncoder::new(&mut out).map_err(enc)?;
     match depth {
         Depth::Eight => {
             let v: Vec<u8> = values.iter().map(|&v| v as u8).collect();
-            t.write_image::<tiff::encoder::colortype::Gray8>(w, h, &v)
+            let mut img = t
+                .new_image::<tiff::encoder::colortype::Gray8>(w, h)
                 .map_err(enc)?;
+            if let Some(m) = max {
+                img.encoder()
+                    .write_tag(tiff::tags::Tag::MaxSampleValue, m)
+                    .map_err(enc)?;
+            }
+            img.write_data(&v).map_err(enc)?;
         }
         Depth::Sixteen => {
-            t.write_image::<tiff::encoder::colortype::Gray16>(w, h, &values)
+            let mut img = t
+                .new_image::<tiff::encoder::colortype::Gray16>(w, h)
                 .map_err(enc)?;
+            if let Some(m) = max {
+                img.encoder()
+                    .write_tag(tiff::tags::Tag::MaxSampleValue, m)
+                    .map_err(enc)?;
+            }
+            img.write_data(&values).map_err(enc)?;
         }
     }
     Ok(out.into_inner())
@@ -261,6 +305,19 @@ mod tests {
                 let back = read(&bytes, "t").expect("reads");
                 assert_eq!(back, img, "{kind:?} {depth:?}");
             }
+        }
+    }
+
+    #[test]
+    fn a_12_bit_image_in_a_16_bit_file_keeps_its_full_scale() {
+        let img = ramp(9, 4, 4095.0);
+        for bytes in [
+            write_png(&img, Depth::Sixteen).expect("png"),
+            write_tiff(&img, Depth::Sixteen).expect("tiff"),
+        ] {
+            let back = read(&bytes, "t").expect("reads");
+            assert_eq!(back.full_scale_dn(), 4095.0);
+            assert_eq!(back, img);
         }
     }
 

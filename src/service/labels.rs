@@ -87,7 +87,31 @@ impl Service {
         input: &LabelObservationInput,
         audit: Option<&crate::store::AuditContext>,
     ) -> Result<RecordedObservation, Problem> {
-        let (l, r) = (&input.left, &input.right);
+        let observation = self
+            .label_pair(rover, &input.left, &input.right)
+            .await?
+            .observation(
+                input.fiducial.clone(),
+                Sighting::Point {
+                    left: input.left_pixel,
+                    right: input.right_pixel,
+                },
+                None,
+            );
+        self.record_observation(rover, &observation, audit).await
+    }
+
+    /// What two labels of one stereo pair say about an observation, checked as
+    /// [`Service::record_from_labels`] describes.
+    ///
+    /// # Errors
+    /// Invalid input naming what does not fit.
+    pub async fn label_pair(
+        &self,
+        rover: &str,
+        l: &MerLabel,
+        r: &MerLabel,
+    ) -> Result<LabelPair, Problem> {
         for (eye, label) in [("left", l), ("right", r)] {
             let named = rover_of_host(&label.host_id).map(|x| x.0);
             if named != Some(rover) {
@@ -190,20 +214,53 @@ impl Service {
             .iter()
             .filter_map(|(name, t)| t.map(|t| (name.clone(), t)))
             .collect();
-        let observation = ObservationInput {
+        Ok(LabelPair {
             gravity_rover,
             temperatures_c: Temperatures::new(&readings, "the left label's joint temperatures")?,
             sol: Sol::new(l.sol)?,
-            fiducial: input.fiducial.clone(),
             joints: JointAngles::new(&li.encoders_rad, "the labels' joint encoders")?,
             stereo_pair,
-            detector: None,
-            sighting: Sighting::Point {
-                left: input.left_pixel,
-                right: input.right_pixel,
-            },
             source_products: vec![l.product_id.clone(), r.product_id.clone()],
-        };
-        self.record_observation(rover, &observation, audit).await
+        })
+    }
+}
+
+/// What a pair of labels gives an observation: everything but the fiducial and its
+/// pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelPair {
+    /// Sol of the images.
+    pub sol: Sol,
+    /// Joint angles from the encoders.
+    pub joints: JointAngles,
+    /// The rover's stereo pair whose current cameras the labels' are.
+    pub stereo_pair: String,
+    /// Gravity in the rover frame, when given.
+    pub gravity_rover: Option<Gravity>,
+    /// Joint temperatures.
+    pub temperatures_c: Temperatures,
+    /// The two product ids.
+    pub source_products: Vec<String>,
+}
+
+impl LabelPair {
+    /// The observation of `fiducial` seen as `sighting`.
+    pub fn observation(
+        self,
+        fiducial: String,
+        sighting: Sighting,
+        detector: Option<super::records::Detector>,
+    ) -> ObservationInput {
+        ObservationInput {
+            gravity_rover: self.gravity_rover,
+            temperatures_c: self.temperatures_c,
+            sol: self.sol,
+            fiducial,
+            joints: self.joints,
+            stereo_pair: self.stereo_pair,
+            detector,
+            sighting,
+            source_products: self.source_products,
+        }
     }
 }

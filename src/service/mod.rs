@@ -16,6 +16,7 @@
 pub mod auth;
 pub mod cache;
 pub mod identify;
+pub mod images;
 pub mod input;
 pub mod labels;
 pub mod observations;

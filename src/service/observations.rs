@@ -438,6 +438,7 @@ impl Service {
                 pointing_correction_rad: d.pose_correction.pointing_correction_rad,
             }),
             covariance_m2: Some(upper_triangle(&observation.covariance_m2)),
+            crops: Vec::new(),
             detector_json: input
                 .detector
                 .as_ref()
@@ -475,7 +476,7 @@ impl Service {
         )
     }
 
-    async fn store_computed(
+    pub(super) async fn store_computed(
         &self,
         models: &RoverModels,
         computed: Vec<Computed>,

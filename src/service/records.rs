@@ -65,6 +65,13 @@ pub struct Detector {
     /// The detector's own score, on its own scale (kept and shown).
     #[serde(default)]
     pub score: Option<f64>,
+    /// The fiducial edge's width σ (blur and pixel footprint), pixels: its sharpness
+    /// (kept and shown).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge_sigma_px: Option<f64>,
+    /// What the detector's fit left, as an edge displacement, pixels (kept and shown).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_residual_px: Option<f64>,
 }
 
 impl Detector {
@@ -87,6 +94,16 @@ impl Detector {
             && !s.is_finite()
         {
             return Err("detector.score must be finite".into());
+        }
+        for (name, v) in [
+            ("detector.edge_sigma_px", self.edge_sigma_px),
+            ("detector.fit_residual_px", self.fit_residual_px),
+        ] {
+            if let Some(x) = v
+                && !(x.is_finite() && (0.0..=100.0).contains(&x))
+            {
+                return Err(format!("{name} must be in [0, 100] px, got {x}"));
+            }
         }
         Ok(())
     }

@@ -42,7 +42,7 @@ pub use identify::{
     ApprovedModel, IdentificationRecord, IdentificationSighting, NewIdentification, NewVersion,
     ProposalRecord,
 };
-pub use observations::{NewObservation, ObservationRecord};
+pub use observations::{NewCrop, NewObservation, ObservationRecord};
 pub use placements::{
     Currency, EventRecord, Freeze, NewPlacement, NewVerification, PlacementQuery, PlacementRecord,
     PlanVersions, Transition, VerificationRecord,

@@ -60,6 +60,27 @@ pub struct NewObservation {
     pub covariance_m2: Option<[f64; 6]>,
     /// What the fiducial detector reported, as JSON.
     pub detector_json: Option<String>,
+    /// Crops of the images around the fiducial, for an observation made from images
+    /// (written with the observation; read back by [`Store::observation_crop`]).
+    pub crops: Vec<NewCrop>,
+}
+
+/// A stored crop: PNG, origin (sample, line), found and predicted pixels.
+type CropRow = (Vec<u8>, i64, i64, f64, f64, f64, f64);
+
+/// A crop of one eye's image around the fiducial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewCrop {
+    /// `left` or `right`.
+    pub eye: &'static str,
+    /// A grey PNG of the sensor's values.
+    pub png: Vec<u8>,
+    /// The image pixel of the crop's first pixel.
+    pub origin_px: [i64; 2],
+    /// Where the fiducial was found, image pixels.
+    pub found_px: [f64; 2],
+    /// Where the arm predicted it, image pixels.
+    pub predicted_px: [f64; 2],
 }
 
 impl NewObservation {
@@ -210,6 +231,7 @@ impl TryFrom<ObservationRow> for ObservationRecord {
                 temperatures_c_json: r.temperatures_c_json,
                 pose_json: r.pose_json,
                 detector_json: r.detector_json,
+                crops: Vec::new(),
                 pose_correction: r
                     .pose_correction_json
                     .as_deref()
@@ -355,6 +377,24 @@ pub(super) async fn insert_observation(
         .bind(z)
         .execute(&mut **tx)
         .await?;
+    for c in &o.crops {
+        sqlx::query(
+            "INSERT INTO observation_crops (observation_id, eye, png, origin_sample_px, origin_line_px,
+                found_sample_px, found_line_px, predicted_sample_px, predicted_line_px)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        )
+        .bind(id)
+        .bind(c.eye)
+        .bind(&c.png)
+        .bind(c.origin_px[0])
+        .bind(c.origin_px[1])
+        .bind(c.found_px[0])
+        .bind(c.found_px[1])
+        .bind(c.predicted_px[0])
+        .bind(c.predicted_px[1])
+        .execute(&mut **tx)
+        .await?;
+    }
     Ok((id, correction_id, created_at))
 }
 
@@ -384,6 +424,34 @@ impl Store {
         commit_audited(tx, audit, id).await?;
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok(out)
+    }
+
+    /// The crop of one eye of an observation, when it was made from images.
+    ///
+    /// # Errors
+    /// [`StoreError::NotFound`] when the observation has no crop for that eye.
+    pub async fn observation_crop(&self, id: i64, eye: &str) -> Result<NewCrop, StoreError> {
+        let row: Option<CropRow> = sqlx::query_as(
+            "SELECT png, origin_sample_px, origin_line_px, found_sample_px, found_line_px,
+                predicted_sample_px, predicted_line_px
+             FROM observation_crops WHERE observation_id = ? AND eye = ?",
+        )
+        .bind(id)
+        .bind(eye)
+        .fetch_optional(&self.pool)
+        .await?;
+        let Some((png, os, ol, fs, fl, ps, pl)) = row else {
+            return Err(StoreError::NotFound(format!(
+                "the {eye} crop of observation {id}"
+            )));
+        };
+        Ok(NewCrop {
+            eye: if eye == "left" { "left" } else { "right" },
+            png,
+            origin_px: [os, ol],
+            found_px: [fs, fl],
+            predicted_px: [ps, pl],
+        })
     }
 
     /// An observation by id.

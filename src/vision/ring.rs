@@ -58,6 +58,13 @@ pub const MAX_RESIDUAL_SHARE: f64 = 0.05;
 /// twice that to match has matched a blob, not a ring's edges.
 pub const MAX_EDGE_SIGMA_PX: f64 = 2.0;
 
+/// Most oblique view of the ring accepted: the angle between its plane's normal and the
+/// line of sight, radians (70°). The accuracy study holds to 60°; at 70° the ring's
+/// minor axis is a third of its diameter, and at the 84° of a ring seen edge-on a 3 cm
+/// ring at hazcam range is two pixels thin and its centre is found only to tenths of a
+/// pixel, so it is refused rather than answered.
+pub const MAX_VIEW_ANGLE_RAD: f64 = 70.0 * std::f64::consts::PI / 180.0;
+
 /// σ of the prior on the ring's tilt, radians. The arm's pointing errors are milliradians
 /// to a degree; the prior only resolves the tilt's sign ambiguity for a ring seen
 /// face-on, where the image cannot.
@@ -380,6 +387,20 @@ pub fn detect_ring(
     prior: &RingPrior,
     window: &SearchWindow,
 ) -> Result<RingDetection, DetectError> {
+    // A ring the arm holds edge-on to the camera is refused before any search.
+    let view = prior
+        .normal
+        .dot(&(prior.centre_m - camera.center_m()).normalize())
+        .abs()
+        .clamp(0.0, 1.0)
+        .acos();
+    if view > MAX_VIEW_ANGLE_RAD {
+        return not_found(format!(
+            "the arm holds the ring {:.0}° from face-on to this camera, beyond {:.0}°: too oblique to find its centre to a tenth of a pixel",
+            view.to_degrees(),
+            MAX_VIEW_ANGLE_RAD.to_degrees()
+        ));
+    }
     let rect = window.rect;
     let noise = noise_dn(image, &rect);
     let p0 = window.predicted_pixel;
@@ -547,7 +568,14 @@ pub fn detect_ring(
         return not_found("no fit was made");
     };
     det.fit_rect = frect;
-    accept(&det, ring, prior, window, f64::from(image.full_scale_dn()))?;
+    accept(
+        &det,
+        ring,
+        prior,
+        window,
+        f64::from(image.full_scale_dn()),
+        camera.center_m(),
+    )?;
     Ok(det)
 }
 
@@ -756,6 +784,7 @@ fn accept(
     prior: &RingPrior,
     window: &SearchWindow,
     full_scale_dn: f64,
+    camera_centre_m: Vector3<f64>,
 ) -> Result<(), DetectError> {
     let q = &det.quality;
     let sign_ok = match ring.polarity {
@@ -809,6 +838,19 @@ fn accept(
         return not_found(format!(
             "the best fit lies {off:.4} m from the kinematic position, beyond the bound {:.4} m",
             window.bound_m
+        ));
+    }
+    let view = det
+        .normal
+        .dot(&(det.centre_m - camera_centre_m).normalize())
+        .abs()
+        .clamp(0.0, 1.0)
+        .acos();
+    if view > MAX_VIEW_ANGLE_RAD {
+        return not_found(format!(
+            "the ring is seen {:.0}° from face-on, beyond {:.0}°: too oblique to find its centre to a tenth of a pixel",
+            view.to_degrees(),
+            MAX_VIEW_ANGLE_RAD.to_degrees()
         ));
     }
     let tilt = det.normal.dot(&prior.normal).clamp(-1.0, 1.0).acos();

@@ -55,6 +55,7 @@ pub fn who(method: &str, url: &str) -> &'static str {
     } else if path.ends_with("/observations")
         || path.ends_with("/observations/batch")
         || path.ends_with("/observations/from-labels")
+        || path.ends_with("/observations/from-images")
         || path.ends_with("/placements")
         || path.ends_with("/cached-corrections")
         || path.ends_with("/identifications")

@@ -193,6 +193,13 @@ fn endpoint_classes() -> Vec<(
             Some(json!({})),
             Some("planner"),
         ),
+        (
+            "POST",
+            "/v1/rovers/mer-b/observations/from-images",
+            Some(json!({})),
+            Some("planner"),
+        ),
+        ("GET", "/v1/observations/999/crops/left.png", None, None),
         ("POST", "/v1/geometry/project", Some(json!({})), None),
         ("POST", "/v1/geometry/unproject", Some(json!({})), None),
         ("POST", "/v1/geometry/triangulate", Some(json!({})), None),
@@ -210,6 +217,7 @@ fn template(path: &str) -> String {
             "mer-b" => "{rover}".to_string(),
             "999" => "{id}".to_string(),
             "nobody" if i == 3 => "{name}".to_string(),
+            "left.png" => "{eye}".to_string(),
             s => s.to_string(),
         })
         .collect::<Vec<_>>()

@@ -851,6 +851,7 @@ fn every_registered_route_is_in_the_access_table_with_the_role_it_should_need() 
         ("/v1/rovers/{rover}/observations", Planner),
         ("/v1/rovers/{rover}/observations/batch", Planner),
         ("/v1/rovers/{rover}/observations/from-labels", Planner),
+        ("/v1/rovers/{rover}/observations/from-images", Planner),
         ("/v1/rovers/{rover}/cached-corrections", Planner),
         ("/v1/rovers/{rover}/identifications", Planner),
         ("/v1/rovers/{rover}/identifications/{id}/propose", Planner),

@@ -17,6 +17,7 @@ mod degradation;
 mod detection;
 mod durability;
 mod engine;
+mod from_images;
 mod full_pose;
 mod idempotency;
 mod identifications;

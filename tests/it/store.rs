@@ -71,6 +71,7 @@ fn obs(
         pose_correction: None,
         covariance_m2: None,
         detector_json: None,
+        crops: Vec::new(),
     }
 }
 

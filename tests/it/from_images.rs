@@ -1,0 +1,655 @@
+//! Observations made from image products through a running service and the command
+//! line: a ring rendered through Opportunity's hazcam pair where the "real" arm put it,
+//! found in both images, and the correction vector within what the detection error
+//! predicts; a dry run that stores nothing; the crops; a miss answered 422 naming the eye
+//! and the window; a glint rejecting the vector; the image body limit; and a MER product
+//! rebuilt around a real label, decoded and detected through the label's own camera.
+
+use std::path::Path;
+
+use epec::formats::raster::{self, Depth};
+use epec::geometry::kinematics::Polarity;
+use epec::models::arm_json::ArmModelDoc;
+use epec::models::builtin::builtin_pair;
+use epec::sim::render::{Exposure, Glint, RingScene, render_ring};
+use nalgebra::{Unit, Vector2, Vector3};
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+
+use crate::common::{self, Serve, get_json, post_json};
+
+/// Joints that hold the turret in the front hazcams' view (the full-pose tests' pose).
+const Q: [f64; 5] = [0.05, 0.45, 1.05, 0.05, 0.0];
+
+/// EPEC Table 3's attempt-1 vector: the "real" fiducial is at `p_kin − c`.
+const C: [f64; 3] = [-0.00499736, -0.00470137, -0.00100508];
+
+const R1_M: f64 = 0.008;
+const R2_M: f64 = 0.015;
+
+/// Opportunity's arm with two bright ring fiducials on the turret, 3 cm off its axis and
+/// 5 cm out: `ring` faces along the turret's −x axis (34° from face-on to the left hazcam
+/// at `Q`), `edge_on` along its z-axis (84°, nearly edge-on).
+pub fn ring_arm_doc() -> Value {
+    let mut doc = common::tag_arm_doc();
+    let appearance = json!({"kind": "ring", "inner_radius_m": R1_M, "outer_radius_m": R2_M, "polarity": "bright"});
+    let tools = doc["tools"].as_array_mut().expect("tools");
+    // The full-pose tests' tag, given its AprilTag appearance.
+    for t in tools.iter_mut() {
+        if t["name"] == "tag" {
+            t["appearance"] = json!({"kind": "apriltag", "family": "tag36h11", "id": 3});
+        }
+    }
+    tools.push(json!({
+        "name": "ring", "kind": "fiducial", "appearance": appearance,
+        "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
+                             "rotation": [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]}}));
+    tools.push(json!({
+        "name": "edge_on", "kind": "fiducial", "appearance": appearance,
+        "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
+                             "rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]}}));
+    doc
+}
+
+/// The ring where the real arm puts it at `Q`: the kinematic pose moved by `−C`.
+fn true_scene() -> RingScene {
+    scene_of("ring")
+}
+
+fn scene_of(tool: &str) -> RingScene {
+    let doc: ArmModelDoc = serde_json::from_value(ring_arm_doc()).expect("doc");
+    let fk = doc.to_model().expect("arm").forward(tool, &Q).expect("fk");
+    RingScene {
+        centre_m: fk.position_m - Vector3::from(C),
+        normal: Unit::new_normalize(fk.rotation.column(2).into_owned()),
+        inner_radius_m: R1_M,
+        outer_radius_m: R2_M,
+    }
+}
+
+fn exposure(seed: u64) -> Exposure {
+    Exposure {
+        background_dn: 700.0,
+        gradient_dn_per_px: [0.3, 0.2],
+        contrast_dn: 1800.0,
+        blur_px: 0.5,
+        read_noise_dn: 0.0,
+        gain_e_per_dn: Some(5.0),
+        full_scale_dn: 4095.0,
+        supersample: 8,
+        glints: Vec::new(),
+        seed,
+    }
+    .with_snr(50.0)
+}
+
+/// Both eyes' renders as 16-bit PNGs.
+fn pngs(scene: &RingScene, left_exposure: &Exposure) -> (Vec<u8>, Vec<u8>) {
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let render = |cam: &epec::geometry::camera::CameraModel, e: &Exposure| {
+        let [w, h] = cam.dimensions_px().expect("size");
+        let img = render_ring(cam, w as usize, h as usize, scene, e).expect("render");
+        raster::write_png(&img, Depth::Sixteen).expect("png")
+    };
+    let mut right = exposure(2);
+    right.glints.clear();
+    (render(&l, left_exposure), render(&r, &right))
+}
+
+/// A form part: name, file name, bytes.
+type Part<'a> = (&'a str, Option<&'a str>, &'a [u8]);
+
+/// A `multipart/form-data` body of `(name, file name, bytes)` parts.
+fn multipart(parts: &[Part]) -> (String, Vec<u8>) {
+    let boundary = "epec-test-boundary-7f3a9c";
+    let mut body = Vec::new();
+    for (name, file, bytes) in parts {
+        body.extend_from_slice(format!("--{boundary}\r\n").as_bytes());
+        match file {
+            Some(f) => body.extend_from_slice(
+                format!("Content-Disposition: form-data; name=\"{name}\"; filename=\"{f}\"\r\nContent-Type: application/octet-stream\r\n\r\n").as_bytes(),
+            ),
+            None => body.extend_from_slice(format!("Content-Disposition: form-data; name=\"{name}\"\r\n\r\n").as_bytes()),
+        }
+        body.extend_from_slice(bytes);
+        body.extend_from_slice(b"\r\n");
+    }
+    body.extend_from_slice(format!("--{boundary}--\r\n").as_bytes());
+    (format!("multipart/form-data; boundary={boundary}"), body)
+}
+
+async fn post_images(
+    server: &Serve,
+    left: &[u8],
+    right: &[u8],
+    dry_run: bool,
+) -> (StatusCode, Value) {
+    post_images_of(server, "ring", left, right, dry_run).await
+}
+
+async fn post_images_of(
+    server: &Serve,
+    fiducial: &str,
+    left: &[u8],
+    right: &[u8],
+    dry_run: bool,
+) -> (StatusCode, Value) {
+    let joints = serde_json::to_string(&Q).expect("json");
+    let dry = if dry_run { "true" } else { "false" };
+    let (ct, body) = multipart(&[
+        ("left", Some("left.png"), left),
+        ("right", Some("right.png"), right),
+        ("fiducial", None, fiducial.as_bytes()),
+        ("sol", None, b"812"),
+        ("joints_rad", None, joints.as_bytes()),
+        ("stereo_pair", None, b"front_hazcam"),
+        ("dry_run", None, dry.as_bytes()),
+    ]);
+    let r = server
+        .api()
+        .post(server.url("/v1/rovers/mer-b/observations/from-images"))
+        .header("content-type", ct)
+        .body(body)
+        .send()
+        .await
+        .expect("request");
+    let st = r.status();
+    (st, r.json().await.unwrap_or(Value::Null))
+}
+
+fn v3(v: &Value) -> Vector3<f64> {
+    Vector3::new(
+        v[0].as_f64().expect("x"),
+        v[1].as_f64().expect("y"),
+        v[2].as_f64().expect("z"),
+    )
+}
+
+async fn history_count(server: &Serve) -> usize {
+    let (st, v) = get_json(server, "/v1/rovers/mer-b/corrections").await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    v["items"].as_array().expect("items").len()
+}
+
+#[tokio::test]
+async fn an_observation_from_two_rendered_images_gives_the_vector_the_arm_error_made() {
+    let server = Serve::start();
+    let (st, v) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": ring_arm_doc()}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let scene = true_scene();
+    let (left, right) = pngs(&scene, &exposure(1));
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let truth = [
+        l.project_point(&scene.centre_m).expect("left"),
+        r.project_point(&scene.centre_m).expect("right"),
+    ];
+
+    // A dry run answers the detections and stores nothing.
+    let before = history_count(&server).await;
+    let (st, dry) = post_images(&server, &left, &right, true).await;
+    assert_eq!(st, StatusCode::OK, "{dry}");
+    assert_eq!(dry["dry_run"], true);
+    assert_eq!(
+        history_count(&server).await,
+        before,
+        "a dry run stored something"
+    );
+
+    let (st, obs) = post_images(&server, &left, &right, false).await;
+    assert_eq!(st, StatusCode::CREATED, "{obs}");
+    for (k, eye) in ["left", "right"].iter().enumerate() {
+        let d = &obs["detections"][eye];
+        let found = Vector2::new(
+            d["pixel"][0].as_f64().expect("s"),
+            d["pixel"][1].as_f64().expect("l"),
+        );
+        // The detector's target (0.05 px median; 0.15 px at the 95th percentile).
+        assert!(
+            (found - truth[k]).norm() < 0.15,
+            "{eye}: found {found:?}, truth {:?}",
+            truth[k]
+        );
+        // The observation uses exactly the found pixels.
+        assert_eq!(obs[format!("{eye}_pixel")], d["pixel"]);
+        assert_eq!(
+            dry["detections"][eye]["pixel"], d["pixel"],
+            "dry run and stored run agree"
+        );
+        assert_eq!(d["quality"]["saturated"], false);
+        let w = &d["window"];
+        let p = &d["predicted_pixel"];
+        for a in 0..2 {
+            let (lo, hi) = (
+                w["min_px"][a].as_f64().expect("min"),
+                w["max_px"][a].as_f64().expect("max"),
+            );
+            assert!(
+                lo <= found[a]
+                    && found[a] <= hi
+                    && lo <= p[a].as_f64().expect("p")
+                    && p[a].as_f64().expect("p") <= hi
+            );
+        }
+    }
+    // The vector: p_kin − p_vis with p_vis the real ring, so C, within what the detection
+    // error predicts. On the hazcams a pixel of disparity is about 7.5 mm of range at
+    // this distance; two eyes each within 0.15 px make at most 0.3 px, 2.3 mm; the
+    // across-range error is a tenth of that.
+    let c = v3(&obs["correction_m"]);
+    let miss = (c - Vector3::from(C)).norm();
+    assert!(miss < 0.0023, "correction {c:?} vs {C:?}: {miss:.5} m");
+    assert_eq!(obs["accepted"], true, "{}", obs["flags"]);
+    assert_eq!(obs["source_products"], json!(["left.png", "right.png"]));
+    let det = &obs["detector"];
+    for key in [
+        "saturation_fraction",
+        "contrast",
+        "score",
+        "edge_sigma_px",
+        "fit_residual_px",
+    ] {
+        assert!(det[key].is_number(), "detector.{key}: {det}");
+    }
+    // The stored observation reads back with its detector figures.
+    let id = obs["id"].as_i64().expect("id");
+    let (st, back) = get_json(&server, &format!("/v1/observations/{id}")).await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(back["detector"], obs["detector"]);
+
+    // The crops: colour PNGs of at most 128 × 128 pixels.
+    for eye in ["left", "right"] {
+        let r = server
+            .api()
+            .get(server.url(&format!("/v1/observations/{id}/crops/{eye}.png")))
+            .send()
+            .await
+            .expect("crop");
+        assert_eq!(r.status(), StatusCode::OK);
+        assert_eq!(r.headers()["content-type"], "image/png");
+        let bytes = r.bytes().await.expect("bytes");
+        let decoder = png::Decoder::new(std::io::Cursor::new(bytes.to_vec()));
+        let reader = decoder.read_info().expect("png");
+        let info = reader.info();
+        assert!(
+            info.width <= 128 && info.height <= 128 && info.width > 32,
+            "{}×{}",
+            info.width,
+            info.height
+        );
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+    }
+    for bad in ["middle.png", "left.jpg"] {
+        let (st, _) = get_json(&server, &format!("/v1/observations/{id}/crops/{bad}")).await;
+        assert_eq!(st, StatusCode::NOT_FOUND, "{bad}");
+    }
+    // An observation typed by hand has no crops.
+    let (st, typed) = post_json(&server, "/v1/rovers/mer-b/observations", &json!({"sol": 812, "fiducial": "ring", "joints_rad": Q, "stereo_pair": "front_hazcam", "left_pixel": truth[0].as_slice(), "right_pixel": truth[1].as_slice()})).await;
+    assert_eq!(st, StatusCode::CREATED, "{typed}");
+    let (st, _) = get_json(
+        &server,
+        &format!("/v1/observations/{}/crops/left.png", typed["id"]),
+    )
+    .await;
+    assert_eq!(st, StatusCode::NOT_FOUND);
+}
+
+#[tokio::test]
+async fn a_miss_names_the_eye_and_window_a_glint_rejects_and_bad_forms_change_nothing() {
+    let server = Serve::start();
+    let (st, v) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": ring_arm_doc()}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let scene = true_scene();
+    let before = history_count(&server).await;
+
+    // The ring 10 cm from where the arm says: outside every window. Nothing else in the
+    // image is taken for it.
+    let moved = RingScene {
+        centre_m: scene.centre_m + Vector3::new(0.0, 0.1, 0.0),
+        ..scene
+    };
+    let (left, right) = pngs(&moved, &exposure(3));
+    let (st, p) = post_images(&server, &left, &right, false).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(p["type"], "urn:epec:problem:fiducial-not-found");
+    assert_eq!(p["eye"], "left");
+    assert!(
+        p["window_px"]["min"].is_array() && p["predicted_pixel"].is_array(),
+        "{p}"
+    );
+    assert!(
+        p["detail"].as_str().expect("detail").contains("window"),
+        "{p}"
+    );
+    assert_eq!(history_count(&server).await, before);
+
+    // A ring seen nearly edge-on (84°) is refused, not answered to tenths of a pixel.
+    let (left, right) = pngs(&scene_of("edge_on"), &exposure(6));
+    let (st, p) = post_images_of(&server, "edge_on", &left, &right, false).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(p["type"], "urn:epec:problem:fiducial-not-found");
+    assert!(
+        p["detail"].as_str().expect("detail").contains("oblique"),
+        "{p}"
+    );
+    assert_eq!(history_count(&server).await, before);
+
+    // A glint on the ring in the left image: stored, flagged saturated, rejected.
+    let (l, _) = builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let axis = scene.normal.into_inner().cross(&Vector3::x()).normalize();
+    let on = l
+        .project_point(&(scene.centre_m + axis * (R1_M + R2_M) / 2.0))
+        .expect("on ring");
+    let mut glinted = exposure(4);
+    glinted.glints = vec![Glint {
+        pixel: on,
+        radius_px: 1.5,
+    }];
+    let (left, right) = pngs(&scene, &glinted);
+    let (st, obs) = post_images(&server, &left, &right, false).await;
+    assert_eq!(st, StatusCode::CREATED, "{obs}");
+    assert_eq!(obs["accepted"], false, "{}", obs["detections"]);
+    assert!(
+        obs["flags"]
+            .as_array()
+            .expect("flags")
+            .iter()
+            .any(|f| f["code"] == "saturated"),
+        "{}",
+        obs["flags"]
+    );
+    assert_eq!(obs["detections"]["left"]["quality"]["saturated"], true);
+    let after_glint = history_count(&server).await;
+
+    // Malformed forms and products: 422, nothing stored.
+    let (good_l, good_r) = pngs(&scene, &exposure(5));
+    let joints = serde_json::to_string(&Q).expect("json");
+    let cases: Vec<(Vec<Part>, &str)> = vec![
+        (vec![("left", Some("l.png"), &good_l)], "right"),
+        (
+            vec![
+                ("left", Some("l.png"), &good_l),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"ring"),
+                ("sol", None, b"812"),
+                ("stereo_pair", None, b"front_hazcam"),
+            ],
+            "joints_rad",
+        ),
+        (
+            vec![
+                ("left", Some("l.png"), b"not an image"),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"ring"),
+                ("sol", None, b"812"),
+                ("joints_rad", None, joints.as_bytes()),
+                ("stereo_pair", None, b"front_hazcam"),
+            ],
+            "l.png",
+        ),
+        (
+            vec![
+                ("left", Some("l.png"), &good_l[..good_l.len() / 2]),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"ring"),
+                ("sol", None, b"812"),
+                ("joints_rad", None, joints.as_bytes()),
+                ("stereo_pair", None, b"front_hazcam"),
+            ],
+            "l.png",
+        ),
+        (
+            vec![
+                ("left", Some("l.png"), &good_l),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"tag"),
+                ("sol", None, b"812"),
+                ("joints_rad", None, joints.as_bytes()),
+                ("stereo_pair", None, b"front_hazcam"),
+            ],
+            "AprilTag",
+        ),
+        (
+            vec![
+                ("left", Some("l.png"), &good_l),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"mi"),
+                ("sol", None, b"812"),
+                ("joints_rad", None, joints.as_bytes()),
+                ("stereo_pair", None, b"front_hazcam"),
+            ],
+            "appearance",
+        ),
+        (
+            vec![
+                ("left", Some("l.png"), &good_l),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"ring"),
+                ("sol", None, b"812"),
+                ("joints_rad", None, b"[0.05, NaN]"),
+                ("stereo_pair", None, b"front_hazcam"),
+            ],
+            "joints_rad",
+        ),
+        (
+            vec![
+                ("left", Some("l.png"), &good_l),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"ring"),
+                ("sol", None, b"812"),
+                ("joints_rad", None, joints.as_bytes()),
+                ("stereo_pair", None, b"front_hazcam"),
+                ("arm_error_m", None, b"5"),
+            ],
+            "arm_error_m",
+        ),
+        (
+            vec![
+                ("left", Some("l.png"), &good_l),
+                ("right", Some("r.png"), &good_r),
+                ("fiducial", None, b"ring"),
+                ("colour", None, b"blue"),
+            ],
+            "colour",
+        ),
+    ];
+    for (parts, named) in cases {
+        let (ct, body) = multipart(&parts);
+        let r = server
+            .api()
+            .post(server.url("/v1/rovers/mer-b/observations/from-images"))
+            .header("content-type", ct)
+            .body(body)
+            .send()
+            .await
+            .expect("request");
+        let st = r.status();
+        let p: Value = r.json().await.unwrap_or(Value::Null);
+        assert!(
+            st == StatusCode::UNPROCESSABLE_ENTITY || st == StatusCode::BAD_REQUEST,
+            "{named}: {st} {p}"
+        );
+        assert!(
+            p["detail"].as_str().unwrap_or("").contains(named),
+            "{named}: {p}"
+        );
+    }
+    assert_eq!(
+        history_count(&server).await,
+        after_glint,
+        "a refused form stored something"
+    );
+}
+
+#[tokio::test]
+async fn the_image_route_has_its_own_body_limit_and_the_others_keep_theirs() {
+    let dir = tempfile::tempdir().expect("dir");
+    let db = dir.path().join("limit.db");
+    let server = Serve::start_on(&db, &["--image-body-limit-bytes", "200000"]).expect("serve");
+    let (ct, body) = multipart(&[
+        ("left", Some("l.png"), &vec![0u8; 300_000]),
+        ("right", Some("r.png"), b"x"),
+    ]);
+    let r = server
+        .api()
+        .post(server.url("/v1/rovers/mer-b/observations/from-images"))
+        .header("content-type", ct)
+        .body(body)
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(r.status(), StatusCode::PAYLOAD_TOO_LARGE);
+    // 150 KB passes the image limit (and is refused only as the form it is); another
+    // route keeps its own 1 MiB limit: 1.5 MB there is too large.
+    let (ct, body) = multipart(&[
+        ("left", Some("l.png"), &vec![0u8; 150_000]),
+        ("right", Some("r.png"), b"x"),
+    ]);
+    let r = server
+        .api()
+        .post(server.url("/v1/rovers/mer-b/observations/from-images"))
+        .header("content-type", ct)
+        .body(body)
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    let big = json!({"sol": 1, "fiducial": "x".repeat(1_500_000), "joints_rad": Q, "stereo_pair": "front_hazcam", "left_pixel": [1.0, 1.0], "right_pixel": [1.0, 1.0]});
+    let (st, _) = post_json(&server, "/v1/rovers/mer-b/observations", &big).await;
+    assert_eq!(st, StatusCode::PAYLOAD_TOO_LARGE);
+}
+
+#[test]
+fn a_mer_product_rebuilt_around_a_real_label_is_decoded_and_its_ring_found_through_the_labels_camera()
+ {
+    use epec::formats::mer_label::MerLabel;
+    use epec::service::images::{ImageProduct, decode, detect_eye};
+    use epec::vision::ring::{Ring, RingPrior};
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/pds/1F483288473EFFCMUFP1214L0M1.lbl"),
+    )
+    .expect("label");
+    let cam = MerLabel::parse(&text).expect("label").camera.model;
+    // A ring 0.7 m along the ray of pixel (400, 600), facing the camera.
+    let centre = cam
+        .unproject(&Vector2::new(400.0, 600.0))
+        .expect("ray")
+        .at(0.7);
+    let scene = RingScene {
+        centre_m: centre,
+        normal: Unit::new_normalize(cam.center_m() - centre),
+        inner_radius_m: R1_M,
+        outer_radius_m: R2_M,
+    };
+    let img = render_ring(&cam, 1024, 1024, &scene, &exposure(9)).expect("render");
+    let values: Vec<u16> = img.pixels().iter().map(|&v| v as u16).collect();
+    let bytes = crate::images::mer_product(&text, &values);
+    let decoded = decode(
+        &ImageProduct {
+            name: "1F483288473EFFCMUFP1214L0M1.IMG".into(),
+            bytes,
+            detached_label: None,
+        },
+        "left",
+    )
+    .expect("decodes");
+    assert_eq!(decoded.product_id, "1F483288473EFFCMUFP1214L0M1");
+    assert_eq!(decoded.label.as_ref().map(|l| l.sol), Some(4000));
+    assert_eq!(decoded.image, img, "the product's pixels are the render's");
+    let prior = RingPrior {
+        centre_m: centre + Vector3::new(0.006, 0.004, -0.005),
+        normal: scene.normal,
+    };
+    let ring = Ring {
+        inner_radius_m: R1_M,
+        outer_radius_m: R2_M,
+        polarity: Polarity::Bright,
+    };
+    let label_cam = &decoded.label.as_ref().expect("label").camera.model;
+    let d = detect_eye("left", &decoded, label_cam, &ring, &prior, (0.025, None)).expect("found");
+    let truth = cam.project_point(&centre).expect("projects");
+    assert!(
+        (d.detection.pixel - truth).norm() < 0.05,
+        "{:?} vs {truth:?}",
+        d.detection.pixel
+    );
+    assert!(d.crop.image.width() <= 128 && d.crop.image.height() <= 128);
+}
+
+#[tokio::test]
+async fn unknown_and_inconsistent_appearances_are_refused() {
+    let server = Serve::start();
+    let ring = |a: Value| {
+        let mut doc = common::tag_arm_doc();
+        doc["tools"].as_array_mut().expect("tools").push(json!({
+            "name": "r", "kind": "fiducial", "appearance": a,
+            "turret_from_tool": {"translation_m": [0.0, 0.0, 0.05],
+                                 "rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]}}));
+        doc
+    };
+    let mut on_instrument = common::tag_arm_doc();
+    on_instrument["tools"][1]["appearance"] = json!({"kind": "ring", "inner_radius_m": 0.01, "outer_radius_m": 0.02, "polarity": "bright"});
+    let mut tag_without_square = common::tag_arm_doc();
+    tag_without_square["tools"]
+        .as_array_mut()
+        .expect("tools")
+        .push(json!({"name": "t2", "kind": "fiducial", "appearance": {"kind": "apriltag", "family": "tag36h11", "id": 1},
+            "turret_from_tool": {"translation_m": [0.0, 0.0, 0.05], "rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]}}));
+    let bad = [
+        ring(json!({"kind": "star", "points": 5})),
+        ring(
+            json!({"kind": "ring", "inner_radius_m": 0.02, "outer_radius_m": 0.01, "polarity": "bright"}),
+        ),
+        ring(
+            json!({"kind": "ring", "inner_radius_m": -0.01, "outer_radius_m": 0.01, "polarity": "bright"}),
+        ),
+        ring(
+            json!({"kind": "ring", "inner_radius_m": 0.0, "outer_radius_m": 2.0, "polarity": "bright"}),
+        ),
+        ring(
+            json!({"kind": "ring", "inner_radius_m": 0.01, "outer_radius_m": 0.02, "polarity": "grey"}),
+        ),
+        ring(json!({"kind": "ring", "inner_radius_m": 0.01, "outer_radius_m": 0.02})),
+        ring(json!({"kind": "apriltag", "family": "tag16h5", "id": 1})),
+        tag_without_square,
+        on_instrument,
+    ];
+    for doc in bad {
+        let (st, p) = post_json(
+            &server,
+            "/v1/rovers/mer-b/arm-models",
+            &json!({"arm_model": doc}),
+        )
+        .await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    }
+    // A tag id beyond the family's 587, and one within it, on a square layout.
+    let mut tag = common::tag_arm_doc();
+    tag["tools"][5]["appearance"] = json!({"kind": "apriltag", "family": "tag36h11", "id": 587});
+    assert_eq!(tag["tools"][5]["name"], "tag");
+    let (st, p) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": tag}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    tag["tools"][5]["appearance"]["id"] = json!(586);
+    let (st, p) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": tag}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{p}");
+}
