@@ -175,5 +175,99 @@ fn identify_1000(c: &mut Criterion) {
     rt.block_on(service.store.close());
 }
 
-criterion_group!(benches, record, identify_1000);
+/// `POST /v1/rovers/{rover}/observations/from-images` below HTTP (issue #26's ≤ 100 ms
+/// target): two 1024 × 1024 16-bit PNG products of a ring rendered through the MER-B
+/// front hazcams, decoded, searched and fitted in both eyes, the observation computed
+/// and stored with its crops; and the detection alone (`dry_run`).
+fn from_images(c: &mut Criterion) {
+    use epec::formats::raster::{Depth, write_png};
+    use epec::service::images::{ImageObservationInput, ImageProduct};
+    use epec::sim::render::{Exposure, RingScene, render_ring};
+    use nalgebra::Unit;
+    let (_dir, rt, service, _) = setup();
+    let mut doc: serde_json::Value =
+        serde_json::from_str(epec::models::builtin::MER_B_ARM).expect("arm");
+    doc["tools"].as_array_mut().expect("tools").push(serde_json::json!({
+        "name": "ring", "kind": "fiducial",
+        "appearance": {"kind": "ring", "inner_radius_m": 0.008, "outer_radius_m": 0.015, "polarity": "bright"},
+        "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
+                             "rotation": [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]}}));
+    let text = epec::wire::convert::arm_model(&doc).expect("arm text");
+    rt.block_on(service.add_arm_model("mer-b", &text, None, None))
+        .expect("arm model");
+    let arm: epec::models::arm_json::ArmModelDoc = serde_json::from_value(doc).expect("doc");
+    let q = [0.05, 0.45, 1.05, 0.05, 0.0];
+    let fk = arm
+        .to_model()
+        .expect("arm")
+        .forward("ring", &q)
+        .expect("fk");
+    let scene = RingScene {
+        centre_m: fk.position_m - Vector3::new(-0.005, -0.0047, -0.001),
+        normal: Unit::new_normalize(fk.rotation.column(2).into_owned()),
+        inner_radius_m: 0.008,
+        outer_radius_m: 0.015,
+    };
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
+    let png = |cam: &epec::geometry::camera::CameraModel, seed| {
+        let e = Exposure {
+            background_dn: 700.0,
+            gradient_dn_per_px: [0.3, 0.2],
+            contrast_dn: 1800.0,
+            blur_px: 0.5,
+            read_noise_dn: 0.0,
+            gain_e_per_dn: Some(5.0),
+            full_scale_dn: 4095.0,
+            supersample: 8,
+            glints: Vec::new(),
+            seed,
+        }
+        .with_snr(50.0);
+        let img = render_ring(cam, 1024, 1024, &scene, &e).expect("render");
+        write_png(&img, Depth::Sixteen).expect("png")
+    };
+    let input = ImageObservationInput {
+        left: ImageProduct {
+            name: "l.png".into(),
+            bytes: png(&l, 1),
+            detached_label: None,
+        },
+        right: ImageProduct {
+            name: "r.png".into(),
+            bytes: png(&r, 2),
+            detached_label: None,
+        },
+        fiducial: "ring".into(),
+        sol: Some(900),
+        joints_rad: Some(q.to_vec()),
+        stereo_pair: Some("front_hazcam".into()),
+        arm_error_m: None,
+    };
+    let mut group = c.benchmark_group("service/from_images");
+    group.sample_size(20);
+    group.bench_function("record_two_1024_png", |b| {
+        b.iter(|| {
+            rt.block_on(service.record_from_images("mer-b", black_box(&input), None))
+                .expect("records")
+        })
+    });
+    group.bench_function("detect_only_two_1024_png", |b| {
+        b.iter(|| {
+            rt.block_on(service.detect_in_images("mer-b", black_box(&input)))
+                .expect("detects")
+        })
+    });
+    group.bench_function("decode_only_two_1024_png", |b| {
+        b.iter(|| {
+            (
+                epec::formats::raster::read(black_box(&input.left.bytes), "l").expect("l"),
+                epec::formats::raster::read(black_box(&input.right.bytes), "r").expect("r"),
+            )
+        })
+    });
+    group.finish();
+    rt.block_on(service.store.close());
+}
+
+criterion_group!(benches, record, identify_1000, from_images);
 criterion_main!(benches);

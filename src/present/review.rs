@@ -207,10 +207,10 @@ fn correction(plan: &PlanDoc, sources: &[ReviewSource]) -> Markup {
             tr {
                 th { "correction" } th { "sol" } th { "distance (mm)" } th { "weight" } th { "vector (mm)" }
                 th { "gravity angle (rad)" } th { "pose: rotation, Δaz, Δel (mrad)" }
-                th.t { "quality flags" } th.t { "models" }
+                th.t { "quality flags" } th.t { "models" } th.t { "crops (found +, predicted ○)" }
             }
             @if sources.is_empty() {
-                tr { td.t colspan="9" { "no stored vector was applied" } }
+                tr { td.t colspan="10" { "no stored vector was applied" } }
             }
             @for s in sources { (source_row(s)) }
         }
@@ -238,6 +238,14 @@ fn source_row(s: &ReviewSource) -> Markup {
                 @match &s.record {
                     Some(r) => { "arm v" (r.arm_model_version) ", " (r.stereo_pair_name) " v" (r.stereo_pair_version) }
                     None => "?",
+                }
+            }
+            td.t.crops {
+                @if s.crops.is_empty() { "–" }
+                @for (eye, crop) in &s.crops {
+                    @if let Ok(png) = super::crops::marked_png(crop) {
+                        img alt=(format!("{eye} crop")) src=(format!("data:image/png;base64,{}", base64::Engine::encode(&base64::engine::general_purpose::STANDARD, png)));
+                    }
                 }
             }
         }

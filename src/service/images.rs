@@ -119,6 +119,25 @@ fn product_problem(detail: String) -> Problem {
     )
 }
 
+/// A stored crop for display, its marks in the crop's pixels.
+///
+/// # Errors
+/// Internal when the stored PNG does not decode.
+pub fn crop_view(crop: &NewCrop) -> Result<CropView, Problem> {
+    let image = raster::read(&crop.png, "stored crop").map_err(|e| super::internal(&e))?;
+    let rel = |p: [f64; 2]| {
+        [
+            p[0] - crop.origin_px[0] as f64,
+            p[1] - crop.origin_px[1] as f64,
+        ]
+    };
+    Ok(CropView {
+        image,
+        found_px: rel(crop.found_px),
+        predicted_px: rel(crop.predicted_px),
+    })
+}
+
 /// Decode one product (`eye` names it in errors).
 ///
 /// # Errors
@@ -465,18 +484,6 @@ impl Service {
                 format!("no crop {eye:?}: the crops are left.png and right.png"),
             ));
         }
-        let crop = self.store.observation_crop(id, eye).await?;
-        let image = raster::read(&crop.png, "stored crop").map_err(|e| super::internal(&e))?;
-        let rel = |p: [f64; 2]| {
-            [
-                p[0] - crop.origin_px[0] as f64,
-                p[1] - crop.origin_px[1] as f64,
-            ]
-        };
-        Ok(CropView {
-            image,
-            found_px: rel(crop.found_px),
-            predicted_px: rel(crop.predicted_px),
-        })
+        crop_view(&self.store.observation_crop(id, eye).await?)
     }
 }

@@ -71,6 +71,8 @@ pub struct ReviewSource {
     pub record: Option<CorrectionRecord>,
     /// Its observation's quality flags.
     pub flags: Vec<crate::service::records::FlagDto>,
+    /// Its observation's crops, when it was made from images: `(eye, crop)`.
+    pub crops: Vec<(&'static str, super::images::CropView)>,
 }
 
 /// Everything the review page of a placement shows, read by [`Service::review_view`] in a
@@ -106,13 +108,30 @@ impl Service {
             .iter()
             .map(|s| s.correction_id)
             .collect();
+        let with_flags = self.sources_with_flags(&ids).await?;
+        let observation_ids: Vec<i64> = with_flags
+            .iter()
+            .filter_map(|(r, _)| r.as_ref().map(|r| r.observation_id))
+            .collect();
+        let mut crops_of: HashMap<i64, Vec<(&'static str, super::images::CropView)>> =
+            HashMap::new();
+        for (id, crop) in self.store.observation_crops(&observation_ids).await? {
+            crops_of
+                .entry(id)
+                .or_default()
+                .push((crop.eye, super::images::crop_view(&crop)?));
+        }
         let sources = plan
             .correction
             .sources
             .iter()
-            .zip(self.sources_with_flags(&ids).await?)
+            .zip(with_flags)
             .map(|(s, (record, flags))| ReviewSource {
                 source: s.clone(),
+                crops: record
+                    .as_ref()
+                    .and_then(|r| crops_of.remove(&r.observation_id))
+                    .unwrap_or_default(),
                 record,
                 flags,
             })

@@ -68,6 +68,9 @@ pub struct NewObservation {
 /// A stored crop: PNG, origin (sample, line), found and predicted pixels.
 type CropRow = (Vec<u8>, i64, i64, f64, f64, f64, f64);
 
+/// A stored crop with its observation's id and eye first.
+type CropRowOf = (i64, String, Vec<u8>, i64, i64, f64, f64, f64, f64);
+
 /// A crop of one eye's image around the fiducial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NewCrop {
@@ -424,6 +427,39 @@ impl Store {
         commit_audited(tx, audit, id).await?;
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         Ok(out)
+    }
+
+    /// The crops of the observations `ids` (those made from images), with their
+    /// observation's id, in one query.
+    ///
+    /// # Errors
+    /// A database failure.
+    pub async fn observation_crops(&self, ids: &[i64]) -> Result<Vec<(i64, NewCrop)>, StoreError> {
+        let list = serde_json::to_string(ids).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        let rows: Vec<CropRowOf> = sqlx::query_as(
+            "SELECT observation_id, eye, png, origin_sample_px, origin_line_px, found_sample_px,
+                found_line_px, predicted_sample_px, predicted_line_px
+             FROM observation_crops WHERE observation_id IN (SELECT value FROM json_each(?))
+             ORDER BY observation_id, eye",
+        )
+        .bind(list)
+        .fetch_all(&self.pool)
+        .await?;
+        Ok(rows
+            .into_iter()
+            .map(|(id, eye, png, os, ol, fs, fl, ps, pl)| {
+                (
+                    id,
+                    NewCrop {
+                        eye: if eye == "left" { "left" } else { "right" },
+                        png,
+                        origin_px: [os, ol],
+                        found_px: [fs, fl],
+                        predicted_px: [ps, pl],
+                    },
+                )
+            })
+            .collect())
     }
 
     /// The crop of one eye of an observation, when it was made from images.

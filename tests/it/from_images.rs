@@ -287,6 +287,34 @@ async fn an_observation_from_two_rendered_images_gives_the_vector_the_arm_error_
         let (st, _) = get_json(&server, &format!("/v1/observations/{id}/crops/{bad}")).await;
         assert_eq!(st, StatusCode::NOT_FOUND, "{bad}");
     }
+    // The review page of a plan that applies the vector shows both crops, inline.
+    let (st, plan) = post_json(
+        &server,
+        "/v1/rovers/mer-b/placements",
+        &common::plan("from images"),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{plan}");
+    assert_eq!(
+        plan["correction"]["sources"].as_array().map(Vec::len),
+        Some(1),
+        "{plan}"
+    );
+    let page = server
+        .api()
+        .get(server.url(&format!("/v1/placements/{}/review", plan["id"])))
+        .send()
+        .await
+        .expect("review")
+        .text()
+        .await
+        .expect("html");
+    for eye in ["left", "right"] {
+        assert!(
+            page.contains(&format!("alt=\"{eye} crop\" src=\"data:image/png;base64,")),
+            "no {eye} crop on the page"
+        );
+    }
     // An observation typed by hand has no crops.
     let (st, typed) = post_json(&server, "/v1/rovers/mer-b/observations", &json!({"sol": 812, "fiducial": "ring", "joints_rad": Q, "stereo_pair": "front_hazcam", "left_pixel": truth[0].as_slice(), "right_pixel": truth[1].as_slice()})).await;
     assert_eq!(st, StatusCode::CREATED, "{typed}");
@@ -652,4 +680,141 @@ async fn unknown_and_inconsistent_appearances_are_refused() {
     )
     .await;
     assert_eq!(st, StatusCode::CREATED, "{p}");
+}
+
+#[tokio::test]
+async fn epec_detect_prints_the_detections_and_epec_observe_records_them() {
+    const BIN: &str = env!("CARGO_BIN_EXE_epec");
+    let dir = tempfile::tempdir().expect("dir");
+    let db = dir.path().join("cli.db");
+    {
+        let server = Serve::start_on(&db, &[]).expect("serve");
+        let (st, v) = post_json(
+            &server,
+            "/v1/rovers/mer-b/arm-models",
+            &json!({"arm_model": ring_arm_doc()}),
+        )
+        .await;
+        assert_eq!(st, StatusCode::CREATED, "{v}");
+        server.kill();
+    }
+    let scene = true_scene();
+    let (left, right) = pngs(&scene, &exposure(21));
+    let (lp, rp) = (dir.path().join("l.png"), dir.path().join("r.png"));
+    std::fs::write(&lp, &left).expect("write");
+    std::fs::write(&rp, &right).expect("write");
+    let joints = Q.map(|q| q.to_string()).join(",");
+    let args = |cmd: &str| -> Vec<String> {
+        [
+            cmd,
+            "--db",
+            db.to_str().expect("db"),
+            "--rover",
+            "mer-b",
+            "--fiducial",
+            "ring",
+            "--left",
+            lp.to_str().expect("l"),
+            "--right",
+            rp.to_str().expect("r"),
+            "--sol",
+            "812",
+            "--joints",
+            &joints,
+            "--stereo-pair",
+            "front_hazcam",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let truth = [
+        l.project_point(&scene.centre_m).expect("l"),
+        r.project_point(&scene.centre_m).expect("r"),
+    ];
+    // --json: the dry-run answer.
+    let mut a = args("detect");
+    a.push("--json".into());
+    let out = std::process::Command::new(BIN)
+        .args(&a)
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["dry_run"], true);
+    for (k, eye) in ["left", "right"].iter().enumerate() {
+        let p = &v["detections"][eye]["pixel"];
+        let found = Vector2::new(p[0].as_f64().expect("s"), p[1].as_f64().expect("l"));
+        assert!(
+            (found - truth[k]).norm() < 0.15,
+            "{eye}: {found:?} vs {:?}",
+            truth[k]
+        );
+    }
+    // Text: one block per eye with the found pixel.
+    let out = std::process::Command::new(BIN)
+        .args(args("detect"))
+        .output()
+        .expect("run");
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("left") && text.contains("right") && text.contains("found ("),
+        "{text}"
+    );
+    // observe: stored, with the same pixels.
+    let out = std::process::Command::new(BIN)
+        .args(args("observe"))
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let obs: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(obs["id"].is_i64(), "{obs}");
+    assert_eq!(obs["left_pixel"], v["detections"]["left"]["pixel"]);
+    // A miss: exit 3 with the problem's JSON, naming the eye.
+    let mut a = args("detect");
+    let k = a.iter().position(|s| s == "--fiducial").expect("flag");
+    a[k + 1] = "edge_on".into();
+    let out = std::process::Command::new(BIN)
+        .args(&a)
+        .output()
+        .expect("run");
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let p: Value = serde_json::from_slice(if out.stdout.is_empty() {
+        &out.stderr
+    } else {
+        &out.stdout
+    })
+    .expect("problem json");
+    assert_eq!(p["type"], "urn:epec:problem:fiducial-not-found", "{p}");
+    // One image without the other: exit 2.
+    let out = std::process::Command::new(BIN)
+        .args([
+            "detect",
+            "--db",
+            db.to_str().expect("db"),
+            "--rover",
+            "mer-b",
+            "--fiducial",
+            "ring",
+            "--left",
+            lp.to_str().expect("l"),
+        ])
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(2));
 }
