@@ -15,7 +15,7 @@ RULES = [
     (r"/uplink$", "POST", "EPEC_ST_OPERATOR"),
     (r"/verification$", "POST", "EPEC_ST_VERIFIER"),
     (
-        r"/observations(/batch|/from-labels)?$|/placements$|/cached-corrections$"
+        r"/observations(/batch|/from-labels|/from-images)?$|/placements$|/cached-corrections$"
         r"|/identifications$|/propose$",
         "POST",
         "EPEC_ST_PLANNER",
