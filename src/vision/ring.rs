@@ -426,40 +426,57 @@ pub fn detect_ring(
         Polarity::Dark => -1.0,
     };
     let reach = window.search_radius_px.ceil() as i64;
+    let th = tc.len() / tw;
+    let (iw, ih) = (image.width() as i64, image.height() as i64);
+    let pixels = image.pixels();
+    // The correlation at a whole-pixel shift; `None` where the template leaves the image.
+    let ncc_at = |ds: i64, dl: i64| -> Option<f64> {
+        if ((ds * ds + dl * dl) as f64).sqrt() > window.search_radius_px + 1.0 {
+            return None;
+        }
+        let (s0, l0) = (trect.min_px[0] + 1 + ds, trect.min_px[1] + 1 + dl);
+        if s0 < 0 || l0 < 0 || s0 + tw as i64 > iw || l0 + th as i64 > ih {
+            return None;
+        }
+        // The template is centred (Σt = 0), so Σt·(v − mean) = Σt·v.
+        let (mut tv, mut sv, mut svv) = (0.0, 0.0, 0.0);
+        for j in 0..th {
+            let row = (l0 as usize + j) * iw as usize + s0 as usize;
+            for (t, &v) in tc[j * tw..(j + 1) * tw].iter().zip(&pixels[row..row + tw]) {
+                let v = f64::from(v);
+                tv += t * v;
+                sv += v;
+                svv += v * v;
+            }
+        }
+        let n = tc.len() as f64;
+        let den = svv - sv * sv / n;
+        (den > 0.0).then(|| sign * tv / (tnorm * den.sqrt()))
+    };
+    // Every shift when that is cheap; otherwise every second shift, then every shift
+    // around the best. The correlation peak of a ring is as wide as its edge blur plus
+    // its width (several pixels), so a 2-pixel grid cannot step over it.
+    let shifts = ((2 * reach + 1) * (2 * reach + 1)) as usize;
+    let step = if shifts * tc.len() > 4_000_000 { 2 } else { 1 };
     let mut best: Option<(f64, i64, i64)> = None;
-    let mut patch = vec![0.0; tc.len()];
-    for dl in -reach..=reach {
-        for ds in -reach..=reach {
-            if ((ds * ds + dl * dl) as f64).sqrt() > window.search_radius_px + 1.0 {
-                continue;
-            }
-            let (s0, l0) = (trect.min_px[0] + 1 + ds, trect.min_px[1] + 1 + dl);
-            let mut ok = true;
-            for (k, v) in patch.iter_mut().enumerate() {
-                let (i, j) = ((k % tw) as i64, (k / tw) as i64);
-                match image.get(s0 + i, l0 + j) {
-                    Some(x) => *v = f64::from(x),
-                    None => {
-                        ok = false;
-                        break;
-                    }
-                }
-            }
-            if !ok {
-                continue;
-            }
-            let mean = patch.iter().sum::<f64>() / patch.len() as f64;
-            let (mut num, mut den) = (0.0, 0.0);
-            for (t, v) in tc.iter().zip(&patch) {
-                num += t * (v - mean);
-                den += (v - mean) * (v - mean);
-            }
-            if den <= 0.0 {
-                continue;
-            }
-            let ncc = sign * num / (tnorm * den.sqrt());
-            if best.is_none_or(|(b, _, _)| ncc > b) {
-                best = Some((ncc, ds, dl));
+    let consider = |ds: i64, dl: i64, best: &mut Option<(f64, i64, i64)>| {
+        if let Some(c) = ncc_at(ds, dl)
+            && best.is_none_or(|(b, _, _)| c > b)
+        {
+            *best = Some((c, ds, dl));
+        }
+    };
+    for dl in (-reach..=reach).step_by(step) {
+        for ds in (-reach..=reach).step_by(step) {
+            consider(ds, dl, &mut best);
+        }
+    }
+    if step > 1
+        && let Some((_, bs, bl)) = best
+    {
+        for dl in bl - 1..=bl + 1 {
+            for ds in bs - 1..=bs + 1 {
+                consider(ds, dl, &mut best);
             }
         }
     }
