@@ -7150,7 +7150,7 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
-          description: A conflict with what is stored, or an `Idempotency-Key` reused for another request or still in progress.
+          description: '`models-changed`: a stereo pair got a new version during the request; repeat it'
         '413':
           content:
             application/problem+json:

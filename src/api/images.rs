@@ -187,7 +187,7 @@ async fn read_form(mut form: Multipart) -> Result<Form, ApiError> {
     request_body(content = ImageObservationForm, content_type = "multipart/form-data"),
     params(("rover" = String, Path, description = "Rover name")),
     responses((status = 201, body = ImageObservationResponse), (status = 200, body = ImageDetectionResponse, description = "`dry_run`: the detections, nothing stored"),
-        (status = 404, body = ProblemDoc), (status = 413, body = ProblemDoc), (status = 422, body = ProblemDoc, description = "Invalid input, or `fiducial-not-found` naming the eye and the window")))]
+        (status = 404, body = ProblemDoc), (status = 409, body = ProblemDoc, description = "`models-changed`: a stereo pair got a new version during the request; repeat it"), (status = 413, body = ProblemDoc), (status = 422, body = ProblemDoc, description = "Invalid input, or `fiducial-not-found` naming the eye and the window")))]
 pub async fn create_observation_from_images(
     State(state): State<SharedState>,
     ApiPath(rover): ApiPath<String>,

@@ -100,7 +100,7 @@ pub struct EyeDetection {
 }
 
 /// Both eyes' detections and the observation they make.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct ImageDetections {
     /// Left eye.
     pub left: EyeDetection,
@@ -108,6 +108,10 @@ pub struct ImageDetections {
     pub right: EyeDetection,
     /// The observation, ready to compute.
     pub observation: ObservationInput,
+    /// The rover and arm-model version the fiducial was predicted with.
+    pub models: super::RoverModels,
+    /// The stereo-pair row whose cameras the windows and fits used.
+    pub stereo_pair_id: i64,
 }
 
 fn product_problem(detail: String) -> Problem {
@@ -380,7 +384,7 @@ impl Service {
             centre_m: pose.position_m,
             normal: nalgebra::Unit::new_normalize(pose.rotation.column(2).into_owned()),
         };
-        let (_, cams) = self.pair_models(models.rover.id, &base.stereo_pair).await?;
+        let (pair, cams) = self.pair_models(models.rover.id, &base.stereo_pair).await?;
         let arm_error = input.arm_error_m.unwrap_or(DEFAULT_ARM_ERROR_M);
         let task = {
             let cams = Arc::clone(&cams);
@@ -433,6 +437,8 @@ impl Service {
             left: l,
             right: r,
             observation,
+            models,
+            stereo_pair_id: pair.id,
         })
     }
 
@@ -448,10 +454,24 @@ impl Service {
         audit: Option<&crate::store::AuditContext>,
     ) -> Result<(RecordedObservation, ImageDetections), Problem> {
         let found = self.detect_in_images(rover, input).await?;
-        let models = self.current_models(rover).await?;
+        // The observation is computed with the models the fiducial was found with: a
+        // stereo pair registered meanwhile would triangulate pixels its cameras did not
+        // predict, so that is refused and the caller repeats the request.
+        let models = &found.models;
         let mut computed = self
-            .compute(&models, &found.observation, "observation", &[])
+            .compute(models, &found.observation, "observation", &[])
             .await?;
+        if computed.pair.id != found.stereo_pair_id {
+            return Err(Problem::new(
+                Category::Conflict,
+                "models-changed",
+                "Models changed during the request",
+                format!(
+                    "stereo pair {} got a new version while the fiducial was being found; repeat the request",
+                    found.observation.stereo_pair
+                ),
+            ));
+        }
         for (eye, d) in [("left", &found.left), ("right", &found.right)] {
             computed.new.crops.push(NewCrop {
                 eye,
@@ -463,7 +483,7 @@ impl Service {
             });
         }
         let recorded = self
-            .store_computed(&models, vec![computed], audit)
+            .store_computed(models, vec![computed], audit)
             .await?
             .pop()
             .ok_or_else(|| super::internal(&"no observation stored"))?;

@@ -65,9 +65,6 @@ pub struct NewObservation {
     pub crops: Vec<NewCrop>,
 }
 
-/// A stored crop: PNG, origin (sample, line), found and predicted pixels.
-type CropRow = (Vec<u8>, i64, i64, f64, f64, f64, f64);
-
 /// A stored crop with its observation's id and eye first.
 type CropRowOf = (i64, String, Vec<u8>, i64, i64, f64, f64, f64, f64);
 
@@ -467,27 +464,12 @@ impl Store {
     /// # Errors
     /// [`StoreError::NotFound`] when the observation has no crop for that eye.
     pub async fn observation_crop(&self, id: i64, eye: &str) -> Result<NewCrop, StoreError> {
-        let row: Option<CropRow> = sqlx::query_as(
-            "SELECT png, origin_sample_px, origin_line_px, found_sample_px, found_line_px,
-                predicted_sample_px, predicted_line_px
-             FROM observation_crops WHERE observation_id = ? AND eye = ?",
-        )
-        .bind(id)
-        .bind(eye)
-        .fetch_optional(&self.pool)
-        .await?;
-        let Some((png, os, ol, fs, fl, ps, pl)) = row else {
-            return Err(StoreError::NotFound(format!(
-                "the {eye} crop of observation {id}"
-            )));
-        };
-        Ok(NewCrop {
-            eye: if eye == "left" { "left" } else { "right" },
-            png,
-            origin_px: [os, ol],
-            found_px: [fs, fl],
-            predicted_px: [ps, pl],
-        })
+        self.observation_crops(&[id])
+            .await?
+            .into_iter()
+            .find(|(_, c)| c.eye == eye)
+            .map(|(_, c)| c)
+            .ok_or_else(|| StoreError::NotFound(format!("the {eye} crop of observation {id}")))
     }
 
     /// An observation by id.
