@@ -1040,7 +1040,9 @@ components:
           format: double
           type: number
         contrast_dn:
-          description: The ring's level above its background, DN (negative for a dark ring).
+          description: |-
+            The ring's level above its background, DN (negative for a dark ring); for a tag,
+            its white level above its black.
           format: double
           type: number
         edge_sigma_px:
@@ -1248,8 +1250,22 @@ components:
     EyeDetectionResult:
       description: The fiducial found in one image.
       properties:
+        corners:
+          description: |-
+            An AprilTag's four corners `(sample, line)`, the black border's outer corners in
+            the arm model's corner layout; absent for a ring.
+          items:
+            items:
+              format: double
+              type: number
+            type: array
+          type:
+          - array
+          - 'null'
         pixel:
-          description: The ring centre's pixel `(sample, line)`, fitted through the camera model.
+          description: |-
+            The fiducial's centre pixel `(sample, line)` (the ring's, or the tag's), fitted
+            through the camera model.
           items:
             format: double
             type: number
@@ -1257,7 +1273,7 @@ components:
           minItems: 2
           type: array
         pixel_sigma_px:
-          description: σ of the pixel along its worst axis, pixels.
+          description: σ of the pixel (of a tag's worst corner) along its worst axis, pixels.
           format: double
           type: number
         predicted_pixel:
@@ -1274,6 +1290,11 @@ components:
         quality:
           $ref: '#/components/schemas/DetectionQuality'
           description: Quality figures.
+        tag:
+          oneOf:
+          - type: 'null'
+          - $ref: '#/components/schemas/TagReading'
+            description: What an AprilTag's data cells read as; absent for a ring.
         window:
           $ref: '#/components/schemas/DetectionWindow'
           description: The window searched.
@@ -3455,6 +3476,24 @@ components:
       - notes
       - created_at
       - pixel_sigma_px
+      type: object
+    TagReading:
+      description: What an AprilTag's 36 data cells read as.
+      properties:
+        hamming_bits:
+          description: Cells that read differently from that id's code (at most 2 are accepted).
+          format: int32
+          minimum: 0
+          type: integer
+        id:
+          description: |-
+            The family's id nearest the cells read (the arm model's, or the tag is not
+            found).
+          minimum: 0
+          type: integer
+      required:
+      - id
+      - hamming_bits
       type: object
     TargetInput:
       description: 'A placement target: a pose, or stereo pixels plus pointing.'

@@ -178,11 +178,12 @@ fn identify_1000(c: &mut Criterion) {
 /// `POST /v1/rovers/{rover}/observations/from-images` below HTTP (issue #26's ≤ 100 ms
 /// target): two 1024 × 1024 16-bit PNG products of a ring rendered through the MER-B
 /// front hazcams, decoded, searched and fitted in both eyes, the observation computed
-/// and stored with its crops; and the detection alone (`dry_run`).
+/// and stored with its crops; and the detection alone (`dry_run`). The same for a
+/// tag36h11 AprilTag of 4 cm in the ring's place.
 fn from_images(c: &mut Criterion) {
     use epec::formats::raster::{Depth, write_png};
     use epec::service::images::{ImageObservationInput, ImageProduct};
-    use epec::sim::render::{Exposure, RingScene, render_ring};
+    use epec::sim::render::{Exposure, RingScene, TagScene, render_ring, render_tag};
     use nalgebra::Unit;
     let (_dir, rt, service, _) = setup();
     let mut doc: serde_json::Value =
@@ -192,6 +193,11 @@ fn from_images(c: &mut Criterion) {
         "appearance": {"kind": "ring", "inner_radius_m": 0.008, "outer_radius_m": 0.015, "polarity": "bright"},
         "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
                              "rotation": [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]}}));
+    doc["tools"].as_array_mut().expect("tools").push(serde_json::json!({
+        "name": "tag", "kind": "fiducial", "corners": {"square_side_m": 0.04},
+        "appearance": {"kind": "apriltag", "family": "tag36h11", "id": 3},
+        "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
+                             "rotation": [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]}}));
     let text = epec::wire::convert::arm_model(&doc).expect("arm text");
     rt.block_on(service.add_arm_model("mer-b", &text, None, None))
         .expect("arm model");
@@ -202,15 +208,24 @@ fn from_images(c: &mut Criterion) {
         .expect("arm")
         .forward("ring", &q)
         .expect("fk");
+    let arm_error = Vector3::new(-0.005, -0.0047, -0.001);
     let scene = RingScene {
-        centre_m: fk.position_m - Vector3::new(-0.005, -0.0047, -0.001),
+        centre_m: fk.position_m - arm_error,
         normal: Unit::new_normalize(fk.rotation.column(2).into_owned()),
         inner_radius_m: 0.008,
         outer_radius_m: 0.015,
     };
     let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("built in");
-    let png = |cam: &epec::geometry::camera::CameraModel, seed| {
-        let e = Exposure {
+    let fk_tag = arm.to_model().expect("arm").forward("tag", &q).expect("fk");
+    let tag_scene = TagScene {
+        centre_m: fk_tag.position_m - arm_error,
+        rotation: nalgebra::Rotation3::from_matrix(&fk_tag.rotation),
+        side_m: 0.04,
+        id: 3,
+        surround_share: 0.3,
+    };
+    let exposure = |seed| {
+        Exposure {
             background_dn: 700.0,
             gradient_dn_per_px: [0.3, 0.2],
             contrast_dn: 1800.0,
@@ -222,8 +237,14 @@ fn from_images(c: &mut Criterion) {
             glints: Vec::new(),
             seed,
         }
-        .with_snr(50.0);
-        let img = render_ring(cam, 1024, 1024, &scene, &e).expect("render");
+        .with_snr(50.0)
+    };
+    let png = |cam: &epec::geometry::camera::CameraModel, seed| {
+        let img = render_ring(cam, 1024, 1024, &scene, &exposure(seed)).expect("render");
+        write_png(&img, Depth::Sixteen).expect("png")
+    };
+    let tag_png = |cam: &epec::geometry::camera::CameraModel, seed| {
+        let img = render_tag(cam, 1024, 1024, &tag_scene, &exposure(seed)).expect("render");
         write_png(&img, Depth::Sixteen).expect("png")
     };
     let input = ImageObservationInput {
@@ -243,6 +264,20 @@ fn from_images(c: &mut Criterion) {
         stereo_pair: Some("front_hazcam".into()),
         arm_error_m: None,
     };
+    let tag_input = ImageObservationInput {
+        left: ImageProduct {
+            name: "l.png".into(),
+            bytes: tag_png(&l, 1),
+            detached_label: None,
+        },
+        right: ImageProduct {
+            name: "r.png".into(),
+            bytes: tag_png(&r, 2),
+            detached_label: None,
+        },
+        fiducial: "tag".into(),
+        ..input.clone()
+    };
     let mut group = c.benchmark_group("service/from_images");
     group.sample_size(20);
     group.bench_function("record_two_1024_png", |b| {
@@ -254,6 +289,18 @@ fn from_images(c: &mut Criterion) {
     group.bench_function("detect_only_two_1024_png", |b| {
         b.iter(|| {
             rt.block_on(service.detect_in_images("mer-b", black_box(&input)))
+                .expect("detects")
+        })
+    });
+    group.bench_function("record_tag_two_1024_png", |b| {
+        b.iter(|| {
+            rt.block_on(service.record_from_images("mer-b", black_box(&tag_input), None))
+                .expect("records")
+        })
+    });
+    group.bench_function("detect_tag_only_two_1024_png", |b| {
+        b.iter(|| {
+            rt.block_on(service.detect_in_images("mer-b", black_box(&tag_input)))
                 .expect("detects")
         })
     });

@@ -18,9 +18,10 @@ use crate::geometry::camera::CameraModel;
 use crate::geometry::kinematics::Appearance;
 use crate::problem::{Category, Problem};
 use crate::store::NewCrop;
-use crate::vision::GreyImage;
-use crate::vision::ring::{DetectError, Ring, RingDetection, RingPrior, detect_ring};
+use crate::vision::ring::{Ring, RingPrior, detect_ring};
+use crate::vision::tag::{Tag, TagPrior, detect_tag};
 use crate::vision::window::{DEFAULT_ARM_ERROR_M, SearchWindow, WindowError, search_window};
+use crate::vision::{DetectError, Detection, GreyImage};
 
 /// Largest side of a stored crop, pixels.
 pub const MAX_CROP_SIDE_PX: usize = 128;
@@ -94,7 +95,7 @@ pub struct EyeDetection {
     /// Where it was searched for.
     pub window: SearchWindow,
     /// What was found.
-    pub detection: RingDetection,
+    pub detection: Detection,
     /// The image around it.
     pub crop: Crop,
 }
@@ -216,7 +217,80 @@ fn not_found(eye: &str, window: &SearchWindow, why: &str) -> Problem {
     )
 }
 
-/// Find `ring` in one eye.
+/// What to look for, where the arm says it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Sought {
+    /// A ring.
+    Ring(Ring, RingPrior),
+    /// An AprilTag.
+    Tag(Tag, TagPrior),
+}
+
+impl Sought {
+    /// The fiducial as the arm model describes it, at the tool pose the arm gives.
+    ///
+    /// # Errors
+    /// Invalid input when the fiducial has no appearance.
+    pub fn new(
+        name: &str,
+        tool: &crate::geometry::kinematics::ToolFrame,
+        pose: &crate::geometry::kinematics::ToolPose,
+    ) -> Result<Sought, Problem> {
+        match tool.appearance {
+            Some(Appearance::Ring {
+                inner_radius_m,
+                outer_radius_m,
+                polarity,
+            }) => Ok(Sought::Ring(
+                Ring {
+                    inner_radius_m,
+                    outer_radius_m,
+                    polarity,
+                },
+                RingPrior {
+                    centre_m: pose.position_m,
+                    normal: nalgebra::Unit::new_normalize(pose.rotation.column(2).into_owned()),
+                },
+            )),
+            Some(Appearance::AprilTag { id, .. }) => {
+                // The arm model holds the square layout (checked when it is registered):
+                // corner 1 is (s/2, −s/2).
+                let side_m = 2.0 * tool.corners_m.get(1).map_or(0.0, |c| c.x);
+                Ok(Sought::Tag(
+                    Tag {
+                        side_m,
+                        id: id as usize,
+                    },
+                    TagPrior {
+                        centre_m: pose.position_m,
+                        rotation: nalgebra::Rotation3::from_matrix(&pose.rotation),
+                    },
+                ))
+            }
+            None => Err(Problem::invalid(format!(
+                "fiducial {name:?} has no appearance in the arm model: the detector does not know what to look for"
+            ))),
+        }
+    }
+
+    fn centre_m(&self) -> nalgebra::Vector3<f64> {
+        match self {
+            Sought::Ring(_, p) => p.centre_m,
+            Sought::Tag(_, p) => p.centre_m,
+        }
+    }
+
+    /// The radius of a circle around the centre that holds the fiducial, metres.
+    fn radius_m(&self) -> f64 {
+        match self {
+            Sought::Ring(r, _) => r.outer_radius_m,
+            // The white border's corner: 5 of the 8 cells of the side, from the centre.
+            Sought::Tag(t, _) => t.side_m * 5.0 / 8.0 * std::f64::consts::SQRT_2,
+        }
+    }
+}
+
+/// Find the fiducial in one eye.
 ///
 /// # Errors
 /// Invalid input for an image whose size is not the camera's, a window that cannot be
@@ -225,8 +299,7 @@ pub fn detect_eye(
     eye: &str,
     decoded: &Decoded,
     camera: &CameraModel,
-    ring: &Ring,
-    prior: &RingPrior,
+    sought: &Sought,
     bound: (f64, Option<&nalgebra::Matrix3<f64>>),
 ) -> Result<EyeDetection, Problem> {
     let img = &decoded.image;
@@ -248,8 +321,8 @@ pub fn detect_eye(
     }
     let window = search_window(
         camera,
-        &prior.centre_m,
-        ring.outer_radius_m,
+        &sought.centre_m(),
+        sought.radius_m(),
         bound.0,
         bound.1,
     )
@@ -263,7 +336,15 @@ pub fn detect_eye(
         )
         .with("eye", eye.into()),
     })?;
-    let detection = detect_ring(img, camera, ring, prior, &window).map_err(|e| match e {
+    let found = match sought {
+        Sought::Ring(ring, prior) => {
+            detect_ring(img, camera, ring, prior, &window).map(Detection::from)
+        }
+        Sought::Tag(tag, prior) => {
+            detect_tag(img, camera, tag, prior, &window).map(Detection::from)
+        }
+    };
+    let detection = found.map_err(|e| match e {
         DetectError::NotFound(why) => not_found(eye, &window, &why),
         DetectError::Camera(c) => not_found(eye, &window, &c.to_string()),
     })?;
@@ -283,7 +364,7 @@ impl Service {
     ///
     /// # Errors
     /// Invalid input for unreadable products, labels that do not fit, missing or
-    /// contradicting sol, joints or stereo pair, a fiducial without a ring appearance;
+    /// contradicting sol, joints or stereo pair, a fiducial without an appearance;
     /// `fiducial-not-found` naming the eye and the window.
     pub async fn detect_in_images(
         &self,
@@ -343,34 +424,6 @@ impl Service {
             .arm
             .tool(&input.fiducial)
             .map_err(|e| Problem::invalid(e.to_string()))?;
-        let ring = match tool.appearance {
-            Some(Appearance::Ring {
-                inner_radius_m,
-                outer_radius_m,
-                polarity,
-            }) => Ring {
-                inner_radius_m,
-                outer_radius_m,
-                polarity,
-            },
-            Some(Appearance::AprilTag { .. }) => {
-                return Err(Problem::new(
-                    Category::Impossible,
-                    "detector-unavailable",
-                    "No detector for this appearance",
-                    format!(
-                        "fiducial {:?} is an AprilTag; this version finds rings only: give its corners' pixels to POST /observations",
-                        input.fiducial
-                    ),
-                ));
-            }
-            None => {
-                return Err(Problem::invalid(format!(
-                    "fiducial {:?} has no appearance in the arm model: the detector does not know what to look for",
-                    input.fiducial
-                )));
-            }
-        };
         let q = base.joints.as_slice().to_vec();
         let pose = models
             .arm
@@ -380,19 +433,22 @@ impl Service {
             .arm
             .position_covariance(&input.fiducial, &q)
             .map_err(|e| Problem::invalid(e.to_string()))?;
-        let prior = RingPrior {
-            centre_m: pose.position_m,
-            normal: nalgebra::Unit::new_normalize(pose.rotation.column(2).into_owned()),
-        };
+        let sought = Sought::new(&input.fiducial, tool, &pose)?;
         let (pair, cams) = self.pair_models(models.rover.id, &base.stereo_pair).await?;
         let arm_error = input.arm_error_m.unwrap_or(DEFAULT_ARM_ERROR_M);
         let task = {
             let cams = Arc::clone(&cams);
             move || -> Result<(EyeDetection, EyeDetection), Problem> {
                 let bound = (arm_error, Some(&covariance));
-                let l = detect_eye("left", &left, &cams.0, &ring, &prior, bound)?;
-                let r = detect_eye("right", &right, &cams.1, &ring, &prior, bound)?;
-                Ok((l, r))
+                // The two eyes are independent: each on its own core.
+                std::thread::scope(|scope| {
+                    let l = scope.spawn(|| detect_eye("left", &left, &cams.0, &sought, bound));
+                    let r = detect_eye("right", &right, &cams.1, &sought, bound);
+                    let l = l
+                        .join()
+                        .map_err(|_| super::internal(&"the left eye's detection panicked"))?;
+                    Ok((l?, r?))
+                })
             }
         };
         let (l, r) = tokio::task::spawn_blocking(task)
@@ -428,9 +484,21 @@ impl Service {
         };
         let pixel =
             |d: &EyeDetection, name| Pixel::new(&[d.detection.pixel.x, d.detection.pixel.y], name);
-        let sighting = Sighting::Point {
-            left: pixel(&l, "the left detection")?,
-            right: pixel(&r, "the right detection")?,
+        let sighting = if l.detection.corners.is_empty() {
+            Sighting::Point {
+                left: pixel(&l, "the left detection")?,
+                right: pixel(&r, "the right detection")?,
+            }
+        } else {
+            let corner = |c: &nalgebra::Vector2<f64>, name| Pixel::new(&[c.x, c.y], name);
+            let corners = l
+                .detection
+                .corners
+                .iter()
+                .zip(&r.detection.corners)
+                .map(|(a, b)| Ok([corner(a, "a left corner")?, corner(b, "a right corner")?]))
+                .collect::<Result<Vec<_>, Problem>>()?;
+            Sighting::Corners(corners)
         };
         let observation = base.observation(input.fiducial.clone(), sighting, Some(detector));
         Ok(ImageDetections {

@@ -1,10 +1,12 @@
-//! Rendered truth for the detector: a ring fiducial drawn through any camera model
+//! Rendered truth for the detectors: a ring fiducial or an AprilTag drawn through any
+//! camera model
 //! (CAHV, CAHVOR, CAHVORE) with sub-pixel supersampling, optical blur, a background
 //! gradient, shot and read noise, saturation and glints.
 //!
 //! Every pixel is the mean, under the pixel's box and a Gaussian blur, of the scene at
-//! `supersample²` points per pixel. Each point's ray meets the ring's plane; the point is
-//! on the ring when its radius there lies in `[r1, r2)`. Rays come from the model at
+//! `supersample²` points per pixel. Each point's ray meets the fiducial's plane; the
+//! point is on a ring when its radius there lies in `[r1, r2)`, and takes the level of
+//! the tag cell it falls in. Rays come from the model at
 //! every pixel corner and are interpolated bilinearly between them (the ray field bends
 //! by under 1e-3 px across a pixel, even in a fisheye's corner), so an image costs one
 //! model inversion per pixel of the ring's neighbourhood, not one per sample. The blur
@@ -12,17 +14,18 @@
 //! sample `t` pixels from the pixel's centre, so the optics blur the scene *before* the
 //! pixel integrates it, as in a camera.
 //!
-//! This is written independently of the detector (`vision::ring`): exact point coverage
-//! and a true kernel here, a smooth edge model there.
+//! This is written independently of the detectors (`vision::ring`, `vision::tag`):
+//! exact point coverage and a true kernel here, smooth edge models there. Only the
+//! tag's code table is shared.
 
-use nalgebra::{Unit, Vector2, Vector3};
+use nalgebra::{Rotation3, Unit, Vector2, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use thiserror::Error;
 
 use crate::geometry::camera::{CameraError, CameraModel};
-use crate::vision::GreyImage;
+use crate::vision::{GreyImage, tag36h11};
 
 /// A ring in the rover frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -120,6 +123,23 @@ fn kernel(t: f64, blur_px: f64) -> f64 {
     }
 }
 
+/// A tag36h11 AprilTag in the rover frame, with a surround around its white border.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagScene {
+    /// The tag's centre, metres.
+    pub centre_m: Vector3<f64>,
+    /// The tag's axes in the rover frame (x to the right and y up seen from the front,
+    /// z toward the viewer).
+    pub rotation: Rotation3<f64>,
+    /// The black border's outer side, metres (8 cells).
+    pub side_m: f64,
+    /// The id.
+    pub id: usize,
+    /// The level of a band two cells wide around the white border, as a share of the
+    /// contrast (0: the background's level, as black; 1: as white).
+    pub surround_share: f64,
+}
+
 /// Render `width × height` pixels of `scene` seen by `camera`.
 ///
 /// # Errors
@@ -132,21 +152,6 @@ pub fn render_ring(
     scene: &RingScene,
     exposure: &Exposure,
 ) -> Result<GreyImage, RenderError> {
-    let s = exposure.supersample;
-    if !(1..=32).contains(&s) {
-        return Err(RenderError::Invalid("supersample must be 1 to 32".into()));
-    }
-    if !(exposure.blur_px >= 0.0 && exposure.read_noise_dn >= 0.0) {
-        return Err(RenderError::Invalid(
-            "blur and noise must not be negative".into(),
-        ));
-    }
-    // The ring's bounding box: its outer circle projected, grown by the kernel's reach.
-    let reach = 0.5 + 5.0 * exposure.blur_px;
-    let (mut lo, mut hi) = (
-        Vector2::repeat(f64::INFINITY),
-        Vector2::repeat(f64::NEG_INFINITY),
-    );
     let n = scene.normal.into_inner();
     let a = n
         .cross(&if n.x.abs() < 0.9 {
@@ -156,13 +161,122 @@ pub fn render_ring(
         })
         .normalize();
     let b = n.cross(&a);
-    for k in 0..360 {
-        let t = f64::from(k) * std::f64::consts::TAU / 360.0;
-        let p = scene.centre_m + (a * t.cos() + b * t.sin()) * scene.outer_radius_m;
-        let q = camera.project_point(&p)?;
+    let outline: Vec<Vector3<f64>> = (0..360)
+        .map(|k| {
+            let t = f64::from(k) * std::f64::consts::TAU / 360.0;
+            scene.centre_m + (a * t.cos() + b * t.sin()) * scene.outer_radius_m
+        })
+        .collect();
+    let share = |p: &Vector3<f64>| {
+        let rho = (p - scene.centre_m).norm();
+        if rho >= scene.inner_radius_m && rho < scene.outer_radius_m {
+            1.0
+        } else {
+            0.0
+        }
+    };
+    let plane = Plane {
+        point_m: scene.centre_m,
+        normal: n,
+    };
+    render_planar(camera, width, height, &plane, &outline, &share, exposure)
+}
+
+/// Render `width × height` pixels of a tag seen by `camera`: white cells at the
+/// background plus the contrast, black ones at the background.
+///
+/// # Errors
+/// As [`render_ring`], and for an id beyond the family or a side that is not positive.
+pub fn render_tag(
+    camera: &CameraModel,
+    width: usize,
+    height: usize,
+    scene: &TagScene,
+    exposure: &Exposure,
+) -> Result<GreyImage, RenderError> {
+    if scene.id >= tag36h11::FAMILY_SIZE || scene.side_m.is_nan() || scene.side_m <= 0.0 {
+        return Err(RenderError::Invalid(
+            "the tag needs an id of the family and a positive side".into(),
+        ));
+    }
+    let code = tag36h11::CODES[scene.id];
+    let cell = scene.side_m / 8.0;
+    // The surround reaches 7 cells from the centre; the outline runs along it.
+    let reach = 7.0 * cell;
+    let (ax, ay) = (scene.rotation * Vector3::x(), scene.rotation * Vector3::y());
+    let mut outline = Vec::new();
+    for k in 0..=40 {
+        let t = -reach + 2.0 * reach * f64::from(k) / 40.0;
+        for (x, y) in [(t, -reach), (t, reach), (-reach, t), (reach, t)] {
+            outline.push(scene.centre_m + ax * x + ay * y);
+        }
+    }
+    let share = |p: &Vector3<f64>| {
+        let d = p - scene.centre_m;
+        let (x, y) = (d.dot(&ax) / cell, d.dot(&ay) / cell);
+        if x.abs().max(y.abs()) >= 7.0 {
+            return 0.0;
+        }
+        // Cells from the top-left of the 10 × 10 tag, white border included.
+        let (col, row) = ((x + 5.0).floor(), (5.0 - y).floor());
+        if !(0.0..10.0).contains(&col) || !(0.0..10.0).contains(&row) {
+            return scene.surround_share;
+        }
+        let (col, row) = (col as usize, row as usize);
+        if col == 0 || col == 9 || row == 0 || row == 9 {
+            1.0
+        } else if col == 1 || col == 8 || row == 1 || row == 8 {
+            0.0
+        } else if tag36h11::is_white(code, row - 2, col - 2) {
+            1.0
+        } else {
+            0.0
+        }
+    };
+    let plane = Plane {
+        point_m: scene.centre_m,
+        normal: scene.rotation * Vector3::z(),
+    };
+    render_planar(camera, width, height, &plane, &outline, &share, exposure)
+}
+
+struct Plane {
+    point_m: Vector3<f64>,
+    normal: Vector3<f64>,
+}
+
+/// Render a planar scene whose every point inside `outline` has a share of the contrast
+/// (`share`, 0 outside the outline's bounding box in the image).
+fn render_planar(
+    camera: &CameraModel,
+    width: usize,
+    height: usize,
+    plane: &Plane,
+    outline: &[Vector3<f64>],
+    share: &dyn Fn(&Vector3<f64>) -> f64,
+    exposure: &Exposure,
+) -> Result<GreyImage, RenderError> {
+    let s = exposure.supersample;
+    if !(1..=32).contains(&s) {
+        return Err(RenderError::Invalid("supersample must be 1 to 32".into()));
+    }
+    if !(exposure.blur_px >= 0.0 && exposure.read_noise_dn >= 0.0) {
+        return Err(RenderError::Invalid(
+            "blur and noise must not be negative".into(),
+        ));
+    }
+    // The scene's bounding box: its outline projected, grown by the kernel's reach.
+    let reach = 0.5 + 5.0 * exposure.blur_px;
+    let (mut lo, mut hi) = (
+        Vector2::repeat(f64::INFINITY),
+        Vector2::repeat(f64::NEG_INFINITY),
+    );
+    for p in outline {
+        let q = camera.project_point(p)?;
         lo = lo.inf(&q);
         hi = hi.sup(&q);
     }
+    let n = plane.normal;
     let clamp = |v: f64, max: usize| v.clamp(0.0, max as f64 - 1.0) as usize;
     let s0 = clamp((lo.x - reach - 2.0).floor(), width);
     let l0 = clamp((lo.y - reach - 2.0).floor(), height);
@@ -212,14 +326,11 @@ pub fn render_ring(
             if den.abs() < 1e-12 {
                 continue;
             }
-            let t = n.dot(&(scene.centre_m - o)) / den;
+            let t = n.dot(&(plane.point_m - o)) / den;
             if t <= 0.0 {
                 continue;
             }
-            let rho = (o + d * t - scene.centre_m).norm();
-            if rho >= scene.inner_radius_m && rho < scene.outer_radius_m {
-                cover[y * sw + x] = 1.0;
-            }
+            cover[y * sw + x] = share(&(o + d * t));
         }
     }
     // The separable kernel from samples to pixel centres. Sample x sits at
@@ -250,10 +361,10 @@ pub fn render_ring(
             rows[y * rw + p] = t.iter().map(|(x, w)| cover[y * sw + x] * w).sum();
         }
     }
-    let mut ring = vec![0.0f64; rh * rw];
+    let mut blurred = vec![0.0f64; rh * rw];
     for (q, t) in ty.iter().enumerate() {
         for p in 0..rw {
-            ring[q * rw + p] = t.iter().map(|(y, w)| rows[y * rw + p] * w).sum();
+            blurred[q * rw + p] = t.iter().map(|(y, w)| rows[y * rw + p] * w).sum();
         }
     }
     // Light, noise, saturation.
@@ -266,7 +377,7 @@ pub fn render_ring(
                 + exposure.gradient_dn_per_px[0] * sm as f64
                 + exposure.gradient_dn_per_px[1] * l as f64;
             if (s0..=s1).contains(&sm) && (l0..=l1).contains(&l) {
-                v += exposure.contrast_dn * ring[(l - l0) * rw + (sm - s0)];
+                v += exposure.contrast_dn * blurred[(l - l0) * rw + (sm - s0)];
             }
             let sigma = exposure.noise_at_dn(v);
             v += sigma * unit.sample(&mut rng);

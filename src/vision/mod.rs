@@ -1,6 +1,7 @@
 //! Fiducials found in the images: a grey image in memory ([`GreyImage`]), the search
-//! window the arm's pose predicts ([`window`]), and the sub-pixel detector of ring
-//! fiducials fitted through the camera model ([`ring`]). Pure: no I/O, no HTTP, no
+//! window the arm's pose predicts ([`window`]), and the sub-pixel detectors of ring
+//! fiducials ([`ring`]) and AprilTags ([`tag`], [`tag36h11`]) fitted through the camera
+//! model. Pure: no I/O, no HTTP, no
 //! storage; `formats` reads the image products into a [`GreyImage`].
 //!
 //! Pixel coordinates are the camera models' throughout: `(sample, line)`, with the first
@@ -8,10 +9,108 @@
 //! `[-0.5, height - 0.5]`. The value stored at index `(s, l)` is the pixel whose centre is
 //! `(s, l)`.
 
+mod fit;
 pub mod ring;
+pub mod tag;
+pub mod tag36h11;
 pub mod window;
 
 use thiserror::Error;
+
+/// How good a detection is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quality {
+    /// Fitted ring level minus background, DN (negative for a dark ring).
+    pub contrast_dn: f64,
+    /// Michelson contrast of the ring against its surround, 0 to 1.
+    pub michelson_contrast: f64,
+    /// The background at the fit region's centre, DN.
+    pub background_dn: f64,
+    /// The image's noise in the window, DN (robust, from neighbouring pixels).
+    pub noise_dn: f64,
+    /// Root mean square of the fit's residual, DN.
+    pub residual_rms_dn: f64,
+    /// The residual as an edge displacement: `rms·√(2π)·σ/|contrast|`, pixels.
+    pub fit_residual_px: f64,
+    /// The edge's fitted width σ (blur and pixel footprint), pixels: the edge sharpness.
+    pub edge_sigma_px: f64,
+    /// Correlation of the fitted image with the pixels, −1 to 1.
+    pub score: f64,
+    /// Saturated pixels on the fiducial.
+    pub saturated_pixels: usize,
+    /// Their share of the fiducial's pixels.
+    pub saturation_fraction: f64,
+    /// Levenberg–Marquardt iterations.
+    pub iterations: usize,
+}
+
+impl Quality {
+    /// True when every figure is a finite number.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.contrast_dn,
+            self.michelson_contrast,
+            self.background_dn,
+            self.noise_dn,
+            self.residual_rms_dn,
+            self.edge_sigma_px,
+            self.score,
+            self.saturation_fraction,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+}
+
+/// A fiducial found in one image, ring or tag.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// The fiducial origin's pixel `(sample, line)`: the ring's or the tag's centre.
+    pub pixel: nalgebra::Vector2<f64>,
+    /// σ along the worst axis (of the worst corner, for a tag), pixels.
+    pub pixel_sigma_px: f64,
+    /// A tag's corners in its layout's order; empty for a ring.
+    pub corners: Vec<nalgebra::Vector2<f64>>,
+    /// What a tag's cells read as.
+    pub reading: Option<tag36h11::Reading>,
+    /// Quality figures.
+    pub quality: Quality,
+}
+
+impl From<ring::RingDetection> for Detection {
+    fn from(d: ring::RingDetection) -> Detection {
+        Detection {
+            pixel: d.pixel,
+            pixel_sigma_px: d.pixel_sigma_px,
+            corners: Vec::new(),
+            reading: None,
+            quality: d.quality,
+        }
+    }
+}
+
+impl From<tag::TagDetection> for Detection {
+    fn from(d: tag::TagDetection) -> Detection {
+        Detection {
+            pixel: d.pixel,
+            pixel_sigma_px: d.pixel_sigma_px,
+            corners: d.corners.to_vec(),
+            reading: Some(d.reading),
+            quality: d.quality,
+        }
+    }
+}
+
+/// Why a fiducial was not found.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DetectError {
+    /// Nothing in the window passes as the fiducial.
+    #[error("not found in the window: {0}")]
+    NotFound(String),
+    /// The camera model failed on a pixel of the window.
+    #[error("camera model: {0}")]
+    Camera(#[from] crate::geometry::camera::CameraError),
+}
 
 /// Largest side of an image read, pixels. MER's cameras are 1024 × 1024; 8,192 admits
 /// any lab camera, and bounds the memory one image can take (256 MiB of `f32`).

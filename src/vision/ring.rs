@@ -27,13 +27,17 @@
 //! and the fitted ring lies within the window and the a-priori bound; otherwise the ring
 //! is *not found*, and nothing else in the image is taken for it.
 
-use nalgebra::{DMatrix, DVector, Matrix2, Matrix3x2, Matrix4, Unit, Vector2, Vector3, Vector4};
-use statrs::function::erf::erfc;
-use thiserror::Error;
+use nalgebra::{Matrix3x2, Unit, Vector2, Vector3, Vector4};
 
 use super::GreyImage;
+pub use super::fit::noise_dn;
+use super::fit::{
+    Bounds, Evaluation, Rays, Summary, jacobian, levenberg_marquardt, linear_fit, phi, pixel_sigma,
+    quality,
+};
 use super::window::{EDGE_MARGIN_PX, PixelRect, SearchWindow};
-use crate::geometry::camera::{CameraError, CameraModel};
+pub use super::{DetectError, Quality};
+use crate::geometry::camera::CameraModel;
 use crate::geometry::kinematics::Polarity;
 
 /// The ring's contrast must be at least this many times the image's noise. The study's
@@ -101,33 +105,6 @@ pub struct RingPrior {
     pub normal: Unit<Vector3<f64>>,
 }
 
-/// How good a detection is.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Quality {
-    /// Fitted ring level minus background, DN (negative for a dark ring).
-    pub contrast_dn: f64,
-    /// Michelson contrast of the ring against its surround, 0 to 1.
-    pub michelson_contrast: f64,
-    /// The background at the fit region's centre, DN.
-    pub background_dn: f64,
-    /// The image's noise in the window, DN (robust, from neighbouring pixels).
-    pub noise_dn: f64,
-    /// Root mean square of the fit's residual, DN.
-    pub residual_rms_dn: f64,
-    /// The residual as an edge displacement: `rms·√(2π)·σ/|contrast|`, pixels.
-    pub fit_residual_px: f64,
-    /// The edge's fitted width σ (blur and pixel footprint), pixels: the edge sharpness.
-    pub edge_sigma_px: f64,
-    /// Correlation of the fitted image with the pixels, −1 to 1.
-    pub score: f64,
-    /// Saturated pixels on the fiducial.
-    pub saturated_pixels: usize,
-    /// Their share of the fiducial's pixels.
-    pub saturation_fraction: f64,
-    /// Levenberg–Marquardt iterations.
-    pub iterations: usize,
-}
-
 /// A ring found in one image.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RingDetection {
@@ -145,133 +122,57 @@ pub struct RingDetection {
     pub quality: Quality,
 }
 
-/// Why a ring was not found.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum DetectError {
-    /// Nothing in the window passes as the ring.
-    #[error("no ring found in the window: {0}")]
-    NotFound(String),
-    /// The camera model failed on a pixel of the window.
-    #[error("camera model: {0}")]
-    Camera(#[from] CameraError),
-}
-
 fn not_found<T>(why: impl Into<String>) -> Result<T, DetectError> {
     Err(DetectError::NotFound(why.into()))
 }
 
-/// The standard normal CDF.
-fn phi(x: f64) -> f64 {
-    0.5 * erfc(-x / std::f64::consts::SQRT_2)
-}
-
-/// Each pixel's ray over a rectangle.
-struct Rays {
-    rect: PixelRect,
-    origin: Vec<Vector3<f64>>,
-    dir: Vec<Vector3<f64>>,
-}
-
-impl Rays {
-    fn new(camera: &CameraModel, rect: PixelRect) -> Result<Rays, CameraError> {
-        let n = (rect.width() * rect.height()) as usize;
-        let (mut origin, mut dir) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        for l in rect.min_px[1]..=rect.max_px[1] {
-            for s in rect.min_px[0]..=rect.max_px[0] {
-                let r = camera.unproject(&Vector2::new(s as f64, l as f64))?;
-                origin.push(r.origin_m);
-                dir.push(r.direction.into_inner());
+/// The ring's share of every interior pixel of `rays` (the border row and column of the
+/// rectangle only give neighbours), row-major over the interior.
+fn coverage(
+    rays: &Rays,
+    ring: &Ring,
+    centre: &Vector3<f64>,
+    normal: &Vector3<f64>,
+    sigma_px: f64,
+) -> Vec<f64> {
+    let (w, h) = (rays.width(), rays.height());
+    let rho: Vec<f64> = rays
+        .origin
+        .iter()
+        .zip(&rays.dir)
+        .map(|(o, d)| {
+            let den = normal.dot(d);
+            if den.abs() < 1e-9 {
+                return f64::INFINITY;
             }
-        }
-        Ok(Rays { rect, origin, dir })
-    }
-
-    fn width(&self) -> usize {
-        self.rect.width() as usize
-    }
-
-    fn height(&self) -> usize {
-        self.rect.height() as usize
-    }
-
-    /// The ring's share of every interior pixel (the border row and column of the
-    /// rectangle only give neighbours), row-major over the interior.
-    fn coverage(
-        &self,
-        ring: &Ring,
-        centre: &Vector3<f64>,
-        normal: &Vector3<f64>,
-        sigma_px: f64,
-    ) -> Vec<f64> {
-        let (w, h) = (self.width(), self.height());
-        let rho: Vec<f64> = self
-            .origin
-            .iter()
-            .zip(&self.dir)
-            .map(|(o, d)| {
-                let den = normal.dot(d);
-                if den.abs() < 1e-9 {
-                    return f64::INFINITY;
-                }
-                let t = normal.dot(&(centre - o)) / den;
-                if t <= 0.0 {
-                    return f64::INFINITY;
-                }
-                (o + d * t - centre).norm()
-            })
-            .collect();
-        let mut out = Vec::with_capacity((w - 2) * (h - 2));
-        for j in 1..h - 1 {
-            for i in 1..w - 1 {
-                let k = j * w + i;
-                let r = rho[k];
-                let gx = (rho[k + 1] - rho[k - 1]) / 2.0;
-                let gy = (rho[k + w] - rho[k - w]) / 2.0;
-                let g = gx.hypot(gy);
-                if !(r.is_finite() && g.is_finite()) {
-                    out.push(0.0);
-                    continue;
-                }
-                let scale = (g * sigma_px).max(f64::MIN_POSITIVE);
-                let mut a = phi((ring.outer_radius_m - r) / scale);
-                if ring.inner_radius_m > 0.0 {
-                    a -= phi((ring.inner_radius_m - r) / scale);
-                }
-                out.push(a);
+            let t = normal.dot(&(centre - o)) / den;
+            if t <= 0.0 {
+                return f64::INFINITY;
             }
-        }
-        out
-    }
-}
-
-/// A robust estimate of an image's noise over a rectangle: the median absolute deviation
-/// of horizontal neighbour differences, scaled to a σ (`1.4826/√2`). Edges and gradients
-/// touch few differences and move the median little.
-pub fn noise_dn(image: &GreyImage, rect: &PixelRect) -> f64 {
-    let mut d = Vec::with_capacity((rect.width() * rect.height()) as usize);
-    for l in rect.min_px[1]..=rect.max_px[1] {
-        for s in rect.min_px[0]..rect.max_px[0] {
-            if let (Some(a), Some(b)) = (image.get(s, l), image.get(s + 1, l)) {
-                d.push(f64::from(b) - f64::from(a));
+            (o + d * t - centre).norm()
+        })
+        .collect();
+    let mut out = Vec::with_capacity((w - 2) * (h - 2));
+    for j in 1..h - 1 {
+        for i in 1..w - 1 {
+            let k = j * w + i;
+            let r = rho[k];
+            let gx = (rho[k + 1] - rho[k - 1]) / 2.0;
+            let gy = (rho[k + w] - rho[k - w]) / 2.0;
+            let g = gx.hypot(gy);
+            if !(r.is_finite() && g.is_finite()) {
+                out.push(0.0);
+                continue;
             }
+            let scale = (g * sigma_px).max(f64::MIN_POSITIVE);
+            let mut a = phi((ring.outer_radius_m - r) / scale);
+            if ring.inner_radius_m > 0.0 {
+                a -= phi((ring.inner_radius_m - r) / scale);
+            }
+            out.push(a);
         }
     }
-    if d.is_empty() {
-        return 0.0;
-    }
-    let med = median(&mut d);
-    let mut dev: Vec<f64> = d.iter().map(|x| (x - med).abs()).collect();
-    median(&mut dev) * 1.4826 / std::f64::consts::SQRT_2
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    let n = v.len();
-    v.sort_by(f64::total_cmp);
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    out
 }
 
 /// The fit: the chart from parameters to a pose, and the pixels.
@@ -301,8 +202,21 @@ struct Eval {
     coverage: Vec<f64>,
 }
 
+impl Evaluation for Eval {
+    fn residuals(&self) -> &[f64] {
+        &self.residuals
+    }
+
+    fn cost(&self) -> f64 {
+        self.cost
+    }
+}
+
+/// Finite-difference steps: pixels, pixels, radius pixels, radians, radians, pixels.
+const STEPS: [f64; PARAMS] = [1e-4, 1e-4, 1e-4, 1e-5, 1e-5, 1e-4];
+
 impl Fit {
-    fn pose(&self, p: &[f64; PARAMS]) -> (Vector3<f64>, Vector3<f64>, f64) {
+    fn pose(&self, p: &[f64]) -> (Vector3<f64>, Vector3<f64>, f64) {
         let x = self.x_ref + self.e_px * Vector2::new(p[0], p[1]) + self.e_depth * p[2];
         let w = self.tilt_axes[0] * p[3] + self.tilt_axes[1] * p[4];
         let n = nalgebra::Rotation3::new(w) * self.n_ref;
@@ -310,43 +224,28 @@ impl Fit {
         (x, n, sigma)
     }
 
-    fn eval(&self, p: &[f64; PARAMS]) -> Eval {
+    fn eval(&self, p: &[f64]) -> Eval {
         let (x, n, sigma) = self.pose(p);
-        let coverage = self.rays.coverage(&self.ring, &x, &n, sigma);
-        let mut ata = Matrix4::<f64>::zeros();
-        let mut atb = Vector4::<f64>::zeros();
-        for (k, a) in coverage.iter().enumerate() {
-            if !self.usable[k] {
-                continue;
-            }
-            let (u, v) = self.pos[k];
-            let row = Vector4::new(1.0, u, v, *a);
-            ata += row * row.transpose();
-            atb += row * self.data[k];
-        }
-        let bad = |coverage| Eval {
-            residuals: Vec::new(),
-            cost: f64::INFINITY,
-            linear: Vector4::zeros(),
-            coverage,
+        let coverage = coverage(&self.rays, &self.ring, &x, &n, sigma);
+        let Some((lin, mut residuals)) = linear_fit(&coverage, &self.usable, &self.pos, &self.data)
+        else {
+            return Eval {
+                residuals: Vec::new(),
+                cost: f64::INFINITY,
+                linear: Vector4::zeros(),
+                coverage,
+            };
         };
-        let Some(chol) = ata.cholesky() else {
-            return bad(coverage);
-        };
-        let lin = chol.solve(&atb);
-        let mut residuals = Vec::with_capacity(coverage.len() + 2);
-        for (k, a) in coverage.iter().enumerate() {
-            if !self.usable[k] {
-                continue;
-            }
-            let (u, v) = self.pos[k];
-            residuals.push(lin[0] + lin[1] * u + lin[2] * v + lin[3] * a - self.data[k]);
-        }
         residuals.push(self.prior_weight * p[3]);
         residuals.push(self.prior_weight * p[4]);
         let cost = 0.5 * residuals.iter().map(|r| r * r).sum::<f64>();
         if !cost.is_finite() {
-            return bad(coverage);
+            return Eval {
+                residuals: Vec::new(),
+                cost: f64::INFINITY,
+                linear: Vector4::zeros(),
+                coverage,
+            };
         }
         Eval {
             residuals,
@@ -354,24 +253,6 @@ impl Fit {
             linear: lin,
             coverage,
         }
-    }
-
-    fn jacobian(&self, p: &[f64; PARAMS], at: &Eval) -> DMatrix<f64> {
-        const STEP: [f64; PARAMS] = [1e-4, 1e-4, 1e-4, 1e-5, 1e-5, 1e-4];
-        let m = at.residuals.len();
-        let mut j = DMatrix::zeros(m, PARAMS);
-        for c in 0..PARAMS {
-            let mut q = *p;
-            q[c] += STEP[c];
-            let e = self.eval(&q);
-            if e.residuals.len() != m {
-                continue;
-            }
-            for r in 0..m {
-                j[(r, c)] = (e.residuals[r] - at.residuals[r]) / STEP[c];
-            }
-        }
-        j
     }
 }
 
@@ -413,7 +294,7 @@ pub fn detect_ring(
         max_px: [c0[0] + rt + 1, c0[1] + rt + 1],
     };
     let trays = Rays::new(camera, trect)?;
-    let template = trays.coverage(ring, &prior.centre_m, &prior.normal, 0.6);
+    let template = coverage(&trays, ring, &prior.centre_m, &prior.normal, 0.6);
     let tw = (trect.width() - 2) as usize;
     let tmean = template.iter().sum::<f64>() / template.len() as f64;
     let tc: Vec<f64> = template.iter().map(|t| t - tmean).collect();
@@ -565,8 +446,18 @@ pub fn detect_ring(
             pos,
             prior_weight: noise.max(1e-6) / TILT_PRIOR_SIGMA_RAD,
         };
-        let (p, iterations) = levenberg_marquardt(&fit, params)?;
-        params = p;
+        let (p, iterations) = levenberg_marquardt(
+            &|q: &[f64]| fit.eval(q),
+            &params,
+            &Bounds {
+                steps: &STEPS,
+                lower: &[f64::NEG_INFINITY; PARAMS],
+                data_energy: fit.data.iter().map(|d| d * d).sum(),
+            },
+            MAX_ITERATIONS,
+        )
+        .map_err(DetectError::NotFound)?;
+        params.copy_from_slice(&p);
         let at = fit.eval(&params);
         // Refit once on a region re-centred when the ring moved toward its border.
         let (x, _, _) = fit.pose(&params);
@@ -586,87 +477,30 @@ pub fn detect_ring(
     };
     det.fit_rect = frect;
     accept(
-        &det,
-        ring,
-        prior,
-        window,
-        f64::from(image.full_scale_dn()),
-        camera.center_m(),
+        &Candidate {
+            quality: &det.quality,
+            pixel: det.pixel,
+            centre_m: det.centre_m,
+            normal: det.normal,
+        },
+        &Expected {
+            what: "ring",
+            polarity: ring.polarity,
+            centre_m: prior.centre_m,
+            normal: prior.normal,
+            radius_m: ring.outer_radius_m,
+            window,
+            full_scale_dn: f64::from(image.full_scale_dn()),
+            camera_centre_m: camera.center_m(),
+        },
     )?;
     Ok(det)
-}
-
-/// Levenberg–Marquardt with Marquardt's diagonal scaling. Converged only when the
-/// Gauss–Newton model predicts at most 1e-10 of the cost still to gain, checked at the
-/// point returned.
-fn levenberg_marquardt(
-    fit: &Fit,
-    start: [f64; PARAMS],
-) -> Result<([f64; PARAMS], usize), DetectError> {
-    let mut p = start;
-    let mut at = fit.eval(&p);
-    if !at.cost.is_finite() {
-        return not_found("the ring's model covers no usable pixel at the start");
-    }
-    let mut mu = 1e-3;
-    for it in 0..MAX_ITERATIONS {
-        let j = fit.jacobian(&p, &at);
-        let r = DVector::from_column_slice(&at.residuals);
-        let g = j.transpose() * &r;
-        let h = j.transpose() * &j;
-        let predicted = match h.clone().cholesky() {
-            Some(c) => 0.5 * g.dot(&c.solve(&g)),
-            None => f64::INFINITY,
-        };
-        if predicted <= 1e-10 * at.cost + 1e-12 {
-            return Ok((p, it));
-        }
-        let mut improved = false;
-        while mu < 1e12 {
-            let mut damped = h.clone();
-            for k in 0..PARAMS {
-                damped[(k, k)] += mu * h[(k, k)].max(1e-12);
-            }
-            let Some(c) = damped.cholesky() else {
-                mu *= 4.0;
-                continue;
-            };
-            let step = c.solve(&(-&g));
-            let mut q = p;
-            for k in 0..PARAMS {
-                q[k] += step[k];
-            }
-            let trial = fit.eval(&q);
-            if trial.cost < at.cost {
-                p = q;
-                at = trial;
-                mu = (mu / 3.0).max(1e-9);
-                improved = true;
-                break;
-            }
-            mu *= 4.0;
-        }
-        if !improved {
-            // No step lowers the cost: converged only if the model agrees.
-            return if predicted <= 1e-6 * at.cost + 1e-9 {
-                Ok((p, it))
-            } else {
-                not_found(format!(
-                    "the fit stalled with {predicted:.3e} of its cost {:.3e} still predicted",
-                    at.cost
-                ))
-            };
-        }
-    }
-    not_found(format!(
-        "the fit did not converge in {MAX_ITERATIONS} iterations"
-    ))
 }
 
 fn fit_rect_result(
     fit: &Fit,
     at: &Eval,
-    p: &[f64; PARAMS],
+    p: &[f64],
     iterations: usize,
     saturated: Vec<bool>,
     noise: f64,
@@ -677,85 +511,25 @@ fn fit_rect_result(
     let lin = at.linear;
     let pixels = at.residuals.len() - 2;
     let ssr: f64 = at.residuals[..pixels].iter().map(|r| r * r).sum();
-    let rms = (ssr / pixels as f64).sqrt();
-    let contrast = lin[3];
-    let background = lin[0];
-    let michelson = if (2.0 * background + contrast).abs() > 0.0 {
-        (contrast / (2.0 * background + contrast)).abs().min(1.0)
-    } else {
-        0.0
-    };
-    // Correlation of the fitted image with the data over the pixels used.
-    let model: Vec<f64> = at
-        .residuals
-        .iter()
-        .take(pixels)
-        .zip(
-            fit.data
-                .iter()
-                .zip(&fit.usable)
-                .filter(|(_, u)| **u)
-                .map(|(d, _)| d),
-        )
-        .map(|(r, d)| r + d)
-        .collect();
-    let used: Vec<f64> = fit
-        .data
-        .iter()
-        .zip(&fit.usable)
-        .filter(|(_, u)| **u)
-        .map(|(d, _)| *d)
-        .collect();
-    let score = correlation(&model, &used);
-    let on: Vec<usize> = (0..at.coverage.len())
-        .filter(|&k| at.coverage[k] > ON_FIDUCIAL_SHARE)
-        .collect();
-    let saturated_pixels = on.iter().filter(|&&k| saturated[k]).count();
-    let saturation_fraction = if on.is_empty() {
-        0.0
-    } else {
-        saturated_pixels as f64 / on.len() as f64
-    };
+    let on: Vec<bool> = at.coverage.iter().map(|a| *a > ON_FIDUCIAL_SHARE).collect();
     // Covariance of the pixel: s²(JᵀJ)⁻¹ through the pixel's derivative.
-    let j = fit.jacobian(p, at);
+    let eval = |q: &[f64]| fit.eval(q);
+    let j = jacobian(&eval, p, at, &STEPS);
     let dof = (pixels as f64 - (PARAMS + 4) as f64).max(1.0);
-    let s2 = ssr / dof;
-    let mut pixel_sigma_px = f64::INFINITY;
-    if let Some(inv) = (j.transpose() * &j).try_inverse() {
-        let mut dp = nalgebra::Matrix2x6::<f64>::zeros();
-        for c in 0..PARAMS {
-            let mut q = *p;
-            let h = 1e-4;
-            q[c] += h;
-            if let Ok(px) = camera.project_point(&fit.pose(&q).0) {
-                let d = (px - pixel) / h;
-                dp[(0, c)] = d.x;
-                dp[(1, c)] = d.y;
-            }
-        }
-        let inv6 = nalgebra::Matrix6::from_iterator(inv.iter().copied());
-        let cov: Matrix2<f64> = dp * inv6 * dp.transpose() * s2;
-        let sym = (cov + cov.transpose()) * 0.5;
-        pixel_sigma_px = sym.symmetric_eigenvalues().max().max(0.0).sqrt();
-    }
-    let edge_slope = contrast.abs() / ((2.0 * std::f64::consts::PI).sqrt() * sigma);
-    let quality = Quality {
-        contrast_dn: contrast,
-        michelson_contrast: michelson,
-        background_dn: background,
-        noise_dn: noise,
-        residual_rms_dn: rms,
-        fit_residual_px: if edge_slope > 0.0 {
-            rms / edge_slope
-        } else {
-            f64::INFINITY
-        },
-        edge_sigma_px: sigma,
-        score,
-        saturated_pixels,
-        saturation_fraction,
+    let pixel_sigma_px = pixel_sigma(&j, ssr / dof, p, &|q: &[f64]| {
+        camera.project_point(&fit.pose(q).0).ok()
+    });
+    let quality = quality(&Summary {
+        residuals: &at.residuals[..pixels],
+        linear: lin,
+        data: &fit.data,
+        usable: &fit.usable,
+        on_fiducial: &on,
+        saturated: &saturated,
+        noise,
+        sigma,
         iterations,
-    };
+    });
     let det = RingDetection {
         pixel,
         pixel_sigma_px,
@@ -766,45 +540,41 @@ fn fit_rect_result(
     };
     let finite = det.pixel.iter().all(|v| v.is_finite())
         && det.centre_m.iter().all(|v| v.is_finite())
-        && [contrast, background, rms, sigma, score, michelson]
-            .iter()
-            .all(|v| v.is_finite());
+        && quality.is_finite();
     if !finite {
         return not_found("the fit gave a value that is not finite");
     }
     Ok(det)
 }
 
-fn correlation(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len()) as f64;
-    if n < 2.0 {
-        return 0.0;
-    }
-    let ma = a.iter().sum::<f64>() / n;
-    let mb = b.iter().sum::<f64>() / n;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma) * (x - ma);
-        sbb += (y - mb) * (y - mb);
-    }
-    if saa <= 0.0 || sbb <= 0.0 {
-        0.0
-    } else {
-        sab / (saa * sbb).sqrt()
-    }
+/// A fit to be judged.
+pub(super) struct Candidate<'a> {
+    pub quality: &'a Quality,
+    pub pixel: Vector2<f64>,
+    pub centre_m: Vector3<f64>,
+    pub normal: Unit<Vector3<f64>>,
 }
 
-fn accept(
-    det: &RingDetection,
-    ring: &Ring,
-    prior: &RingPrior,
-    window: &SearchWindow,
-    full_scale_dn: f64,
-    camera_centre_m: Vector3<f64>,
-) -> Result<(), DetectError> {
+/// What the fit must agree with.
+pub(super) struct Expected<'a> {
+    /// "ring" or "tag", for the reasons.
+    pub what: &'a str,
+    pub polarity: Polarity,
+    pub centre_m: Vector3<f64>,
+    pub normal: Unit<Vector3<f64>>,
+    pub radius_m: f64,
+    pub window: &'a SearchWindow,
+    pub full_scale_dn: f64,
+    pub camera_centre_m: Vector3<f64>,
+}
+
+/// The gates every fit passes before it is a detection (see the module's text).
+pub(super) fn accept(det: &Candidate, expected: &Expected) -> Result<(), DetectError> {
+    let what = expected.what;
+    let window = expected.window;
+    let full_scale_dn = expected.full_scale_dn;
     let q = &det.quality;
-    let sign_ok = match ring.polarity {
+    let sign_ok = match expected.polarity {
         Polarity::Bright => q.contrast_dn > 0.0,
         Polarity::Dark => q.contrast_dn < 0.0,
     };
@@ -823,22 +593,22 @@ fn accept(
     }
     if q.edge_sigma_px > MAX_EDGE_SIGMA_PX {
         return not_found(format!(
-            "the best fit's edge is {:.2} px wide, beyond {MAX_EDGE_SIGMA_PX} px: a blob, not the ring",
+            "the best fit's edge is {:.2} px wide, beyond {MAX_EDGE_SIGMA_PX} px: a blob, not the {what}",
             q.edge_sigma_px
         ));
     }
-    // The ring's fitted level must be one the sensor can read (5 % over for the fit's
+    // The fitted level must be one the sensor can read (5 % over for the fit's
     // scatter): a brighter "ring" is a blur model straining to match something else.
     let level = q.background_dn + q.contrast_dn;
     if !(-0.05 * full_scale_dn..=1.05 * full_scale_dn).contains(&level) {
         return not_found(format!(
-            "the best fit's ring level {level:.0} DN lies beyond what the sensor reads (0 to {full_scale_dn} DN)"
+            "the best fit's {what} level {level:.0} DN lies beyond what the sensor reads (0 to {full_scale_dn} DN)"
         ));
     }
     let allowed = MAX_RESIDUAL_NOISE * q.noise_dn + MAX_RESIDUAL_SHARE * q.contrast_dn.abs();
     if q.residual_rms_dn > allowed {
         return not_found(format!(
-            "what the ring's model leaves ({:.2} DN rms) is more than noise ({allowed:.2} DN allowed): not this ring",
+            "what the {what}'s model leaves ({:.2} DN rms) is more than noise ({allowed:.2} DN allowed): not this {what}",
             q.residual_rms_dn
         ));
     }
@@ -850,8 +620,8 @@ fn accept(
     }
     // The centre's range from one image is known only to a few millimetres; twice the
     // bound leaves room for that.
-    let off = (det.centre_m - prior.centre_m).norm();
-    if off > 2.0 * window.bound_m + ring.outer_radius_m {
+    let off = (det.centre_m - expected.centre_m).norm();
+    if off > 2.0 * window.bound_m + expected.radius_m {
         return not_found(format!(
             "the best fit lies {off:.4} m from the kinematic position, beyond the bound {:.4} m",
             window.bound_m
@@ -859,18 +629,18 @@ fn accept(
     }
     let view = det
         .normal
-        .dot(&(det.centre_m - camera_centre_m).normalize())
+        .dot(&(det.centre_m - expected.camera_centre_m).normalize())
         .abs()
         .clamp(0.0, 1.0)
         .acos();
     if view > MAX_VIEW_ANGLE_RAD {
         return not_found(format!(
-            "the ring is seen {:.0}° from face-on, beyond {:.0}°: too oblique to find its centre to a tenth of a pixel",
+            "the {what} is seen {:.0}° from face-on, beyond {:.0}°: too oblique to fit to a tenth of a pixel",
             view.to_degrees(),
             MAX_VIEW_ANGLE_RAD.to_degrees()
         ));
     }
-    let tilt = det.normal.dot(&prior.normal).clamp(-1.0, 1.0).acos();
+    let tilt = det.normal.dot(&expected.normal).clamp(-1.0, 1.0).acos();
     if tilt > MAX_TILT_CHANGE_RAD {
         return not_found(format!(
             "the best fit is tilted {tilt:.2} rad from the kinematic plane, beyond {MAX_TILT_CHANGE_RAD}"

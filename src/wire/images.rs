@@ -22,7 +22,8 @@ pub struct DetectionWindow {
 /// How good one detection is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct DetectionQuality {
-    /// The ring's level above its background, DN (negative for a dark ring).
+    /// The ring's level above its background, DN (negative for a dark ring); for a tag,
+    /// its white level above its black.
     pub contrast_dn: f64,
     /// Michelson contrast against the surround, 0 to 1.
     pub michelson_contrast: f64,
@@ -54,10 +55,19 @@ pub struct DetectionQuality {
 pub struct EyeDetectionResult {
     /// The product (its `PRODUCT_ID`, or the file's name).
     pub product_id: String,
-    /// The ring centre's pixel `(sample, line)`, fitted through the camera model.
+    /// The fiducial's centre pixel `(sample, line)` (the ring's, or the tag's), fitted
+    /// through the camera model.
     #[schema(min_items = 2, max_items = 2)]
     pub pixel: [f64; 2],
-    /// σ of the pixel along its worst axis, pixels.
+    /// An AprilTag's four corners `(sample, line)`, the black border's outer corners in
+    /// the arm model's corner layout; absent for a ring.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<[f64; 2]>>)]
+    pub corners: Option<Vec<[f64; 2]>>,
+    /// What an AprilTag's data cells read as; absent for a ring.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tag: Option<TagReading>,
+    /// σ of the pixel (of a tag's worst corner) along its worst axis, pixels.
     pub pixel_sigma_px: f64,
     /// Where the arm's pose projects, `(sample, line)`.
     #[schema(min_items = 2, max_items = 2)]
@@ -66,6 +76,16 @@ pub struct EyeDetectionResult {
     pub window: DetectionWindow,
     /// Quality figures.
     pub quality: DetectionQuality,
+}
+
+/// What an AprilTag's 36 data cells read as.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TagReading {
+    /// The family's id nearest the cells read (the arm model's, or the tag is not
+    /// found).
+    pub id: usize,
+    /// Cells that read differently from that id's code (at most 2 are accepted).
+    pub hamming_bits: u32,
 }
 
 /// Both eyes' detections.
@@ -112,6 +132,12 @@ fn eye(d: &EyeDetection) -> EyeDetectionResult {
     EyeDetectionResult {
         product_id: d.product_id.clone(),
         pixel: [d.detection.pixel.x, d.detection.pixel.y],
+        corners: (!d.detection.corners.is_empty())
+            .then(|| d.detection.corners.iter().map(|c| [c.x, c.y]).collect()),
+        tag: d.detection.reading.map(|r| TagReading {
+            id: r.id,
+            hamming_bits: r.hamming_bits,
+        }),
         pixel_sigma_px: d.detection.pixel_sigma_px,
         predicted_pixel: [w.predicted_pixel.x, w.predicted_pixel.y],
         window: DetectionWindow {

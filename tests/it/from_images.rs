@@ -11,8 +11,8 @@ use epec::formats::raster::{self, Depth};
 use epec::geometry::kinematics::Polarity;
 use epec::models::arm_json::ArmModelDoc;
 use epec::models::builtin::builtin_pair;
-use epec::sim::render::{Exposure, Glint, RingScene, render_ring};
-use nalgebra::{Unit, Vector2, Vector3};
+use epec::sim::render::{Exposure, Glint, RingScene, TagScene, render_ring, render_tag};
+use nalgebra::{Rotation3, Unit, Vector2, Vector3};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
@@ -27,9 +27,14 @@ const C: [f64; 3] = [-0.00499736, -0.00470137, -0.00100508];
 const R1_M: f64 = 0.008;
 const R2_M: f64 = 0.015;
 
+/// The AprilTag `face_tag`: its black border's side and id.
+const TAG_SIDE_M: f64 = 0.04;
+const TAG_ID: usize = 3;
+
 /// Opportunity's arm with two bright ring fiducials on the turret, 3 cm off its axis and
 /// 5 cm out: `ring` faces along the turret's −x axis (34° from face-on to the left hazcam
-/// at `Q`), `edge_on` along its z-axis (84°, nearly edge-on).
+/// at `Q`), `edge_on` along its z-axis (84°, nearly edge-on); and the AprilTag
+/// `face_tag` (tag36h11 id 3, 4 cm) where `ring` is, its front toward the hazcams.
 pub fn ring_arm_doc() -> Value {
     let mut doc = common::tag_arm_doc();
     let appearance = json!({"kind": "ring", "inner_radius_m": R1_M, "outer_radius_m": R2_M, "polarity": "bright"});
@@ -40,6 +45,11 @@ pub fn ring_arm_doc() -> Value {
             t["appearance"] = json!({"kind": "apriltag", "family": "tag36h11", "id": 3});
         }
     }
+    tools.push(json!({
+        "name": "face_tag", "kind": "fiducial", "corners": {"square_side_m": TAG_SIDE_M},
+        "appearance": {"kind": "apriltag", "family": "tag36h11", "id": TAG_ID},
+        "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
+                             "rotation": [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]}}));
     tools.push(json!({
         "name": "ring", "kind": "fiducial", "appearance": appearance,
         "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
@@ -439,17 +449,6 @@ async fn a_miss_names_the_eye_and_window_a_glint_rejects_and_bad_forms_change_no
             vec![
                 ("left", Some("l.png"), &good_l),
                 ("right", Some("r.png"), &good_r),
-                ("fiducial", None, b"tag"),
-                ("sol", None, b"812"),
-                ("joints_rad", None, joints.as_bytes()),
-                ("stereo_pair", None, b"front_hazcam"),
-            ],
-            "AprilTag",
-        ),
-        (
-            vec![
-                ("left", Some("l.png"), &good_l),
-                ("right", Some("r.png"), &good_r),
                 ("fiducial", None, b"mi"),
                 ("sol", None, b"812"),
                 ("joints_rad", None, joints.as_bytes()),
@@ -604,7 +603,8 @@ fn a_mer_product_rebuilt_around_a_real_label_is_decoded_and_its_ring_found_throu
         polarity: Polarity::Bright,
     };
     let label_cam = &decoded.label.as_ref().expect("label").camera.model;
-    let d = detect_eye("left", &decoded, label_cam, &ring, &prior, (0.025, None)).expect("found");
+    let sought = epec::service::images::Sought::Ring(ring, prior);
+    let d = detect_eye("left", &decoded, label_cam, &sought, (0.025, None)).expect("found");
     let truth = cam.project_point(&centre).expect("projects");
     assert!(
         (d.detection.pixel - truth).norm() < 0.05,
@@ -817,4 +817,110 @@ async fn epec_detect_prints_the_detections_and_epec_observe_records_them() {
         .output()
         .expect("run");
     assert_eq!(out.status.code(), Some(2));
+}
+
+/// The tag where the real arm puts it at `Q` (the kinematic pose moved by `−C`), as `id`
+/// and turned by `turn_deg` in its plane.
+fn tag_scene(id: usize, turn_deg: f64) -> TagScene {
+    let doc: ArmModelDoc = serde_json::from_value(ring_arm_doc()).expect("doc");
+    let fk = doc
+        .to_model()
+        .expect("arm")
+        .forward("face_tag", &Q)
+        .expect("fk");
+    let r = Rotation3::from_matrix(&fk.rotation);
+    let z = Unit::new_normalize(r * Vector3::z());
+    TagScene {
+        centre_m: fk.position_m - Vector3::from(C),
+        rotation: Rotation3::from_axis_angle(&z, turn_deg.to_radians()) * r,
+        side_m: TAG_SIDE_M,
+        id,
+        surround_share: 0.3,
+    }
+}
+
+fn tag_pngs(scene: &TagScene, seed: u64) -> (Vec<u8>, Vec<u8>) {
+    let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let render = |cam: &epec::geometry::camera::CameraModel, e: &Exposure| {
+        let [w, h] = cam.dimensions_px().expect("size");
+        let img = render_tag(cam, w as usize, h as usize, scene, e).expect("render");
+        raster::write_png(&img, Depth::Sixteen).expect("png")
+    };
+    (render(&l, &exposure(seed)), render(&r, &exposure(seed + 1)))
+}
+
+#[tokio::test]
+async fn an_apriltag_is_found_and_read_and_its_corners_make_a_full_pose_observation() {
+    let server = Serve::start();
+    let (st, v) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": ring_arm_doc()}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let scene = tag_scene(TAG_ID, 0.0);
+    let (left, right) = tag_pngs(&scene, 11);
+    let cams = builtin_pair("mer-b", "front_hazcam").expect("pair");
+    let h = TAG_SIDE_M / 2.0;
+    // The layout's order: (−s/2, −s/2), (s/2, −s/2), (s/2, s/2), (−s/2, s/2).
+    let layout = [(-h, -h), (h, -h), (h, h), (-h, h)];
+    let (st, obs) = post_images_of(&server, "face_tag", &left, &right, false).await;
+    assert_eq!(st, StatusCode::CREATED, "{obs}");
+    for (eye, cam) in [("left", &cams.0), ("right", &cams.1)] {
+        let d = &obs["detections"][eye];
+        assert_eq!(d["tag"], json!({"id": TAG_ID, "hamming_bits": 0}), "{d}");
+        let corners = d["corners"].as_array().expect("corners");
+        assert_eq!(corners.len(), 4);
+        for (k, (x, y)) in layout.iter().enumerate() {
+            let truth = cam
+                .project_point(&(scene.centre_m + scene.rotation * Vector3::new(*x, *y, 0.0)))
+                .expect("corner");
+            let found = Vector2::new(
+                corners[k][0].as_f64().expect("s"),
+                corners[k][1].as_f64().expect("l"),
+            );
+            // The detector's target: 0.15 px at the 95th percentile.
+            assert!(
+                (found - truth).norm() < 0.15,
+                "{eye} corner {k}: found {found:?}, truth {truth:?}"
+            );
+            // The observation triangulates exactly the corners found.
+            assert_eq!(obs["corners"][k][format!("{eye}_pixel")], corners[k]);
+        }
+    }
+    // The origin's vector is C within what the corners' error predicts: each corner
+    // within 0.15 px in each eye, so at most 0.3 px of disparity, 2.3 mm of range on the
+    // hazcams (7.5 mm per pixel), and the origin is the fitted mean of four corners.
+    let c = v3(&obs["correction_m"]);
+    let miss = (c - Vector3::from(C)).norm();
+    assert!(miss < 0.0023, "correction {c:?} vs {C:?}: {miss:.5} m");
+    assert!(obs["pose_correction"].is_object(), "{obs}");
+    assert_eq!(obs["accepted"], true, "{}", obs["flags"]);
+    let before = history_count(&server).await;
+
+    // Another tag where this one should be: not found, and the answer says what it read.
+    let (left, right) = tag_pngs(&tag_scene(TAG_ID + 1, 0.0), 13);
+    let (st, p) = post_images_of(&server, "face_tag", &left, &right, false).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(p["type"], "urn:epec:problem:fiducial-not-found");
+    let detail = p["detail"].as_str().expect("detail");
+    assert!(
+        detail.contains(&format!("read as tag {}", TAG_ID + 1)),
+        "{detail}"
+    );
+    // This tag mounted a quarter turn from its layout: refused, its corners would be
+    // named in the wrong order.
+    let (left, right) = tag_pngs(&tag_scene(TAG_ID, -90.0), 15);
+    let (st, p) = post_images_of(&server, "face_tag", &left, &right, true).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(p["type"], "urn:epec:problem:fiducial-not-found");
+    // Turned by −90° about its z-axis (toward the viewer) is a quarter turn clockwise
+    // seen from the front.
+    let detail = p["detail"].as_str().expect("detail");
+    assert!(
+        detail.contains("mounted 1 quarter turn(s) clockwise"),
+        "{detail}"
+    );
+    assert_eq!(history_count(&server).await, before);
 }

@@ -40,4 +40,5 @@ mod self_contained;
 mod simulation;
 mod stereo;
 mod store;
+mod tag_detection;
 mod waypoints;

@@ -1,0 +1,393 @@
+//! What the ring and tag detectors share: each pixel's ray, the image's noise, and a
+//! Levenberg–Marquardt fit whose success is checked at the point it returns.
+
+use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector2, Vector3, Vector4};
+use statrs::function::erf::erfc;
+
+use super::window::PixelRect;
+use super::{GreyImage, Quality};
+use crate::geometry::camera::{CameraError, CameraModel};
+
+/// The standard normal CDF.
+pub(super) fn phi(x: f64) -> f64 {
+    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// Each pixel's ray over a rectangle, row-major.
+pub(super) struct Rays {
+    pub rect: PixelRect,
+    pub origin: Vec<Vector3<f64>>,
+    pub dir: Vec<Vector3<f64>>,
+}
+
+impl Rays {
+    pub fn new(camera: &CameraModel, rect: PixelRect) -> Result<Rays, CameraError> {
+        let n = (rect.width() * rect.height()) as usize;
+        let (mut origin, mut dir) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for l in rect.min_px[1]..=rect.max_px[1] {
+            for s in rect.min_px[0]..=rect.max_px[0] {
+                let r = camera.unproject(&Vector2::new(s as f64, l as f64))?;
+                origin.push(r.origin_m);
+                dir.push(r.direction.into_inner());
+            }
+        }
+        Ok(Rays { rect, origin, dir })
+    }
+
+    pub fn width(&self) -> usize {
+        self.rect.width() as usize
+    }
+
+    pub fn height(&self) -> usize {
+        self.rect.height() as usize
+    }
+
+    /// Where each ray meets the plane through `point` with `normal` (`None` behind the
+    /// camera or along the plane).
+    pub fn meet_plane(
+        &self,
+        point: &Vector3<f64>,
+        normal: &Vector3<f64>,
+    ) -> Vec<Option<Vector3<f64>>> {
+        self.origin
+            .iter()
+            .zip(&self.dir)
+            .map(|(o, d)| {
+                let den = normal.dot(d);
+                if den.abs() < 1e-9 {
+                    return None;
+                }
+                let t = normal.dot(&(point - o)) / den;
+                (t > 0.0).then(|| o + d * t)
+            })
+            .collect()
+    }
+}
+
+/// A robust estimate of an image's noise over a rectangle: the median absolute deviation
+/// of horizontal neighbour differences, scaled to a σ (`1.4826/√2`). Edges and gradients
+/// touch few differences and move the median little.
+pub fn noise_dn(image: &GreyImage, rect: &PixelRect) -> f64 {
+    let mut d = Vec::with_capacity((rect.width() * rect.height()) as usize);
+    for l in rect.min_px[1]..=rect.max_px[1] {
+        for s in rect.min_px[0]..rect.max_px[0] {
+            if let (Some(a), Some(b)) = (image.get(s, l), image.get(s + 1, l)) {
+                d.push(f64::from(b) - f64::from(a));
+            }
+        }
+    }
+    if d.is_empty() {
+        return 0.0;
+    }
+    let med = median(&mut d);
+    let mut dev: Vec<f64> = d.iter().map(|x| (x - med).abs()).collect();
+    median(&mut dev) * 1.4826 / std::f64::consts::SQRT_2
+}
+
+pub(super) fn median(v: &mut [f64]) -> f64 {
+    let n = v.len();
+    v.sort_by(f64::total_cmp);
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Pearson correlation of two series (0 when either is constant).
+pub(super) fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()) as f64;
+    if n < 2.0 {
+        return 0.0;
+    }
+    let ma = a.iter().sum::<f64>() / n;
+    let mb = b.iter().sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    if saa <= 0.0 || sbb <= 0.0 {
+        0.0
+    } else {
+        sab / (saa * sbb).sqrt()
+    }
+}
+
+/// One evaluation of a least-squares problem.
+pub(super) trait Evaluation {
+    /// The residuals (an empty list when the point cannot be evaluated).
+    fn residuals(&self) -> &[f64];
+    /// Half the sum of squares (infinite when the point cannot be evaluated).
+    fn cost(&self) -> f64;
+}
+
+/// The forward-difference Jacobian of the residuals at `p`.
+pub(super) fn jacobian<E: Evaluation>(
+    eval: &dyn Fn(&[f64]) -> E,
+    p: &[f64],
+    at: &E,
+    steps: &[f64],
+) -> DMatrix<f64> {
+    let m = at.residuals().len();
+    let mut j = DMatrix::zeros(m, p.len());
+    for c in 0..p.len() {
+        let mut q = p.to_vec();
+        q[c] += steps[c];
+        let e = eval(&q);
+        if e.residuals().len() != m {
+            continue;
+        }
+        for r in 0..m {
+            j[(r, c)] = (e.residuals()[r] - at.residuals()[r]) / steps[c];
+        }
+    }
+    j
+}
+
+/// Levenberg–Marquardt with Marquardt's diagonal scaling, from `start`, each parameter
+/// held at or above its `lower` bound (`f64::NEG_INFINITY` for none). A parameter at its
+/// bound whose gradient points beyond it is held there for the iteration (an active
+/// set), so the model's predicted gain counts only what the bounds allow. Converged only
+/// when that gain is at most 1e-10 of the cost (or of `1e-14·Σdata²`, the scale of a
+/// perfect fit, where a pixel's shift of 1e-7 px gains more), checked at the point
+/// returned (1e-6 when no step lowers the cost any more).
+///
+/// # Errors
+/// Why it did not converge.
+pub(super) fn levenberg_marquardt<E: Evaluation>(
+    eval: &dyn Fn(&[f64]) -> E,
+    start: &[f64],
+    bounds: &Bounds,
+    max_iterations: usize,
+) -> Result<(Vec<f64>, usize), String> {
+    let n = start.len();
+    let mut p = start.to_vec();
+    let mut at = eval(&p);
+    if !at.cost().is_finite() {
+        return Err("the model covers no usable pixel at the start".into());
+    }
+    let floor = 1e-14 * bounds.data_energy + 1e-12;
+    let mut mu = 1e-3;
+    for it in 0..max_iterations {
+        let j = jacobian(eval, &p, &at, bounds.steps);
+        let r = DVector::from_column_slice(at.residuals());
+        let mut g = j.transpose() * &r;
+        let mut h = j.transpose() * &j;
+        for k in 0..n {
+            if p[k] <= bounds.lower[k] && g[k] > 0.0 {
+                g[k] = 0.0;
+                for c in 0..n {
+                    h[(k, c)] = 0.0;
+                    h[(c, k)] = 0.0;
+                }
+                h[(k, k)] = 1.0;
+            }
+        }
+        let predicted = match h.clone().cholesky() {
+            Some(c) => 0.5 * g.dot(&c.solve(&g)),
+            None => f64::INFINITY,
+        };
+        if predicted <= 1e-10 * at.cost() + floor {
+            return Ok((p, it));
+        }
+        let mut improved = false;
+        while mu < 1e12 {
+            let mut damped = h.clone();
+            for k in 0..n {
+                damped[(k, k)] += mu * h[(k, k)].max(1e-12);
+            }
+            let Some(c) = damped.cholesky() else {
+                mu *= 4.0;
+                continue;
+            };
+            let step = c.solve(&(-&g));
+            let q: Vec<f64> = p
+                .iter()
+                .zip(step.iter())
+                .zip(bounds.lower)
+                .map(|((a, b), lo)| (a + b).max(*lo))
+                .collect();
+            let trial = eval(&q);
+            if trial.cost() < at.cost() {
+                p = q;
+                at = trial;
+                mu = (mu / 3.0).max(1e-9);
+                improved = true;
+                break;
+            }
+            mu *= 4.0;
+        }
+        if !improved {
+            // No step lowers the cost: converged only if the model agrees.
+            return if predicted <= 1e-6 * at.cost() + floor {
+                Ok((p, it))
+            } else {
+                Err(format!(
+                    "the fit stalled with {predicted:.3e} of its cost {:.3e} still predicted",
+                    at.cost()
+                ))
+            };
+        }
+    }
+    Err(format!(
+        "the fit did not converge in {max_iterations} iterations"
+    ))
+}
+
+/// A fit's finite-difference steps, lower bounds and data scale.
+pub(super) struct Bounds<'a> {
+    /// Forward-difference step per parameter.
+    pub steps: &'a [f64],
+    /// Lower bound per parameter.
+    pub lower: &'a [f64],
+    /// Σ data² over the pixels fitted.
+    pub data_energy: f64,
+}
+
+/// σ along the worst axis of a pixel that depends on the parameters through `pixel_of`:
+/// `s²·D(JᵀJ)⁻¹Dᵀ` with D the pixel's derivative (infinite when JᵀJ is singular).
+pub(super) fn pixel_sigma(
+    j: &DMatrix<f64>,
+    s2: f64,
+    p: &[f64],
+    pixel_of: &dyn Fn(&[f64]) -> Option<Vector2<f64>>,
+) -> f64 {
+    let Some(at) = pixel_of(p) else {
+        return f64::INFINITY;
+    };
+    let Some(inv) = (j.transpose() * j).try_inverse() else {
+        return f64::INFINITY;
+    };
+    let mut dp = DMatrix::<f64>::zeros(2, p.len());
+    for c in 0..p.len() {
+        let mut q = p.to_vec();
+        let h = 1e-4;
+        q[c] += h;
+        if let Some(px) = pixel_of(&q) {
+            let d = (px - at) / h;
+            dp[(0, c)] = d.x;
+            dp[(1, c)] = d.y;
+        }
+    }
+    let cov = &dp * inv * dp.transpose() * s2;
+    let sym = nalgebra::Matrix2::new(
+        cov[(0, 0)],
+        0.5 * (cov[(0, 1)] + cov[(1, 0)]),
+        0.5 * (cov[(0, 1)] + cov[(1, 0)]),
+        cov[(1, 1)],
+    );
+    sym.symmetric_eigenvalues().max().max(0.0).sqrt()
+}
+
+/// The background plane and the fiducial's contrast that best explain the usable pixels
+/// for a coverage, `data ≈ c₀ + c₁·u + c₂·v + c₃·coverage` (solved in closed form at
+/// every step: variable projection), and the residuals of the usable pixels.
+pub(super) fn linear_fit(
+    coverage: &[f64],
+    usable: &[bool],
+    pos: &[(f64, f64)],
+    data: &[f64],
+) -> Option<(Vector4<f64>, Vec<f64>)> {
+    let rows = |k: usize| {
+        let (u, v) = pos[k];
+        Vector4::new(1.0, u, v, coverage[k])
+    };
+    least_squares(coverage.len(), usable, data, &rows)
+}
+
+/// The linear least-squares fit of `data` to `row(k)·c` over the usable pixels, and the
+/// residuals of the usable pixels (`None` when the columns are dependent).
+pub(super) fn least_squares<const N: usize>(
+    n: usize,
+    usable: &[bool],
+    data: &[f64],
+    row: &dyn Fn(usize) -> SVector<f64, N>,
+) -> Option<(SVector<f64, N>, Vec<f64>)> {
+    let mut ata = SMatrix::<f64, N, N>::zeros();
+    let mut atb = SVector::<f64, N>::zeros();
+    for k in (0..n).filter(|k| usable[*k]) {
+        let r = row(k);
+        ata += r * r.transpose();
+        atb += r * data[k];
+    }
+    let c = ata.cholesky()?.solve(&atb);
+    let residuals = (0..n)
+        .filter(|k| usable[*k])
+        .map(|k| row(k).dot(&c) - data[k])
+        .collect();
+    Some((c, residuals))
+}
+
+/// What a converged fit left, for its quality figures.
+pub(super) struct Summary<'a> {
+    /// The usable pixels' residuals, DN.
+    pub residuals: &'a [f64],
+    /// Background, its two slopes, contrast.
+    pub linear: Vector4<f64>,
+    /// Every fitted pixel's value, DN.
+    pub data: &'a [f64],
+    /// Pixels fitted (not saturated).
+    pub usable: &'a [bool],
+    /// Pixels on the fiducial.
+    pub on_fiducial: &'a [bool],
+    /// Saturated pixels.
+    pub saturated: &'a [bool],
+    /// The image's noise, DN.
+    pub noise: f64,
+    /// The edge's width σ, pixels.
+    pub sigma: f64,
+    /// Iterations of the fit.
+    pub iterations: usize,
+}
+
+/// The quality figures of a fit.
+pub(super) fn quality(s: &Summary) -> Quality {
+    let n = s.residuals.len().max(1) as f64;
+    let rms = (s.residuals.iter().map(|r| r * r).sum::<f64>() / n).sqrt();
+    let (background, contrast) = (s.linear[0], s.linear[3]);
+    let michelson = if (2.0 * background + contrast).abs() > 0.0 {
+        (contrast / (2.0 * background + contrast)).abs().min(1.0)
+    } else {
+        0.0
+    };
+    // Correlation of the fitted image with the data over the pixels used.
+    let used: Vec<f64> = s
+        .data
+        .iter()
+        .zip(s.usable)
+        .filter(|(_, u)| **u)
+        .map(|(d, _)| *d)
+        .collect();
+    let model: Vec<f64> = s.residuals.iter().zip(&used).map(|(r, d)| r + d).collect();
+    let on = s.on_fiducial.iter().filter(|o| **o).count();
+    let saturated_pixels = s
+        .on_fiducial
+        .iter()
+        .zip(s.saturated)
+        .filter(|(o, sat)| **o && **sat)
+        .count();
+    let edge_slope = contrast.abs() / ((2.0 * std::f64::consts::PI).sqrt() * s.sigma);
+    Quality {
+        contrast_dn: contrast,
+        michelson_contrast: michelson,
+        background_dn: background,
+        noise_dn: s.noise,
+        residual_rms_dn: rms,
+        fit_residual_px: if edge_slope > 0.0 {
+            rms / edge_slope
+        } else {
+            f64::INFINITY
+        },
+        edge_sigma_px: s.sigma,
+        score: correlation(&model, &used),
+        saturated_pixels,
+        saturation_fraction: if on == 0 {
+            0.0
+        } else {
+            saturated_pixels as f64 / on as f64
+        },
+        iterations: s.iterations,
+    }
+}
