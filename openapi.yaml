@@ -1887,7 +1887,9 @@ components:
       description: The form of `POST /v1/rovers/{rover}/observations/from-images` (for the document).
       properties:
         arm_error_m:
-          description: The a-priori arm error, metres (default 0.025, at most 0.2).
+          description: |-
+            The a-priori arm error, metres, at most 0.2 (default: the arm model's
+            `a_priori_error_m`, else 0.025).
           format: double
           type:
           - number

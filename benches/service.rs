@@ -193,7 +193,10 @@ fn from_images(c: &mut Criterion) {
         "appearance": {"kind": "ring", "inner_radius_m": 0.008, "outer_radius_m": 0.015, "polarity": "bright"},
         "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],
                              "rotation": [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]}}));
-    doc["tools"].as_array_mut().expect("tools").push(serde_json::json!({
+    doc["tools"]
+        .as_array_mut()
+        .expect("tools")
+        .push(serde_json::json!({
         "name": "tag", "kind": "fiducial", "corners": {"square_side_m": 0.04},
         "appearance": {"kind": "apriltag", "family": "tag36h11", "id": 3},
         "turret_from_tool": {"translation_m": [0.0, 0.03, 0.05],

@@ -42,7 +42,8 @@ pub struct ImageObservationForm {
     joints_rad: Option<String>,
     /// Stereo pair, for images without labels.
     stereo_pair: Option<String>,
-    /// The a-priori arm error, metres (default 0.025, at most 0.2).
+    /// The a-priori arm error, metres, at most 0.2 (default: the arm model's
+    /// `a_priori_error_m`, else 0.025).
     arm_error_m: Option<f64>,
     /// `true`: answer the detections (200) and store nothing.
     dry_run: Option<bool>,

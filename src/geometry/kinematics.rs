@@ -260,6 +260,10 @@ pub const MAX_OFFSET_M: f64 = 100.0;
 /// Largest DH angle (`α`, θ offset) accepted, radians: one turn either way.
 pub const MAX_MODEL_ANGLE_RAD: f64 = std::f64::consts::TAU;
 
+/// Largest a-priori arm error accepted, metres: beyond 20 cm the image detector's
+/// "window" is most of a hazcam image, and a search would find whatever is brightest.
+pub const MAX_A_PRIORI_ERROR_M: f64 = 0.2;
+
 /// A validated serial arm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmModel {
@@ -268,6 +272,7 @@ pub struct ArmModel {
     tools: Vec<ToolFrame>,
     // cos α and sin α per joint, cached for FK speed.
     alpha_cs: Vec<(f64, f64)>,
+    a_priori_error_m: Option<f64>,
 }
 
 /// A corner layout must belong to a fiducial, hold 3 to [`MAX_CORNERS`] finite points
@@ -450,7 +455,32 @@ impl ArmModel {
             rover_from_base,
             tools,
             alpha_cs,
+            a_priori_error_m: None,
         })
+    }
+
+    /// The model with the arm's a-priori placement error: how far from its kinematic
+    /// position the arm may put a fiducial before any correction, metres. The image
+    /// detector's search window is sized from it when a request gives none.
+    ///
+    /// # Errors
+    /// [`KinematicsError::InvalidModel`] for a value that is not finite or lies outside
+    /// `[0, MAX_A_PRIORI_ERROR_M]`.
+    pub fn with_a_priori_error_m(mut self, error_m: Option<f64>) -> Result<Self, KinematicsError> {
+        if let Some(e) = error_m
+            && !(e.is_finite() && (0.0..=MAX_A_PRIORI_ERROR_M).contains(&e))
+        {
+            return Err(KinematicsError::InvalidModel(format!(
+                "a_priori_error_m must be in [0, {MAX_A_PRIORI_ERROR_M}] m, got {e}"
+            )));
+        }
+        self.a_priori_error_m = error_m;
+        Ok(self)
+    }
+
+    /// The arm's a-priori placement error, metres, when the model gives one.
+    pub fn a_priori_error_m(&self) -> Option<f64> {
+        self.a_priori_error_m
     }
 
     /// The joints.

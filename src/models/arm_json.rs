@@ -301,6 +301,11 @@ pub struct ArmModelDoc {
     pub rover_from_base: PoseDoc,
     /// The tool frames.
     pub tools: Vec<ToolDoc>,
+    /// How far from its kinematic position the arm may put a fiducial before any
+    /// correction, metres (0 to 0.2): the image detector's search window when a request
+    /// gives none (25 mm when neither does).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a_priori_error_m: Option<f64>,
 }
 
 impl ArmModelDoc {
@@ -379,7 +384,7 @@ impl ArmModelDoc {
                 },
             });
         }
-        Ok(ArmModel::new(joints, base, tools)?)
+        Ok(ArmModel::new(joints, base, tools)?.with_a_priori_error_m(self.a_priori_error_m)?)
     }
 }
 

@@ -52,7 +52,8 @@ pub struct ImageObservationInput {
     pub joints_rad: Option<Vec<f64>>,
     /// Stereo pair, for images without labels.
     pub stereo_pair: Option<String>,
-    /// The a-priori arm error, metres (default [`DEFAULT_ARM_ERROR_M`]).
+    /// The a-priori arm error, metres (default: the arm model's `a_priori_error_m`, else
+    /// [`DEFAULT_ARM_ERROR_M`]).
     pub arm_error_m: Option<f64>,
 }
 
@@ -435,7 +436,11 @@ impl Service {
             .map_err(|e| Problem::invalid(e.to_string()))?;
         let sought = Sought::new(&input.fiducial, tool, &pose)?;
         let (pair, cams) = self.pair_models(models.rover.id, &base.stereo_pair).await?;
-        let arm_error = input.arm_error_m.unwrap_or(DEFAULT_ARM_ERROR_M);
+        // The request's arm error, else the rover's arm model's, else the default.
+        let arm_error = input
+            .arm_error_m
+            .or(models.arm.a_priori_error_m())
+            .unwrap_or(DEFAULT_ARM_ERROR_M);
         let task = {
             let cams = Arc::clone(&cams);
             move || -> Result<(EyeDetection, EyeDetection), Problem> {

@@ -115,6 +115,38 @@ pub(super) fn correlation(a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
+/// The best-scoring whole-pixel shift within `reach` of `score` (`None` where a shift is
+/// not scored): every `step`-th shift, then, when `step` > 1, every shift around the best.
+pub(super) fn best_shift(
+    reach: i64,
+    step: usize,
+    score: &dyn Fn(i64, i64) -> Option<f64>,
+) -> Option<(f64, i64, i64)> {
+    let consider = |ds: i64, dl: i64, best: &mut Option<(f64, i64, i64)>| {
+        if let Some(c) = score(ds, dl)
+            && best.is_none_or(|(b, _, _)| c > b)
+        {
+            *best = Some((c, ds, dl));
+        }
+    };
+    let mut best = None;
+    for dl in (-reach..=reach).step_by(step) {
+        for ds in (-reach..=reach).step_by(step) {
+            consider(ds, dl, &mut best);
+        }
+    }
+    if step > 1
+        && let Some((_, bs, bl)) = best
+    {
+        for dl in bl - 1..=bl + 1 {
+            for ds in bs - 1..=bs + 1 {
+                consider(ds, dl, &mut best);
+            }
+        }
+    }
+    best
+}
+
 /// One evaluation of a least-squares problem.
 pub(super) trait Evaluation {
     /// The residuals (an empty list when the point cannot be evaluated).

@@ -32,8 +32,8 @@ use nalgebra::{Matrix3x2, Unit, Vector2, Vector3, Vector4};
 use super::GreyImage;
 pub use super::fit::noise_dn;
 use super::fit::{
-    Bounds, Evaluation, Rays, Summary, jacobian, levenberg_marquardt, linear_fit, phi, pixel_sigma,
-    quality,
+    Bounds, Evaluation, Rays, Summary, best_shift, jacobian, levenberg_marquardt, linear_fit, phi,
+    pixel_sigma, quality,
 };
 use super::window::{EDGE_MARGIN_PX, PixelRect, SearchWindow};
 pub use super::{DetectError, Quality};
@@ -339,28 +339,7 @@ pub fn detect_ring(
     // its width (several pixels), so a 2-pixel grid cannot step over it.
     let shifts = ((2 * reach + 1) * (2 * reach + 1)) as usize;
     let step = if shifts * tc.len() > 4_000_000 { 2 } else { 1 };
-    let mut best: Option<(f64, i64, i64)> = None;
-    let consider = |ds: i64, dl: i64, best: &mut Option<(f64, i64, i64)>| {
-        if let Some(c) = ncc_at(ds, dl)
-            && best.is_none_or(|(b, _, _)| c > b)
-        {
-            *best = Some((c, ds, dl));
-        }
-    };
-    for dl in (-reach..=reach).step_by(step) {
-        for ds in (-reach..=reach).step_by(step) {
-            consider(ds, dl, &mut best);
-        }
-    }
-    if step > 1
-        && let Some((_, bs, bl)) = best
-    {
-        for dl in bl - 1..=bl + 1 {
-            for ds in bs - 1..=bs + 1 {
-                consider(ds, dl, &mut best);
-            }
-        }
-    }
+    let best = best_shift(reach, step, &ncc_at);
     let Some((_, ds, dl)) = best else {
         return not_found("the ring's template does not fit on the image anywhere in the window");
     };

@@ -33,8 +33,8 @@
 use nalgebra::{Matrix3x2, Rotation3, Unit, Vector2, Vector3, Vector4};
 
 use super::fit::{
-    Bounds, Evaluation, Rays, Summary, jacobian, least_squares, levenberg_marquardt, median,
-    noise_dn, phi, pixel_sigma, quality,
+    Bounds, Evaluation, Rays, Summary, best_shift, jacobian, least_squares, levenberg_marquardt,
+    median, noise_dn, phi, pixel_sigma, quality,
 };
 use super::ring::{Candidate, Expected, TILT_PRIOR_SIGMA_RAD, accept};
 use super::tag36h11::{self, BORDER_CELLS, DATA_CELLS, Reading};
@@ -492,28 +492,7 @@ pub fn detect_tag(
     } else {
         1
     };
-    let mut best: Option<(f64, i64, i64)> = None;
-    let consider = |ds: i64, dl: i64, best: &mut Option<(f64, i64, i64)>| {
-        if let Some(c) = ncc_at(ds, dl)
-            && best.is_none_or(|(b, _, _)| c > b)
-        {
-            *best = Some((c, ds, dl));
-        }
-    };
-    for dl in (-reach..=reach).step_by(step) {
-        for ds in (-reach..=reach).step_by(step) {
-            consider(ds, dl, &mut best);
-        }
-    }
-    if step > 1
-        && let Some((_, bs, bl)) = best
-    {
-        for dl in bl - 1..=bl + 1 {
-            for ds in bs - 1..=bs + 1 {
-                consider(ds, dl, &mut best);
-            }
-        }
-    }
+    let best = best_shift(reach, step, &ncc_at);
     let Some((ncc, ds, dl)) = best else {
         return not_found(
             "the tag's template does not fit on the image anywhere in the window".into(),

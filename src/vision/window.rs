@@ -18,9 +18,8 @@ use crate::geometry::camera::{CameraError, CameraModel};
 /// holds them with room.
 pub const DEFAULT_ARM_ERROR_M: f64 = 0.025;
 
-/// Largest a-priori arm error accepted, metres: beyond 20 cm the "window" is most of a
-/// hazcam image, and the search would find whatever is brightest.
-pub const MAX_ARM_ERROR_M: f64 = 0.2;
+/// Largest a-priori arm error accepted, metres (the arm model's bound).
+pub const MAX_ARM_ERROR_M: f64 = crate::geometry::kinematics::MAX_A_PRIORI_ERROR_M;
 
 /// Pixels added around the fiducial's projected radius for its blurred edge: 4σ of a
 /// 0.75 px blur.

@@ -924,3 +924,153 @@ async fn an_apriltag_is_found_and_read_and_its_corners_make_a_full_pose_observat
     );
     assert_eq!(history_count(&server).await, before);
 }
+
+#[tokio::test]
+async fn the_rovers_arm_model_sets_the_a_priori_arm_error_and_a_request_overrides_it() {
+    let server = Serve::start();
+    let scene = true_scene();
+    let (left, right) = pngs(&scene, &exposure(31));
+    // The window's bound is the arm error plus 3σ of the joints' reading (the same in
+    // every case here), so the bounds' differences are the arm errors' differences.
+    let bound = |v: &Value| {
+        v["detections"]["left"]["window"]["bound_m"]
+            .as_f64()
+            .expect("bound")
+    };
+    let mut doc = ring_arm_doc();
+    let (st, v) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": doc}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let (st, default) = post_images(&server, &left, &right, true).await;
+    assert_eq!(st, StatusCode::OK, "{default}");
+    // The rover's arm model says 12 mm.
+    doc["a_priori_error_m"] = json!(0.012);
+    let (st, v) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": doc}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let (st, rover) = post_images(&server, &left, &right, true).await;
+    assert_eq!(st, StatusCode::OK, "{rover}");
+    assert!(
+        (bound(&default) - bound(&rover) - (0.025 - 0.012)).abs() < 1e-9,
+        "default {} vs rover {}",
+        bound(&default),
+        bound(&rover)
+    );
+    // A request's own value wins.
+    let joints = serde_json::to_string(&Q).expect("json");
+    let (ct, body) = multipart(&[
+        ("left", Some("left.png"), &left),
+        ("right", Some("right.png"), &right),
+        ("fiducial", None, b"ring"),
+        ("sol", None, b"812"),
+        ("joints_rad", None, joints.as_bytes()),
+        ("stereo_pair", None, b"front_hazcam"),
+        ("arm_error_m", None, b"0.04"),
+        ("dry_run", None, b"true"),
+    ]);
+    let r = server
+        .api()
+        .post(server.url("/v1/rovers/mer-b/observations/from-images"))
+        .header("content-type", ct)
+        .body(body)
+        .send()
+        .await
+        .expect("request");
+    assert_eq!(r.status(), StatusCode::OK);
+    let asked: Value = r.json().await.expect("json");
+    assert!((bound(&asked) - bound(&rover) - (0.04 - 0.012)).abs() < 1e-9);
+    // Out of range, or not a number, in the arm model: refused, nothing registered.
+    for bad in [json!(0.5), json!(-0.01), json!("wide")] {
+        doc["a_priori_error_m"] = bad.clone();
+        let (st, p) = post_json(
+            &server,
+            "/v1/rovers/mer-b/arm-models",
+            &json!({"arm_model": doc}),
+        )
+        .await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{bad}: {p}");
+    }
+    let (st, again) = post_images(&server, &left, &right, true).await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(bound(&again), bound(&rover));
+}
+
+#[test]
+fn a_mer_product_rebuilt_around_a_real_label_is_decoded_and_its_tags_corners_found_through_the_labels_camera()
+ {
+    use epec::formats::mer_label::MerLabel;
+    use epec::service::images::{ImageProduct, Sought, decode, detect_eye};
+    use epec::vision::tag::{Tag, TagPrior};
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/pds/1F483288473EFFCMUFP1214L0M1.lbl"),
+    )
+    .expect("label");
+    let cam = MerLabel::parse(&text).expect("label").camera.model;
+    // A tag 0.6 m along the ray of pixel (650, 380), its front to the camera, upright
+    // (its y toward smaller lines), turned 20° in its plane.
+    let px = Vector2::new(650.0, 380.0);
+    let centre = cam.unproject(&px).expect("ray").at(0.6);
+    let z = (cam.center_m() - centre).normalize();
+    let above = cam
+        .unproject(&(px + Vector2::new(0.0, -5.0)))
+        .expect("ray")
+        .at(0.6);
+    let y = (above - centre - z * (above - centre).dot(&z)).normalize();
+    let upright =
+        Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[y.cross(&z), y, z]));
+    let scene = TagScene {
+        centre_m: centre,
+        rotation: Rotation3::from_axis_angle(&Unit::new_normalize(z), 20f64.to_radians()) * upright,
+        side_m: TAG_SIDE_M,
+        id: TAG_ID,
+        surround_share: 0.3,
+    };
+    let img = render_tag(&cam, 1024, 1024, &scene, &exposure(19)).expect("render");
+    let values: Vec<u16> = img.pixels().iter().map(|&v| v as u16).collect();
+    let decoded = decode(
+        &ImageProduct {
+            name: "1F483288473EFFCMUFP1214L0M1.IMG".into(),
+            bytes: crate::images::mer_product(&text, &values),
+            detached_label: None,
+        },
+        "left",
+    )
+    .expect("decodes");
+    assert_eq!(decoded.image, img, "the product's pixels are the render's");
+    let prior = TagPrior {
+        centre_m: centre + Vector3::new(0.006, 0.004, -0.005),
+        rotation: Rotation3::new(Vector3::new(0.0, 0.01, 0.01)) * scene.rotation,
+    };
+    let sought = Sought::Tag(
+        Tag {
+            side_m: TAG_SIDE_M,
+            id: TAG_ID,
+        },
+        prior,
+    );
+    let label_cam = &decoded.label.as_ref().expect("label").camera.model;
+    let d = detect_eye("left", &decoded, label_cam, &sought, (0.025, None)).expect("found");
+    let h = TAG_SIDE_M / 2.0;
+    for (k, (x, yy)) in [(-h, -h), (h, -h), (h, h), (-h, h)].iter().enumerate() {
+        let truth = cam
+            .project_point(&(centre + scene.rotation * Vector3::new(*x, *yy, 0.0)))
+            .expect("corner");
+        // The study's 95th percentile at SNR 50 and 0.5 px blur is 0.03 px; 0.1 px leaves
+        // room for one render and is a fifth of a half-pixel slip.
+        assert!(
+            (d.detection.corners[k] - truth).norm() < 0.1,
+            "corner {k}: {:?} vs {truth:?}",
+            d.detection.corners[k]
+        );
+    }
+    assert_eq!(d.detection.reading.map(|r| r.id), Some(TAG_ID));
+}
