@@ -142,6 +142,18 @@ fn summary(r: &crate::wire::ImageDetectionResponse) -> String {
                 "no".into()
             },
         ));
+        if let (Some(corners), Some(tag)) = (&d.corners, &d.tag) {
+            let list: Vec<String> = corners
+                .iter()
+                .map(|c| format!("({:.3}, {:.3})", c[0], c[1]))
+                .collect();
+            out.push_str(&format!(
+                "      tag {} ({} cells off), corners {}\n",
+                tag.id,
+                tag.hamming_bits,
+                list.join(" ")
+            ));
+        }
     }
     out
 }

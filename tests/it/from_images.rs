@@ -767,6 +767,36 @@ async fn epec_detect_prints_the_detections_and_epec_observe_records_them() {
         text.contains("left") && text.contains("right") && text.contains("found ("),
         "{text}"
     );
+    // A tag: its id read and its four corners printed.
+    let (tl, tr) = tag_pngs(&tag_scene(TAG_ID, 0.0), 41);
+    let (tlp, trp) = (dir.path().join("tl.png"), dir.path().join("tr.png"));
+    std::fs::write(&tlp, &tl).expect("write");
+    std::fs::write(&trp, &tr).expect("write");
+    let mut a = args("detect");
+    for (flag, value) in [
+        ("--fiducial", "face_tag"),
+        ("--left", tlp.to_str().expect("l")),
+        ("--right", trp.to_str().expect("r")),
+    ] {
+        let k = a.iter().position(|s| s == flag).expect("flag");
+        a[k + 1] = value.into();
+    }
+    let out = std::process::Command::new(BIN)
+        .args(&a)
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        text.matches(&format!("tag {TAG_ID} (0 cells off), corners ("))
+            .count(),
+        2,
+        "{text}"
+    );
     // observe: stored, with the same pixels.
     let out = std::process::Command::new(BIN)
         .args(args("observe"))
