@@ -161,6 +161,8 @@ struct Shares {
     cells: Vec<Option<(f64, f64)>>,
     white: Vec<f64>,
     surround: Vec<f64>,
+    /// The edges' widths in cells along x and y (`gₓσ`, `g_yσ`); 0 where not modelled.
+    widths: Vec<(f64, f64)>,
 }
 
 /// The shares over the interior of `rays` (the border row and column only give
@@ -195,6 +197,7 @@ fn shares(
         cells: Vec::with_capacity(n),
         white: Vec::with_capacity(n),
         surround: Vec::with_capacity(n),
+        widths: Vec::with_capacity(n),
     };
     let step = |e: f64, s: f64| {
         let z = e / s;
@@ -213,6 +216,7 @@ fn shares(
                 out.cells.push(xy[k]);
                 out.white.push(0.0);
                 out.surround.push(0.0);
+                out.widths.push((0.0, 0.0));
                 continue;
             }
             let (Some((x, y)), Some(l), Some(r), Some(u), Some(d)) =
@@ -221,6 +225,7 @@ fn shares(
                 out.cells.push(None);
                 out.white.push(0.0);
                 out.surround.push(0.0);
+                out.widths.push((0.0, 0.0));
                 continue;
             };
             let gx = (0.5 * (r.0 - l.0)).hypot(0.5 * (d.0 - u.0));
@@ -257,6 +262,7 @@ fn shares(
             out.cells.push(Some((x, y)));
             out.white.push(white);
             out.surround.push(1.0 - inside);
+            out.widths.push((sx, sy));
         }
     }
     out
@@ -265,6 +271,8 @@ fn shares(
 /// The fit: the chart from parameters to a pose, and the pixels.
 struct Fit {
     rays: Rays,
+    /// The tag's id and its cells' levels.
+    id: usize,
     levels: [[f64; 10]; 10],
     cell_m: f64,
     x_ref: Vector3<f64>,
@@ -278,9 +286,6 @@ struct Fit {
     usable: Vec<bool>,
     data: Vec<f64>,
     pos: Vec<(f64, f64)>,
-    /// The pixel `pos` is relative to, and its scale.
-    cc: [i64; 2],
-    half: f64,
     prior_weight: f64,
 }
 
@@ -324,6 +329,7 @@ impl Fit {
                     cells: Vec::new(),
                     white: Vec::new(),
                     surround: Vec::new(),
+                    widths: Vec::new(),
                 },
             };
         }
@@ -575,6 +581,7 @@ pub fn detect_tag(
             }
             let mut fit = Fit {
                 rays,
+                id: tag.id,
                 levels,
                 cell_m,
                 x_ref: prior.centre_m,
@@ -585,8 +592,6 @@ pub fn detect_tag(
                 usable: vec![true; fw * fh],
                 data,
                 pos,
-                cc,
-                half,
                 prior_weight: noise.max(1e-6) / TILT_PRIOR_SIGMA_RAD,
             };
             // The pixels fitted: the tag and half a cell of surround where the fit
@@ -628,7 +633,7 @@ pub fn detect_tag(
             (q - Vector2::new(cc[0] as f64, cc[1] as f64)).amax()
         });
         let mut det = summarise(&fit, &at, &params, iterations, &saturated, noise, camera)?;
-        det.reading = read_cells(image, camera, &fit, &at, &params)?;
+        det.reading = read_cells(camera, &fit, &at, &params)?;
         result = Some(det);
         if moved <= 1.0 {
             break;
@@ -821,10 +826,13 @@ fn read_coarse(
     Ok(code)
 }
 
-/// Read the data cells at the fitted pose: each cell centre's pixel against halfway
-/// between the fitted black level (a plane) and white level there.
+/// Read the data cells at the fitted pose. Each cell is tested as a matched filter: the
+/// fitted model image is compared with the same image with that one cell's level flipped,
+/// over every pixel the cell reaches (its share of each pixel, blur included), and the
+/// cell reads as whichever fits the pixels better. Under blur, a lone cell of 2 px never
+/// reaches halfway between black and white at its centre, but its share of the pixels
+/// still tells white from black.
 fn read_cells(
-    image: &GreyImage,
     camera: &CameraModel,
     fit: &Fit,
     at: &Eval,
@@ -841,18 +849,54 @@ fn read_cells(
             "the tag's cells are {cell_px:.2} px wide, below the {MIN_CELL_PX} px that can be read"
         )));
     }
-    let [b0, bs, bl, white, _] = at.linear;
+    let contrast = at.linear[3];
+    let cells = DATA_CELLS * DATA_CELLS;
+    // Σ share·residual and Σ share² per cell.
+    let (mut a, mut b) = (vec![0.0; cells], vec![0.0; cells]);
+    let mut residual = at.residuals.iter();
+    for k in 0..fit.usable.len() {
+        if !fit.usable[k] {
+            continue;
+        }
+        let Some(res) = residual.next() else { break };
+        let (Some((x, y)), (sx, sy)) = (at.shares.cells[k], at.shares.widths[k]) else {
+            continue;
+        };
+        if sx <= 0.0 || sy <= 0.0 {
+            continue;
+        }
+        // The data cells span x and y from −3 to 3 cells.
+        let ex: Vec<f64> = (0..=DATA_CELLS)
+            .map(|e| phi((e as f64 - 3.0 - x) / sx))
+            .collect();
+        let ey: Vec<f64> = (0..=DATA_CELLS)
+            .map(|e| phi((3.0 - e as f64 - y) / sy))
+            .collect();
+        for row in 0..DATA_CELLS {
+            let sy_share = ey[row] - ey[row + 1];
+            if sy_share < 1e-9 {
+                continue;
+            }
+            for col in 0..DATA_CELLS {
+                let share = (ex[col + 1] - ex[col]) * sy_share;
+                if share > 1e-9 {
+                    a[row * DATA_CELLS + col] += share * res;
+                    b[row * DATA_CELLS + col] += share * share;
+                }
+            }
+        }
+    }
+    let expected = tag36h11::CODES[fit.id];
     let mut code = 0u64;
     for row in 0..DATA_CELLS {
         for col in 0..DATA_CELLS {
-            let px = centre_of(row, col)?;
-            let v = sample_or_off(image, &px)?;
-            let (u, w) = (
-                (px.x - fit.cc[0] as f64) / fit.half,
-                (px.y - fit.cc[1] as f64) / fit.half,
-            );
-            let black = b0 + bs * u + bl * w;
-            code = (code << 1) | u64::from(v > black + 0.5 * white);
+            let k = row * DATA_CELLS + col;
+            let white = tag36h11::is_white(expected, row, col);
+            // Flipping the cell moves the model by ±contrast·share (+ to white).
+            let delta = if white { -1.0 } else { 1.0 };
+            let change = 2.0 * delta * contrast * a[k] + contrast * contrast * b[k];
+            let read_white = if change < 0.0 { !white } else { white };
+            code = (code << 1) | u64::from(read_white);
         }
     }
     Ok(tag36h11::nearest(code))
