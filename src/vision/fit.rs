@@ -1,7 +1,7 @@
 //! What the ring and tag detectors share: each pixel's ray, the image's noise, and a
 //! Levenberg–Marquardt fit whose success is checked at the point it returns.
 
-use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector2, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, Matrix3x2, SMatrix, SVector, Vector2, Vector3, Vector4};
 use statrs::function::erf::erfc;
 
 use super::window::PixelRect;
@@ -61,6 +61,85 @@ impl Rays {
                 (t > 0.0).then(|| o + d * t)
             })
             .collect()
+    }
+}
+
+/// The 3-D move per pixel of a projection (columns: sample, then line) and the line of
+/// sight's direction.
+pub(super) type AcrossSight = (Matrix3x2<f64>, Vector3<f64>);
+
+/// The 3-D move per pixel of a point's projection, along the two directions across the
+/// camera's line of sight to it (columns: sample, then line), and that line's direction.
+/// `None` when the projection is degenerate there.
+pub(super) fn across_sight(
+    camera: &CameraModel,
+    point_m: &Vector3<f64>,
+) -> Result<Option<AcrossSight>, CameraError> {
+    let proj = camera.project(point_m)?;
+    let view = (point_m - camera.center_m()).normalize();
+    let b1 = view
+        .cross(&if view.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        })
+        .normalize();
+    let basis = Matrix3x2::from_columns(&[b1, view.cross(&b1)]);
+    Ok((proj.jacobian_px_per_m * basis)
+        .try_inverse()
+        .map(|inv| (basis * inv, view)))
+}
+
+/// The pixels a fit takes: the square of half-side `m` around `centre` (its rays one
+/// pixel wider, for the neighbours), each interior pixel's value, its position from the
+/// centre scaled to about ±1, and whether it is saturated.
+pub(super) struct Region {
+    pub rays: Rays,
+    pub data: Vec<f64>,
+    pub pos: Vec<(f64, f64)>,
+    pub saturated: Vec<bool>,
+}
+
+impl Region {
+    /// `None` when the square runs off the image.
+    pub fn new(
+        image: &GreyImage,
+        camera: &CameraModel,
+        centre: [i64; 2],
+        m: i64,
+    ) -> Result<Option<Region>, CameraError> {
+        let rect = PixelRect {
+            min_px: [centre[0] - m - 1, centre[1] - m - 1],
+            max_px: [centre[0] + m + 1, centre[1] + m + 1],
+        };
+        if rect.min_px[0] < 0
+            || rect.min_px[1] < 0
+            || rect.max_px[0] >= image.width() as i64
+            || rect.max_px[1] >= image.height() as i64
+        {
+            return Ok(None);
+        }
+        let rays = Rays::new(camera, rect)?;
+        let n = (rays.width() - 2) * (rays.height() - 2);
+        let half = (m as f64).max(1.0);
+        let (mut data, mut pos, mut saturated) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for l in rect.min_px[1] + 1..rect.max_px[1] {
+            for s in rect.min_px[0] + 1..rect.max_px[0] {
+                data.push(f64::from(image.get(s, l).unwrap_or(0.0)));
+                pos.push(((s - centre[0]) as f64 / half, (l - centre[1]) as f64 / half));
+                saturated.push(image.is_saturated(s, l));
+            }
+        }
+        Ok(Some(Region {
+            rays,
+            data,
+            pos,
+            saturated,
+        }))
     }
 }
 

@@ -32,8 +32,8 @@ use nalgebra::{Matrix3x2, Unit, Vector2, Vector3, Vector4};
 use super::GreyImage;
 pub use super::fit::noise_dn;
 use super::fit::{
-    Bounds, Evaluation, Rays, Summary, best_shift, jacobian, levenberg_marquardt, linear_fit, phi,
-    pixel_sigma, quality,
+    Bounds, Evaluation, Rays, Region, Summary, across_sight, best_shift, jacobian,
+    levenberg_marquardt, linear_fit, phi, pixel_sigma, quality,
 };
 use super::window::{EDGE_MARGIN_PX, PixelRect, SearchWindow};
 pub use super::{DetectError, Quality};
@@ -345,21 +345,9 @@ pub fn detect_ring(
     };
 
     // 2. Fine: the pose fitted through the camera model.
-    let proj = camera.project(&prior.centre_m)?;
-    let view = (prior.centre_m - camera.center_m()).normalize();
-    let b1 = view
-        .cross(&if view.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        })
-        .normalize();
-    let b2 = view.cross(&b1);
-    let jb = proj.jacobian_px_per_m * Matrix3x2::from_columns(&[b1, b2]);
-    let Some(jb_inv) = jb.try_inverse() else {
+    let Some((e, view)) = across_sight(camera, &prior.centre_m)? else {
         return not_found("the projection is degenerate at the predicted position");
     };
-    let e = Matrix3x2::from_columns(&[b1, b2]) * jb_inv;
     let r2_px = window.fiducial_radius_px.max(1.0) / 1.1;
     let range = (prior.centre_m - camera.center_m()).norm();
     let n_ref = prior.normal.into_inner();
@@ -379,39 +367,16 @@ pub fn detect_ring(
             + view * (range / r2_px) * params[2];
         let centre_px = camera.project_point(&x).unwrap_or(p0);
         let cc = [centre_px.x.round() as i64, centre_px.y.round() as i64];
-        let m = rt + 2;
-        let frect = PixelRect {
-            min_px: [cc[0] - m - 1, cc[1] - m - 1],
-            max_px: [cc[0] + m + 1, cc[1] + m + 1],
-        };
-        if frect.min_px[0] < 0
-            || frect.min_px[1] < 0
-            || frect.max_px[0] >= image.width() as i64
-            || frect.max_px[1] >= image.height() as i64
-        {
+        let Some(Region {
+            rays,
+            data,
+            pos,
+            saturated,
+        }) = Region::new(image, camera, cc, rt + 2)?
+        else {
             return not_found("the ring runs off the image");
-        }
-        let rays = Rays::new(camera, frect)?;
-        let (iw, ih) = (rays.width() - 2, rays.height() - 2);
-        let mut data = Vec::with_capacity(iw * ih);
-        let mut pos = Vec::with_capacity(iw * ih);
-        let half = (m as f64).max(1.0);
-        for j in 0..ih {
-            for i in 0..iw {
-                let (s, l) = (
-                    frect.min_px[0] + 1 + i as i64,
-                    frect.min_px[1] + 1 + j as i64,
-                );
-                data.push(f64::from(image.get(s, l).unwrap_or(0.0)));
-                pos.push(((s - cc[0]) as f64 / half, (l - cc[1]) as f64 / half));
-            }
-        }
-        let saturated: Vec<bool> = (0..iw * ih)
-            .map(|k| {
-                let (i, j) = ((k % iw) as i64, (k / iw) as i64);
-                image.is_saturated(frect.min_px[0] + 1 + i, frect.min_px[1] + 1 + j)
-            })
-            .collect();
+        };
+        let frect = rays.rect;
         let fit = Fit {
             rays,
             ring: *ring,

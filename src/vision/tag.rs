@@ -33,8 +33,8 @@
 use nalgebra::{Matrix3x2, Rotation3, Unit, Vector2, Vector3, Vector4};
 
 use super::fit::{
-    Bounds, Evaluation, Rays, Summary, best_shift, jacobian, least_squares, levenberg_marquardt,
-    median, noise_dn, phi, pixel_sigma, quality,
+    Bounds, Evaluation, Rays, Region, Summary, across_sight, best_shift, jacobian, least_squares,
+    levenberg_marquardt, median, noise_dn, phi, pixel_sigma, quality,
 };
 use super::ring::{Candidate, Expected, TILT_PRIOR_SIGMA_RAD, accept};
 use super::tag36h11::{self, BORDER_CELLS, DATA_CELLS, Reading};
@@ -511,20 +511,9 @@ pub fn detect_tag(
     }
 
     // 2. Fine: the pose fitted through the camera model.
-    let proj = camera.project(&prior.centre_m)?;
-    let b1 = to_tag
-        .cross(&if to_tag.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        })
-        .normalize();
-    let b2 = to_tag.cross(&b1);
-    let jb = proj.jacobian_px_per_m * Matrix3x2::from_columns(&[b1, b2]);
-    let Some(jb_inv) = jb.try_inverse() else {
+    let Some((e, _)) = across_sight(camera, &prior.centre_m)? else {
         return not_found("the projection is degenerate at the predicted position".into());
     };
-    let e = Matrix3x2::from_columns(&[b1, b2]) * jb_inv;
     // The cells read at the coarse pose: clutter is refused before its fit.
     let coarse_centre = prior.centre_m + e * Vector2::new(ds as f64, dl as f64);
     let coarse = read_coarse(image, camera, &coarse_centre, &prior.rotation, cell_m)?;
@@ -550,35 +539,15 @@ pub fn detect_tag(
                 + to_tag * (range / size_px) * params[2];
             let centre_px = camera.project_point(&x).unwrap_or(p0);
             let cc = [centre_px.x.round() as i64, centre_px.y.round() as i64];
-            let m = rt + 2;
-            let frect = PixelRect {
-                min_px: [cc[0] - m - 1, cc[1] - m - 1],
-                max_px: [cc[0] + m + 1, cc[1] + m + 1],
-            };
-            if frect.min_px[0] < 0
-                || frect.min_px[1] < 0
-                || frect.max_px[0] >= image.width() as i64
-                || frect.max_px[1] >= image.height() as i64
-            {
+            let Some(Region {
+                rays,
+                data,
+                pos,
+                saturated,
+            }) = Region::new(image, camera, cc, rt + 2)?
+            else {
                 return not_found("the tag runs off the image".into());
-            }
-            let rays = Rays::new(camera, frect)?;
-            let (fw, fh) = (rays.width() - 2, rays.height() - 2);
-            let half = (m as f64).max(1.0);
-            let mut data = Vec::with_capacity(fw * fh);
-            let mut pos = Vec::with_capacity(fw * fh);
-            let mut saturated = Vec::with_capacity(fw * fh);
-            for j in 0..fh {
-                for i in 0..fw {
-                    let (s, l) = (
-                        frect.min_px[0] + 1 + i as i64,
-                        frect.min_px[1] + 1 + j as i64,
-                    );
-                    data.push(f64::from(image.get(s, l).unwrap_or(0.0)));
-                    pos.push(((s - cc[0]) as f64 / half, (l - cc[1]) as f64 / half));
-                    saturated.push(image.is_saturated(s, l));
-                }
-            }
+            };
             let mut fit = Fit {
                 rays,
                 id: tag.id,
@@ -589,7 +558,7 @@ pub fn detect_tag(
                 e_depth: to_tag * (range / size_px),
                 r_ref: prior.rotation,
                 axes: [a1, a2, n_ref],
-                usable: vec![true; fw * fh],
+                usable: vec![true; data.len()],
                 data,
                 pos,
                 prior_weight: noise.max(1e-6) / TILT_PRIOR_SIGMA_RAD,
