@@ -50,9 +50,15 @@ use crate::geometry::kinematics::Polarity;
 /// 4·(1 + 36 + 630)/2³⁶ ≈ 4e-8).
 pub const MAX_HAMMING_BITS: u32 = 2;
 
-/// Smallest cell accepted, pixels. A cell narrower than this is not read reliably at the
-/// study's blur of 1 px: its centre pixel then mixes in its neighbours' level.
-pub const MIN_CELL_PX: f64 = 1.5;
+/// Smallest cell accepted, pixels, along the narrower (foreshortened) axis. The finest
+/// pattern a tag carries, cells alternating black and white, has a period of two cells;
+/// the pixel grid resolves periods of two pixels and longer (its Nyquist limit). Cells
+/// under a pixel alias: the pattern the pixels record is no longer the tag's, and no
+/// reader can tell its cells apart. The matched-filter reading holds down to that limit:
+/// in the cell sweep (`cargo run --release --example tag_study cells`, docs/detection.md)
+/// tags with cells of 1.1–1.75 px at 60° read with no cell wrong at 0.5 px of blur, and
+/// at 1 px of blur misread only as refusals, never as the tag.
+pub const MIN_CELL_PX: f64 = 1.0;
 
 /// Cells from the centre to the white border's outer edge.
 const WHITE_EDGE_CELLS: f64 = 5.0;

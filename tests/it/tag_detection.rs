@@ -232,6 +232,82 @@ fn across_the_hazcam_field_the_corners_are_found_to_the_targets() {
 }
 
 #[test]
+fn oblique_tags_are_read_down_to_cells_of_a_pixel_and_refused_below() {
+    // Tags at 60°, 0.7 to 2.5 m from the hazcam, turned in their plane so that the tilt
+    // foreshortens one cell axis (by cos 60° = 0.5) or both less: their narrower cell is
+    // about 0.5 to 2 px wide. The finest pattern a tag carries (cells alternating) has a
+    // period of two cells, and the pixels resolve periods of two pixels and longer, so a
+    // cell of a pixel or more can be read and one well under cannot:
+    // * cells of 1.2 px or more: found, every time, as the arm model's tag (1.5 px was
+    //   the old gate, which refused the 60° tags the study renders at 0.9 m);
+    // * cells of 0.9 px or less: not found, whether the gate (measured at the fitted pose,
+    //   hence the margin) or the reading refuses them;
+    // * whatever is found has its corners within 0.3 px, the pixel σ the service assumes
+    //   for a pair that states none, which the observation's covariance is built on.
+    let cam = hazcam();
+    let [w, h] = cam.dimensions_px().expect("size");
+    let centre_px = Vector2::new(f64::from(w) * 0.45, f64::from(h) * 0.55);
+    let (mut readable, mut unreadable, mut between) = (0, 0, 0);
+    let mut k = 0;
+    for range in [0.7, 0.8, 1.0, 2.2, 2.5] {
+        for turn in [0.0, 30.0, 60.0, 90.0] {
+            k += 1;
+            let scene = scene_at(&cam, centre_px, range, 60.0, turn);
+            let img = render_tag(
+                &cam,
+                w as usize,
+                h as usize,
+                &scene,
+                &exposure(0.5, 50.0, 4000 + k),
+            )
+            .expect("render");
+            let at = |x: f64, y: f64| {
+                cam.project_point(&(scene.centre_m + scene.rotation * Vector3::new(x, y, 0.0)))
+                    .expect("in view")
+            };
+            let cell = SIDE_M / 8.0;
+            let cell_px = (at(cell, 0.0) - at(0.0, 0.0))
+                .norm()
+                .min((at(0.0, cell) - at(0.0, 0.0)).norm());
+            let found = detect(&img, &cam, &prior_of(scene.centre_m, scene.rotation), ID);
+            if let Ok(d) = &found {
+                assert_eq!(d.reading.id, ID);
+                for (f, t) in d.corners.iter().zip(&true_corners(&cam, &scene)) {
+                    assert!(
+                        (f - t).norm() < 0.3,
+                        "{range} m, turn {turn}°, cells {cell_px:.2} px: corner off by {:.3} px",
+                        (f - t).norm()
+                    );
+                }
+            }
+            if cell_px >= 1.2 {
+                readable += 1;
+                assert!(
+                    found.is_ok(),
+                    "{range} m, turn {turn}°, cells {cell_px:.2} px: {:?}",
+                    found.err()
+                );
+            } else if cell_px <= 0.9 {
+                unreadable += 1;
+                assert!(
+                    matches!(found, Err(DetectError::NotFound(_))),
+                    "{range} m, turn {turn}°, cells {cell_px:.2} px: found"
+                );
+            } else {
+                between += 1;
+            }
+        }
+    }
+    eprintln!(
+        "cells of 1.2 px or more: {readable}; 0.9 px or less: {unreadable}; between: {between}"
+    );
+    assert!(
+        readable >= 8 && unreadable >= 4,
+        "{readable} readable, {unreadable} not"
+    );
+}
+
+#[test]
 fn a_glint_on_the_tag_is_counted_and_another_or_a_turned_tag_is_not_taken() {
     let cam = hazcam();
     let [w, h] = cam.dimensions_px().expect("size");
