@@ -1,6 +1,7 @@
 //! A detection's crop for people: the sensor's values stretched to 8 bits between the
 //! crop's 1st and 99th percentiles, with the found pixel marked by a green cross and the
-//! predicted one by a red ring, as an RGB PNG.
+//! predicted one by a red ring, as an RGB PNG. A tag's four corners found are outlined in
+//! green, its first corner in the layout's order (−s/2, −s/2) marked by a yellow square.
 
 use crate::service::images::CropView;
 
@@ -39,6 +40,27 @@ pub fn marked_png(view: &CropView) -> Result<Vec<u8>, String> {
         if d.abs() > 1 {
             put(&mut rgb, w, h, fs + d, fl, [0, 255, 0]);
             put(&mut rgb, w, h, fs, fl + d, [0, 255, 0]);
+        }
+    }
+    let corners = &view.corners_px;
+    for (k, a) in corners.iter().enumerate() {
+        let b = corners[(k + 1) % corners.len()];
+        // One dot per half pixel along the edge (the crop is at most 128 px across, so a
+        // stored corner far outside it still costs a bounded loop).
+        let steps = ((b[0] - a[0]).hypot(b[1] - a[1]) * 2.0).clamp(1.0, 1024.0) as usize;
+        for i in 0..=steps {
+            let t = i as f64 / steps as f64;
+            let s = (a[0] + t * (b[0] - a[0])).round() as i64;
+            let l = (a[1] + t * (b[1] - a[1])).round() as i64;
+            put(&mut rgb, w, h, s, l, [0, 255, 0]);
+        }
+    }
+    if let Some(first) = corners.first() {
+        let (s, l) = (first[0].round() as i64, first[1].round() as i64);
+        for ds in -1..=1 {
+            for dl in -1..=1 {
+                put(&mut rgb, w, h, s + ds, l + dl, [255, 255, 0]);
+            }
         }
     }
     for k in 0..48 {

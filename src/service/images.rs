@@ -86,6 +86,8 @@ pub struct CropView {
     pub found_px: [f64; 2],
     /// Where the arm predicted it, crop pixels (may lie outside the crop).
     pub predicted_px: [f64; 2],
+    /// A tag's corners found, crop pixels, in the layout's order (empty for a ring).
+    pub corners_px: Vec<[f64; 2]>,
 }
 
 /// The fiducial found in one eye.
@@ -141,6 +143,7 @@ pub fn crop_view(crop: &NewCrop) -> Result<CropView, Problem> {
         image,
         found_px: rel(crop.found_px),
         predicted_px: rel(crop.predicted_px),
+        corners_px: crop.corners_px.iter().map(|c| rel(*c)).collect(),
     })
 }
 
@@ -553,6 +556,7 @@ impl Service {
                 origin_px: d.crop.origin_px,
                 found_px: [d.detection.pixel.x, d.detection.pixel.y],
                 predicted_px: [d.window.predicted_pixel.x, d.window.predicted_pixel.y],
+                corners_px: d.detection.corners.iter().map(|c| [c.x, c.y]).collect(),
             });
         }
         let recorded = self

@@ -66,7 +66,18 @@ pub struct NewObservation {
 }
 
 /// A stored crop with its observation's id and eye first.
-type CropRowOf = (i64, String, Vec<u8>, i64, i64, f64, f64, f64, f64);
+type CropRowOf = (
+    i64,
+    String,
+    Vec<u8>,
+    i64,
+    i64,
+    f64,
+    f64,
+    f64,
+    f64,
+    Option<String>,
+);
 
 /// A crop of one eye's image around the fiducial.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,6 +92,8 @@ pub struct NewCrop {
     pub found_px: [f64; 2],
     /// Where the arm predicted it, image pixels.
     pub predicted_px: [f64; 2],
+    /// A tag's four corners found, image pixels, in the layout's order (empty for a ring).
+    pub corners_px: Vec<[f64; 2]>,
 }
 
 impl NewObservation {
@@ -380,8 +393,8 @@ pub(super) async fn insert_observation(
     for c in &o.crops {
         sqlx::query(
             "INSERT INTO observation_crops (observation_id, eye, png, origin_sample_px, origin_line_px,
-                found_sample_px, found_line_px, predicted_sample_px, predicted_line_px)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                found_sample_px, found_line_px, predicted_sample_px, predicted_line_px, corners_json)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
         )
         .bind(id)
         .bind(c.eye)
@@ -392,6 +405,11 @@ pub(super) async fn insert_observation(
         .bind(c.found_px[1])
         .bind(c.predicted_px[0])
         .bind(c.predicted_px[1])
+        .bind(if c.corners_px.is_empty() {
+            None
+        } else {
+            Some(serde_json::to_string(&c.corners_px).map_err(|e| StoreError::Corrupt(e.to_string()))?)
+        })
         .execute(&mut **tx)
         .await?;
     }
@@ -435,17 +453,22 @@ impl Store {
         let list = serde_json::to_string(ids).map_err(|e| StoreError::Corrupt(e.to_string()))?;
         let rows: Vec<CropRowOf> = sqlx::query_as(
             "SELECT observation_id, eye, png, origin_sample_px, origin_line_px, found_sample_px,
-                found_line_px, predicted_sample_px, predicted_line_px
+                found_line_px, predicted_sample_px, predicted_line_px, corners_json
              FROM observation_crops WHERE observation_id IN (SELECT value FROM json_each(?))
              ORDER BY observation_id, eye",
         )
         .bind(list)
         .fetch_all(&self.pool)
         .await?;
-        Ok(rows
-            .into_iter()
-            .map(|(id, eye, png, os, ol, fs, fl, ps, pl)| {
-                (
+        rows.into_iter()
+            .map(|(id, eye, png, os, ol, fs, fl, ps, pl, corners)| {
+                let corners_px = match corners {
+                    None => Vec::new(),
+                    Some(text) => serde_json::from_str(&text).map_err(|e| {
+                        StoreError::Corrupt(format!("the corners of observation {id}'s crop: {e}"))
+                    })?,
+                };
+                Ok((
                     id,
                     NewCrop {
                         eye: if eye == "left" { "left" } else { "right" },
@@ -453,10 +476,11 @@ impl Store {
                         origin_px: [os, ol],
                         found_px: [fs, fl],
                         predicted_px: [ps, pl],
+                        corners_px,
                     },
-                )
+                ))
             })
-            .collect())
+            .collect()
     }
 
     /// The crop of one eye of an observation, when it was made from images.

@@ -927,6 +927,57 @@ async fn an_apriltag_is_found_and_read_and_its_corners_make_a_full_pose_observat
     assert!(miss < 0.0023, "correction {c:?} vs {C:?}: {miss:.5} m");
     assert!(obs["pose_correction"].is_object(), "{obs}");
     assert_eq!(obs["accepted"], true, "{}", obs["flags"]);
+    // Each crop outlines the corners found: its first corner (the layout's first) in
+    // yellow, the middle of every edge in green (within a pixel: the outline is dotted
+    // every half pixel, so a dot lies within 0.25 px of the exact middle). The crop is the 128 px square whose first
+    // pixel is the found centre rounded, less 64 (the tag is in the middle of the image,
+    // so the square is not clipped).
+    let id = obs["id"].as_i64().expect("id");
+    for eye in ["left", "right"] {
+        let d = &obs["detections"][eye];
+        let at = |v: &Value| [v[0].as_f64().expect("s"), v[1].as_f64().expect("l")];
+        let centre = at(&d["pixel"]);
+        let origin = centre.map(|c| c.round() - 64.0);
+        let corners: Vec<[f64; 2]> = d["corners"]
+            .as_array()
+            .expect("corners")
+            .iter()
+            .map(|c| {
+                let p = at(c);
+                [p[0] - origin[0], p[1] - origin[1]]
+            })
+            .collect();
+        let png = server
+            .api()
+            .get(server.url(&format!("/v1/observations/{id}/crops/{eye}.png")))
+            .send()
+            .await
+            .expect("crop")
+            .bytes()
+            .await
+            .expect("bytes");
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png.to_vec()))
+            .read_info()
+            .expect("png");
+        let mut rgb = vec![0; reader.output_buffer_size().expect("size")];
+        let info = reader.next_frame(&mut rgb).expect("frame");
+        assert_eq!((info.width, info.height), (128, 128));
+        let colour = |p: [f64; 2]| {
+            let k = 3 * (p[1].round() as usize * 128 + p[0].round() as usize);
+            [rgb[k], rgb[k + 1], rgb[k + 2]]
+        };
+        assert_eq!(colour(corners[0]), [255, 255, 0], "{eye}: first corner");
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+            let green = (-1..=1).any(|ds| {
+                (-1..=1).any(|dl| {
+                    colour([mid[0] + f64::from(ds), mid[1] + f64::from(dl)]) == [0, 255, 0]
+                })
+            });
+            assert!(green, "{eye}: edge {k}");
+        }
+    }
     let before = history_count(&server).await;
 
     // Another tag where this one should be: not found, and the answer says what it read.
