@@ -93,29 +93,58 @@ fn a_drift_from_a_known_sol_gives_its_rate_and_its_start() {
 }
 
 #[test]
-fn a_drift_over_the_whole_mission_gives_its_rate_with_an_interval_that_holds_it() {
+fn a_drift_over_the_whole_mission_gives_its_rate_with_intervals_that_hold_it_95_times_in_100() {
+    // 200 missions, each of 1000 vectors (500 sols, every 4th of 2000, two a sol) drifting
+    // 1.5 mm per 100 sols, under its own seed. One mission would say little: its 95 %
+    // interval misses the true rate in 1 of 20 seeds. Counted instead:
+    // * intervals missing 1.5: 10 expected, sd √(200·0.05·0.95) ≈ 3.1, held to [1, 19]
+    //   (±3 sd). Two-sided: an interval too wide (one that never misses) fails too.
+    // * a straight drift is not a change: the change test's false-alarm rate is at most
+    //   `change_alpha` (1 %) a report, 2 expected of 200; P(Binomial(200, 0.01) ≥ 9) ≈ 2e-4,
+    //   so at most 8.
+    // * the slope itself is within 10 % of the rate in every mission: the per-sol medians
+    //   of two vectors scatter by about 0.4 mm, so over 500 sols spread across 2000 the
+    //   slope's sd is about 0.4/(√500·577)·100 ≈ 0.003 mm per 100 sols, fifty times under
+    //   the 0.15 allowed.
+    // * 1.5 is under the 2 mm per 100 sols threshold, so no mission raises a trend alert:
+    //   that needs a slope 150 sd away.
+    const SEEDS: u64 = 200;
     let rate = 1.5;
-    let v = field(
-        2,
-        CELL_A,
-        0..2000,
-        4,
-        2,
-        |s| 5.0 + rate * s as f64 / 100.0,
-        1,
+    let (mut misses, mut changes) = (0, 0);
+    for seed in 0..SEEDS {
+        let v = field(
+            5000 + seed,
+            CELL_A,
+            0..2000,
+            4,
+            2,
+            |s| 5.0 + rate * s as f64 / 100.0,
+            1,
+        );
+        let r = report(&v);
+        let t = &r.overall.trend;
+        assert_eq!((t.sols, t.vectors), (500, 1000));
+        let slope = t.slope_mm_per_100_sols.expect("slope");
+        assert!((slope - rate).abs() <= 0.1 * rate, "seed {seed}: {slope}");
+        let [lo, hi] = t.ci_mm_per_100_sols.expect("ci");
+        assert!(lo > 0.0, "seed {seed}: [{lo}, {hi}]");
+        misses += usize::from(!(lo <= rate && rate <= hi));
+        changes += usize::from(r.overall.change.sol.is_some());
+        assert!(
+            !kinds(&r.overall).contains(&"trend"),
+            "seed {seed}: {:?}",
+            r.overall.alerts
+        );
+    }
+    eprintln!("{SEEDS} drifting missions: intervals missing the rate {misses}, changes {changes}");
+    assert!(
+        (1..=19).contains(&misses),
+        "{misses} of {SEEDS} intervals miss"
     );
-    let r = report(&v);
-    let t = &r.overall.trend;
-    let slope = t.slope_mm_per_100_sols.expect("slope");
-    assert!((slope - rate).abs() <= 0.1 * rate, "{slope}");
-    let [lo, hi] = t.ci_mm_per_100_sols.expect("ci");
-    assert!(lo <= rate && rate <= hi && lo > 0.0, "[{lo}, {hi}]");
-    assert_eq!(t.sols, 500);
-    assert_eq!(t.vectors, 1000);
-    // A straight drift is not a change.
-    assert_eq!(r.overall.change.sol, None, "{:?}", r.overall.change);
-    // Below the 2 mm per 100 sols default: no trend alert.
-    assert!(!kinds(&r.overall).contains(&"trend"));
+    assert!(
+        changes <= 8,
+        "{changes} of {SEEDS} straight drifts called a change"
+    );
 }
 
 #[test]
@@ -188,25 +217,50 @@ fn pure_noise_raises_alerts_and_misses_zero_at_the_stated_rates_over_many_seeds(
 
 #[test]
 fn a_drift_in_one_cell_shows_there_and_not_in_the_other() {
-    let mut v = field(5, CELL_A, 0..800, 2, 2, |s| 6.0 + 4.0 * s as f64 / 100.0, 1);
-    let n = v.len() as i64;
-    v.extend(field(6, CELL_B, 0..800, 2, 2, |_| 6.0, n + 1));
-    let r = report(&v);
-    assert_eq!(r.cells.len(), 2);
+    // Cell A drifts 4 mm per 100 sols, cell B is steady, 400 vectors each. The drift in A
+    // is found in every report (its slope, 4 mm per 100 sols, is hundreds of sd from 0).
+    // What B shows is a matter of chance, so it is counted over 200 seeds:
+    // * B alerted: at most the stated rates, 5 % for trends and 1 % for changes (the
+    //   step-up keeps each true null's chance of discovery at or under its rate), so 6 %:
+    //   12 of 200, sd 3.4; at most 22 (+3 sd).
+    // * B's 95 % interval missing 0: 10 expected, sd 3.1, held to [1, 19] (±3 sd).
+    const SEEDS: u64 = 200;
     let key_a = epec::store::cell_key(&CELL_A);
     let key_b = epec::store::cell_key(&CELL_B);
-    let a = r.cells.iter().find(|c| c.key == key_a).expect("cell A");
-    let b = r.cells.iter().find(|c| c.key == key_b).expect("cell B");
-    let slope_a = a.group.trend.slope_mm_per_100_sols.expect("slope");
-    assert!((slope_a - 4.0).abs() <= 0.4, "{slope_a}");
-    assert!(kinds(&a.group).contains(&"trend"));
-    assert!(a.group.alerts.iter().all(|x| x.cell == Some(key_a)));
-    assert!(b.group.alerts.is_empty(), "{:?}", b.group.alerts);
-    let [lo, hi] = b.group.trend.ci_mm_per_100_sols.expect("ci");
-    assert!(lo <= 0.0 && 0.0 <= hi, "[{lo}, {hi}]");
-    for (c, p) in a.centre_m.iter().zip(CELL_A) {
-        assert!((c - p).abs() <= 0.025);
+    let (mut b_alerted, mut b_misses) = (0, 0);
+    for seed in 0..SEEDS {
+        let mut v = field(
+            7000 + 2 * seed,
+            CELL_A,
+            0..800,
+            2,
+            2,
+            |s| 6.0 + 4.0 * s as f64 / 100.0,
+            1,
+        );
+        let n = v.len() as i64;
+        v.extend(field(7001 + 2 * seed, CELL_B, 0..800, 2, 2, |_| 6.0, n + 1));
+        let r = report(&v);
+        assert_eq!(r.cells.len(), 2);
+        let a = r.cells.iter().find(|c| c.key == key_a).expect("cell A");
+        let b = r.cells.iter().find(|c| c.key == key_b).expect("cell B");
+        let slope_a = a.group.trend.slope_mm_per_100_sols.expect("slope");
+        assert!((slope_a - 4.0).abs() <= 0.4, "seed {seed}: {slope_a}");
+        assert!(kinds(&a.group).contains(&"trend"), "seed {seed}");
+        assert!(a.group.alerts.iter().all(|x| x.cell == Some(key_a)));
+        assert!(b.group.alerts.iter().all(|x| x.cell == Some(key_b)));
+        for (c, p) in a.centre_m.iter().zip(CELL_A) {
+            assert!((c - p).abs() <= 0.025);
+        }
+        b_alerted += usize::from(!b.group.alerts.is_empty());
+        let [lo, hi] = b.group.trend.ci_mm_per_100_sols.expect("ci");
+        b_misses += usize::from(!(lo <= 0.0 && 0.0 <= hi));
     }
+    eprintln!(
+        "{SEEDS} reports: steady cell alerted {b_alerted}, its interval missing 0 {b_misses}"
+    );
+    assert!(b_alerted <= 22, "{b_alerted} of {SEEDS}");
+    assert!((1..=19).contains(&b_misses), "{b_misses} of {SEEDS}");
 }
 
 #[test]
