@@ -2,8 +2,10 @@
 //! line: a ring rendered through Opportunity's hazcam pair where the "real" arm put it,
 //! found in both images, and the correction vector within what the detection error
 //! predicts; a dry run that stores nothing; the crops; a miss answered 422 naming the eye
-//! and the window; a glint rejecting the vector; the image body limit; and a MER product
-//! rebuilt around a real label, decoded and detected through the label's own camera.
+//! and the window; a glint rejecting the vector; the image body limit; a MER product
+//! rebuilt around a real label, decoded and detected through the label's own camera; and
+//! a pair of MER products whose labels alone give the sol, joints and pair, through the
+//! API and the command line.
 
 use std::path::Path;
 
@@ -146,15 +148,24 @@ async fn post_images_of(
 ) -> (StatusCode, Value) {
     let joints = serde_json::to_string(&Q).expect("json");
     let dry = if dry_run { "true" } else { "false" };
-    let (ct, body) = multipart(&[
-        ("left", Some("left.png"), left),
-        ("right", Some("right.png"), right),
-        ("fiducial", None, fiducial.as_bytes()),
-        ("sol", None, b"812"),
-        ("joints_rad", None, joints.as_bytes()),
-        ("stereo_pair", None, b"front_hazcam"),
-        ("dry_run", None, dry.as_bytes()),
-    ]);
+    post_form(
+        server,
+        &[
+            ("left", Some("left.png"), left),
+            ("right", Some("right.png"), right),
+            ("fiducial", None, fiducial.as_bytes()),
+            ("sol", None, b"812"),
+            ("joints_rad", None, joints.as_bytes()),
+            ("stereo_pair", None, b"front_hazcam"),
+            ("dry_run", None, dry.as_bytes()),
+        ],
+    )
+    .await
+}
+
+/// POST a form of `parts` to the from-images route.
+async fn post_form(server: &Serve, parts: &[Part<'_>]) -> (StatusCode, Value) {
+    let (ct, body) = multipart(parts);
     let r = server
         .api()
         .post(server.url("/v1/rovers/mer-b/observations/from-images"))
@@ -1154,4 +1165,170 @@ fn a_mer_product_rebuilt_around_a_real_label_is_decoded_and_its_tags_corners_fou
         );
     }
     assert_eq!(d.detection.reading.map(|r| r.id), Some(TAG_ID));
+}
+
+/// The sol-4004 label pair (the real left label, and its right-eye version) with the
+/// arm's five joint encoders set to `Q`, which holds the turret in the hazcams' view (at
+/// the label's own joints the arm is raised above it).
+fn label_pair_at_q() -> (String, String) {
+    let at_q = |text: String| {
+        let edited = text
+            .replace(
+                "(-0.11828 <rad>,-0.899988 <rad>,",
+                "(0.05 <rad>,0.45 <rad>,",
+            )
+            .replace("0.499998 <rad>,1.57077 <rad>,", "1.05 <rad>,0.05 <rad>,")
+            .replace(
+                "-1.57096 <rad>,-0.121392 <rad>,",
+                "0.0 <rad>,-0.121392 <rad>,",
+            );
+        assert_ne!(edited, text);
+        edited
+    };
+    (
+        at_q(crate::labels::text(crate::labels::SOL_4004)),
+        at_q(crate::labels::right_label_of_sol_4004()),
+    )
+}
+
+#[tokio::test]
+async fn two_mer_products_alone_make_the_observation_through_the_api() {
+    use epec::formats::mer_label::MerLabel;
+    const BIN: &str = env!("CARGO_BIN_EXE_epec");
+    let dir = tempfile::tempdir().expect("dir");
+    let db = dir.path().join("pds.db");
+    let server = Serve::start_on(&db, &[]).expect("serve");
+    let (st, v) = post_json(
+        &server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": ring_arm_doc()}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let (left_label, right_label) = label_pair_at_q();
+    let scene = true_scene();
+    // Each eye rendered through its own label's camera model, and wrapped as a MER
+    // product: the label, its VICAR records, the 16-bit image.
+    let product = |label: &str, seed: u64| {
+        let parsed = MerLabel::parse(label).expect("label");
+        assert_eq!(parsed.idd.as_ref().expect("arm").encoders_rad, Q);
+        let img =
+            render_ring(&parsed.camera.model, 1024, 1024, &scene, &exposure(seed)).expect("render");
+        let values: Vec<u16> = img.pixels().iter().map(|&v| v as u16).collect();
+        (
+            crate::images::mer_product(label, &values),
+            parsed.camera.model,
+        )
+    };
+    let (left, lcam) = product(&left_label, 41);
+    let (right, rcam) = product(&right_label, 42);
+    let (l_name, r_name) = (
+        "1F483644096EFFCMX8P1214L0M1.IMG",
+        "1F483644096EFFCMX8P1214R0M1.IMG",
+    );
+    // The labels give the sol, the joints and the pair: giving one as well is refused,
+    // and nothing is stored.
+    let before = history_count(&server).await;
+    let (st, p) = post_form(
+        &server,
+        &[
+            ("left", Some(l_name), &left),
+            ("right", Some(r_name), &right),
+            ("fiducial", None, b"ring"),
+            ("sol", None, b"4004"),
+        ],
+    )
+    .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert!(
+        p["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("sol is given by the images' labels")),
+        "{p}"
+    );
+    assert_eq!(history_count(&server).await, before);
+
+    let (st, obs) = post_form(
+        &server,
+        &[
+            ("left", Some(l_name), &left),
+            ("right", Some(r_name), &right),
+            ("fiducial", None, b"ring"),
+        ],
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{obs}");
+    assert_eq!(obs["sol"], 4004);
+    assert_eq!(obs["stereo_pair"]["name"], "front_hazcam");
+    assert_eq!(obs["joints_rad"], json!(Q));
+    assert_eq!(
+        obs["source_products"],
+        json!(["1F483644096EFFCMX8P1214L0M1", "1F483644096EFFCMX8P1214R0M1"])
+    );
+    // The attitude as printed in the label.
+    assert_eq!(obs["gravity_rover"], json!([0.140262, 0.0243029, 0.989816]));
+    for (eye, cam) in [("left", &lcam), ("right", &rcam)] {
+        let d = &obs["detections"][eye];
+        let truth = cam.project_point(&scene.centre_m).expect("in view");
+        let found = Vector2::new(
+            d["pixel"][0].as_f64().expect("s"),
+            d["pixel"][1].as_f64().expect("l"),
+        );
+        // The detector's target: 0.15 px at the 95th percentile.
+        assert!(
+            (found - truth).norm() < 0.15,
+            "{eye}: found {found:?}, truth {truth:?}"
+        );
+        assert_eq!(
+            d["product_id"],
+            obs["source_products"][usize::from(eye == "right")]
+        );
+    }
+    // The vector is C within what the detection error predicts: as for the PNG pair, at
+    // most 0.3 px of disparity, 2.3 mm on the hazcams. (Each eye is rendered through its
+    // label's model as printed, to six digits; the service triangulates through the
+    // registered pair those models matched.)
+    let c = v3(&obs["correction_m"]);
+    let miss = (c - Vector3::from(C)).norm();
+    assert!(miss < 0.0023, "correction {c:?} vs {C:?}: {miss:.5} m");
+    assert_eq!(history_count(&server).await, before + 1);
+    server.kill();
+
+    // The command line, from the two files alone: the same observation stored again.
+    let (lp, rp) = (dir.path().join(l_name), dir.path().join(r_name));
+    std::fs::write(&lp, &left).expect("write");
+    std::fs::write(&rp, &right).expect("write");
+    let out = std::process::Command::new(BIN)
+        .args([
+            "observe",
+            "--db",
+            db.to_str().expect("db"),
+            "--rover",
+            "mer-b",
+            "--fiducial",
+            "ring",
+            "--left",
+            lp.to_str().expect("l"),
+            "--right",
+            rp.to_str().expect("r"),
+        ])
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cli: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(cli["id"].is_i64() && cli["id"] != obs["id"], "{cli}");
+    for field in [
+        "sol",
+        "joints_rad",
+        "source_products",
+        "left_pixel",
+        "right_pixel",
+        "correction_m",
+    ] {
+        assert_eq!(cli[field], obs[field], "{field}");
+    }
 }

@@ -19,7 +19,7 @@ fn path(product: &str) -> PathBuf {
         .join(format!("{product}.lbl"))
 }
 
-fn text(product: &str) -> String {
+pub fn text(product: &str) -> String {
     std::fs::read_to_string(path(product)).expect("label")
 }
 
@@ -28,7 +28,7 @@ fn label(product: &str) -> MerLabel {
 }
 
 const SOL_4000: &str = "1F483288473EFFCMUFP1214L0M1";
-const SOL_4004: &str = "1F483644096EFFCMX8P1214L0M1";
+pub const SOL_4004: &str = "1F483644096EFFCMX8P1214L0M1";
 const SOL_4173: &str = "1F498644828EFFCONGP1214L0M1";
 const SOL_4087: &str = "1N491020376ILFCNY9P0706L0M1";
 const SOL_4709: &str = "1N546228391RADCYELP0684L0M1";
@@ -442,7 +442,7 @@ use crate::common;
 /// camera model of the service's right hazcam printed to six significant digits as
 /// labels print them. (No right-eye label of that sol is in the repository; the built-in
 /// right hazcam is itself a stand-in, `models/mer-b/front_hazcam_right.cahvore`.)
-fn right_label_of_sol_4004() -> String {
+pub fn right_label_of_sol_4004() -> String {
     text(SOL_4004)
         .replace(
             "FRAME_ID                         = LEFT",
