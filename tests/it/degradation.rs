@@ -297,3 +297,51 @@ fn the_plot_marks_the_change_and_shows_every_panel() {
         std::fs::write(std::path::Path::new(&dir).join("degradation.svg"), &svg).expect("write");
     }
 }
+
+#[test]
+fn a_small_fields_drift_reads_low_in_its_magnitude_by_the_noise_bias_and_true_in_its_components() {
+    // A field growing from 8 mm by 3 mm per 100 sols over 400 sols, 5 vectors a sol every
+    // 2nd sol, each component with 2 mm of noise. The noise lengthens |c| by about
+    // tr Σ_across/(2|c|) = 8/(2|c|) mm (two axes across the vector, 4 mm² each), 0.5 mm
+    // at 8 mm and 0.2 mm at 20 mm, so the magnitude's slope reads low: the Theil–Sen slope
+    // of 4/(8 + 3t) over t in [0, 4] hundred sols is −0.065 mm per 100 sols (worked out
+    // apart, on a fine grid). The components carry no such bias, so the x component's
+    // slope reads its true 0.6 × 3 = 1.8. One report's slopes scatter by about 1.1 mm
+    // (the per-sol median of 5) / (√200 · 116 sols) · 100 ≈ 0.07 mm per 100 sols, so the
+    // means over 100 seeds by about 0.007: each is held within 0.025 (3.5 of those) of
+    // its prediction. docs/reports.md states the attenuation and why the magnitude is not
+    // debiased with the vectors' stated covariances.
+    const SEEDS: u64 = 100;
+    let rate = 3.0;
+    let noise = Normal::new(0.0, 2.0).expect("normal");
+    let dir = [0.6, -0.64, 0.48];
+    let (mut magnitude, mut x) = (0.0, 0.0);
+    for seed in 0..SEEDS {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9000 + seed);
+        let mut v = Vec::new();
+        for sol in (0..400i64).step_by(2) {
+            for _ in 0..5 {
+                let m = 8.0 + rate * sol as f64 / 100.0;
+                let c = dir.map(|d| (d * m + noise.sample(&mut rng)) / 1000.0);
+                v.push(Sample {
+                    id: v.len() as i64 + 1,
+                    sol,
+                    location_m: CELL_A,
+                    correction_m: c,
+                });
+            }
+        }
+        let r = report(&v);
+        magnitude += r.overall.trend.slope_mm_per_100_sols.expect("slope");
+        x += r.overall.component_trends[0]
+            .slope_mm_per_100_sols
+            .expect("slope");
+    }
+    let (magnitude, x) = (magnitude / SEEDS as f64, x / SEEDS as f64);
+    eprintln!(
+        "mean slopes over {SEEDS} seeds: magnitude {magnitude:.4}, x {x:.4} (true {rate}, {})",
+        0.6 * rate
+    );
+    assert!((magnitude - (rate - 0.065)).abs() <= 0.025, "{magnitude}");
+    assert!((x - 0.6 * rate).abs() <= 0.025, "{x}");
+}
