@@ -63,6 +63,17 @@ pub fn ring_arm_doc() -> Value {
     doc
 }
 
+/// Register [`ring_arm_doc`] as the rover's arm model.
+async fn with_ring_arm(server: &Serve) {
+    let (st, v) = post_json(
+        server,
+        "/v1/rovers/mer-b/arm-models",
+        &json!({"arm_model": ring_arm_doc()}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+}
+
 /// The ring where the real arm puts it at `Q`: the kinematic pose moved by `−C`.
 fn true_scene() -> RingScene {
     scene_of("ring")
@@ -195,13 +206,7 @@ async fn history_count(server: &Serve) -> usize {
 #[tokio::test]
 async fn an_observation_from_two_rendered_images_gives_the_vector_the_arm_error_made() {
     let server = Serve::start();
-    let (st, v) = post_json(
-        &server,
-        "/v1/rovers/mer-b/arm-models",
-        &json!({"arm_model": ring_arm_doc()}),
-    )
-    .await;
-    assert_eq!(st, StatusCode::CREATED, "{v}");
+    with_ring_arm(&server).await;
     let scene = true_scene();
     let (left, right) = pngs(&scene, &exposure(1));
     let (l, r) = builtin_pair("mer-b", "front_hazcam").expect("pair");
@@ -350,13 +355,7 @@ async fn an_observation_from_two_rendered_images_gives_the_vector_the_arm_error_
 #[tokio::test]
 async fn a_miss_names_the_eye_and_window_a_glint_rejects_and_bad_forms_change_nothing() {
     let server = Serve::start();
-    let (st, v) = post_json(
-        &server,
-        "/v1/rovers/mer-b/arm-models",
-        &json!({"arm_model": ring_arm_doc()}),
-    )
-    .await;
-    assert_eq!(st, StatusCode::CREATED, "{v}");
+    with_ring_arm(&server).await;
     let scene = true_scene();
     let before = history_count(&server).await;
 
@@ -700,13 +699,7 @@ async fn epec_detect_prints_the_detections_and_epec_observe_records_them() {
     let db = dir.path().join("cli.db");
     {
         let server = Serve::start_on(&db, &[]).expect("serve");
-        let (st, v) = post_json(
-            &server,
-            "/v1/rovers/mer-b/arm-models",
-            &json!({"arm_model": ring_arm_doc()}),
-        )
-        .await;
-        assert_eq!(st, StatusCode::CREATED, "{v}");
+        with_ring_arm(&server).await;
         server.kill();
     }
     let scene = true_scene();
@@ -893,13 +886,7 @@ fn tag_pngs(scene: &TagScene, seed: u64) -> (Vec<u8>, Vec<u8>) {
 #[tokio::test]
 async fn an_apriltag_is_found_and_read_and_its_corners_make_a_full_pose_observation() {
     let server = Serve::start();
-    let (st, v) = post_json(
-        &server,
-        "/v1/rovers/mer-b/arm-models",
-        &json!({"arm_model": ring_arm_doc()}),
-    )
-    .await;
-    assert_eq!(st, StatusCode::CREATED, "{v}");
+    with_ring_arm(&server).await;
     let scene = tag_scene(TAG_ID, 0.0);
     let (left, right) = tag_pngs(&scene, 11);
     let cams = builtin_pair("mer-b", "front_hazcam").expect("pair");
@@ -1198,13 +1185,7 @@ async fn two_mer_products_alone_make_the_observation_through_the_api() {
     let dir = tempfile::tempdir().expect("dir");
     let db = dir.path().join("pds.db");
     let server = Serve::start_on(&db, &[]).expect("serve");
-    let (st, v) = post_json(
-        &server,
-        "/v1/rovers/mer-b/arm-models",
-        &json!({"arm_model": ring_arm_doc()}),
-    )
-    .await;
-    assert_eq!(st, StatusCode::CREATED, "{v}");
+    with_ring_arm(&server).await;
     let (left_label, right_label) = label_pair_at_q();
     let scene = true_scene();
     // Each eye rendered through its own label's camera model, and wrapped as a MER
