@@ -25,7 +25,7 @@ use epec::sim::render::{Exposure, TagScene, render_tag};
 use epec::vision::tag::{Tag, TagDetection, TagPrior, detect_tag};
 use epec::vision::window::search_window;
 use epec::vision::{DetectError, GreyImage};
-use nalgebra::{Matrix3, Rotation3, Unit, Vector2, Vector3};
+use nalgebra::{Rotation3, Vector2, Vector3};
 
 const SIDE_M: f64 = 0.04;
 const ID: usize = 7;
@@ -62,18 +62,8 @@ fn case(
     let radius = SIDE_M * 5.0 / 8.0 * std::f64::consts::SQRT_2;
     let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
     let px = Vector2::new(f64::from(w) * fx, f64::from(h) * fy);
-    let centre = cam.unproject(&px).expect("ray").at(range);
-    let z = -(centre - cam.center_m()).normalize();
-    let above = cam
-        .unproject(&(px + Vector2::new(0.0, -5.0)))
-        .expect("ray")
-        .at(range);
-    let y = (above - centre - z * (above - centre).dot(&z)).normalize();
-    let upright = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[y.cross(&z), y, z]));
-    let across = Unit::new_normalize(z.cross(&Vector3::new(0.3, 0.2, 1.0)));
-    let rotation = Rotation3::from_axis_angle(&across, sign * tilt_deg.to_radians())
-        * Rotation3::from_axis_angle(&Unit::new_normalize(z), (37.0 * k as f64).to_radians())
-        * upright;
+    let (centre, rotation) =
+        TagScene::facing(cam, &px, range, sign * tilt_deg, 37.0 * k as f64).expect("in view");
     let scene = TagScene {
         centre_m: centre,
         rotation,

@@ -45,9 +45,15 @@ pub fn marked_png(view: &CropView) -> Result<Vec<u8>, String> {
     let corners = &view.corners_px;
     for (k, a) in corners.iter().enumerate() {
         let b = corners[(k + 1) % corners.len()];
-        // One dot per half pixel along the edge (the crop is at most 128 px across, so a
-        // stored corner far outside it still costs a bounded loop).
-        let steps = ((b[0] - a[0]).hypot(b[1] - a[1]) * 2.0).clamp(1.0, 1024.0) as usize;
+        // One dot per half pixel along the edge, at most 1,024 (the crop is at most 128 px
+        // across, so a stored corner far outside it still costs a bounded loop); a length
+        // that is not a number gives one step.
+        let length = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let steps = if length.is_finite() {
+            (length * 2.0).clamp(1.0, 1024.0) as usize
+        } else {
+            1
+        };
         for i in 0..=steps {
             let t = i as f64 / steps as f64;
             let s = (a[0] + t * (b[0] - a[0])).round() as i64;

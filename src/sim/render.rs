@@ -140,6 +140,39 @@ pub struct TagScene {
     pub surround_share: f64,
 }
 
+impl TagScene {
+    /// A tag's pose `range_m` along the ray of `pixel`: upright (its y toward smaller
+    /// lines) with its front to the camera, then turned by `turn_deg` about its own z and
+    /// tilted by `tilt_deg` about a fixed axis across the line of sight (the sight line
+    /// crossed with (0.3, 0.2, 1), so the tilt is exactly `tilt_deg` from face-on).
+    /// Returns the centre, metres, and the rotation.
+    ///
+    /// # Errors
+    /// The camera's, when the pixel has no ray.
+    pub fn facing(
+        camera: &CameraModel,
+        pixel: &Vector2<f64>,
+        range_m: f64,
+        tilt_deg: f64,
+        turn_deg: f64,
+    ) -> Result<(Vector3<f64>, Rotation3<f64>), CameraError> {
+        let centre = camera.unproject(pixel)?.at(range_m);
+        let z = -(centre - camera.center_m()).normalize();
+        let up = camera
+            .unproject(&(pixel + Vector2::new(0.0, -5.0)))?
+            .at(range_m)
+            - centre;
+        let y = (up - z * up.dot(&z)).normalize();
+        let upright =
+            Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[y.cross(&z), y, z]));
+        let across = Unit::new_normalize(z.cross(&Vector3::new(0.3, 0.2, 1.0)));
+        let rotation = Rotation3::from_axis_angle(&across, tilt_deg.to_radians())
+            * Rotation3::from_axis_angle(&Unit::new_normalize(z), turn_deg.to_radians())
+            * upright;
+        Ok((centre, rotation))
+    }
+}
+
 /// Render `width × height` pixels of `scene` seen by `camera`.
 ///
 /// # Errors

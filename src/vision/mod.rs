@@ -20,7 +20,8 @@ use thiserror::Error;
 /// How good a detection is.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Quality {
-    /// Fitted ring level minus background, DN (negative for a dark ring).
+    /// Fitted ring level minus background, DN (negative for a dark ring); for a tag, its
+    /// white level minus its black.
     pub contrast_dn: f64,
     /// Michelson contrast of the ring against its surround, 0 to 1.
     pub michelson_contrast: f64,

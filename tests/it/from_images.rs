@@ -7,8 +7,6 @@
 //! a pair of MER products whose labels alone give the sol, joints and pair, through the
 //! API and the command line.
 
-use std::path::Path;
-
 use epec::formats::raster::{self, Depth};
 use epec::geometry::kinematics::Polarity;
 use epec::models::arm_json::ArmModelDoc;
@@ -571,11 +569,7 @@ fn a_mer_product_rebuilt_around_a_real_label_is_decoded_and_its_ring_found_throu
     use epec::formats::mer_label::MerLabel;
     use epec::service::images::{ImageProduct, decode, detect_eye};
     use epec::vision::ring::{Ring, RingPrior};
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/pds/1F483288473EFFCMUFP1214L0M1.lbl"),
-    )
-    .expect("label");
+    let text = crate::labels::text(crate::labels::SOL_4000);
     let cam = MerLabel::parse(&text).expect("label").camera.model;
     // A ring 0.7 m along the ray of pixel (400, 600), facing the camera.
     let centre = cam
@@ -1088,27 +1082,15 @@ fn a_mer_product_rebuilt_around_a_real_label_is_decoded_and_its_tags_corners_fou
     use epec::formats::mer_label::MerLabel;
     use epec::service::images::{ImageProduct, Sought, decode, detect_eye};
     use epec::vision::tag::{Tag, TagPrior};
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/pds/1F483288473EFFCMUFP1214L0M1.lbl"),
-    )
-    .expect("label");
+    let text = crate::labels::text(crate::labels::SOL_4000);
     let cam = MerLabel::parse(&text).expect("label").camera.model;
     // A tag 0.6 m along the ray of pixel (650, 380), its front to the camera, upright
     // (its y toward smaller lines), turned 20° in its plane.
-    let px = Vector2::new(650.0, 380.0);
-    let centre = cam.unproject(&px).expect("ray").at(0.6);
-    let z = (cam.center_m() - centre).normalize();
-    let above = cam
-        .unproject(&(px + Vector2::new(0.0, -5.0)))
-        .expect("ray")
-        .at(0.6);
-    let y = (above - centre - z * (above - centre).dot(&z)).normalize();
-    let upright =
-        Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[y.cross(&z), y, z]));
+    let (centre, rotation) =
+        TagScene::facing(&cam, &Vector2::new(650.0, 380.0), 0.6, 0.0, 20.0).expect("in view");
     let scene = TagScene {
         centre_m: centre,
-        rotation: Rotation3::from_axis_angle(&Unit::new_normalize(z), 20f64.to_radians()) * upright,
+        rotation,
         side_m: TAG_SIDE_M,
         id: TAG_ID,
         surround_share: 0.3,

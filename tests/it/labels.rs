@@ -27,7 +27,7 @@ fn label(product: &str) -> MerLabel {
     MerLabel::parse(&text(product)).unwrap_or_else(|e| panic!("{product}: {e}"))
 }
 
-const SOL_4000: &str = "1F483288473EFFCMUFP1214L0M1";
+pub const SOL_4000: &str = "1F483288473EFFCMUFP1214L0M1";
 pub const SOL_4004: &str = "1F483644096EFFCMX8P1214L0M1";
 const SOL_4173: &str = "1F498644828EFFCONGP1214L0M1";
 const SOL_4087: &str = "1N491020376ILFCNY9P0706L0M1";

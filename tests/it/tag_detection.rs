@@ -46,19 +46,8 @@ fn scene_at(
     tilt_deg: f64,
     turn_deg: f64,
 ) -> TagScene {
-    let centre = camera.unproject(&pixel).expect("ray").at(range_m);
-    let z = -(centre - camera.center_m()).normalize();
-    let above = camera
-        .unproject(&(pixel + Vector2::new(0.0, -5.0)))
-        .expect("ray")
-        .at(range_m);
-    let up = above - centre;
-    let y = (up - z * up.dot(&z)).normalize();
-    let upright = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[y.cross(&z), y, z]));
-    let across = Unit::new_normalize(z.cross(&Vector3::new(0.3, 0.2, 1.0)));
-    let rotation = Rotation3::from_axis_angle(&across, tilt_deg.to_radians())
-        * Rotation3::from_axis_angle(&Unit::new_normalize(z), turn_deg.to_radians())
-        * upright;
+    let (centre, rotation) =
+        TagScene::facing(camera, &pixel, range_m, tilt_deg, turn_deg).expect("in view");
     TagScene {
         centre_m: centre,
         rotation,
