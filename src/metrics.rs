@@ -88,13 +88,13 @@ pub fn global() -> &'static Metrics {
     })
 }
 
-/// The log writer's count of lines dropped because its queue was full (`epec serve` logs
+/// The log writer's count of lines dropped because its buffer was full (`epec serve` logs
 /// through a background writer: a request never waits on stderr).
-static LOG_DROPS: OnceLock<tracing_appender::non_blocking::ErrorCounter> = OnceLock::new();
+static LOG_DROPS: OnceLock<std::sync::Arc<std::sync::atomic::AtomicU64>> = OnceLock::new();
 
 /// Report `counter`'s dropped log lines as `epec_log_lines_dropped_total` (once per
 /// process; a second call is ignored).
-pub fn watch_log_drops(counter: tracing_appender::non_blocking::ErrorCounter) {
+pub fn watch_log_drops(counter: std::sync::Arc<std::sync::atomic::AtomicU64>) {
     let _ = LOG_DROPS.set(counter);
 }
 
@@ -187,9 +187,11 @@ impl Metrics {
         out.push_str("# HELP epec_stored_vectors Correction vectors in the in-memory index.\n");
         out.push_str("# TYPE epec_stored_vectors gauge\n");
         let _ = writeln!(out, "epec_stored_vectors {stored_vectors}");
-        out.push_str("# HELP epec_log_lines_dropped_total Log lines dropped because the log writer's queue was full.\n");
+        out.push_str("# HELP epec_log_lines_dropped_total Log lines dropped because the log writer's buffer was full.\n");
         out.push_str("# TYPE epec_log_lines_dropped_total counter\n");
-        let dropped = LOG_DROPS.get().map_or(0, |c| c.dropped_lines());
+        let dropped = LOG_DROPS
+            .get()
+            .map_or(0, |c| c.load(std::sync::atomic::Ordering::Relaxed));
         let _ = writeln!(out, "epec_log_lines_dropped_total {dropped}");
         out
     }

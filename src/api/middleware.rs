@@ -118,7 +118,8 @@ pub async fn around(State(shared): State<Arc<Shared>>, req: Request, next: Next)
             tracing::info!(
                 status = status.as_u16(),
                 path = %path,
-                latency_ms = seconds * 1e3,
+                // To the microsecond: the clock's digits beyond it are noise.
+                latency_ms = (seconds * 1e6).round() / 1e3,
                 "request"
             );
         });

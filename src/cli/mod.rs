@@ -14,6 +14,8 @@ mod healthcheck;
 mod history;
 mod identify;
 mod label;
+mod log_line;
+mod log_writer;
 mod placement;
 mod pose;
 mod report;
@@ -190,36 +192,52 @@ pub struct ServeArgs {
 }
 
 /// What keeps `epec serve`'s log writer running: hold it until the service has stopped;
-/// dropping it writes out the lines still queued.
-pub struct LogGuard(#[allow(dead_code)] tracing_appender::non_blocking::WorkerGuard);
+/// dropping it writes out the lines still held.
+pub struct LogGuard(#[allow(dead_code)] Option<log_writer::BatchGuard>);
 
-/// Lines the log writer holds before it drops new ones (and counts them in
+/// Bytes of lines the log writer holds before it drops new ones (and counts them in
 /// `epec_log_lines_dropped_total`): a request never waits for stderr. At the ~200 bytes
-/// of a request line this is about 20 MB, many seconds of the fastest load measured.
-const LOG_QUEUE_LINES: usize = 100_000;
+/// of a request line this is about 100,000 lines, many seconds of the fastest load
+/// measured, against the writer's 10 ms between batches.
+const LOG_BUFFER_BYTES: usize = 20 << 20;
 
 /// Set up `epec serve`'s log: `RUST_LOG` or `info`, text (or `json`) lines on stderr,
-/// written by a background thread so that no request waits on the terminal or the pipe.
+/// written in batches by a background thread so that no request waits on the terminal or
+/// the pipe (when that thread cannot be started, lines are written directly).
 pub fn serve_logging(json: bool) -> LogGuard {
-    let (writer, guard) = tracing_appender::non_blocking::NonBlockingBuilder::default()
-        .buffered_lines_limit(LOG_QUEUE_LINES)
-        .lossy(true)
-        .thread_name("epec-log")
-        .finish(std::io::stderr());
-    crate::metrics::watch_log_drops(writer.error_counter());
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn"));
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let Ok((writer, guard, dropped)) =
+        log_writer::batch_writer(std::io::stderr(), LOG_BUFFER_BYTES)
+    else {
+        let builder = tracing_subscriber::fmt()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr);
+        let _ = if json {
+            builder.json().flatten_event(true).try_init()
+        } else {
+            builder.with_ansi(ansi).try_init()
+        };
+        return LogGuard(None);
+    };
+    crate::metrics::watch_log_drops(dropped);
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(writer);
     let _ = if json {
         builder.json().flatten_event(true).try_init()
+    } else if ansi {
+        builder.with_ansi(true).try_init()
     } else {
+        // The full format's layout, written without its colour machinery.
         builder
-            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+            .with_ansi(false)
+            .event_format(log_line::PlainLine)
+            .fmt_fields(log_line::PlainFields)
             .try_init()
     };
-    LogGuard(guard)
+    LogGuard(Some(guard))
 }
 
 /// What `epec serve` runs with, from its arguments; the binary hands it to the HTTP layer
