@@ -122,7 +122,12 @@ pub async fn list_corrections(
     let filter = corrections_filter(&q)?;
     if format == HistoryFormat::Json {
         let (items, next) = state.corrections(&rover, &filter).await?;
-        return Ok(Json(correction_page(items, next, filter.near.map(|(p, _)| p))).into_response());
+        let page = correction_page(items, next, filter.near.map(|(p, _)| p));
+        return Ok((
+            [(axum::http::header::CONTENT_TYPE, "application/json")],
+            page.to_json_bytes(),
+        )
+            .into_response());
     }
     if q.limit.is_some() {
         return Err(ApiError::from(crate::problem::Problem::invalid(
