@@ -52,6 +52,32 @@ impl<T> SpatialIndex<T> {
         true
     }
 
+    /// Add many items, as [`SpatialIndex::insert`] does one at a time (duplicate ids and
+    /// non-finite points are passed over); the number added. Into an empty index the tree
+    /// is bulk-loaded, which packs its nodes tighter than a sequence of inserts, so that a
+    /// query visits fewer of them.
+    pub fn extend(&mut self, items: impl IntoIterator<Item = (i64, Vector3<f64>, T)>) -> usize {
+        if !self.items.is_empty() {
+            let mut added = 0;
+            for (id, p, t) in items {
+                added += usize::from(self.insert(id, p, t));
+            }
+            return added;
+        }
+        let mut leaves = Vec::new();
+        for (id, p, t) in items {
+            if !p.iter().all(|x| x.is_finite()) || !self.ids.insert(id) {
+                continue;
+            }
+            leaves.push(GeomWithData::new([p.x, p.y, p.z], self.items.len()));
+            self.items.push(t);
+            self.points.push([p.x, p.y, p.z]);
+        }
+        let added = leaves.len();
+        self.tree = RTree::bulk_load(leaves);
+        added
+    }
+
     /// Every item, in insertion order.
     pub fn iter(&self) -> impl Iterator<Item = &T> {
         self.items.iter()
@@ -182,47 +208,70 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
-        let mut index = SpatialIndex::new();
+        let mut inserted = SpatialIndex::new();
         let mut all = Vec::new();
         for id in 0..3000 {
             let p = Vector3::new(next(), next(), next()) * 0.6;
-            assert!(index.insert(id, p, id));
+            assert!(inserted.insert(id, p, id));
             all.push((id, p));
         }
         assert!(
-            !index.insert(7, Vector3::zeros(), 7),
+            !inserted.insert(7, Vector3::zeros(), 7),
             "duplicate ids are ignored"
         );
-        assert_eq!(index.len(), 3000);
-        for _ in 0..200 {
-            let q = Vector3::new(next(), next(), next()) * 0.6;
-            for r in [0.0, 0.01, 0.049, 0.05, 0.13] {
-                let mut got: Vec<i64> = index
-                    .within(&q, r, |id| id % 3 != 0)
+        assert_eq!(inserted.len(), 3000);
+        // The same points bulk-loaded (with a duplicate id and a NaN point passed over),
+        // then 500 more inserted on top: both indexes answer as brute force does.
+        let mut bulk = SpatialIndex::new();
+        let offered = all.iter().map(|&(id, p)| (id, p, id)).chain([
+            (7, Vector3::zeros(), 7),
+            (9999, Vector3::new(f64::NAN, 0.0, 0.0), 9999),
+        ]);
+        assert_eq!(bulk.extend(offered), 3000);
+        for id in 3000..3500 {
+            let p = Vector3::new(next(), next(), next()) * 0.6;
+            all.push((id, p));
+        }
+        assert_eq!(
+            bulk.extend(all[3000..].iter().map(|&(id, p)| (id, p, id))),
+            500
+        );
+        assert_eq!(
+            inserted.extend(all[3000..].iter().map(|&(id, p)| (id, p, id))),
+            500
+        );
+        assert_eq!(bulk.len(), 3500);
+        for index in [&inserted, &bulk] {
+            for _ in 0..200 {
+                let q = Vector3::new(next(), next(), next()) * 0.6;
+                for r in [0.0, 0.01, 0.049, 0.05, 0.13] {
+                    let mut got: Vec<i64> = index
+                        .within(&q, r, |id| id % 3 != 0)
+                        .iter()
+                        .map(|(id, _)| **id)
+                        .collect();
+                    got.sort_unstable();
+                    let want: Vec<i64> = all
+                        .iter()
+                        .filter(|(id, p)| (p - q).norm() <= r && id % 3 != 0)
+                        .map(|(id, _)| *id)
+                        .collect();
+                    assert_eq!(got, want, "r = {r}");
+                }
+                let near: Vec<i64> = index
+                    .nearest(&q, 0.2, 4, |_| true, |a, b| b.cmp(a))
                     .iter()
                     .map(|(id, _)| **id)
                     .collect();
-                got.sort_unstable();
-                let want: Vec<i64> = all
+                let mut brute: Vec<(f64, i64)> = all
                     .iter()
-                    .filter(|(id, p)| (p - q).norm() <= r && id % 3 != 0)
-                    .map(|(id, _)| *id)
+                    .map(|(id, p)| ((p - q).norm(), *id))
+                    .filter(|(d, _)| *d <= 0.2)
                     .collect();
-                assert_eq!(got, want, "r = {r}");
+                brute.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+                let want: Vec<i64> = brute.iter().take(4).map(|(_, id)| *id).collect();
+                assert_eq!(near, want);
             }
-            let near: Vec<i64> = index
-                .nearest(&q, 0.2, 4, |_| true, |a, b| b.cmp(a))
-                .iter()
-                .map(|(id, _)| **id)
-                .collect();
-            let mut brute: Vec<(f64, i64)> = all
-                .iter()
-                .map(|(id, p)| ((p - q).norm(), *id))
-                .filter(|(d, _)| *d <= 0.2)
-                .collect();
-            brute.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
-            let want: Vec<i64> = brute.iter().take(4).map(|(_, id)| *id).collect();
-            assert_eq!(near, want);
         }
     }
 

@@ -468,6 +468,9 @@ impl Service {
     async fn load_vectors(&self) -> Result<usize, StoreError> {
         let mut total = 0;
         for rover in self.store.list_rovers().await? {
+            // A rover's vectors are gathered and then indexed at once: into an empty
+            // index they are bulk-loaded.
+            let mut all = Vec::new();
             let mut after_id = None;
             loop {
                 let (page, next) = self
@@ -480,12 +483,13 @@ impl Service {
                     })
                     .await?;
                 total += page.len();
-                self.commit_vectors(page);
+                all.extend(page);
                 match next {
                     Some(n) => after_id = Some(n),
                     None => break,
                 }
             }
+            self.commit_vectors(all);
         }
         Ok(total)
     }
@@ -495,9 +499,13 @@ impl Service {
     /// returned, before anything else that could fail.
     fn commit_vectors(&self, records: impl IntoIterator<Item = CorrectionRecord>) {
         let mut m = write(&self.vectors);
-        for r in records {
-            let p = Vector3::from(r.location_m);
-            m.entry(r.rover_id).or_default().insert(r.id, p, r);
+        let mut records = records.into_iter().peekable();
+        // Runs of one rover's vectors go in together (bulk-loaded into an empty index).
+        while let Some(rover_id) = records.peek().map(|r| r.rover_id) {
+            let run = std::iter::from_fn(|| records.next_if(|r| r.rover_id == rover_id));
+            m.entry(rover_id)
+                .or_default()
+                .extend(run.map(|r| (r.id, Vector3::from(r.location_m), r)));
         }
     }
 
