@@ -16,13 +16,12 @@ use std::time::Instant;
 use axum::extract::{FromRequestParts, MatchedPath, Request, State};
 use axum::http::request::Parts;
 use axum::http::{HeaderValue, Method, StatusCode, header};
-use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
 use super::SharedState;
 use super::error::{ApiError, ProblemSlug};
 use super::idempotency::REPLAYED;
-use super::middleware::RequestId;
+use super::middleware::{RequestId, Rest};
 use crate::config::Limits;
 use crate::problem::{Category, Problem};
 use crate::service::auth::{Principal, Role, missing_role};
@@ -563,13 +562,13 @@ fn audit_row(
 
 /// Run an admitted change and audit what its handler's transaction did not: a replayed
 /// answer, a refusal, a failure. A successful change wrote its own row with the change.
-async fn run_admitted(
+async fn run_admitted<R: Rest>(
     state: Arc<AuthState>,
     principal: Principal,
     access: Access,
     route: String,
     mut req: Request,
-    next: Next,
+    next: R,
 ) -> Response {
     let method = req.method().clone();
     let path = req.uri().path().to_string();
@@ -624,7 +623,11 @@ async fn run_admitted(
 }
 
 /// The layer.
-pub async fn layer(State(state): State<Arc<AuthState>>, req: Request, next: Next) -> Response {
+pub async fn layer<R: Rest>(
+    State(state): State<Arc<AuthState>>,
+    req: Request,
+    next: R,
+) -> Response {
     // The matched route is shared (`Arc<str>` inside); it is copied only for a change.
     let matched = req.extensions().get::<MatchedPath>().cloned();
     let route = matched.as_ref().map_or("", MatchedPath::as_str);

@@ -7,11 +7,11 @@
 use axum::body::{Body, to_bytes};
 use axum::extract::{Request, State};
 use axum::http::{HeaderValue, Method, StatusCode, header};
-use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
 use super::SharedState;
 use super::error::ApiError;
+use super::middleware::Rest;
 use crate::problem::{Category, Problem};
 use crate::service::auth::Principal;
 use crate::store::Claim;
@@ -27,10 +27,10 @@ fn conflict(slug: &'static str, title: &'static str, detail: String) -> Response
 }
 
 /// The middleware (`limit` is the body limit, bytes).
-pub async fn layer(
+pub async fn layer<R: Rest>(
     State((state, limits)): State<(SharedState, crate::config::Limits)>,
     req: Request,
-    next: Next,
+    next: R,
 ) -> Response {
     if req.method() != Method::POST {
         return next.run(req).await;

@@ -17,6 +17,22 @@ use super::error::ApiError;
 use crate::config::Limits;
 use crate::problem::{Category, Problem};
 
+/// What follows a request layer: the router (axum's [`Next`]), or the next layer run
+/// inside the same `from_fn`. `epec serve` runs its three layers as one `from_fn`
+/// (`run_layers` in `api/mod.rs`): each `from_fn` boxes the service after it and its
+/// future for every request, and doing so three times instead of once cost 8,300
+/// instructions per `/healthz` in allocation and copying (callgrind; benches/README.md).
+pub trait Rest: Send + 'static {
+    /// Run the rest of the stack on `req`.
+    fn run(self, req: Request) -> impl std::future::Future<Output = Response> + Send;
+}
+
+impl Rest for Next {
+    fn run(self, req: Request) -> impl std::future::Future<Output = Response> + Send {
+        Next::run(self, req)
+    }
+}
+
 /// The request-id header.
 pub const REQUEST_ID: &str = "x-request-id";
 
@@ -74,7 +90,7 @@ fn timed_out(limit: Duration) -> Response {
 }
 
 /// The middleware.
-pub async fn around(State(shared): State<Arc<Shared>>, req: Request, next: Next) -> Response {
+pub async fn around<R: Rest>(State(shared): State<Arc<Shared>>, req: Request, next: R) -> Response {
     let started = Instant::now();
     let id = req
         .headers()

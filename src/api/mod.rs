@@ -357,24 +357,88 @@ fn with_layers(
         router = router.layer(DefaultBodyLimit::max(limits.body_limit_bytes));
     }
     if layers >= 3 {
-        router = router.layer(axum::middleware::from_fn_with_state(
-            (state.clone(), limits),
-            idempotency::layer,
-        ));
+        // The three layers in one `from_fn` (see `middleware::Rest`).
+        let all = Layers {
+            around: Arc::new(middleware::Shared::new(limits)),
+            auth: auth::AuthState::new(state.clone(), &limits),
+            idempotency: (state.clone(), limits),
+        };
+        return router
+            .layer(axum::middleware::from_fn_with_state(all, run_layers))
+            .with_state(state);
     }
+    // One `from_fn` a layer: only `bare_router` asks for fewer than three.
     if layers >= 2 {
         router = router.layer(axum::middleware::from_fn_with_state(
             auth::AuthState::new(state.clone(), &limits),
-            auth::layer,
+            auth::layer::<axum::middleware::Next>,
         ));
     }
     if layers >= 1 {
         router = router.layer(axum::middleware::from_fn_with_state(
             Arc::new(middleware::Shared::new(limits)),
-            middleware::around,
+            middleware::around::<axum::middleware::Next>,
         ));
     }
     router.with_state(state)
+}
+
+/// The states of the three request layers.
+#[derive(Clone)]
+struct Layers {
+    around: Arc<middleware::Shared>,
+    auth: Arc<auth::AuthState>,
+    idempotency: (SharedState, Limits),
+}
+
+/// The request id, timeout, log line and metrics, then authentication, then idempotency,
+/// then the router.
+async fn run_layers(
+    axum::extract::State(all): axum::extract::State<Layers>,
+    req: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    let rest = ThenAuth {
+        auth: all.auth,
+        idempotency: all.idempotency,
+        next,
+    };
+    middleware::around(axum::extract::State(all.around), req, rest).await
+}
+
+/// Authentication, then idempotency, then the router.
+struct ThenAuth {
+    auth: Arc<auth::AuthState>,
+    idempotency: (SharedState, Limits),
+    next: axum::middleware::Next,
+}
+
+impl middleware::Rest for ThenAuth {
+    fn run(
+        self,
+        req: axum::extract::Request,
+    ) -> impl std::future::Future<Output = axum::response::Response> + Send {
+        let rest = ThenIdempotency {
+            idempotency: self.idempotency,
+            next: self.next,
+        };
+        auth::layer(axum::extract::State(self.auth), req, rest)
+    }
+}
+
+/// Idempotency, then the router.
+struct ThenIdempotency {
+    idempotency: (SharedState, Limits),
+    next: axum::middleware::Next,
+}
+
+impl middleware::Rest for ThenIdempotency {
+    fn run(
+        self,
+        req: axum::extract::Request,
+    ) -> impl std::future::Future<Output = axum::response::Response> + Send {
+        idempotency::layer(axum::extract::State(self.idempotency), req, self.next)
+    }
 }
 
 /// `/healthz` alone, with the outermost `layers` (0–4) of [`app_with`]'s request layers:
