@@ -37,20 +37,27 @@ fn write_now(w: &mut impl fmt::Write) -> fmt::Result {
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap_or_default();
-    let (secs, micros) = (now.as_secs(), now.subsec_micros());
-    SECOND.with(|s| {
-        let mut s = s.borrow_mut();
-        if s.0 != secs {
-            let whole = std::time::UNIX_EPOCH + std::time::Duration::from_secs(secs);
-            let text = humantime::format_rfc3339_seconds(whole).to_string();
-            // `…:SS` without the `Z`.
-            s.1 = text.trim_end_matches('Z').to_string();
-            s.0 = secs;
-        }
-        w.write_str(&s.1)
-    })?;
+    SECOND.with(|s| write_time(w, now.as_secs(), now.subsec_micros(), &mut s.borrow_mut()))
+}
+
+/// `secs` (since the Unix epoch) and `micros` as `YYYY-MM-DDTHH:MM:SS.ffffffZ`, with
+/// `second` holding the last second formatted and its text.
+fn write_time(
+    w: &mut impl fmt::Write,
+    secs: u64,
+    micros: u32,
+    second: &mut (u64, String),
+) -> fmt::Result {
+    if second.0 != secs {
+        let whole = std::time::UNIX_EPOCH + std::time::Duration::from_secs(secs);
+        let text = humantime::format_rfc3339_seconds(whole).to_string();
+        // `…:SS` without the `Z`.
+        second.1 = text.trim_end_matches('Z').to_string();
+        second.0 = secs;
+    }
+    w.write_str(&second.1)?;
     let mut digits = [b'0'; 6];
-    let mut n = micros;
+    let mut n = micros.min(999_999);
     for d in digits.iter_mut().rev() {
         *d = b'0' + (n % 10) as u8;
         n /= 10;
@@ -360,23 +367,34 @@ mod tests {
 
     #[test]
     fn the_timestamp_is_rfc_3339_with_microseconds_in_utc() {
-        let mut s = String::new();
+        // Dates worked out by hand from the seconds since 1970: 1,798,071,427 s is
+        // 20,811 days (2026-12-24) and 1,027 s (00:17:07).
+        let mut cache = (u64::MAX, String::new());
+        let mut at = |secs, micros| {
+            let mut s = String::new();
+            write_time(&mut s, secs, micros, &mut cache).expect("time");
+            s
+        };
+        assert_eq!(at(0, 0), "1970-01-01T00:00:00.000000Z");
+        assert_eq!(at(1_798_071_427, 949_228), "2026-12-24T00:17:07.949228Z");
+        assert_eq!(at(1_798_071_427, 5), "2026-12-24T00:17:07.000005Z");
+        // The cached second is replaced when the second changes, across a day too.
+        assert_eq!(at(1_798_071_428, 0), "2026-12-24T00:17:08.000000Z");
+        assert_eq!(
+            at(1_798_071_427 + 86_400 - 1_028, 999_999),
+            "2026-12-24T23:59:59.999999Z"
+        );
+        assert_eq!(
+            at(1_798_071_427 + 86_400 - 1_027, 1),
+            "2026-12-25T00:00:00.000001Z"
+        );
+        // Now: parses back to within a microsecond of the clock.
         let before = std::time::SystemTime::now();
+        let mut s = String::new();
         write_now(&mut s).expect("time");
         let after = std::time::SystemTime::now();
-        assert_eq!(s.len(), "2026-12-24T00:17:07.949228Z".len(), "{s}");
         let parsed = humantime::parse_rfc3339(&s).expect("RFC 3339");
-        // Truncated to the microsecond, so at most 1 µs before `before`.
         let slack = std::time::Duration::from_micros(1);
         assert!(parsed + slack >= before && parsed <= after, "{s}");
-        // The second's text is cached: a second call in the same second agrees on it.
-        let mut again = String::new();
-        write_now(&mut again).expect("time");
-        let whole = |t: &str| t[..19].to_string();
-        let reparsed = humantime::parse_rfc3339(&again).expect("RFC 3339");
-        assert!(reparsed >= parsed);
-        if whole(&again) == whole(&s) {
-            assert_eq!(&again[..20], &s[..20]);
-        }
     }
 }

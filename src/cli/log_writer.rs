@@ -45,7 +45,13 @@ pub struct BatchWriter {
 pub struct BatchGuard {
     shared: Arc<Shared>,
     thread: Option<std::thread::JoinHandle<()>>,
+    /// Told when the thread has written everything and ended.
+    done: std::sync::mpsc::Receiver<()>,
 }
+
+/// The longest a closing writer waits for its last lines to be written: a stderr that
+/// blocks for good (a pipe nobody reads) must not keep the service from stopping.
+pub const CLOSE_WAIT: Duration = Duration::from_secs(2);
 
 /// A writer to `out` that holds at most `capacity_bytes` of lines not yet written (more
 /// are dropped and counted in the returned counter), and its guard.
@@ -65,9 +71,13 @@ pub fn batch_writer(
         capacity_bytes,
     });
     let theirs = Arc::clone(&shared);
+    let (finished, done) = std::sync::mpsc::channel();
     let thread = std::thread::Builder::new()
         .name("epec-log".into())
-        .spawn(move || write_batches(&theirs, out))?;
+        .spawn(move || {
+            write_batches(&theirs, out);
+            let _ = finished.send(());
+        })?;
     Ok((
         BatchWriter {
             shared: Arc::clone(&shared),
@@ -75,6 +85,7 @@ pub fn batch_writer(
         BatchGuard {
             shared,
             thread: Some(thread),
+            done,
         },
         dropped,
     ))
@@ -116,7 +127,11 @@ impl Drop for BatchGuard {
             self.shared.closing.store(true, Ordering::Release);
             self.shared.wake.notify_all();
         }
-        if let Some(t) = self.thread.take() {
+        // Joined only once it has said it is done; otherwise it is left to the process's
+        // end.
+        if self.done.recv_timeout(CLOSE_WAIT).is_ok()
+            && let Some(t) = self.thread.take()
+        {
             let _ = t.join();
         }
     }
@@ -165,6 +180,28 @@ impl<'a> tracing_subscriber::fmt::MakeWriter<'a> for BatchWriter {
     }
 }
 
+/// Where `epec serve`'s lines go: the batch writer, or stderr directly when its thread
+/// could not be started.
+#[derive(Clone)]
+pub enum Sink {
+    /// Through [`BatchWriter`].
+    Batched(BatchWriter),
+    /// Straight to stderr, each line as it is logged.
+    Stderr,
+}
+
+impl<'a> tracing_subscriber::fmt::MakeWriter<'a> for Sink {
+    type Writer = tracing_subscriber::fmt::writer::EitherWriter<LineWriter<'a>, std::io::Stderr>;
+
+    fn make_writer(&'a self) -> Self::Writer {
+        use tracing_subscriber::fmt::writer::EitherWriter;
+        match self {
+            Sink::Batched(w) => EitherWriter::A(w.make_writer()),
+            Sink::Stderr => EitherWriter::B(std::io::stderr()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,6 +242,32 @@ mod tests {
         // a write per line would be 1,000 writes.
         assert!(writes < 100, "{writes} writes for 1,000 lines");
         assert_eq!(dropped.load(Ordering::Relaxed), 0);
+    }
+
+    #[test]
+    fn closing_waits_for_a_stuck_stderr_only_so_long() {
+        /// A sink that never returns from a write.
+        struct Stuck;
+        impl Write for Stuck {
+            fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+                loop {
+                    std::thread::park();
+                }
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let (w, guard, _) = batch_writer(Stuck, 1 << 10).expect("writer");
+        line(&w, "never written\n");
+        std::thread::sleep(GATHER * 5);
+        let started = std::time::Instant::now();
+        drop(guard);
+        let waited = started.elapsed();
+        // CLOSE_WAIT, plus scheduling slack on a loaded machine; without the bound the
+        // drop would never return and the test would hang.
+        assert!(waited >= CLOSE_WAIT, "{waited:?}");
+        assert!(waited < CLOSE_WAIT * 3, "{waited:?}");
     }
 
     #[test]

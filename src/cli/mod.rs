@@ -208,20 +208,13 @@ pub fn serve_logging(json: bool) -> LogGuard {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn"));
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let Ok((writer, guard, dropped)) =
-        log_writer::batch_writer(std::io::stderr(), LOG_BUFFER_BYTES)
-    else {
-        let builder = tracing_subscriber::fmt()
-            .with_env_filter(filter)
-            .with_writer(std::io::stderr);
-        let _ = if json {
-            builder.json().flatten_event(true).try_init()
-        } else {
-            builder.with_ansi(ansi).try_init()
-        };
-        return LogGuard(None);
+    let (writer, guard) = match log_writer::batch_writer(std::io::stderr(), LOG_BUFFER_BYTES) {
+        Ok((writer, guard, dropped)) => {
+            crate::metrics::watch_log_drops(dropped);
+            (log_writer::Sink::Batched(writer), Some(guard))
+        }
+        Err(_) => (log_writer::Sink::Stderr, None),
     };
-    crate::metrics::watch_log_drops(dropped);
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(writer);
@@ -237,7 +230,7 @@ pub fn serve_logging(json: bool) -> LogGuard {
             .fmt_fields(log_line::PlainFields)
             .try_init()
     };
-    LogGuard(Some(guard))
+    LogGuard(guard)
 }
 
 /// What `epec serve` runs with, from its arguments; the binary hands it to the HTTP layer
