@@ -198,6 +198,15 @@ impl<T: DeserializeOwned> LazyJson<T> {
             ));
         }
         let bytes = self.body?;
+        // A body that reads as a `T` directly is the `T` the two steps below make (they
+        // parse with the same parser and accept whatever it accepts, duplicate keys
+        // aside, where the value keeps the last); only a refused body pays for the
+        // value, which tells malformed text (400) from the wrong shape (422) and names
+        // the field. The value was about a twentieth of a new placement's server
+        // instructions (callgrind under `benches/load.sh`).
+        if let Ok(t) = serde_json::from_slice::<T>(&bytes) {
+            return Ok(t);
+        }
         let value: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| {
             let detail = e.to_string();
             if detail.contains("number out of range") {

@@ -7,7 +7,7 @@ use axum::response::IntoResponse;
 
 use super::auth::Caller;
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
-use super::{Created, ProblemDoc, SharedState, created};
+use super::{ProblemDoc, SharedState, created};
 use crate::service::input::Sol;
 use crate::service::placements::{PlacementFilter, PlacementView};
 use crate::wire::convert::{placement, transition as transition_input, verification};
@@ -70,13 +70,27 @@ pub async fn create_placement(
     ApiPath(rover): ApiPath<String>,
     caller: Caller,
     body: LazyJson<PlacementRequest>,
-) -> Result<Created<PlacementResponse>, ApiError> {
+) -> Result<axum::response::Response, ApiError> {
     state.rover(&rover).await?;
     let body = body.parse()?;
     let input = placement(&body, caller.actor(body.actor.as_deref())?)?;
-    let view = state.plan(&rover, input).await?;
+    let mut view = state.plan(&rover, input).await?;
+    // A new plan's stored text is its serialization: the answer copies it.
+    let plan_json = std::mem::take(&mut view.rec.plan_json);
     let doc = placement_response(view);
-    Ok(created(format!("/v1/placements/{}", doc.id), doc))
+    let location = format!("/v1/placements/{}", doc.id);
+    Ok(match doc.to_json_bytes(&plan_json) {
+        Some(bytes) => (
+            StatusCode::CREATED,
+            [
+                (header::LOCATION, location),
+                (header::CONTENT_TYPE, "application/json".to_string()),
+            ],
+            bytes,
+        )
+            .into_response(),
+        None => created(location, doc).into_response(),
+    })
 }
 
 /// A rover's placements, newest first, filtered and paged: the reviewer's queue. Check

@@ -213,6 +213,7 @@ impl Service {
     /// Plan a corrected placement for review: the target (triangulated when given as
     /// pixels), the stored vectors that correct it, the locality model's predicted error,
     /// IK for the uncorrected and the corrected target, warnings, and the stored plan.
+    /// The view's `rec.plan_json` is `serde_json::to_string(&plan)`, the text stored.
     ///
     /// # Errors
     /// Not found for an unknown rover; invalid input for an unknown tool or stereo pair or

@@ -263,6 +263,8 @@ async fn the_three_sol_workflow_corrects_approves_uplinks_and_verifies() {
             .any(|w| w["code"] == "no_locality_model")
     );
     let id = plan["id"].as_i64().expect("id");
+    // The answer copies the stored plan's text; a read serializes the plan again.
+    assert_eq!(s.get(&format!("/v1/placements/{id}")).await.1, plan);
 
     let (st, _) = s
         .post(
