@@ -183,7 +183,20 @@ pub(super) async fn insert_audit_rows(
     conn: &mut SqliteConnection,
     rows: &[NewAudit],
 ) -> Result<(), StoreError> {
+    insert_audit_rows_then(conn, rows, "").await
+}
+
+/// [`insert_audit_rows`], then the statement `then` (`COMMIT`, say) in the same round
+/// trip to the writer's thread; `then` alone without rows.
+pub(super) async fn insert_audit_rows_then(
+    conn: &mut SqliteConnection,
+    rows: &[NewAudit],
+    then: &str,
+) -> Result<(), StoreError> {
     if rows.is_empty() {
+        if !then.is_empty() {
+            sqlx::query(then).execute(&mut *conn).await?;
+        }
         return Ok(());
     }
     let at = now();
@@ -204,6 +217,9 @@ pub(super) async fn insert_audit_rows(
             .push_bind(&a.detail)
             .push_bind(a.count);
     });
+    if !then.is_empty() {
+        q.push("; ").push(then);
+    }
     q.build().execute(&mut *conn).await?;
     Ok(())
 }

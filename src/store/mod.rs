@@ -210,7 +210,10 @@ impl Store {
         let write = SqlitePoolOptions::new()
             .max_connections(1)
             .test_before_acquire(false)
-            .connect_with(options.clone())
+            // Room for a whole group's rows (and each statement's result) in the channel
+            // from the writer's thread, so it never waits for the reader mid-group (the
+            // default holds 50).
+            .connect_with(options.clone().row_buffer_size(2 * queue::MAX_GROUP))
             .await?;
         sqlx::migrate!("./migrations").run(&write).await?;
         // Two readers: on a 2-core machine more SQLite worker threads only add context

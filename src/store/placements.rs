@@ -6,7 +6,9 @@
 
 use sqlx::{FromRow, Sqlite, Transaction};
 
-use super::auth::{AuditContext, NewAudit, commit_audited, insert_audit_rows, mark_written};
+use super::auth::{
+    AuditContext, NewAudit, commit_audited, insert_audit_rows, insert_audit_rows_then, mark_written,
+};
 use super::observations::{NewObservation, insert_observation};
 use super::{Store, StoreError, now};
 
@@ -335,15 +337,20 @@ const PLACEMENT_COLUMNS: &str = "id, rover_id, sol, tool, arm_model_id, stereo_p
 /// when the statement is reset, but runs its WAL auto-checkpoint only when a step returns
 /// DONE, so stopping at the first row (`fetch_one`) starved every checkpoint and the WAL
 /// grew by every placement ever written (2.6 GB in a load run).
+///
+/// `before` is SQL run first in the same round trip to the writer's thread (`BEGIN
+/// IMMEDIATE;` for a group), or empty.
 async fn insert_placements<'e, E: sqlx::SqliteExecutor<'e>>(
     executor: E,
+    before: &str,
     batch: &[&NewPlacement],
 ) -> Result<Vec<PlacementRecord>, StoreError> {
     if batch.is_empty() {
         return Ok(Vec::new());
     }
     let at = now();
-    let mut q = sqlx::QueryBuilder::<Sqlite>::new(
+    let mut q = sqlx::QueryBuilder::<Sqlite>::new(before);
+    q.push(
         "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment) ",
     );
     q.push_values(batch, |mut row, p| {
@@ -424,22 +431,45 @@ impl Store {
         &self,
         batch: &[&NewPlacement],
     ) -> Result<Vec<PlacementRecord>, StoreError> {
-        // The insert and its read-back are one transaction: when the read-back fails, the
-        // rows roll back with it, so the queue's plan-by-plan retry cannot store a plan
-        // twice.
-        let mut tx = self.write.begin().await?;
-        let rows = insert_placements(&mut *tx, batch).await?;
-        let audit: Vec<NewAudit> = batch
-            .iter()
-            .zip(&rows)
-            .filter_map(|(p, r)| p.audit.as_ref().map(|a| a.row(Some(r.id))))
-            .collect();
-        insert_audit_rows(&mut tx, &audit).await?;
-        tx.commit().await?;
-        for p in batch {
-            mark_written(p.audit.as_ref());
+        // The insert, its read-back and the audit rows are one transaction: when the
+        // read-back fails, the rows roll back with it, so the queue's plan-by-plan retry
+        // cannot store a plan twice. The transaction takes two round trips to the
+        // writer's thread (`BEGIN` with the insert, the audit rows with `COMMIT`) instead
+        // of four: under load the writer is the bottleneck, and each round trip is two
+        // thread wake-ups on a busy machine.
+        if batch.is_empty() {
+            return Ok(Vec::new());
         }
-        Ok(rows)
+        let mut conn = self.write.acquire().await?;
+        let result = async {
+            let rows = insert_placements(&mut *conn, "BEGIN IMMEDIATE; ", batch).await?;
+            let audit: Vec<NewAudit> = batch
+                .iter()
+                .zip(&rows)
+                .filter_map(|(p, r)| p.audit.as_ref().map(|a| a.row(Some(r.id))))
+                .collect();
+            insert_audit_rows_then(&mut conn, &audit, "COMMIT").await?;
+            Ok::<_, StoreError>(rows)
+        }
+        .await;
+        match result {
+            Ok(rows) => {
+                for p in batch {
+                    mark_written(p.audit.as_ref());
+                }
+                Ok(rows)
+            }
+            Err(e) => {
+                // Undo whatever the group began. `ROLLBACK` also fails when no
+                // transaction is open (`BEGIN` itself failed, or SQLite already rolled
+                // back); the connection is then closed, so that the pool's next one
+                // certainly starts outside a transaction.
+                if sqlx::query("ROLLBACK").execute(&mut *conn).await.is_err() {
+                    let _ = conn.close().await;
+                }
+                Err(e)
+            }
+        }
     }
 
     /// Store a proposed plan; with `supersedes` (a placement id and the status it was
@@ -455,7 +485,7 @@ impl Store {
         supersedes: Option<(i64, &str)>,
     ) -> Result<PlacementRecord, StoreError> {
         let mut tx = self.write.begin().await?;
-        let rec = one(insert_placements(&mut *tx, &[p]).await?)?;
+        let rec = one(insert_placements(&mut *tx, "", &[p]).await?)?;
         let id = rec.id;
         let mut audit: Vec<NewAudit> = p.audit.iter().map(|a| a.row(Some(id))).collect();
         if let Some((old, status)) = supersedes {
@@ -718,7 +748,7 @@ impl Store {
         let (observation_id, correction_id, observed_at) =
             insert_observation(&mut tx, &v.observation).await?;
         let next_id = match &v.next {
-            Some(p) => Some(one(insert_placements(&mut *tx, &[p]).await?)?.id),
+            Some(p) => Some(one(insert_placements(&mut *tx, "", &[p]).await?)?.id),
             None => None,
         };
         let rec = sqlx::query_as::<_, VerificationRecord>(
