@@ -7,7 +7,7 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use sqlx::{FromRow, Sqlite, SqliteConnection, Transaction};
+use sqlx::{Sqlite, SqliteConnection, Transaction};
 
 use super::{Store, StoreError, now};
 
@@ -252,21 +252,23 @@ pub(super) fn mark_written(audit: Option<&AuditContext>) {
     }
 }
 
-/// A stored token (its hash, not the token).
-#[derive(Debug, Clone, PartialEq, Eq, FromRow)]
-pub struct TokenRecord {
-    /// Row id.
-    pub id: i64,
-    /// Unique name: the actor of everything done with the token.
-    pub name: String,
-    /// Comma-separated roles.
-    pub roles: String,
-    /// SHA-256 of the token.
-    pub sha256: Vec<u8>,
-    /// RFC 3339.
-    pub created_at: String,
-    /// RFC 3339, when revoked.
-    pub revoked_at: Option<String>,
+row_struct! {
+    /// A stored token (its hash, not the token).
+    #[derive(Debug, Clone, PartialEq, Eq)]
+    pub struct TokenRecord {
+        /// Row id.
+        pub id: i64,
+        /// Unique name: the actor of everything done with the token.
+        pub name: String,
+        /// Comma-separated roles.
+        pub roles: String,
+        /// SHA-256 of the token.
+        pub sha256: Vec<u8>,
+        /// RFC 3339.
+        pub created_at: String,
+        /// RFC 3339, when revoked.
+        pub revoked_at: Option<String>,
+    }
 }
 
 /// One audit row to append.
@@ -297,35 +299,37 @@ pub struct NewAudit {
     pub count: i64,
 }
 
-/// A stored audit row.
-#[derive(Debug, Clone, PartialEq, Eq, FromRow)]
-pub struct AuditRecord {
-    /// Row id (increasing with time).
-    pub id: i64,
-    /// RFC 3339, when the answer was given.
-    pub at: String,
-    /// Token name, if any.
-    pub principal: Option<String>,
-    /// Comma-separated roles.
-    pub roles: String,
-    /// What was attempted.
-    pub action: String,
-    /// HTTP method.
-    pub method: String,
-    /// Request path.
-    pub path: String,
-    /// What it was done to.
-    pub resource: String,
-    /// The request id.
-    pub request_id: String,
-    /// `ok`, `replayed`, `refused` or `failed`.
-    pub outcome: String,
-    /// HTTP status.
-    pub status: i64,
-    /// Problem type slug.
-    pub detail: Option<String>,
-    /// How many requests the row stands for.
-    pub count: i64,
+row_struct! {
+    /// A stored audit row.
+    #[derive(Debug, Clone, PartialEq, Eq)]
+    pub struct AuditRecord {
+        /// Row id (increasing with time).
+        pub id: i64,
+        /// RFC 3339, when the answer was given.
+        pub at: String,
+        /// Token name, if any.
+        pub principal: Option<String>,
+        /// Comma-separated roles.
+        pub roles: String,
+        /// What was attempted.
+        pub action: String,
+        /// HTTP method.
+        pub method: String,
+        /// Request path.
+        pub path: String,
+        /// What it was done to.
+        pub resource: String,
+        /// The request id.
+        pub request_id: String,
+        /// `ok`, `replayed`, `refused` or `failed`.
+        pub outcome: String,
+        /// HTTP status.
+        pub status: i64,
+        /// Problem type slug.
+        pub detail: Option<String>,
+        /// How many requests the row stands for.
+        pub count: i64,
+    }
 }
 
 /// A query of the audit trail; every filter is optional.

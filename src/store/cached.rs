@@ -1,37 +1,37 @@
 //! Cached corrections: the observations of one arm pose averaged into one estimate
 //! (append-only; the observations stay in history).
 
-use sqlx::FromRow;
-
 use super::auth::{AuditContext, commit_audited};
 use super::corrections::PoseCorrectionRecord;
 use super::{Store, StoreError, now};
 
-/// An accepted observation that may join a cache: what the averaging needs of it.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct CacheCandidate {
-    /// Observation id.
-    pub id: i64,
-    /// Its correction's id.
-    pub correction_id: i64,
-    /// Its sol.
-    pub sol: i64,
-    /// Joint angles as JSON.
-    pub joints_json: String,
-    /// `p_kin`.
-    pub kin_x_m: f64,
-    /// `p_kin`.
-    pub kin_y_m: f64,
-    /// `p_kin`.
-    pub kin_z_m: f64,
-    /// `p_vis`.
-    pub vis_x_m: f64,
-    /// `p_vis`.
-    pub vis_y_m: f64,
-    /// `p_vis`.
-    pub vis_z_m: f64,
-    /// The pose fit, JSON (null for a point observation).
-    pub pose_json: Option<String>,
+row_struct! {
+    /// An accepted observation that may join a cache: what the averaging needs of it.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct CacheCandidate {
+        /// Observation id.
+        pub id: i64,
+        /// Its correction's id.
+        pub correction_id: i64,
+        /// Its sol.
+        pub sol: i64,
+        /// Joint angles as JSON.
+        pub joints_json: String,
+        /// `p_kin`.
+        pub kin_x_m: f64,
+        /// `p_kin`.
+        pub kin_y_m: f64,
+        /// `p_kin`.
+        pub kin_z_m: f64,
+        /// `p_vis`.
+        pub vis_x_m: f64,
+        /// `p_vis`.
+        pub vis_y_m: f64,
+        /// `p_vis`.
+        pub vis_z_m: f64,
+        /// The pose fit, JSON (null for a point observation).
+        pub pose_json: Option<String>,
+    }
 }
 
 /// A cached correction to store.
@@ -78,29 +78,30 @@ pub struct CachedRecord {
     pub created_at: String,
 }
 
-#[derive(FromRow)]
-struct CachedRow {
-    id: i64,
-    rover_id: i64,
-    fiducial: String,
-    arm_model_id: i64,
-    stereo_pair_id: i64,
-    kind: String,
-    count: i64,
-    sol: i64,
-    x_m: f64,
-    y_m: f64,
-    z_m: f64,
-    cx_m: f64,
-    cy_m: f64,
-    cz_m: f64,
-    pose_correction_json: Option<String>,
-    detail_json: String,
-    actor: String,
-    created_at: String,
-    arm_model_version: i64,
-    stereo_pair_name: String,
-    stereo_pair_version: i64,
+row_struct! {
+    struct CachedRow {
+        id: i64,
+        rover_id: i64,
+        fiducial: String,
+        arm_model_id: i64,
+        stereo_pair_id: i64,
+        kind: String,
+        count: i64,
+        sol: i64,
+        x_m: f64,
+        y_m: f64,
+        z_m: f64,
+        cx_m: f64,
+        cy_m: f64,
+        cz_m: f64,
+        pose_correction_json: Option<String>,
+        detail_json: String,
+        actor: String,
+        created_at: String,
+        arm_model_version: i64,
+        stereo_pair_name: String,
+        stereo_pair_version: i64,
+    }
 }
 
 impl TryFrom<CachedRow> for CachedRecord {

@@ -202,23 +202,25 @@ fn parse_packed(text: Option<String>) -> Result<Vec<CorrectionRecord>, StoreErro
         .collect()
 }
 
-/// The stereo quality of a vector's observation, for exports.
-#[derive(Debug, Clone, PartialEq, sqlx::FromRow)]
-pub struct ObservationQuality {
-    /// Observation id.
-    pub id: i64,
-    /// Stereo ray gap, metres.
-    pub ray_gap_m: f64,
-    /// Angle between the rays, radians.
-    pub convergence_angle_rad: f64,
-    /// Predicted position σ, metres.
-    pub predicted_sigma_m: f64,
-    /// Reprojection residual, left image, pixels.
-    pub reprojection_left_px: f64,
-    /// Reprojection residual, right image, pixels.
-    pub reprojection_right_px: f64,
-    /// Quality flags as stored (JSON).
-    pub flags_json: String,
+row_struct! {
+    /// The stereo quality of a vector's observation, for exports.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct ObservationQuality {
+        /// Observation id.
+        pub id: i64,
+        /// Stereo ray gap, metres.
+        pub ray_gap_m: f64,
+        /// Angle between the rays, radians.
+        pub convergence_angle_rad: f64,
+        /// Predicted position σ, metres.
+        pub predicted_sigma_m: f64,
+        /// Reprojection residual, left image, pixels.
+        pub reprojection_left_px: f64,
+        /// Reprojection residual, right image, pixels.
+        pub reprojection_right_px: f64,
+        /// Quality flags as stored (JSON).
+        pub flags_json: String,
+    }
 }
 
 /// A correction-history query.

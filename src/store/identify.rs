@@ -1,32 +1,32 @@
 //! Identifications and the model versions proposed from them.
 
-use sqlx::FromRow;
-
 use super::auth::{AuditContext, commit_audited};
 use super::rovers::{insert_arm, insert_pair};
 use super::{ArmModelRecord, NewPair, StereoPairRecord, Store, StoreError, now};
 
-/// An accepted point observation of a stereo pair, as the identification reads it.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct IdentificationSighting {
-    /// Observation id.
-    pub id: i64,
-    /// Its sol.
-    pub sol: i64,
-    /// The fiducial.
-    pub fiducial: String,
-    /// Joint angles as JSON.
-    pub joints_json: String,
-    /// Left pixel.
-    pub left_x_px: f64,
-    /// Left pixel.
-    pub left_y_px: f64,
-    /// Right pixel.
-    pub right_x_px: f64,
-    /// Right pixel.
-    pub right_y_px: f64,
-    /// The pixel σ of the pair version it was made with.
-    pub pixel_sigma_px: f64,
+row_struct! {
+    /// An accepted point observation of a stereo pair, as the identification reads it.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct IdentificationSighting {
+        /// Observation id.
+        pub id: i64,
+        /// Its sol.
+        pub sol: i64,
+        /// The fiducial.
+        pub fiducial: String,
+        /// Joint angles as JSON.
+        pub joints_json: String,
+        /// Left pixel.
+        pub left_x_px: f64,
+        /// Left pixel.
+        pub left_y_px: f64,
+        /// Right pixel.
+        pub right_x_px: f64,
+        /// Right pixel.
+        pub right_y_px: f64,
+        /// The pixel σ of the pair version it was made with.
+        pub pixel_sigma_px: f64,
+    }
 }
 
 /// An identification to store.
@@ -69,23 +69,24 @@ pub struct IdentificationRecord {
     pub created_at: String,
 }
 
-#[derive(FromRow)]
-struct IdentificationRow {
-    id: i64,
-    rover_id: i64,
-    scope: String,
-    sol_min: Option<i64>,
-    sol_max: Option<i64>,
-    prior_scale: f64,
-    arm_model_id: i64,
-    stereo_pair_id: i64,
-    observation_ids_json: String,
-    result_json: String,
-    actor: String,
-    created_at: String,
-    arm_model_version: i64,
-    stereo_pair_name: String,
-    stereo_pair_version: i64,
+row_struct! {
+    struct IdentificationRow {
+        id: i64,
+        rover_id: i64,
+        scope: String,
+        sol_min: Option<i64>,
+        sol_max: Option<i64>,
+        prior_scale: f64,
+        arm_model_id: i64,
+        stereo_pair_id: i64,
+        observation_ids_json: String,
+        result_json: String,
+        actor: String,
+        created_at: String,
+        arm_model_version: i64,
+        stereo_pair_name: String,
+        stereo_pair_version: i64,
+    }
 }
 
 impl TryFrom<IdentificationRow> for IdentificationRecord {
@@ -126,31 +127,33 @@ impl TryFrom<IdentificationRow> for IdentificationRecord {
 const SELECT_IDENTIFICATION: &str = "SELECT i.*, a.version AS arm_model_version, s.name AS stereo_pair_name, s.version AS stereo_pair_version
      FROM identifications i JOIN arm_models a ON a.id = i.arm_model_id JOIN stereo_pairs s ON s.id = i.stereo_pair_id";
 
-/// A proposed model version.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct ProposalRecord {
-    /// Row id.
-    pub id: i64,
-    /// The identification it came from.
-    pub identification_id: i64,
-    /// Rover row.
-    pub rover_id: i64,
-    /// `arm_model` or `stereo_pair`.
-    pub kind: String,
-    /// The model: an arm-model document, or `{"name", "left", "right", "pixel_sigma_px"}`.
-    pub model_json: String,
-    /// Who proposed it.
-    pub proposed_by: String,
-    /// RFC 3339.
-    pub proposed_at: String,
-    /// `proposed` or `approved`.
-    pub status: String,
-    /// Who approved it.
-    pub approved_by: Option<String>,
-    /// RFC 3339.
-    pub approved_at: Option<String>,
-    /// The version it became.
-    pub version: Option<i64>,
+row_struct! {
+    /// A proposed model version.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct ProposalRecord {
+        /// Row id.
+        pub id: i64,
+        /// The identification it came from.
+        pub identification_id: i64,
+        /// Rover row.
+        pub rover_id: i64,
+        /// `arm_model` or `stereo_pair`.
+        pub kind: String,
+        /// The model: an arm-model document, or `{"name", "left", "right", "pixel_sigma_px"}`.
+        pub model_json: String,
+        /// Who proposed it.
+        pub proposed_by: String,
+        /// RFC 3339.
+        pub proposed_at: String,
+        /// `proposed` or `approved`.
+        pub status: String,
+        /// Who approved it.
+        pub approved_by: Option<String>,
+        /// RFC 3339.
+        pub approved_at: Option<String>,
+        /// The version it became.
+        pub version: Option<i64>,
+    }
 }
 
 impl Store {

@@ -9,6 +9,33 @@
 //! Plans are stored as JSON text the API layer hands in: the store keeps them, it does not
 //! interpret them.
 
+/// A record read from a row by column name, each field from the column of its name: what
+/// `#[derive(sqlx::FromRow)]` writes, without sqlx's proc-macro crate (its build compiles a
+/// second SQLite, Tokio and sqlx for the compiler's host, about a tenth of the first
+/// build's CPU time).
+macro_rules! row_struct {
+    (
+        $(#[$meta:meta])*
+        $vis:vis struct $name:ident {
+            $( $(#[$field_meta:meta])* $field_vis:vis $field:ident : $ty:ty ),* $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        $vis struct $name {
+            $( $(#[$field_meta])* $field_vis $field : $ty ),*
+        }
+
+        impl<'r> sqlx::FromRow<'r, sqlx::sqlite::SqliteRow> for $name {
+            fn from_row(row: &'r sqlx::sqlite::SqliteRow) -> Result<Self, sqlx::Error> {
+                use sqlx::Row as _;
+                Ok($name {
+                    $( $field: row.try_get(stringify!($field))? ),*
+                })
+            }
+        }
+    };
+}
+
 mod auth;
 mod cached;
 mod corrections;
@@ -87,6 +114,98 @@ impl StoreError {
             }
             _ => StoreError::Sqlx(e),
         }
+    }
+}
+
+/// The schema's migrations in order, embedded: version, name and SQL of each
+/// `migrations/NNNN_name.sql` (a unit test holds the list to the folder).
+const MIGRATIONS: [(i64, &str, &str); 13] = [
+    (1, "init", include_str!("../../migrations/0001_init.sql")),
+    (
+        2,
+        "placement_created_trigger",
+        include_str!("../../migrations/0002_placement_created_trigger.sql"),
+    ),
+    (
+        3,
+        "verification_tracking",
+        include_str!("../../migrations/0003_verification_tracking.sql"),
+    ),
+    (
+        4,
+        "idempotency",
+        include_str!("../../migrations/0004_idempotency.sql"),
+    ),
+    (
+        5,
+        "tokens_audit",
+        include_str!("../../migrations/0005_tokens_audit.sql"),
+    ),
+    (
+        6,
+        "observation_sources",
+        include_str!("../../migrations/0006_observation_sources.sql"),
+    ),
+    (
+        7,
+        "attitude_temperatures",
+        include_str!("../../migrations/0007_attitude_temperatures.sql"),
+    ),
+    (
+        8,
+        "full_pose_cache",
+        include_str!("../../migrations/0008_full_pose_cache.sql"),
+    ),
+    (
+        9,
+        "covariances",
+        include_str!("../../migrations/0009_covariances.sql"),
+    ),
+    (
+        10,
+        "identifications",
+        include_str!("../../migrations/0010_identifications.sql"),
+    ),
+    (
+        11,
+        "uplink_integrity",
+        include_str!("../../migrations/0011_uplink_integrity.sql"),
+    ),
+    (
+        12,
+        "observation_crops",
+        include_str!("../../migrations/0012_observation_crops.sql"),
+    ),
+    (
+        13,
+        "crop_corners",
+        include_str!("../../migrations/0013_crop_corners.sql"),
+    ),
+];
+
+/// The migrator of [`MIGRATIONS`]: what `sqlx::migrate!("./migrations")` builds (the
+/// description is the name with spaces for underscores, the checksum the SQL's SHA-384),
+/// so databases migrated by earlier builds verify unchanged.
+fn migrator() -> sqlx::migrate::Migrator {
+    use sqlx::migrate::{Migration, MigrationType, Migrator};
+    use std::borrow::Cow;
+    let migrations: Vec<Migration> = MIGRATIONS
+        .iter()
+        .map(|&(version, name, sql)| {
+            Migration::new(
+                version,
+                Cow::Owned(name.replace('_', " ")),
+                MigrationType::Simple,
+                Cow::Borrowed(sql),
+                sql.starts_with("-- no-transaction"),
+            )
+        })
+        .collect();
+    Migrator {
+        migrations: Cow::Owned(migrations),
+        ignore_missing: false,
+        locking: true,
+        no_tx: false,
     }
 }
 
@@ -215,7 +334,7 @@ impl Store {
             // default holds 50).
             .connect_with(options.clone().row_buffer_size(2 * queue::MAX_GROUP))
             .await?;
-        sqlx::migrate!("./migrations").run(&write).await?;
+        migrator().run(&write).await?;
         // Two readers: on a 2-core machine more SQLite worker threads only add context
         // switches (measured with benches/load.sh).
         let pool = SqlitePoolOptions::new()
@@ -249,5 +368,31 @@ impl Store {
             .fetch_one(&self.pool)
             .await
             .is_ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn the_embedded_migrations_are_the_folder_as_sqlx_reads_it() {
+        // sqlx's own reading of the folder at run time (the parser its macro uses).
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations");
+        let read = sqlx::migrate::Migrator::new(dir).await.expect("the folder");
+        let embedded = migrator();
+        assert_eq!(embedded.migrations.len(), read.migrations.len());
+        for (e, r) in embedded.migrations.iter().zip(read.migrations.iter()) {
+            assert_eq!(e.version, r.version);
+            assert_eq!(e.description, r.description);
+            assert_eq!(e.migration_type, r.migration_type);
+            assert_eq!(e.sql, r.sql);
+            assert_eq!(e.checksum, r.checksum, "migration {}", e.version);
+            assert_eq!(e.no_tx, r.no_tx);
+        }
+        assert_eq!(
+            (embedded.ignore_missing, embedded.locking, embedded.no_tx),
+            (read.ignore_missing, read.locking, read.no_tx)
+        );
     }
 }

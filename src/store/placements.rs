@@ -4,7 +4,7 @@
 //! proposed or approved, and `superseded` when a newer plan replaces a proposed or approved
 //! one. Every change of status is an event row with actor, sol, time and comment.
 
-use sqlx::{FromRow, Sqlite, Transaction};
+use sqlx::{Sqlite, Transaction};
 
 use super::auth::{
     AuditContext, NewAudit, commit_audited, insert_audit_rows, insert_audit_rows_then, mark_written,
@@ -60,91 +60,97 @@ pub struct NewPlacement {
     pub audit: Option<AuditContext>,
 }
 
-/// A stored placement.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct PlacementRecord {
-    /// Row id.
-    pub id: i64,
-    /// Rover row id.
-    pub rover_id: i64,
-    /// Sol planned.
-    pub sol: i64,
-    /// Tool.
-    pub tool: String,
-    /// Arm-model row used.
-    pub arm_model_id: i64,
-    /// Stereo-pair row used.
-    pub stereo_pair_id: Option<i64>,
-    /// Current status.
-    pub status: String,
-    /// Iteration number.
-    pub iteration: i64,
-    /// The plan it follows.
-    pub previous_placement_id: Option<i64>,
-    /// The plan JSON.
-    pub plan_json: String,
-    /// RFC 3339.
-    pub created_at: String,
-    /// RFC 3339.
-    pub updated_at: String,
-    /// Who proposed it (the two-person rule keeps this person from approving or
-    /// uplinking it).
-    pub created_by: String,
-    /// SHA-256 (hex) of the uplink product frozen at approval.
-    pub content_sha256: Option<String>,
-    /// The uplink product frozen at approval: canonical JSON (RFC 8785).
-    pub uplink_product: Option<String>,
+row_struct! {
+    /// A stored placement.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct PlacementRecord {
+        /// Row id.
+        pub id: i64,
+        /// Rover row id.
+        pub rover_id: i64,
+        /// Sol planned.
+        pub sol: i64,
+        /// Tool.
+        pub tool: String,
+        /// Arm-model row used.
+        pub arm_model_id: i64,
+        /// Stereo-pair row used.
+        pub stereo_pair_id: Option<i64>,
+        /// Current status.
+        pub status: String,
+        /// Iteration number.
+        pub iteration: i64,
+        /// The plan it follows.
+        pub previous_placement_id: Option<i64>,
+        /// The plan JSON.
+        pub plan_json: String,
+        /// RFC 3339.
+        pub created_at: String,
+        /// RFC 3339.
+        pub updated_at: String,
+        /// Who proposed it (the two-person rule keeps this person from approving or
+        /// uplinking it).
+        pub created_by: String,
+        /// SHA-256 (hex) of the uplink product frozen at approval.
+        pub content_sha256: Option<String>,
+        /// The uplink product frozen at approval: canonical JSON (RFC 8785).
+        pub uplink_product: Option<String>,
+    }
 }
 
-/// One status change.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct EventRecord {
-    /// Row id.
-    pub id: i64,
-    /// Placement.
-    pub placement_id: i64,
-    /// Status before (none for creation).
-    pub from_status: Option<String>,
-    /// Status after.
-    pub to_status: String,
-    /// Who.
-    pub actor: String,
-    /// On which sol.
-    pub sol: i64,
-    /// Why.
-    pub comment: String,
-    /// RFC 3339.
-    pub at: String,
-    /// The uplink product's SHA-256 an approval froze or an uplink sent.
-    pub content_sha256: Option<String>,
+row_struct! {
+    /// One status change.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct EventRecord {
+        /// Row id.
+        pub id: i64,
+        /// Placement.
+        pub placement_id: i64,
+        /// Status before (none for creation).
+        pub from_status: Option<String>,
+        /// Status after.
+        pub to_status: String,
+        /// Who.
+        pub actor: String,
+        /// On which sol.
+        pub sol: i64,
+        /// Why.
+        pub comment: String,
+        /// RFC 3339.
+        pub at: String,
+        /// The uplink product's SHA-256 an approval froze or an uplink sent.
+        pub content_sha256: Option<String>,
+    }
 }
 
-/// A verification row.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct VerificationRecord {
-    /// Row id.
-    pub id: i64,
-    /// Placement verified.
-    pub placement_id: i64,
-    /// Its observation.
-    pub observation_id: i64,
-    /// Sol of the images.
-    pub sol: i64,
-    /// Final error, metres.
-    pub final_error_m: f64,
-    /// Tolerance used, metres.
-    pub tolerance_m: f64,
-    /// Distance from the target to the vector the plan applied, metres.
-    pub source_distance_m: Option<f64>,
-    /// `verified` or `needs_iteration`.
-    pub status: String,
-    /// The next iteration's plan.
-    pub next_placement_id: Option<i64>,
-    /// RFC 3339.
-    pub created_at: String,
-    /// Reported minus commanded joints as JSON, radians (none for rows from before it
-    /// was recorded).
-    pub joint_tracking_json: Option<String>,
+row_struct! {
+    /// A verification row.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct VerificationRecord {
+        /// Row id.
+        pub id: i64,
+        /// Placement verified.
+        pub placement_id: i64,
+        /// Its observation.
+        pub observation_id: i64,
+        /// Sol of the images.
+        pub sol: i64,
+        /// Final error, metres.
+        pub final_error_m: f64,
+        /// Tolerance used, metres.
+        pub tolerance_m: f64,
+        /// Distance from the target to the vector the plan applied, metres.
+        pub source_distance_m: Option<f64>,
+        /// `verified` or `needs_iteration`.
+        pub status: String,
+        /// The next iteration's plan.
+        pub next_placement_id: Option<i64>,
+        /// RFC 3339.
+        pub created_at: String,
+        /// Reported minus commanded joints as JSON, radians (none for rows from before it
+        /// was recorded).
+        pub joint_tracking_json: Option<String>,
+    }
 }
 
 /// A requested status change.

@@ -1,61 +1,67 @@
 //! Rovers and their versioned arm models and stereo pairs.
 
-use sqlx::{FromRow, Sqlite, Transaction};
+use sqlx::{Sqlite, Transaction};
 
 use super::auth::{AuditContext, commit_audited};
 use super::{Store, StoreError, now};
 
-/// A rover.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct RoverRecord {
-    /// Row id.
-    pub id: i64,
-    /// Unique short name, e.g. `mer-b`.
-    pub name: String,
-    /// Human name.
-    pub display_name: String,
-    /// Provenance notes.
-    pub notes: String,
-    /// RFC 3339.
-    pub created_at: String,
+row_struct! {
+    /// A rover.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct RoverRecord {
+        /// Row id.
+        pub id: i64,
+        /// Unique short name, e.g. `mer-b`.
+        pub name: String,
+        /// Human name.
+        pub display_name: String,
+        /// Provenance notes.
+        pub notes: String,
+        /// RFC 3339.
+        pub created_at: String,
+    }
 }
 
-/// One version of a rover's arm model.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct ArmModelRecord {
-    /// Row id.
-    pub id: i64,
-    /// Owner.
-    pub rover_id: i64,
-    /// 1, 2, …
-    pub version: i64,
-    /// The `epec-arm-model/1` document.
-    pub model_json: String,
-    /// RFC 3339.
-    pub created_at: String,
+row_struct! {
+    /// One version of a rover's arm model.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct ArmModelRecord {
+        /// Row id.
+        pub id: i64,
+        /// Owner.
+        pub rover_id: i64,
+        /// 1, 2, …
+        pub version: i64,
+        /// The `epec-arm-model/1` document.
+        pub model_json: String,
+        /// RFC 3339.
+        pub created_at: String,
+    }
 }
 
-/// One version of a named stereo pair.
-#[derive(Debug, Clone, PartialEq, FromRow)]
-pub struct StereoPairRecord {
-    /// Row id.
-    pub id: i64,
-    /// Owner.
-    pub rover_id: i64,
-    /// Pair name, e.g. `front_hazcam`.
-    pub name: String,
-    /// 1, 2, …
-    pub version: i64,
-    /// Left eye, JPL text.
-    pub left_model: String,
-    /// Right eye, JPL text.
-    pub right_model: String,
-    /// Provenance notes.
-    pub notes: String,
-    /// RFC 3339.
-    pub created_at: String,
-    /// σ of its fiducial detection, pixels.
-    pub pixel_sigma_px: f64,
+row_struct! {
+    /// One version of a named stereo pair.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct StereoPairRecord {
+        /// Row id.
+        pub id: i64,
+        /// Owner.
+        pub rover_id: i64,
+        /// Pair name, e.g. `front_hazcam`.
+        pub name: String,
+        /// 1, 2, …
+        pub version: i64,
+        /// Left eye, JPL text.
+        pub left_model: String,
+        /// Right eye, JPL text.
+        pub right_model: String,
+        /// Provenance notes.
+        pub notes: String,
+        /// RFC 3339.
+        pub created_at: String,
+        /// σ of its fiducial detection, pixels.
+        pub pixel_sigma_px: f64,
+    }
 }
 
 /// A new stereo pair (name, left text, right text, notes, pixel σ).
