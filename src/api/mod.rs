@@ -55,6 +55,20 @@ pub fn created<T>(location: String, body: T) -> Created<T> {
     )
 }
 
+/// A 201 with `Location` and a JSON body already written as bytes.
+pub fn created_bytes(location: String, body: Vec<u8>) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    (
+        StatusCode::CREATED,
+        [
+            (header::LOCATION, location),
+            (header::CONTENT_TYPE, "application/json".to_string()),
+        ],
+        body,
+    )
+        .into_response()
+}
+
 /// What the handlers share: the application layer.
 pub type AppState = Service;
 

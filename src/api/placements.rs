@@ -7,7 +7,7 @@ use axum::response::IntoResponse;
 
 use super::auth::Caller;
 use super::error::{ApiError, ApiPath, ApiQuery, LazyJson};
-use super::{ProblemDoc, SharedState, created};
+use super::{ProblemDoc, SharedState, created, created_bytes};
 use crate::service::input::Sol;
 use crate::service::placements::{PlacementFilter, PlacementView};
 use crate::wire::convert::{placement, transition as transition_input, verification};
@@ -80,15 +80,7 @@ pub async fn create_placement(
     let doc = placement_response(view);
     let location = format!("/v1/placements/{}", doc.id);
     Ok(match doc.to_json_bytes(&plan_json) {
-        Some(bytes) => (
-            StatusCode::CREATED,
-            [
-                (header::LOCATION, location),
-                (header::CONTENT_TYPE, "application/json".to_string()),
-            ],
-            bytes,
-        )
-            .into_response(),
+        Some(bytes) => created_bytes(location, bytes),
         None => created(location, doc).into_response(),
     })
 }

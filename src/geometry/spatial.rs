@@ -40,16 +40,30 @@ impl<T> SpatialIndex<T> {
     /// Add an item under a unique `id`; an id already present is ignored (returns false).
     /// Non-finite points are refused.
     pub fn insert(&mut self, id: i64, point: Vector3<f64>, payload: T) -> bool {
-        if !point.iter().all(|x| x.is_finite()) || !self.ids.insert(id) {
-            return false;
+        match self.admit(id, point, payload) {
+            Some(leaf) => {
+                self.tree.insert(leaf);
+                true
+            }
+            None => false,
         }
-        self.tree.insert(GeomWithData::new(
-            [point.x, point.y, point.z],
-            self.items.len(),
-        ));
+    }
+
+    /// Record an item whose point is finite and whose id is new, and return its leaf for
+    /// the tree (which the caller adds); `None` for one refused.
+    fn admit(
+        &mut self,
+        id: i64,
+        point: Vector3<f64>,
+        payload: T,
+    ) -> Option<GeomWithData<[f64; 3], usize>> {
+        if !point.iter().all(|x| x.is_finite()) || !self.ids.insert(id) {
+            return None;
+        }
+        let leaf = GeomWithData::new([point.x, point.y, point.z], self.items.len());
         self.items.push(payload);
         self.points.push([point.x, point.y, point.z]);
-        true
+        Some(leaf)
     }
 
     /// Add many items, as [`SpatialIndex::insert`] does one at a time (duplicate ids and
@@ -64,15 +78,10 @@ impl<T> SpatialIndex<T> {
             }
             return added;
         }
-        let mut leaves = Vec::new();
-        for (id, p, t) in items {
-            if !p.iter().all(|x| x.is_finite()) || !self.ids.insert(id) {
-                continue;
-            }
-            leaves.push(GeomWithData::new([p.x, p.y, p.z], self.items.len()));
-            self.items.push(t);
-            self.points.push([p.x, p.y, p.z]);
-        }
+        let leaves: Vec<_> = items
+            .into_iter()
+            .filter_map(|(id, p, t)| self.admit(id, p, t))
+            .collect();
         let added = leaves.len();
         self.tree = RTree::bulk_load(leaves);
         added
