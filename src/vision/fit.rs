@@ -2,15 +2,66 @@
 //! Levenberg–Marquardt fit whose success is checked at the point it returns.
 
 use nalgebra::{DMatrix, DVector, Matrix3x2, SMatrix, SVector, Vector2, Vector3, Vector4};
-use statrs::function::erf::erfc;
+use std::sync::OnceLock;
 
 use super::window::PixelRect;
 use super::{GreyImage, Quality};
 use crate::geometry::camera::{CameraError, CameraModel};
 
-/// The standard normal CDF.
+/// Where the standard normal CDF is 0 or 1 to within 1e-17: Φ(−8.5) = 9.48e-18, under a
+/// tenth of the spacing of doubles next to 1 (1.1e-16), so Φ(x) for x > 8.5 already
+/// rounds to 1.0 and the value left out below −8.5 is smaller than that.
+const PHI_SATURATES: f64 = 8.5;
+
+/// The spacing of [`phi`]'s table. Cubic Hermite interpolation from values and slopes is
+/// within `h⁴/384 · max|Φ⁗|` of Φ, and `Φ⁗(x) = (3x − x³)·φ(x)` peaks at 0.5506 (x ≈ 0.6),
+/// so h = 1/128 gives 5.35e-12: a fiducial's model is a pixel's share times at most
+/// 4,095 DN, 2.2e-8 DN at worst.
+const PHI_STEP: f64 = 1.0 / 128.0;
+
+/// Φ and `PHI_STEP · φ` (its slope over one step) at every [`PHI_STEP`] over
+/// ±[`PHI_SATURATES`], Φ from musl's `erfc` (within an ulp).
+fn phi_table() -> &'static [[f64; 2]] {
+    static TABLE: OnceLock<Vec<[f64; 2]>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let n = (2.0 * PHI_SATURATES / PHI_STEP).round() as usize;
+        (0..=n)
+            .map(|i| {
+                let x = -PHI_SATURATES + i as f64 * PHI_STEP;
+                let density = (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+                [
+                    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2),
+                    PHI_STEP * density,
+                ]
+            })
+            .collect()
+    })
+}
+
+/// The standard normal CDF, within 5.35e-12 (see [`PHI_STEP`]) and continuously
+/// differentiable, so finite-difference Jacobians see a smooth model. Outside
+/// ±[`PHI_SATURATES`] it is the limit it has reached. A table and the density stand in
+/// for the error function's rational approximations because the fits evaluate the model
+/// at every pixel hundreds of times: the error function was a third of the ring
+/// detector's time.
 pub(super) fn phi(x: f64) -> f64 {
-    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+    if x >= PHI_SATURATES {
+        return 1.0;
+    }
+    if x.is_nan() || x <= -PHI_SATURATES {
+        // Below the table, and NaN (which the callers never pass): no share.
+        return 0.0;
+    }
+    let table = phi_table();
+    let t = (x + PHI_SATURATES) / PHI_STEP;
+    let i = (t as usize).min(table.len() - 2);
+    let u = t - i as f64;
+    let ([v0, s0], [v1, s1]) = (table[i], table[i + 1]);
+    let (u2, u3) = (u * u, u * u * u);
+    (2.0 * u3 - 3.0 * u2 + 1.0) * v0
+        + (u3 - 2.0 * u2 + u) * s0
+        + (3.0 * u2 - 2.0 * u3) * v1
+        + (u3 - u2) * s1
 }
 
 /// Each pixel's ray over a rectangle, row-major.
@@ -500,5 +551,60 @@ pub(super) fn quality(s: &Summary) -> Quality {
             saturated_pixels as f64 / on as f64
         },
         iterations: s.iterations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn exact(x: f64) -> f64 {
+        0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+    }
+
+    #[test]
+    fn phi_matches_the_normal_table_and_the_error_function() {
+        // Φ at 0, ±1, ±3 (Abramowitz and Stegun, table 26.1, to 15 digits); the
+        // interpolation's bound is 5.35e-12 (see PHI_STEP), the table's digits 1e-15.
+        for (x, want) in [
+            (0.0, 0.5),
+            (1.0, 0.841_344_746_068_543),
+            (-1.0, 0.158_655_253_931_457),
+            (3.0, 0.998_650_101_968_370),
+            (-3.0, 0.001_349_898_031_630),
+        ] {
+            assert!((phi(x) - want).abs() < 6e-12, "Φ({x}) = {}", phi(x));
+        }
+        // Everywhere, between the nodes too (steps of 1/1000 never land on a node of the
+        // 1/128 grid but at 0, ±0.125, …): within 5.35e-12 inside the table, and within
+        // Φ(−8.5) = 9.48e-18 beyond it; never falling beyond rounding; its slope is the
+        // density.
+        let mut checked = [0, 0];
+        let mut last = 0.0;
+        for k in -12_000..=12_000 {
+            let x = f64::from(k) * 1e-3;
+            let p = phi(x);
+            if x.abs() < PHI_SATURATES {
+                assert!((p - exact(x)).abs() <= 5.35e-12 + 1e-15, "Φ({x}) = {p}");
+                // Central difference over 2e-6: the value's bound twice over 2e-6 is
+                // 5.35e-6, the difference's own truncation δ²/6·max|φ″| is 1e-13.
+                let d = 1e-6;
+                let slope = (phi(x + d) - phi(x - d)) / (2.0 * d);
+                let density = (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+                assert!((slope - density).abs() <= 5.4e-6, "Φ′({x}) = {slope}");
+                checked[0] += 1;
+            } else {
+                assert!((p - exact(x)).abs() <= 9.5e-18, "Φ({x}) = {p}");
+                checked[1] += 1;
+            }
+            // Beyond x ≈ 7.5, Φ rises by less than an ulp of 1 (1.1e-16) per step of
+            // 1e-3 (φ(7.5)·1e-3 = 2.4e-16 and falling), and the interpolation sums four
+            // rounded terms: two ulps of 1 is rounding, not a fall.
+            assert!(p >= last - 2.3e-16, "Φ decreases at {x}");
+            last = p;
+        }
+        assert_eq!(checked, [16_999, 7_002]);
+        assert_eq!(phi(f64::NEG_INFINITY), 0.0);
+        assert_eq!(phi(f64::INFINITY), 1.0);
     }
 }

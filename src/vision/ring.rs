@@ -159,7 +159,9 @@ fn coverage(
             let r = rho[k];
             let gx = (rho[k + 1] - rho[k - 1]) / 2.0;
             let gy = (rho[k + w] - rho[k - w]) / 2.0;
-            let g = gx.hypot(gy);
+            // Metres per pixel (about 1e-3): the squares cannot overflow or underflow,
+            // so `hypot`'s care (a tenth of the detector's time) buys nothing.
+            let g = (gx * gx + gy * gy).sqrt();
             if !(r.is_finite() && g.is_finite()) {
                 out.push(0.0);
                 continue;
