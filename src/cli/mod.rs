@@ -205,8 +205,7 @@ const LOG_BUFFER_BYTES: usize = 20 << 20;
 /// written in batches by a background thread so that no request waits on the terminal or
 /// the pipe (when that thread cannot be started, lines are written directly).
 pub fn serve_logging(json: bool) -> LogGuard {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=warn"));
+    let filter = log_filter(std::env::var("RUST_LOG").ok().as_deref());
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let (writer, guard) = match log_writer::batch_writer(std::io::stderr(), LOG_BUFFER_BYTES) {
         Ok((writer, guard, dropped)) => {
@@ -215,22 +214,55 @@ pub fn serve_logging(json: bool) -> LogGuard {
         }
         Err(_) => (log_writer::Sink::Stderr, None),
     };
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    // The subscriber's own level is the filter's most verbose one, so that a callsite the
+    // filter turns off everywhere is off before it is ever asked about.
+    let most = tracing_subscriber::Layer::<tracing_subscriber::Registry>::max_level_hint(&filter)
+        .unwrap_or(tracing_subscriber::filter::LevelFilter::TRACE);
     let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+        .with_max_level(most)
         .with_writer(writer);
     let _ = if json {
-        builder.json().flatten_event(true).try_init()
+        builder
+            .json()
+            .flatten_event(true)
+            .finish()
+            .with(filter)
+            .try_init()
     } else if ansi {
-        builder.with_ansi(true).try_init()
+        builder.with_ansi(true).finish().with(filter).try_init()
     } else {
         // The full format's layout, written without its colour machinery.
         builder
             .with_ansi(false)
             .event_format(log_line::PlainLine)
             .fmt_fields(log_line::PlainFields)
+            .finish()
+            .with(filter)
             .try_init()
     };
     LogGuard(guard)
+}
+
+/// The log filter when `RUST_LOG` is unset or unreadable.
+pub const DEFAULT_LOG_FILTER: &str = "info,sqlx=warn,tower_http=warn";
+
+/// `epec serve`'s log filter from `RUST_LOG`: comma-separated `level` and `target=level`
+/// directives (`info,epec=debug,sqlx=warn`; the longest matching target prefix wins). A
+/// value that does not parse is ignored for [`DEFAULT_LOG_FILTER`], as is an unset one.
+/// (These are `tracing_subscriber`'s `Targets`: no span or field directives, which spared
+/// the build a regular-expression engine.)
+pub fn log_filter(rust_log: Option<&str>) -> tracing_subscriber::filter::Targets {
+    use tracing_subscriber::filter::{LevelFilter, Targets};
+    rust_log
+        .and_then(|v| v.parse::<Targets>().ok())
+        .unwrap_or_else(|| {
+            Targets::new()
+                .with_default(LevelFilter::INFO)
+                .with_target("sqlx", LevelFilter::WARN)
+                .with_target("tower_http", LevelFilter::WARN)
+        })
 }
 
 /// What `epec serve` runs with, from its arguments; the binary hands it to the HTTP layer

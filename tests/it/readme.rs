@@ -396,8 +396,27 @@ fn the_dockerfile_is_in_step_with_the_readme() {
         docker.contains(&format!("RUST_LOG={readme_filter}")),
         "Dockerfile's RUST_LOG is not {readme_filter}"
     );
-    let cli = std::fs::read_to_string(Path::new(ROOT).join("src/cli/mod.rs")).expect("cli");
-    assert!(cli.contains(&format!("EnvFilter::new(\"{readme_filter}\")")));
+    assert_eq!(readme_filter, epec::cli::DEFAULT_LOG_FILTER);
+    // The constant is the filter used without RUST_LOG, or with one that does not parse.
+    let parsed: tracing_subscriber::filter::Targets =
+        readme_filter.parse().expect("the default parses");
+    for rust_log in [
+        None,
+        Some("info,sqlx=[span{x=1}]=warn"),
+        Some("no=such=level"),
+    ] {
+        assert_eq!(
+            format!("{:?}", epec::cli::log_filter(rust_log)),
+            format!("{parsed:?}"),
+            "{rust_log:?}"
+        );
+    }
+    // A RUST_LOG that parses is the filter: the longest matching target prefix decides.
+    let mine = epec::cli::log_filter(Some("warn,epec::api=debug"));
+    assert!(mine.would_enable("epec::api::auth", &tracing::Level::DEBUG));
+    assert!(!mine.would_enable("epec::store", &tracing::Level::INFO));
+    assert!(mine.would_enable("sqlx::query", &tracing::Level::WARN));
+    assert!(!mine.would_enable("epec::api", &tracing::Level::TRACE));
     // The health check asks the port the image listens on.
     assert!(docker.contains("EPEC_BIND=0.0.0.0:8080") && docker.contains("EXPOSE 8080"));
     assert!(docker.contains(
