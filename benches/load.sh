@@ -171,6 +171,19 @@ measure healthz "GET /healthz" "$base/healthz" -- -s "$work/percentiles.lua" "$b
 measure bare "GET /healthz, bare router (the same handler and state, no request layers)" "$bare/healthz" -- -s "$work/percentiles.lua" "$bare/healthz"
 measure near "GET /v1/rovers/mer-b/corrections?near=...&radius_m=0.01" "${auth[@]}" --urls-from-file "$work/urls.txt" -- -s "$work/corrections.lua" "$base"
 measure placements "POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert)" "${placement_oha[@]}" -- -s "$work/placements.lua" "$base"
+# Placements' latency at the issue's throughput. In the closed loop above, 32 connections
+# each wait for their answer, so the mean latency is 32 / throughput whatever the server
+# does (Little's law: 6.4 ms at 5,000 req/s), and its p99 measures the queue the load
+# generator builds at saturation. Here oha offers a held 5,100 req/s instead (2 % over
+# the target, so that "answered >= 5,000" can be met), and with --latency-correction
+# times each request from when it was due, so a server that falls behind the rate is
+# charged for the wait.
+echo "== POST /v1/rovers/mer-b/placements offered at a held 5,100 req/s (oha -q 5100 --latency-correction)"
+probe
+"$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z "$DURATION" -q 5100 --latency-correction \
+  "${placement_oha[@]}" > "$work/oha-placements-held.json"
+echo "    $(oha_line "$work/oha-placements-held.json")"
+stalls
 measure healthz2 "GET /healthz (again, after the write load)" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
 measure nginx "reference: nginx 1 worker, constant 200" "http://127.0.0.1:$NGINX_PORT/" -- -s "$work/percentiles.lua" "http://127.0.0.1:$NGINX_PORT/"
 # The request-layer targets (issue #25), from oha's figures of this one run.
@@ -182,5 +195,8 @@ h, b, n, p = rate("healthz"), rate("bare"), rate("near"), rate("placements")
 print("== targets (oha, this run)")
 print(f"    /healthz through the layers / bare router: {h / b:.3f} (target >= 0.85)")
 print(f"    near / /healthz: {n / h:.3f} (target >= 0.80)")
-print(f"    placements: {p:.0f} req/s, p99 {p99('placements'):.2f} ms (target >= 5,000 req/s with p99 <= 10 ms)")
+print(f"    placements, closed loop: {p:.0f} req/s (target >= 5,000), p99 {p99('placements'):.2f} ms")
+held = rate("placements-held")
+print(f"    placements offered at 5,100 req/s: {held:.0f} req/s answered, p99 {p99('placements-held'):.2f} ms "
+      f"(target >= 5,000 req/s answered with p99 <= 10 ms)")
 PY
