@@ -257,12 +257,9 @@ pub fn log_filter(rust_log: Option<&str>) -> tracing_subscriber::filter::Targets
     use tracing_subscriber::filter::{LevelFilter, Targets};
     rust_log
         .and_then(|v| v.parse::<Targets>().ok())
-        .unwrap_or_else(|| {
-            Targets::new()
-                .with_default(LevelFilter::INFO)
-                .with_target("sqlx", LevelFilter::WARN)
-                .with_target("tower_http", LevelFilter::WARN)
-        })
+        .or_else(|| DEFAULT_LOG_FILTER.parse().ok())
+        // Not reached: the readme test parses the constant.
+        .unwrap_or_else(|| Targets::new().with_default(LevelFilter::INFO))
 }
 
 /// What `epec serve` runs with, from its arguments; the binary hands it to the HTTP layer

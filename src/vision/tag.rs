@@ -205,16 +205,8 @@ fn shares(
         surround: Vec::with_capacity(n),
         widths: Vec::with_capacity(n),
     };
-    let step = |e: f64, s: f64| {
-        let z = e / s;
-        if z > 8.0 {
-            1.0
-        } else if z < -8.0 {
-            0.0
-        } else {
-            phi(z)
-        }
-    };
+    // `phi` is 0 or 1 itself beyond ±8.5 blur widths.
+    let step = |e: f64, s: f64| phi(e / s);
     for j in 1..h - 1 {
         for i in 1..w - 1 {
             let k = j * w + i;

@@ -411,6 +411,12 @@ fn the_dockerfile_is_in_step_with_the_readme() {
             "{rust_log:?}"
         );
     }
+    // The default as the README words it: info, but warnings only from sqlx and tower_http.
+    let default = epec::cli::log_filter(None);
+    assert!(default.would_enable("epec::api", &tracing::Level::INFO));
+    assert!(!default.would_enable("sqlx::query", &tracing::Level::INFO));
+    assert!(!default.would_enable("tower_http::trace", &tracing::Level::INFO));
+    assert!(default.would_enable("tower_http::trace", &tracing::Level::WARN));
     // A RUST_LOG that parses is the filter: the longest matching target prefix decides.
     let mine = epec::cli::log_filter(Some("warn,epec::api=debug"));
     assert!(mine.would_enable("epec::api::auth", &tracing::Level::DEBUG));
