@@ -230,9 +230,18 @@ fn a_malformed_model_file_names_its_line() {
     assert!(p["detail"].as_str().expect("detail").contains("line 3"));
 }
 
+/// This thread's scratch folder. The process id alone repeats once ids wrap around, and
+/// a folder left by an earlier run then held its database (a token "already exists"), so
+/// the name also carries when this test process started.
 fn tempdir() -> std::path::PathBuf {
+    static STARTED_NS: std::sync::OnceLock<u128> = std::sync::OnceLock::new();
+    let started = STARTED_NS.get_or_init(|| {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    });
     let dir = std::env::temp_dir().join(format!(
-        "epec-cli-{}-{:?}",
+        "epec-cli-{}-{started}-{:?}",
         std::process::id(),
         std::thread::current().id()
     ));
