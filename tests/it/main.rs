@@ -10,6 +10,7 @@ mod common;
 
 mod api;
 mod auth;
+mod build;
 mod camera;
 mod cli;
 mod covariance;
