@@ -276,6 +276,7 @@ impl Service {
                 tokio::time::sleep(std::time::Duration::from_secs(600)).await;
             }
         });
+        store.start_checkpointer();
         Service {
             settings,
             placements: PlacementQueue::start(store.clone()),

@@ -212,6 +212,9 @@ fn migrator() -> sqlx::migrate::Migrator {
 /// Size the WAL file is truncated back to after a checkpoint resets it, bytes.
 pub const JOURNAL_SIZE_LIMIT_BYTES: u64 = 64 * 1024 * 1024;
 
+/// How often the background checkpoint copies the WAL into the database.
+pub const CHECKPOINT_INTERVAL: Duration = Duration::from_millis(100);
+
 /// Connections in the read pool.
 pub const READ_CONNECTIONS: u32 = 2;
 
@@ -251,6 +254,7 @@ impl std::str::FromStr for Durability {
 pub struct Store {
     pool: SqlitePool,
     write: SqlitePool,
+    checkpoint: SqlitePool,
 }
 
 /// Split a fetch of up to `limit + 1` rows into a page of at most `limit` and the cursor of
@@ -341,13 +345,61 @@ impl Store {
             .max_connections(READ_CONNECTIONS)
             .test_before_acquire(false)
             .min_connections(1)
-            .connect_with(options)
+            .connect_with(options.clone())
             .await?;
-        Ok(Store { pool, write })
+        let checkpoint = SqlitePoolOptions::new()
+            .max_connections(1)
+            .test_before_acquire(false)
+            .connect_lazy_with(options);
+        Ok(Store {
+            pool,
+            write,
+            checkpoint,
+        })
+    }
+
+    /// Copy the WAL back into the database from a connection of its own, every
+    /// [`CHECKPOINT_INTERVAL`]. SQLite runs its automatic checkpoint inside the commit
+    /// that takes the WAL past 1,000 pages, and that commit's callers wait for every page
+    /// it copies; with this one ahead of it, only the pages of the last interval are left
+    /// to copy. A `PASSIVE` checkpoint takes no lock a writer or reader needs. The writer's
+    /// automatic checkpoint stays as it was: it is the one that lets the next commit start
+    /// the WAL over, so the file keeps its size.
+    ///
+    /// # Panics
+    /// Outside a Tokio runtime.
+    pub fn start_checkpointer(&self) {
+        let pool = self.checkpoint.clone();
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(CHECKPOINT_INTERVAL);
+            tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+            // A failure is logged when it starts and when it ends, not ten times a second.
+            let mut failing = false;
+            while !pool.is_closed() {
+                tick.tick().await;
+                match sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
+                    .execute(&pool)
+                    .await
+                {
+                    Ok(_) if failing => {
+                        failing = false;
+                        tracing::info!("background WAL checkpoint works again");
+                    }
+                    Ok(_) => {}
+                    Err(_) if pool.is_closed() => break,
+                    Err(e) if !failing => {
+                        failing = true;
+                        tracing::warn!(error = %e, "background WAL checkpoint failed; the writer's own checkpoint still runs");
+                    }
+                    Err(_) => {}
+                }
+            }
+        });
     }
 
     /// Close the pool (waits for connections to finish).
     pub async fn close(&self) {
+        self.checkpoint.close().await;
         self.pool.close().await;
         self.write.close().await;
     }

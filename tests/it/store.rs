@@ -422,6 +422,50 @@ async fn the_wal_stays_bounded_under_a_stream_of_placements() {
     );
 }
 
+/// Size of the database's main file (not its WAL), bytes.
+fn main_file_bytes(dir: &tempfile::TempDir) -> u64 {
+    std::fs::metadata(dir.path().join("t.db"))
+        .expect("database file")
+        .len()
+}
+
+#[tokio::test]
+async fn the_background_checkpoint_copies_the_wal_into_the_database_between_commits() {
+    // 100 placements with 3,000-byte plans write some 400 WAL pages, under the 1,000 at
+    // which the writer checkpoints inside a commit: only the background checkpoint can put
+    // their 300,000 bytes into the main file. A store without it is the control.
+    let pad = format!("{{\"pad\":\"{}\"}}", "x".repeat(3000));
+    let (with_dir, with, rover, arm, _) = store().await;
+    let (without_dir, without, rover2, arm2, _) = store().await;
+    with.start_checkpointer();
+    for _ in 0..100 {
+        with.create_placement(&proposal(rover, arm, &pad), None)
+            .await
+            .expect("created");
+        without
+            .create_placement(&proposal(rover2, arm2, &pad), None)
+            .await
+            .expect("created");
+    }
+    // The checkpoint runs every 100 ms; 50 intervals leave room for a loaded machine.
+    let deadline = std::time::Instant::now() + 50 * epec::store::CHECKPOINT_INTERVAL;
+    while main_file_bytes(&with_dir) < 300_000 && std::time::Instant::now() < deadline {
+        tokio::time::sleep(epec::store::CHECKPOINT_INTERVAL).await;
+    }
+    assert!(
+        main_file_bytes(&with_dir) >= 300_000,
+        "main file {} bytes with the background checkpoint",
+        main_file_bytes(&with_dir)
+    );
+    assert!(
+        main_file_bytes(&without_dir) < 300_000,
+        "main file {} bytes without it: the writer checkpointed, so this test shows nothing",
+        main_file_bytes(&without_dir)
+    );
+    with.close().await;
+    without.close().await;
+}
+
 #[tokio::test]
 async fn the_placement_queue_answers_every_caller_with_its_own_plan_and_isolates_a_bad_one() {
     let (dir, s, rover, arm, _) = store().await;
