@@ -186,6 +186,16 @@ echo "    $(oha_line "$work/oha-placements-held.json")"
 stalls
 measure healthz2 "GET /healthz (again, after the write load)" "$base/healthz" -- -s "$work/percentiles.lua" "$base/healthz"
 measure nginx "reference: nginx 1 worker, constant 200" "http://127.0.0.1:$NGINX_PORT/" -- -s "$work/percentiles.lua" "http://127.0.0.1:$NGINX_PORT/"
+# The two ratios again, from alternating rounds: /healthz, the bare router and `near`, 5 s
+# each, three times over. Back-to-back runs of one build on this 2-core machine differ by
+# ±10 % (benches/README.md), as much as the 15 % the first target allows, and the
+# 15-s measurements above are minutes apart; within a round the three are seconds apart.
+echo "== alternating rounds: GET /healthz, the bare router, near (oha, 5 s each, 3 rounds)"
+for round in 1 2 3; do
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "$base/healthz" > "$work/alt-healthz-$round.json"
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "$bare/healthz" > "$work/alt-bare-$round.json"
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "${auth[@]}" --urls-from-file "$work/urls.txt" > "$work/alt-near-$round.json"
+done
 # The request-layer targets (issue #25), from oha's figures of this one run.
 python3 - "$work" <<'PY'
 import json, sys
@@ -196,6 +206,13 @@ print("== targets (oha, this run)")
 print(f"    /healthz through the layers / bare router: {h / b:.3f} (target >= 0.85)")
 print(f"    near / /healthz: {n / h:.3f} (target >= 0.80)")
 print(f"    placements, closed loop: {p:.0f} req/s (target >= 5,000), p99 {p99('placements'):.2f} ms")
+alt = lambda t, r: rate(f"alt-{t}-{r}")
+rounds = [(alt("healthz", r) / alt("bare", r), alt("near", r) / alt("healthz", r)) for r in (1, 2, 3)]
+for r, (hb, nh) in enumerate(rounds, 1):
+    print(f"    round {r}: /healthz {alt('healthz', r):.0f}, bare {alt('bare', r):.0f}, near {alt('near', r):.0f} req/s")
+med = lambda xs: sorted(xs)[1]
+print(f"    alternating rounds, median of 3: /healthz / bare {med([a for a, _ in rounds]):.3f} (target >= 0.85), "
+      f"near / /healthz {med([b for _, b in rounds]):.3f} (target >= 0.80)")
 held = rate("placements-held")
 print(f"    placements offered at 5,100 req/s: {held:.0f} req/s answered, p99 {p99('placements-held'):.2f} ms "
       f"(target >= 5,000 req/s answered with p99 <= 10 ms)")
