@@ -192,9 +192,9 @@ measure nginx "reference: nginx 1 worker, constant 200" "http://127.0.0.1:$NGINX
 # 15-s measurements above are minutes apart; within a round the three are seconds apart.
 echo "== alternating rounds: GET /healthz, the bare router, near (oha, 5 s each, 3 rounds)"
 for round in 1 2 3; do
-  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "$base/healthz" > "$work/alt-healthz-$round.json"
-  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "$bare/healthz" > "$work/alt-bare-$round.json"
-  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "${auth[@]}" --urls-from-file "$work/urls.txt" > "$work/alt-near-$round.json"
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "$base/healthz" > "$work/oha-alt-healthz-$round.json"
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "$bare/healthz" > "$work/oha-alt-bare-$round.json"
+  "$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z 5s "${auth[@]}" --urls-from-file "$work/urls.txt" > "$work/oha-alt-near-$round.json"
 done
 # The request-layer targets (issue #25), from oha's figures of this one run.
 python3 - "$work" <<'PY'
