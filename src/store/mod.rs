@@ -362,7 +362,8 @@ impl Store {
     /// [`CHECKPOINT_INTERVAL`]. SQLite runs its automatic checkpoint inside the commit
     /// that takes the WAL past 1,000 pages, and that commit's callers wait for every page
     /// it copies; with this one ahead of it, only the pages of the last interval are left
-    /// to copy. A `PASSIVE` checkpoint takes no lock a writer or reader needs. The writer's
+    /// to copy. A `PASSIVE` checkpoint waits for no reader or writer: it copies the frames
+    /// that no reader still needs and leaves the rest for the next one. The writer's
     /// automatic checkpoint stays as it was: it is the one that lets the next commit start
     /// the WAL over, so the file keeps its size.
     ///
