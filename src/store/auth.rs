@@ -199,8 +199,19 @@ pub(super) async fn insert_audit_rows_then(
         }
         return Ok(());
     }
+    let mut q = sqlx::QueryBuilder::<Sqlite>::new("");
+    push_audit_insert(&mut q, rows);
+    if !then.is_empty() {
+        q.push("; ").push(then);
+    }
+    q.build().execute(&mut *conn).await?;
+    Ok(())
+}
+
+/// Push `INSERT INTO audit_log … VALUES …` for `rows` (at least one) onto `q`.
+pub(super) fn push_audit_insert<'a>(q: &mut sqlx::QueryBuilder<'a, Sqlite>, rows: &'a [NewAudit]) {
     let at = now();
-    let mut q = sqlx::QueryBuilder::<Sqlite>::new(
+    q.push(
         "INSERT INTO audit_log (at, principal, roles, action, method, path, resource, request_id, outcome, status, detail, count) ",
     );
     q.push_values(rows, |mut row, a| {
@@ -217,11 +228,6 @@ pub(super) async fn insert_audit_rows_then(
             .push_bind(&a.detail)
             .push_bind(a.count);
     });
-    if !then.is_empty() {
-        q.push("; ").push(then);
-    }
-    q.build().execute(&mut *conn).await?;
-    Ok(())
 }
 
 /// Write the change's audit row in `tx` (`id`: the created row, for `{id}`), commit, and

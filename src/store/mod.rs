@@ -72,9 +72,9 @@ pub use identify::{
 pub use observations::{NewCrop, NewObservation, ObservationRecord};
 pub use placements::{
     Currency, EventRecord, Freeze, NewPlacement, NewVerification, PlacementQuery, PlacementRecord,
-    PlanVersions, Transition, VerificationRecord,
+    PlanVersions, Transition, VerificationRecord, WriteConnection,
 };
-pub use queue::{AuditQueue, MAX_GROUP, PlacementQueue};
+pub use queue::{AuditQueue, HOLD_GROUPS, MAX_GROUP, PlacementQueue};
 pub use rovers::{ArmModelRecord, NewPair, RoverRecord, StereoPairRecord};
 
 /// A storage failure.
@@ -212,8 +212,12 @@ fn migrator() -> sqlx::migrate::Migrator {
 /// Size the WAL file is truncated back to after a checkpoint resets it, bytes.
 pub const JOURNAL_SIZE_LIMIT_BYTES: u64 = 64 * 1024 * 1024;
 
-/// How often the background checkpoint copies the WAL into the database.
-pub const CHECKPOINT_INTERVAL: Duration = Duration::from_millis(100);
+/// How often the background checkpoint copies the WAL into the database while commits
+/// keep coming.
+pub const CHECKPOINT_INTERVAL: Duration = Duration::from_millis(10);
+
+/// How often it looks once a checkpoint has found nothing new to copy.
+pub const CHECKPOINT_IDLE_INTERVAL: Duration = Duration::from_millis(100);
 
 /// Connections in the read pool.
 pub const READ_CONNECTIONS: u32 = 2;
@@ -359,40 +363,55 @@ impl Store {
     }
 
     /// Copy the WAL back into the database from a connection of its own, every
-    /// [`CHECKPOINT_INTERVAL`]. SQLite runs its automatic checkpoint inside the commit
-    /// that takes the WAL past 1,000 pages, and that commit's callers wait for every page
-    /// it copies; with this one ahead of it, only the pages of the last interval are left
-    /// to copy. A `PASSIVE` checkpoint waits for no reader or writer: it copies the frames
-    /// that no reader still needs and leaves the rest for the next one. The writer's
-    /// automatic checkpoint stays as it was: it is the one that lets the next commit start
-    /// the WAL over, so the file keeps its size.
+    /// [`CHECKPOINT_INTERVAL`] while commits keep coming and every
+    /// [`CHECKPOINT_IDLE_INTERVAL`] once there is nothing new. SQLite runs its automatic
+    /// checkpoint inside the commit that takes the WAL past 1,000 pages, and that commit's
+    /// callers wait for every page it copies and for the sync of the database file; with
+    /// this one ahead of it, only the pages of the last interval are left to it. A
+    /// `PASSIVE` checkpoint waits for no reader or writer: it copies the frames that no
+    /// reader still needs and leaves the rest for the next one. The writer's automatic
+    /// checkpoint stays as it was: under a stream of commits it is the one that lets the
+    /// next commit start the WAL over, so the file keeps its size.
     ///
     /// # Panics
     /// Outside a Tokio runtime.
     pub fn start_checkpointer(&self) {
         let pool = self.checkpoint.clone();
         tokio::spawn(async move {
-            let mut tick = tokio::time::interval(CHECKPOINT_INTERVAL);
-            tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-            // A failure is logged when it starts and when it ends, not ten times a second.
+            // A failure is logged when it starts and when it ends, not a hundred times a
+            // second.
             let mut failing = false;
+            // The WAL's frames and those copied, after the last checkpoint.
+            let mut last: Option<(i64, i64)> = None;
+            let mut wait = CHECKPOINT_IDLE_INTERVAL;
             while !pool.is_closed() {
-                tick.tick().await;
-                match sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
-                    .execute(&pool)
+                tokio::time::sleep(wait).await;
+                match sqlx::query_as::<_, (i64, i64, i64)>("PRAGMA wal_checkpoint(PASSIVE)")
+                    .fetch_all(&pool)
                     .await
                 {
-                    Ok(_) if failing => {
-                        failing = false;
-                        tracing::info!("background WAL checkpoint works again");
+                    Ok(rows) => {
+                        let now = rows.first().map(|&(_, frames, copied)| (frames, copied));
+                        let idle = now == last && now.is_some_and(|(f, c)| f == c);
+                        wait = if idle {
+                            CHECKPOINT_IDLE_INTERVAL
+                        } else {
+                            CHECKPOINT_INTERVAL
+                        };
+                        last = now;
+                        if failing {
+                            failing = false;
+                            tracing::info!("background WAL checkpoint works again");
+                        }
                     }
-                    Ok(_) => {}
                     Err(_) if pool.is_closed() => break,
-                    Err(e) if !failing => {
-                        failing = true;
-                        tracing::warn!(error = %e, "background WAL checkpoint failed; the writer's own checkpoint still runs");
+                    Err(e) => {
+                        wait = CHECKPOINT_IDLE_INTERVAL;
+                        if !failing {
+                            failing = true;
+                            tracing::warn!(error = %e, "background WAL checkpoint failed; the writer's own checkpoint still runs");
+                        }
                     }
-                    Err(_) => {}
                 }
             }
         });

@@ -4,10 +4,12 @@
 //! proposed or approved, and `superseded` when a newer plan replaces a proposed or approved
 //! one. Every change of status is an event row with actor, sol, time and comment.
 
+use sqlx::pool::PoolConnection;
 use sqlx::{Sqlite, Transaction};
 
 use super::auth::{
-    AuditContext, NewAudit, commit_audited, insert_audit_rows, insert_audit_rows_then, mark_written,
+    AuditContext, NewAudit, commit_audited, insert_audit_rows, insert_audit_rows_then,
+    mark_written, push_audit_insert,
 };
 use super::observations::{NewObservation, insert_observation};
 use super::{Store, StoreError, now};
@@ -32,6 +34,11 @@ pub struct PlacementQuery {
     /// Page size.
     pub limit: i64,
 }
+
+/// The writer connection, held by [`super::PlacementQueue`] from one group of plans to
+/// the next while more are waiting. Dropping it hands it back to the pool.
+#[derive(Debug)]
+pub struct WriteConnection(PoolConnection<Sqlite>);
 
 /// A plan to store.
 #[derive(Debug, Clone, PartialEq)]
@@ -354,12 +361,59 @@ async fn insert_placements<'e, E: sqlx::SqliteExecutor<'e>>(
     if batch.is_empty() {
         return Ok(Vec::new());
     }
-    let at = now();
     let mut q = sqlx::QueryBuilder::<Sqlite>::new(before);
-    q.push(
-        "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment) ",
-    );
-    q.push_values(batch, |mut row, p| {
+    push_placement_insert(&mut q, None, batch);
+    let rows: Vec<PlacementRecord> = q.build_query_as().fetch_all(executor).await?;
+    read_back(rows, None, batch)
+}
+
+/// A group of first plans with the ids `first_id, first_id + 1, …`, their creation events
+/// (the trigger's) and audit rows, and the commit: the whole transaction in one round trip
+/// to the writer's thread. For a queue that has held the writer connection since its last
+/// group, and so knows the ids that follow it. Were an id taken after all, the insert
+/// would fail on the primary key and the transaction stay open, for the caller to roll
+/// back; the rows read back are checked against the batch after the commit.
+async fn insert_group_at(
+    conn: &mut sqlx::SqliteConnection,
+    first_id: i64,
+    batch: &[&NewPlacement],
+) -> Result<Vec<PlacementRecord>, StoreError> {
+    let audit: Vec<NewAudit> = batch
+        .iter()
+        .zip(first_id..)
+        .filter_map(|(p, id)| p.audit.as_ref().map(|a| a.row(Some(id))))
+        .collect();
+    let mut q = sqlx::QueryBuilder::<Sqlite>::new("BEGIN IMMEDIATE; ");
+    push_placement_insert(&mut q, Some(first_id), batch);
+    if !audit.is_empty() {
+        q.push("; ");
+        push_audit_insert(&mut q, &audit);
+    }
+    q.push("; COMMIT");
+    let rows: Vec<PlacementRecord> = q.build_query_as().fetch_all(&mut *conn).await?;
+    read_back(rows, Some(first_id), batch).map_err(|e| match e {
+        StoreError::Corrupt(why) => StoreError::Corrupt(format!("{why} (committed)")),
+        other => other,
+    })
+}
+
+/// Push the insert of `batch` as proposed plans (ids from `first_id` when given), with
+/// `RETURNING` the stored rows.
+fn push_placement_insert<'a>(
+    q: &mut sqlx::QueryBuilder<'a, Sqlite>,
+    first_id: Option<i64>,
+    batch: &'a [&'a NewPlacement],
+) {
+    let at = now();
+    q.push(if first_id.is_some() {
+        "INSERT INTO placements (id, rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment) "
+    } else {
+        "INSERT INTO placements (rover_id, sol, tool, arm_model_id, stereo_pair_id, status, iteration, previous_placement_id, plan_json, created_at, updated_at, created_by, created_comment) "
+    });
+    q.push_values(batch.iter().enumerate(), |mut row, (k, p)| {
+        if let Some(first) = first_id {
+            row.push_bind(first + k as i64);
+        }
         row.push_bind(p.rover_id)
             .push_bind(p.sol)
             .push_bind(&p.tool)
@@ -375,12 +429,21 @@ async fn insert_placements<'e, E: sqlx::SqliteExecutor<'e>>(
             .push_bind(&p.comment);
     });
     q.push(" RETURNING ").push(PLACEMENT_COLUMNS);
-    let mut rows: Vec<PlacementRecord> = q.build_query_as().fetch_all(executor).await?;
+}
+
+/// The rows an insert of `batch` returned, in the batch's order, checked against it (and
+/// against the ids given from `first_id`).
+fn read_back(
+    mut rows: Vec<PlacementRecord>,
+    first_id: Option<i64>,
+    batch: &[&NewPlacement],
+) -> Result<Vec<PlacementRecord>, StoreError> {
     // SQLite does not promise RETURNING's order, but row ids are given in VALUES order.
     rows.sort_by_key(|r| r.id);
     let matches = rows.len() == batch.len()
-        && rows.iter().zip(batch).all(|(r, p)| {
-            r.rover_id == p.rover_id
+        && rows.iter().zip(batch).enumerate().all(|(k, (r, p))| {
+            first_id.is_none_or(|first| r.id == first + k as i64)
+                && r.rover_id == p.rover_id
                 && r.sol == p.sol
                 && r.tool == p.tool
                 && r.plan_json == p.plan_json
@@ -437,24 +500,63 @@ impl Store {
         &self,
         batch: &[&NewPlacement],
     ) -> Result<Vec<PlacementRecord>, StoreError> {
-        // The insert, its read-back and the audit rows are one transaction: when the
-        // read-back fails, the rows roll back with it, so the queue's plan-by-plan retry
-        // cannot store a plan twice. The transaction takes two round trips to the
-        // writer's thread (`BEGIN` with the insert, the audit rows with `COMMIT`) instead
-        // of four: under load the writer is the bottleneck, and each round trip is two
-        // thread wake-ups on a busy machine.
         if batch.is_empty() {
             return Ok(Vec::new());
         }
-        let mut conn = self.write.acquire().await?;
+        let conn = self.write_connection().await?;
+        self.create_placements_on(conn, None, batch).await.1
+    }
+
+    /// The writer connection, for [`Store::create_placements_on`]. Other writers wait
+    /// until it is dropped.
+    ///
+    /// # Errors
+    /// From the pool.
+    pub async fn write_connection(&self) -> Result<WriteConnection, StoreError> {
+        Ok(WriteConnection(self.write.acquire().await?))
+    }
+
+    /// [`Store::create_placements`] on a writer connection the caller already holds. The
+    /// connection comes back with the outcome unless it had to be closed (a failed
+    /// rollback), so that the caller can commit the next group on it at once.
+    ///
+    /// `next_id`: the id that follows the last placement, when the caller knows it (it
+    /// has held the connection since it stored that one); the transaction then takes one
+    /// round trip to the writer's thread instead of two.
+    ///
+    /// # Errors
+    /// As [`Store::create_placements`], except that [`StoreError::Corrupt`] with a
+    /// `next_id` means the rows read back after the commit disagree with the batch: it
+    /// may be stored, so it must not be retried.
+    pub async fn create_placements_on(
+        &self,
+        mut conn: WriteConnection,
+        next_id: Option<i64>,
+        batch: &[&NewPlacement],
+    ) -> (
+        Option<WriteConnection>,
+        Result<Vec<PlacementRecord>, StoreError>,
+    ) {
+        // The insert, its read-back and the audit rows are one transaction. Without
+        // `next_id` it takes two round trips to the writer's thread (`BEGIN` with the
+        // insert, the audit rows with `COMMIT`), since the audit rows name the ids the
+        // insert gave; when the read-back fails, the rows roll back with it, so the
+        // queue's plan-by-plan retry cannot store a plan twice. Under load the writer is
+        // the bottleneck, and each round trip is two thread wake-ups on a busy machine.
+        if batch.is_empty() {
+            return (Some(conn), Ok(Vec::new()));
+        }
         let result = async {
-            let rows = insert_placements(&mut *conn, "BEGIN IMMEDIATE; ", batch).await?;
+            if let Some(first) = next_id {
+                return insert_group_at(&mut conn.0, first, batch).await;
+            }
+            let rows = insert_placements(&mut *conn.0, "BEGIN IMMEDIATE; ", batch).await?;
             let audit: Vec<NewAudit> = batch
                 .iter()
                 .zip(&rows)
                 .filter_map(|(p, r)| p.audit.as_ref().map(|a| a.row(Some(r.id))))
                 .collect();
-            insert_audit_rows_then(&mut conn, &audit, "COMMIT").await?;
+            insert_audit_rows_then(&mut conn.0, &audit, "COMMIT").await?;
             Ok::<_, StoreError>(rows)
         }
         .await;
@@ -463,17 +565,18 @@ impl Store {
                 for p in batch {
                     mark_written(p.audit.as_ref());
                 }
-                Ok(rows)
+                (Some(conn), Ok(rows))
             }
             Err(e) => {
                 // Undo whatever the group began. `ROLLBACK` also fails when no
                 // transaction is open (`BEGIN` itself failed, or SQLite already rolled
                 // back); the connection is then closed, so that the pool's next one
                 // certainly starts outside a transaction.
-                if sqlx::query("ROLLBACK").execute(&mut *conn).await.is_err() {
-                    let _ = conn.close().await;
+                if sqlx::query("ROLLBACK").execute(&mut *conn.0).await.is_err() {
+                    let _ = conn.0.close().await;
+                    return (None, Err(e));
                 }
-                Err(e)
+                (Some(conn), Err(e))
             }
         }
     }

@@ -5,13 +5,26 @@
 //! then inserted together, in one statement: one round trip and one commit for the group.
 //! A group that fails is retried one plan at a time, so one bad plan fails alone and every
 //! caller gets its own answer.
+//!
+//! While plans keep arriving, the queue keeps the writer connection from one group to the
+//! next (at most [`HOLD_GROUPS`] groups). Handing it back to the pool costs a spawned task
+//! and a ping round trip to the writer's thread before the next group can have it (a fifth
+//! of a group's time under load). And while it holds the connection nobody else can store
+//! a placement, so the queue knows the next group's ids: that group's audit rows, which
+//! name them, go with the insert and the commit in one round trip instead of two.
 
 use tokio::sync::{mpsc, oneshot};
 
-use super::{NewAudit, NewPlacement, PlacementRecord, Store, StoreError};
+use super::{NewAudit, NewPlacement, PlacementRecord, Store, StoreError, WriteConnection};
 
 /// Most plans committed together.
 pub const MAX_GROUP: usize = 64;
+
+/// Most consecutive groups committed on one hold of the writer connection. The pool
+/// queues other writers (a review, an observation, the audit queue) in order, so one of
+/// them waits at most this many groups, a few tens of milliseconds under load, for its
+/// turn.
+pub const HOLD_GROUPS: u32 = 8;
 
 /// Plans waiting before callers wait to enqueue.
 const QUEUE_DEPTH: usize = 1024;
@@ -55,14 +68,37 @@ impl PlacementQueue {
 
 async fn commit_loop(store: Store, mut rx: mpsc::Receiver<(NewPlacement, Reply)>) {
     let mut group = Vec::with_capacity(MAX_GROUP);
+    // The connection kept from the last group, how many groups it has committed, and the
+    // id after that group's last plan.
+    let mut held: Option<(WriteConnection, u32, i64)> = None;
     while rx.recv_many(&mut group, MAX_GROUP).await > 0 {
         let plans: Vec<&NewPlacement> = group.iter().map(|(p, _)| p).collect();
         let started = std::time::Instant::now();
-        let result = store.create_placements(&plans).await;
+        let (conn, groups, next_id) = match held.take() {
+            Some((conn, groups, next_id)) => (Ok(conn), groups, Some(next_id)),
+            None => (store.write_connection().await, 0, None),
+        };
+        let (conn, result) = match conn {
+            Ok(conn) => store.create_placements_on(conn, next_id, &plans).await,
+            Err(e) => (None, Err(e)),
+        };
         crate::metrics::global().record_db_write(started.elapsed().as_secs_f64());
         if result.is_ok() {
             crate::metrics::global().record_group(plans.len());
         }
+        // Keep the connection for a group that is already waiting; otherwise (and always
+        // before the plan-by-plan retry below, which needs it) hand it back.
+        let last_id = result
+            .as_ref()
+            .ok()
+            .and_then(|recs| recs.last())
+            .map(|r| r.id);
+        held = match (conn, last_id) {
+            (Some(conn), Some(last)) if groups + 1 < HOLD_GROUPS && !rx.is_empty() => {
+                Some((conn, groups + 1, last + 1))
+            }
+            _ => None,
+        };
         match result {
             Ok(records) => {
                 for ((_, reply), rec) in group.drain(..).zip(records) {
@@ -73,6 +109,14 @@ async fn commit_loop(store: Store, mut rx: mpsc::Receiver<(NewPlacement, Reply)>
             Err(e) if group.len() == 1 => {
                 if let Some((_, reply)) = group.pop() {
                     let _ = reply.send(Err(e));
+                }
+            }
+            Err(StoreError::Corrupt(why)) => {
+                // The rows read back disagree with the group: it may be stored, and a
+                // plan-by-plan retry could store it twice.
+                tracing::error!(error = %why, plans = group.len(), "group insert read back wrongly");
+                for (_, reply) in group.drain(..) {
+                    let _ = reply.send(Err(StoreError::Corrupt(why.clone())));
                 }
             }
             Err(e) => {

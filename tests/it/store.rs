@@ -447,8 +447,9 @@ async fn the_background_checkpoint_copies_the_wal_into_the_database_between_comm
             .await
             .expect("created");
     }
-    // The checkpoint runs every 100 ms; 50 intervals leave room for a loaded machine.
-    let deadline = std::time::Instant::now() + 50 * epec::store::CHECKPOINT_INTERVAL;
+    // The checkpoint runs at least every 100 ms (its idle interval); 50 of those leave
+    // room for a loaded machine.
+    let deadline = std::time::Instant::now() + 50 * epec::store::CHECKPOINT_IDLE_INTERVAL;
     while main_file_bytes(&with_dir) < 300_000 && std::time::Instant::now() < deadline {
         tokio::time::sleep(epec::store::CHECKPOINT_INTERVAL).await;
     }
@@ -506,6 +507,108 @@ async fn the_placement_queue_answers_every_caller_with_its_own_plan_and_isolates
         .await,
         vec![99, 99],
         "the good plans and their creation events, nothing of the bad one"
+    );
+}
+
+/// While plans stream in faster than they commit, the queue keeps the writer connection
+/// from one group to the next, but for at most `HOLD_GROUPS` groups: another writer (a
+/// token here) waits its turn and is not starved. The groups committed on a kept
+/// connection give their plans ids the queue computed; each plan's audit row must still
+/// name its own plan.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn another_writer_gets_the_connection_while_plans_stream_in() {
+    use epec::store::{HOLD_GROUPS, MAX_GROUP};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let (dir, s, rover, arm, _) = store().await;
+    let queue = epec::store::PlacementQueue::start(s.clone());
+    // More callers than a group holds, each sending its next plan as soon as the last is
+    // stored: plans are always waiting when a group ends, so the queue would hold the
+    // connection for ever without its bound. CAP bounds the work if it did.
+    const CALLERS: usize = 3 * MAX_GROUP;
+    const CAP: usize = 20_000;
+    let stored = Arc::new(AtomicUsize::new(0));
+    let done = Arc::new(AtomicBool::new(false));
+    let mut callers = Vec::new();
+    for i in 0..CALLERS {
+        let (q, stored, done) = (queue.clone(), stored.clone(), done.clone());
+        callers.push(tokio::spawn(async move {
+            // (placement id, the request id its audit row must carry)
+            let mut mine = Vec::new();
+            while !done.load(Ordering::Acquire) && stored.load(Ordering::Acquire) < CAP {
+                let request = format!("caller-{i}-{}", mine.len());
+                let mut p = proposal(rover, arm, &format!("{{\"request\":\"{request}\"}}"));
+                p.audit = Some(epec::store::AuditContext::http(
+                    "alice",
+                    "planner",
+                    "placement.create",
+                    "POST",
+                    "/v1/rovers/r1/placements",
+                    "placements/{id}",
+                    &request,
+                    201,
+                ));
+                let rec = q.insert(p).await.expect("a plan is stored");
+                stored.fetch_add(1, Ordering::AcqRel);
+                mine.push((rec.id, request));
+            }
+            mine
+        }));
+    }
+    while stored.load(Ordering::Acquire) < 4 * MAX_GROUP {
+        tokio::time::sleep(std::time::Duration::from_millis(1)).await;
+    }
+    let before = stored.load(Ordering::Acquire);
+    s.create_token("late-writer", "planner", &[7u8; 32], None)
+        .await
+        .expect("the token is stored");
+    let during = stored.load(Ordering::Acquire) - before;
+    done.store(true, Ordering::Release);
+    let mut answered = std::collections::HashMap::new();
+    for c in callers {
+        for (id, request) in c.await.expect("caller") {
+            assert!(
+                answered
+                    .insert(format!("placements/{id}"), request)
+                    .is_none()
+            );
+        }
+    }
+    let total = answered.len();
+    // The token asks for the connection while a group is committing. The queue then
+    // commits at most HOLD_GROUPS groups on that hold (the current one included) before
+    // handing it back, and the pool serves waiters in order, so the token comes next. One
+    // more group's count may be seen late: the one whose answers were being handed out
+    // when the token asked.
+    let bound = (HOLD_GROUPS as usize + 1) * MAX_GROUP;
+    assert!(
+        during <= bound,
+        "{during} plans were stored while the token waited (bound {bound}; {total} in all)"
+    );
+    assert!(
+        total < CAP,
+        "the callers stopped when the token was stored, not at the cap"
+    );
+    let pool =
+        sqlx::SqlitePool::connect(&format!("sqlite://{}", dir.path().join("t.db").display()))
+            .await
+            .expect("second connection");
+    let audited: Vec<(String, String)> = sqlx::query_as(
+        "SELECT resource, request_id FROM audit_log WHERE action = 'placement.create'",
+    )
+    .fetch_all(&pool)
+    .await
+    .expect("audit rows");
+    assert_eq!(audited.len(), total, "one audit row per stored plan");
+    let wrong: Vec<&(String, String)> = audited
+        .iter()
+        .filter(|(resource, request)| answered.get(resource) != Some(request))
+        .collect();
+    assert!(
+        wrong.is_empty(),
+        "{} of {total} audit rows name another plan than their request's, e.g. {:?}",
+        wrong.len(),
+        &wrong[..wrong.len().min(3)]
     );
 }
 
