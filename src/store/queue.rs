@@ -93,7 +93,9 @@ async fn commit_loop(store: Store, mut rx: mpsc::Receiver<(NewPlacement, Reply)>
             .ok()
             .and_then(|recs| recs.last())
             .map(|r| r.id);
-        held = match (conn, last_id) {
+        // (Not near the end of the id range: there SQLite picks the ids itself.)
+        let next_id = last_id.filter(|&l| l.checked_add(MAX_GROUP as i64 + 1).is_some());
+        held = match (conn, next_id) {
             (Some(conn), Some(last)) if groups + 1 < HOLD_GROUPS && !rx.is_empty() => {
                 Some((conn, groups + 1, last + 1))
             }
