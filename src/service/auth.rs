@@ -3,15 +3,19 @@
 //!
 //! A token is 256 random bits, shown once when made and stored only as its SHA-256 (a
 //! token has the entropy of a key, so a slow password hash would add nothing). A presented
-//! token is hashed and compared, in constant time, with every live token's hash: the time
-//! taken does not depend on how much of a hash matched. The live tokens are kept in memory
-//! and re-read from the database at least every [`TOKEN_REFRESH`], so a token made or
-//! revoked with `epec token` beside a running service takes effect within that time.
+//! token is hashed and its hash looked up among the live tokens' hashes. The lookup's time
+//! may depend on how the presented token's hash compares with the stored ones, but that
+//! tells nothing about a token: one whose hash matched a stored hash would take a SHA-256
+//! preimage to find. (An earlier version compared the hash with every live one in constant
+//! time, a scan per request that grew with the number of tokens: 4 % of the server's time
+//! under load with 124 tokens.) The live tokens are kept in memory and re-read from the
+//! database at least every [`TOKEN_REFRESH`], so a token made or revoked with `epec token`
+//! beside a running service takes effect within that time.
 
+use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use sha2::Digest;
-use subtle::ConstantTimeEq;
 
 use super::{Service, read, write};
 use crate::problem::{Category, Problem};
@@ -202,7 +206,8 @@ fn new_secret() -> String {
 #[derive(Debug, Default)]
 pub(super) struct TokenCache {
     read_at: Option<Instant>,
-    live: Vec<([u8; 32], Principal)>,
+    /// By the SHA-256 of the token.
+    live: HashMap<[u8; 32], Principal>,
 }
 
 impl TokenCache {
@@ -210,15 +215,9 @@ impl TokenCache {
         self.read_at.map(|t| t.elapsed())
     }
 
-    /// The principal whose hash equals `hash`: every entry is compared, in constant time.
+    /// The principal whose token's hash is `hash`.
     fn find(&self, hash: &[u8; 32]) -> Option<Principal> {
-        let mut found = None;
-        for (h, p) in &self.live {
-            if bool::from(h.ct_eq(hash)) {
-                found = Some(p.clone());
-            }
-        }
-        found
+        self.live.get(hash).cloned()
     }
 }
 
@@ -250,7 +249,7 @@ pub fn missing_role(principal: &Principal, needed: Role, action: &str) -> Proble
 impl Service {
     async fn reload_tokens(&self) -> Result<(), Problem> {
         let rows = self.store.tokens().await?;
-        let mut live = Vec::with_capacity(rows.len());
+        let mut live = HashMap::with_capacity(rows.len());
         for r in rows.into_iter().filter(|r| r.revoked_at.is_none()) {
             let Ok(hash) = <[u8; 32]>::try_from(r.sha256.as_slice()) else {
                 tracing::error!(token = %r.name, "a stored token hash is not 32 bytes; token ignored");
@@ -258,13 +257,15 @@ impl Service {
             };
             let names: Vec<&str> = r.roles.split(',').collect();
             match Roles::parse(&names) {
-                Ok(roles) => live.push((
-                    hash,
-                    Principal {
-                        name: r.name,
-                        roles,
-                    },
-                )),
+                Ok(roles) => {
+                    live.insert(
+                        hash,
+                        Principal {
+                            name: r.name,
+                            roles,
+                        },
+                    );
+                }
                 Err(e) => {
                     tracing::error!(token = %r.name, detail = %e.detail, "a stored token has bad roles; token ignored");
                 }
@@ -471,7 +472,7 @@ mod tests {
         };
         let cache = TokenCache {
             read_at: Some(Instant::now()),
-            live: vec![(sha256("epec_x"), p.clone())],
+            live: HashMap::from([(sha256("epec_x"), p.clone())]),
         };
         assert_eq!(cache.find(&sha256("epec_x")), Some(p));
         assert_eq!(cache.find(&sha256("epec_y")), None);
