@@ -72,7 +72,7 @@ pub use identify::{
 pub use observations::{NewCrop, NewObservation, ObservationRecord};
 pub use placements::{
     Currency, EventRecord, Freeze, NewPlacement, NewVerification, PlacementQuery, PlacementRecord,
-    PlanVersions, Transition, VerificationRecord, WriteConnection,
+    PlanVersions, Transition, VerificationRecord,
 };
 pub use queue::{AuditQueue, HOLD_GROUPS, MAX_GROUP, PlacementQueue};
 pub use rovers::{ArmModelRecord, NewPair, RoverRecord, StereoPairRecord};

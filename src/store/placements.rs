@@ -38,7 +38,7 @@ pub struct PlacementQuery {
 /// The writer connection, held by [`super::PlacementQueue`] from one group of plans to
 /// the next while more are waiting. Dropping it hands it back to the pool.
 #[derive(Debug)]
-pub struct WriteConnection(PoolConnection<Sqlite>);
+pub(super) struct WriteConnection(PoolConnection<Sqlite>);
 
 /// A plan to store.
 #[derive(Debug, Clone, PartialEq)]
@@ -490,45 +490,31 @@ fn one(mut rows: Vec<PlacementRecord>) -> Result<PlacementRecord, StoreError> {
 }
 
 impl Store {
-    /// Store several proposed first plans (none superseding another) in one statement:
-    /// all or none. Records come back in the order given. Used by
-    /// [`super::PlacementQueue`] to commit concurrent plans together.
-    ///
-    /// # Errors
-    /// From the database; nothing is stored then.
-    pub async fn create_placements(
-        &self,
-        batch: &[&NewPlacement],
-    ) -> Result<Vec<PlacementRecord>, StoreError> {
-        if batch.is_empty() {
-            return Ok(Vec::new());
-        }
-        let conn = self.write_connection().await?;
-        self.create_placements_on(conn, None, batch).await.1
-    }
-
     /// The writer connection, for [`Store::create_placements_on`]. Other writers wait
     /// until it is dropped.
     ///
     /// # Errors
     /// From the pool.
-    pub async fn write_connection(&self) -> Result<WriteConnection, StoreError> {
+    pub(super) async fn write_connection(&self) -> Result<WriteConnection, StoreError> {
         Ok(WriteConnection(self.write.acquire().await?))
     }
 
-    /// [`Store::create_placements`] on a writer connection the caller already holds. The
-    /// connection comes back with the outcome unless it had to be closed (a failed
-    /// rollback), so that the caller can commit the next group on it at once.
+    /// Store several proposed first plans (none superseding another) in one transaction,
+    /// with their audit rows: all or none. Records come back in the order given. Used by
+    /// [`super::PlacementQueue`] to commit concurrent plans together, on a writer
+    /// connection it holds. The connection comes back with the outcome unless it had to
+    /// be closed (a failed rollback), so that the queue can commit the next group on it at
+    /// once.
     ///
     /// `next_id`: the id that follows the last placement, when the caller knows it (it
     /// has held the connection since it stored that one); the transaction then takes one
     /// round trip to the writer's thread instead of two.
     ///
     /// # Errors
-    /// As [`Store::create_placements`], except that [`StoreError::Corrupt`] with a
-    /// `next_id` means the rows read back after the commit disagree with the batch: it
-    /// may be stored, so it must not be retried.
-    pub async fn create_placements_on(
+    /// From the database; nothing is stored then, except that [`StoreError::Corrupt`]
+    /// means the rows read back disagree with the batch, and with a `next_id` that is
+    /// found after the commit: the group may be stored, so it must not be retried.
+    pub(super) async fn create_placements_on(
         &self,
         mut conn: WriteConnection,
         next_id: Option<i64>,

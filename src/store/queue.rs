@@ -15,7 +15,8 @@
 
 use tokio::sync::{mpsc, oneshot};
 
-use super::{NewAudit, NewPlacement, PlacementRecord, Store, StoreError, WriteConnection};
+use super::placements::WriteConnection;
+use super::{NewAudit, NewPlacement, PlacementRecord, Store, StoreError};
 
 /// Most plans committed together.
 pub const MAX_GROUP: usize = 64;
@@ -88,14 +89,14 @@ async fn commit_loop(store: Store, mut rx: mpsc::Receiver<(NewPlacement, Reply)>
         }
         // Keep the connection for a group that is already waiting; otherwise (and always
         // before the plan-by-plan retry below, which needs it) hand it back.
+        // (Not near the end of the id range: there SQLite picks the ids itself.)
         let last_id = result
             .as_ref()
             .ok()
             .and_then(|recs| recs.last())
-            .map(|r| r.id);
-        // (Not near the end of the id range: there SQLite picks the ids itself.)
-        let next_id = last_id.filter(|&l| l.checked_add(MAX_GROUP as i64 + 1).is_some());
-        held = match (conn, next_id) {
+            .map(|r| r.id)
+            .filter(|&last| last.checked_add(MAX_GROUP as i64 + 1).is_some());
+        held = match (conn, last_id) {
             (Some(conn), Some(last)) if groups + 1 < HOLD_GROUPS && !rx.is_empty() => {
                 Some((conn, groups + 1, last + 1))
             }

@@ -578,9 +578,11 @@ async fn another_writer_gets_the_connection_while_plans_stream_in() {
     // The token asks for the connection while a group is committing. The queue then
     // commits at most HOLD_GROUPS groups on that hold (the current one included) before
     // handing it back, and the pool serves waiters in order, so the token comes next. One
-    // more group's count may be seen late: the one whose answers were being handed out
-    // when the token asked.
-    let bound = (HOLD_GROUPS as usize + 1) * MAX_GROUP;
+    // more group may commit between reading `before` and the token's request. The count
+    // lags the commits by at most one plan a caller (each caller counts its stored plan
+    // before it sends the next), so plans stored before `before` add at most CALLERS.
+    // Without the bound the count runs to CAP (20,000).
+    let bound = (HOLD_GROUPS as usize + 1) * MAX_GROUP + CALLERS;
     assert!(
         during <= bound,
         "{during} plans were stored while the token waited (bound {bound}; {total} in all)"
