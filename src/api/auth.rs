@@ -543,7 +543,7 @@ fn audit_row(
         .get(header::LOCATION)
         .and_then(|v| v.to_str().ok());
     NewAudit {
-        principal: principal.map(|p| p.name.clone()),
+        principal: principal.map(|p| p.name.to_string()),
         roles: principal.map(|p| p.roles.joined()).unwrap_or_default(),
         action: access.action.to_string(),
         method: method.to_string(),

@@ -13,6 +13,7 @@
 //! beside a running service takes effect within that time.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use sha2::Digest;
@@ -132,7 +133,7 @@ impl Roles {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Principal {
     /// The token's name; the actor of everything done with it.
-    pub name: String,
+    pub name: Arc<str>,
     /// Its roles.
     pub roles: Roles,
 }
@@ -261,7 +262,7 @@ impl Service {
                     live.insert(
                         hash,
                         Principal {
-                            name: r.name,
+                            name: r.name.into(),
                             roles,
                         },
                     );

@@ -232,7 +232,7 @@ impl Service {
                 "cached correction {id} of rover {rover}"
             ))));
         }
-        self.cached_view(rec, r.name)
+        self.cached_view(rec, r.name.clone())
     }
 
     /// A rover's cached corrections by id, after `after_id`, at most `limit`; and the

@@ -350,7 +350,7 @@ impl Service {
                 StoreError::NotFound(format!("identification {id} of {rover_name:?}")).into(),
             );
         }
-        self.identification_view(rec, rover.name)
+        self.identification_view(rec, rover.name.clone())
     }
 
     /// A rover's identifications by id; the next page's cursor when there are more.
@@ -504,7 +504,7 @@ impl Service {
             NewVersion::Arm(a) => self.set_current_arm(a),
             NewVersion::Pair(p) => self.set_current_pair(p),
         }
-        proposal_view(self.store.proposal(proposal_id).await?, rover.name)
+        proposal_view(self.store.proposal(proposal_id).await?, rover.name.clone())
     }
 }
 

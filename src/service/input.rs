@@ -6,6 +6,8 @@
 //! checked against a rover's models (the joint count of its arm, a pixel inside a named
 //! camera's image, a known tool) is checked by the use case that resolves those models.
 
+use std::sync::Arc;
+
 use nalgebra::Vector2;
 
 use super::auth::{Principal, Role, Roles};
@@ -52,6 +54,19 @@ pub fn finite(x: f64, name: &str) -> Result<f64, Problem> {
         Ok(x)
     } else {
         Err(Problem::invalid(format!("{name} must be finite, got {x}")))
+    }
+}
+
+/// [`finite`], the name made only when `x` is not finite: for a path every request
+/// takes (each placement checks five numbers).
+///
+/// # Errors
+/// As [`finite`].
+pub fn finite_or(x: f64, name: impl FnOnce() -> String) -> Result<f64, Problem> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        finite(x, &name())
     }
 }
 
@@ -220,12 +235,12 @@ pub fn ik_target(
     name: &str,
 ) -> Result<IkTarget, Problem> {
     for (i, x) in position_m.iter().enumerate() {
-        finite(*x, &format!("{name}.position_m[{i}]"))?;
+        finite_or(*x, || format!("{name}.position_m[{i}]"))?;
     }
     Ok(IkTarget {
         position_m: (*position_m).into(),
-        azimuth_rad: finite(azimuth_rad, &format!("{name}.azimuth_rad"))?,
-        elevation_rad: finite(elevation_rad, &format!("{name}.elevation_rad"))?,
+        azimuth_rad: finite_or(azimuth_rad, || format!("{name}.azimuth_rad"))?,
+        elevation_rad: finite_or(elevation_rad, || format!("{name}.elevation_rad"))?,
     })
 }
 
@@ -238,7 +253,7 @@ pub fn ik_target(
 /// depend on them (superseding an approved plan needs a reviewer).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Actor {
-    name: String,
+    name: Arc<str>,
     roles: Option<Roles>,
     audit: Option<AuditContext>,
 }
@@ -251,7 +266,7 @@ impl Actor {
     /// Forbidden (`actor-mismatch`) when a claimed name is not the principal's.
     pub fn of(principal: &Principal, claimed: &[Option<&str>]) -> Result<Actor, Problem> {
         for c in claimed.iter().flatten() {
-            if c.trim() != principal.name {
+            if c.trim() != &*principal.name {
                 return Err(Problem::new(
                     Category::Forbidden,
                     "actor-mismatch",
@@ -286,7 +301,7 @@ impl Actor {
             )));
         }
         Ok(Actor {
-            name: n.to_string(),
+            name: n.into(),
             roles: None,
             audit: Some(AuditContext::cli(action, "")),
         })

@@ -152,9 +152,9 @@ impl ModelCache {
 #[derive(Debug, Clone)]
 pub struct RoverModels {
     /// The rover.
-    pub rover: RoverRecord,
+    pub rover: Arc<RoverRecord>,
     /// The arm-model version.
-    pub arm_rec: ArmModelRecord,
+    pub arm_rec: Arc<ArmModelRecord>,
     /// The parsed arm.
     pub arm: Arc<ArmModel>,
 }
@@ -228,8 +228,8 @@ pub struct Service {
     settings: ServiceSettings,
     placements: PlacementQueue,
     cache: ModelCache,
-    rovers: RwLock<HashMap<String, RoverRecord>>,
-    current_arms: RwLock<HashMap<i64, ArmModelRecord>>,
+    rovers: RwLock<HashMap<String, Arc<RoverRecord>>>,
+    current_arms: RwLock<HashMap<i64, Arc<ArmModelRecord>>>,
     current_pairs: RwLock<HashMap<(i64, String), StereoPairRecord>>,
     vectors: RwLock<HashMap<i64, SpatialIndex<CorrectionRecord>>>,
     locality: RwLock<HashMap<i64, Option<LocalityModel>>>,
@@ -574,23 +574,23 @@ impl Service {
     ///
     /// # Errors
     /// Not found for an unknown rover.
-    pub async fn rover(&self, name: &str) -> Result<RoverRecord, Problem> {
+    pub async fn rover(&self, name: &str) -> Result<Arc<RoverRecord>, Problem> {
         if let Some(r) = read(&self.rovers).get(name).cloned() {
             return Ok(r);
         }
-        let r = self.store.rover(name).await?;
-        write(&self.rovers).insert(name.to_string(), r.clone());
+        let r = Arc::new(self.store.rover(name).await?);
+        write(&self.rovers).insert(name.to_string(), Arc::clone(&r));
         Ok(r)
     }
 
     /// The current arm-model version of a rover.
-    async fn current_arm(&self, rover_id: i64) -> Result<ArmModelRecord, StoreError> {
+    async fn current_arm(&self, rover_id: i64) -> Result<Arc<ArmModelRecord>, StoreError> {
         if let Some(r) = read(&self.current_arms).get(&rover_id).cloned() {
             return Ok(r);
         }
         let r = self.store.current_arm_model(rover_id).await?;
         self.set_current_arm(&r);
-        Ok(r)
+        Ok(Arc::new(r))
     }
 
     /// Record a committed arm-model version as current unless a newer one is already
@@ -600,7 +600,7 @@ impl Service {
         match arms.get(&rec.rover_id) {
             Some(have) if have.version >= rec.version => {}
             _ => {
-                arms.insert(rec.rover_id, rec.clone());
+                arms.insert(rec.rover_id, Arc::new(rec.clone()));
                 drop(arms);
                 self.forget_locality(rec.rover_id);
             }

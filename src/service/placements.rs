@@ -824,8 +824,8 @@ impl Service {
         let arm = self.cache.arm(&arm_rec)?;
         let rover = self.store.rover_by_id(rec.rover_id).await?;
         let models = super::RoverModels {
-            rover,
-            arm_rec: arm_rec.clone(),
+            rover: std::sync::Arc::new(rover),
+            arm_rec: std::sync::Arc::new(arm_rec),
             arm: arm.clone(),
         };
         let computed = self
@@ -977,7 +977,7 @@ impl Service {
             rover: models.rover.name.clone(),
             data: computed.new,
             flags: computed.flags,
-            arm_model_version: arm_rec.version,
+            arm_model_version: models.arm_rec.version,
             stereo_pair: (computed.pair.name, computed.pair.version),
             created_at: observed_at,
         };

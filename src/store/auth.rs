@@ -36,19 +36,19 @@ pub fn cut(s: &str, max: usize) -> String {
 pub struct AuditContext {
     /// Who: a token's name, `cli:<user>` for a command-line tool, `system` for the
     /// service itself.
-    pub principal: String,
+    pub principal: Arc<str>,
     /// Comma-separated roles (empty for the command line and the system).
-    pub roles: String,
+    pub roles: Arc<str>,
     /// What, e.g. `placement.approve`.
-    pub action: String,
+    pub action: Arc<str>,
     /// HTTP method, or `CLI`.
-    pub method: String,
+    pub method: Arc<str>,
     /// Request path or command line (cut to [`AUDIT_PATH_MAX_CHARS`]).
-    pub path: String,
+    pub path: Arc<str>,
     /// What the change is done to; `{id}` stands for the id of the row it creates.
-    pub resource: String,
+    pub resource: Arc<str>,
     /// The request id (empty for the command line).
-    pub request_id: String,
+    pub request_id: Arc<str>,
     /// The status a success answers: 201 for a creation, 200 otherwise; 0 off HTTP.
     pub status: u16,
     written: Arc<AtomicBool>,
@@ -105,13 +105,13 @@ impl AuditContext {
         status: u16,
     ) -> AuditContext {
         AuditContext {
-            principal: principal.to_string(),
-            roles: roles.to_string(),
-            action: action.to_string(),
-            method: method.to_string(),
-            path: cut(path, AUDIT_PATH_MAX_CHARS),
-            resource: resource.to_string(),
-            request_id: request_id.to_string(),
+            principal: principal.into(),
+            roles: roles.into(),
+            action: action.into(),
+            method: method.into(),
+            path: cut(path, AUDIT_PATH_MAX_CHARS).into(),
+            resource: resource.into(),
+            request_id: request_id.into(),
             status,
             written: Arc::default(),
         }
@@ -120,13 +120,13 @@ impl AuditContext {
     /// A context off HTTP: no roles, no request id, status 0.
     fn off_http(principal: String, method: &str, path: &str, action: &str, resource: &str) -> Self {
         AuditContext {
-            principal,
-            roles: String::new(),
-            action: action.to_string(),
-            method: method.to_string(),
-            path: cut(path, AUDIT_PATH_MAX_CHARS),
-            resource: resource.to_string(),
-            request_id: String::new(),
+            principal: principal.into(),
+            roles: "".into(),
+            action: action.into(),
+            method: method.into(),
+            path: cut(path, AUDIT_PATH_MAX_CHARS).into(),
+            resource: resource.into(),
+            request_id: "".into(),
             status: 0,
             written: Arc::default(),
         }
@@ -147,7 +147,7 @@ impl AuditContext {
 
     /// The same context for another resource (`{id}` allowed).
     pub fn with_resource(mut self, resource: &str) -> AuditContext {
-        self.resource = resource.to_string();
+        self.resource = resource.into();
         self
     }
 
@@ -160,16 +160,16 @@ impl AuditContext {
     pub fn row(&self, id: Option<i64>) -> NewAudit {
         let resource = match id {
             Some(id) => self.resource.replace("{id}", &id.to_string()),
-            None => self.resource.clone(),
+            None => self.resource.to_string(),
         };
         NewAudit {
-            principal: Some(self.principal.clone()),
-            roles: self.roles.clone(),
-            action: self.action.clone(),
-            method: self.method.clone(),
-            path: self.path.clone(),
+            principal: Some(self.principal.to_string()),
+            roles: self.roles.to_string(),
+            action: self.action.to_string(),
+            method: self.method.to_string(),
+            path: self.path.to_string(),
             resource,
-            request_id: self.request_id.clone(),
+            request_id: self.request_id.to_string(),
             outcome: "ok".to_string(),
             status: self.status,
             detail: None,
