@@ -829,6 +829,45 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_target_names_its_first_non_finite_field_and_passes_finite_ones_unchanged() {
+        let t = ik_target(&[0.5, -0.25, 1e-300], -3.0, 1.5, "target").expect("finite");
+        assert_eq!(
+            (t.position_m.x, t.position_m.y, t.position_m.z),
+            (0.5, -0.25, 1e-300)
+        );
+        assert_eq!((t.azimuth_rad, t.elevation_rad), (-3.0, 1.5));
+        let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        for x in bad {
+            for (i, field) in ["position_m[0]", "position_m[1]", "position_m[2]"]
+                .iter()
+                .enumerate()
+            {
+                let mut p = [0.1, 0.2, 0.3];
+                p[i] = x;
+                let e = ik_target(&p, 0.0, 0.0, "target").expect_err("non-finite position");
+                assert!(
+                    e.detail
+                        .starts_with(&format!("target.{field} must be finite")),
+                    "{}",
+                    e.detail
+                );
+            }
+            let e = ik_target(&[0.1, 0.2, 0.3], x, 0.0, "t").expect_err("azimuth");
+            assert!(
+                e.detail.starts_with("t.azimuth_rad must be finite"),
+                "{}",
+                e.detail
+            );
+            let e = ik_target(&[0.1, 0.2, 0.3], 0.0, x, "t").expect_err("elevation");
+            assert!(
+                e.detail.starts_with("t.elevation_rad must be finite"),
+                "{}",
+                e.detail
+            );
+        }
+    }
+
+    #[test]
     fn gravity_angles_are_exact_at_small_and_large_angles_and_any_length() {
         // Closed form: the angle between (0, 0, 1) and (sin t, 0, cos t) is t. acos of the
         // dot product would lose half the digits near 0 (acos(1 - t²/2) for t = 1e-9
