@@ -178,9 +178,16 @@ measure placements "POST /v1/rovers/mer-b/placements (nearest lookup + IK + inse
 # the target, so that "answered >= 5,000" can be met), and with --latency-correction
 # times each request from when it was due, so a server that falls behind the rate is
 # charged for the wait.
-echo "== POST /v1/rovers/mer-b/placements offered at a held 5,100 req/s (oha -q 5100 --latency-correction)"
+# A held rate needs connections to spare: a connection carries one request at a time, so
+# C connections can send at most C / latency requests a second, and at 5,100 req/s the
+# 32 above run out as soon as answers take 32 / 5,100 = 6.3 ms. Past that the generator
+# itself holds requests back, and the wait it adds is charged to the server. 256
+# connections keep up with the rate until answers take 256 / 5,100 = 50 ms, five times
+# the 10-ms target; idle ones cost the server nothing.
+HELD_CONNECTIONS=${EPEC_LOAD_HELD_CONNECTIONS:-256}
+echo "== POST /v1/rovers/mer-b/placements offered at a held 5,100 req/s (oha -q 5100 --latency-correction, $HELD_CONNECTIONS connections)"
 probe
-"$OHA" --no-tui --output-format json -w -c "$CONNECTIONS" -z "$DURATION" -q 5100 --latency-correction \
+"$OHA" --no-tui --output-format json -w -c "$HELD_CONNECTIONS" -z "$DURATION" -q 5100 --latency-correction \
   "${placement_oha[@]}" > "$work/oha-placements-held.json"
 echo "    $(oha_line "$work/oha-placements-held.json")"
 stalls
