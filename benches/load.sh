@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Load test of the service (issue #5): a release build on a SQLite file seeded with 100,000
-# correction vectors, on loopback, 32 connections, 15 s per endpoint and tool. Endpoints:
+# correction vectors, on loopback, 32 connections (256 for placements at a held rate, below),
+# 15 s per endpoint and tool. Endpoints:
 # GET /healthz (before and after the write load), GET /v1/rovers/mer-b/corrections?near=…
 # &radius_m=0.01, POST /v1/rovers/mer-b/placements (nearest lookup + IK + insert), and
 # GET /healthz on the bare router (examples/bare_serve.rs: the same handler, no layers). It
